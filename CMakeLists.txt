@@ -1,0 +1,82 @@
+cmake_minimum_required(VERSION 3.25)
+project(ground VERSION 0.1.0 DESCRIPTION "Ground station for a two-wheeled robot with a nonlinear H2 tracking law"
+        LANGUAGES C CXX)
+
+option(GROUND_WERROR "Treat warnings as errors" OFF)
+option(GROUND_BUILD_TESTS "Build the tests" ON)
+option(GROUND_BUILD_BENCH "Build the benchmarks (needs Google Benchmark)" ON)
+option(GROUND_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+# Warnings: one place. -Wconversion for the C code (protocol/ and src/firmware/), which must
+# stay clean for a 16-bit target.
+set(GROUND_CXX_WARNINGS -Wall -Wextra -Wpedantic)
+set(GROUND_C_WARNINGS -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Wdouble-promotion -Wshadow)
+if(GROUND_WERROR)
+  list(APPEND GROUND_CXX_WARNINGS -Werror)
+  list(APPEND GROUND_C_WARNINGS -Werror)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Boost 1.74 REQUIRED)                 # Boost::headers (Asio)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)       # Eigen3::Eigen
+find_package(fmt REQUIRED)                        # fmt::fmt
+find_package(spdlog REQUIRED)                     # spdlog::spdlog
+find_package(CLI11 REQUIRED)                      # CLI11::CLI11
+find_package(nlohmann_json 3.10 REQUIRED)         # nlohmann_json::nlohmann_json
+
+# ground_c_target(target): C99, freestanding-friendly warnings.
+function(ground_c_target target)
+  target_compile_options(${target} PRIVATE ${GROUND_C_WARNINGS})
+  set_target_properties(${target} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+endfunction()
+
+# ground_cxx_target(target): C++20 with the project's warnings.
+function(ground_cxx_target target)
+  target_compile_options(${target} PRIVATE ${GROUND_CXX_WARNINGS})
+  target_compile_features(${target} PUBLIC cxx_std_20)
+endfunction()
+
+# ground_library(name SOURCES ... DEPS ...): a static C++ library with public headers in
+# include/; an INTERFACE library while a part has no sources yet.
+function(ground_library name)
+  cmake_parse_arguments(L "" "" "SOURCES;DEPS" ${ARGN})
+  if(L_SOURCES)
+    add_library(${name} STATIC ${L_SOURCES})
+    target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+    target_link_libraries(${name} PUBLIC ${L_DEPS})
+    ground_cxx_target(${name})
+  else()
+    add_library(${name} INTERFACE)
+    target_include_directories(${name} INTERFACE ${PROJECT_SOURCE_DIR}/include)
+    target_link_libraries(${name} INTERFACE ${L_DEPS})
+  endif()
+endfunction()
+
+# ground/version.hpp, generated from the project version.
+configure_file(${PROJECT_SOURCE_DIR}/include/ground/version.hpp.in
+               ${PROJECT_BINARY_DIR}/generated/ground/version.hpp @ONLY)
+add_library(ground_version INTERFACE)
+target_include_directories(ground_version INTERFACE ${PROJECT_BINARY_DIR}/generated)
+
+add_subdirectory(protocol)        # robotlink: C99 wire codec
+add_subdirectory(src/firmware)    # ground_firmware: C99 robot program
+add_subdirectory(src/core)        # ground_core: pure C++
+add_subdirectory(src/emu)         # ground_emu: plant + firmware + link impairments
+add_subdirectory(src/io)          # ground_io: Asio transports, real-time driver, log writer
+add_subdirectory(src/cli)         # the ground executable
+
+if(GROUND_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,8 @@
+# The ground executable: main.cpp plus one cmd_*.cpp per subcommand (each registers itself
+# with GROUND_COMMAND, see command.hpp).
+file(GLOB CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(ground ${CLI_SOURCES})
+target_link_libraries(ground PRIVATE ground_io ground_emu ground_core ground_version
+                      CLI11::CLI11 spdlog::spdlog fmt::fmt)
+ground_cxx_target(ground)
+set_target_properties(ground PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
