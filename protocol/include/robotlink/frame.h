@@ -42,6 +42,12 @@ typedef struct rl_frame {
 size_t rl_frame_encode(uint8_t type, uint16_t seq, const uint8_t* payload, size_t payload_len,
                        uint8_t* out, size_t cap);
 
+/* As rl_frame_encode with an explicit header version. Needed for the reply to a HELLO of
+ * another version (PROTOCOL.md, version negotiation) and for tests; everything else uses
+ * rl_frame_encode, which writes RL_PROTOCOL_VERSION. */
+size_t rl_frame_encode_v(uint8_t version, uint8_t type, uint16_t seq, const uint8_t* payload,
+                         size_t payload_len, uint8_t* out, size_t cap);
+
 /* Counters kept by the streaming decoder. All saturate at UINT32_MAX. */
 typedef struct rl_decoder_stats {
   uint32_t frames_ok;      /* frames delivered */
@@ -61,8 +67,8 @@ typedef struct rl_decoder {
   uint8_t body[RL_MAX_BODY];
   uint16_t len;       /* decoded bytes so far */
   uint16_t raw_len;   /* raw bytes since the last delimiter (for bytes_dropped) */
-  uint8_t code;       /* current COBS code byte, 0 = expecting a code byte */
-  uint8_t remaining;  /* data bytes left in the current COBS block */
+  uint8_t code;       /* code byte of the current COBS block, 0 before the first one */
+  uint8_t remaining;  /* data bytes left in the current block, 0 = next byte is a code byte */
   uint8_t overflow;   /* 1 while discarding an oversize frame */
   rl_decoder_stats stats;
 } rl_decoder;

@@ -328,6 +328,7 @@ const char* rl_nack_reason_text(uint8_t reason);
 const char* rl_event_text(uint8_t code);
 const char* rl_params_field_name(uint8_t index);
 const char* rl_gains_field_name(uint8_t index);
+const char* rl_state_name(uint8_t state); /* rl_robot_state: "IDLE", "READY", ... */
 
 #ifdef __cplusplus
 }
