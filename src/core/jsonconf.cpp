@@ -1,0 +1,313 @@
+// jsonconf: the non-template parts (parsing, messages, scalar checks, text parsing).
+#include "ground/jsonconf.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <charconv>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+namespace ground::jsonconf {
+
+json parse(std::string_view text, const std::string& source) {
+  try {
+    // allow_exceptions = true, ignore_comments = true.
+    return json::parse(text.begin(), text.end(), nullptr, true, true);
+  } catch (const json::parse_error& e) {
+    // nlohmann's message reads "[json.exception.parse_error.101] parse error at line 3,
+    // column 7: syntax error ..."; keep the part after the bracketed id.
+    std::string m = e.what();
+    if (const auto p = m.find("] "); p != std::string::npos) m = m.substr(p + 2);
+    throw ConfigError(source + ": invalid JSON: " + m);
+  }
+}
+
+json load_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
+  return parse(ss.str(), path);
+}
+
+bool Range::contains(double v) const {
+  if (std::isnan(v)) return false;
+  const bool above = lo_open ? v > lo : v >= lo;
+  const bool below = hi_open ? v < hi : v <= hi;
+  return above && below;
+}
+
+namespace {
+
+std::string number_text(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  return fmt::format("{}", v);
+}
+
+// " in [lo, hi] unit", or less when there is no range or no unit.
+std::string range_unit(const FieldInfo& info) {
+  std::string d;
+  if (info.range) {
+    const Range& r = *info.range;
+    const bool any = std::isinf(r.lo) && std::isinf(r.hi);
+    if (!any) d += " in " + r.text();
+  }
+  if (!info.unit.empty() && info.unit != "1") d += " " + info.unit;
+  return d;
+}
+
+std::string number_description(const FieldInfo& info, bool integer) {
+  return (integer ? "an integer" : "a number") + range_unit(info);
+}
+
+std::string lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+// Levenshtein distance, case-insensitive: enough to catch typos in field names.
+std::size_t edit_distance(std::string_view a_in, std::string_view b_in) {
+  const std::string a = lower(a_in), b = lower(b_in);
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t sub = prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1);
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, sub});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+}  // namespace
+
+std::string Range::text() const {
+  return fmt::format("{}{}, {}{}", lo_open ? "(" : "[", number_text(lo), number_text(hi),
+                     hi_open ? ")" : "]");
+}
+
+std::string FieldInfo::describe_value() const {
+  switch (kind) {
+    case Kind::number:
+      return number_description(*this, false);
+    case Kind::integer:
+      return number_description(*this, true);
+    case Kind::boolean:
+      return "true or false";
+    case Kind::string:
+      if (!choices.empty()) return "one of: " + detail::join(choices, ", ");
+      return "a string";
+    case Kind::vector:
+      return fmt::format("an array of {} numbers", rows) + range_unit(*this);
+    case Kind::matrix:
+      return fmt::format("a {}x{} matrix [[...], ...] of numbers", rows, cols) + range_unit(*this);
+    case Kind::list:
+      if (rows > 0) return fmt::format("an array of arrays of {} numbers", rows) + range_unit(*this);
+      return "an array of numbers" + range_unit(*this);
+    case Kind::object:
+      return "an object";
+  }
+  return "a value";
+}
+
+Where Where::child(const FieldInfo& info) const {
+  if (source_->cli && !info.cli.empty()) return Where(*source_, "--" + info.cli);
+  return child(std::string_view(info.name));
+}
+
+Where Where::child(std::string_view name) const {
+  return Where(*source_, path_.empty() ? std::string(name) : path_ + "." + std::string(name));
+}
+
+Where Where::index(std::size_t i) const {
+  return Where(*source_, fmt::format("{}[{}]", path_, i));
+}
+
+void Where::fail(std::string_view message) const {
+  if (path_.empty()) throw ConfigError(fmt::format("{}: {}", source_->name, message));
+  throw ConfigError(fmt::format("{}: {}: {}", source_->name, path_, message));
+}
+
+void Where::fail_value(const json& value, std::string_view message) const {
+  throw ConfigError(fmt::format("{}: {} = {} {}", source_->name,
+                                path_.empty() ? std::string("value") : path_, detail::show(value),
+                                message));
+}
+
+namespace detail {
+
+std::string show(const json& value) {
+  std::string s;
+  if (value.is_number_float()) {
+    s = number_text(value.get<double>());
+    if (std::isnan(value.get<double>())) s = "nan";
+  } else {
+    s = value.dump();
+  }
+  constexpr std::size_t kMax = 60;
+  if (s.size() > kMax) s = s.substr(0, kMax - 3) + "...";
+  return s;
+}
+
+std::string suggest(std::string_view key, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_d = std::string::npos;
+  const std::string k = lower(key);
+  for (const auto& c : candidates) {
+    const std::string lc = lower(c);
+    // "resistance" for "resistance_ohm": the unit suffix was left out (or added).
+    if (lc.rfind(k + "_", 0) == 0 || k.rfind(lc + "_", 0) == 0) return c;
+    const std::size_t d = edit_distance(k, lc);
+    if (d < best_d) {
+      best_d = d;
+      best = c;
+    }
+  }
+  const std::size_t limit = std::max<std::size_t>(2, key.size() / 4);
+  return best_d <= limit ? best : std::string();
+}
+
+std::string join(const std::vector<std::string>& items, std::string_view sep) {
+  std::string out;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    if (i) out += sep;
+    out += items[i];
+  }
+  return out;
+}
+
+namespace {
+double checked_number(const json& j, const FieldInfo& info, const Where& w, bool integer) {
+  if (!j.is_number()) {
+    w.fail("expected " + number_description(info, integer) + ", got " + show(j));
+  }
+  const double v = j.get<double>();
+  if (!std::isfinite(v)) {
+    w.fail_value(j, "is not a finite number; expected " + number_description(info, integer));
+  }
+  if (integer && !j.is_number_integer() && v != std::floor(v)) {
+    w.fail_value(j, "is not an integer; expected " + number_description(info, integer));
+  }
+  if (info.range && !info.range->contains(v)) {
+    std::string m = "is out of range " + info.range->text();
+    if (!info.unit.empty() && info.unit != "1") m += " " + info.unit;
+    if (!info.doc.empty()) m += " (" + info.doc + ")";
+    w.fail_value(j, m);
+  }
+  return v;
+}
+}  // namespace
+
+double read_number(const json& j, const FieldInfo& info, const Where& w) {
+  return checked_number(j, info, w, false);
+}
+
+double read_integer(const json& j, const FieldInfo& info, const Where& w) {
+  return checked_number(j, info, w, true);
+}
+
+bool read_bool(const json& j, const FieldInfo& info, const Where& w) {
+  if (!j.is_boolean()) w.fail("expected " + info.describe_value() + ", got " + show(j));
+  return j.get<bool>();
+}
+
+std::string read_string(const json& j, const FieldInfo& info, const Where& w) {
+  if (!j.is_string()) w.fail("expected " + info.describe_value() + ", got " + show(j));
+  return j.get<std::string>();
+}
+
+void expect_array(const json& j, std::size_t n, const FieldInfo& info, const Where& w) {
+  if (!j.is_array()) w.fail("expected " + info.describe_value() + ", got " + show(j));
+  if (n != 0 && j.size() != n) {
+    w.fail(fmt::format("expected {} elements, got {}: {}", n, j.size(), show(j)));
+  }
+}
+
+namespace {
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
+  return s;
+}
+
+json number_from_text(std::string_view text, const FieldInfo& info, const Where& w) {
+  const std::string_view t = trim(text);
+  double v = 0;
+  const char* first = t.data();
+  const char* last = t.data() + t.size();
+  if (!t.empty() && *first == '+') ++first;
+  const auto [ptr, ec] = std::from_chars(first, last, v);
+  if (t.empty() || ec == std::errc::invalid_argument || ptr != last) {
+    w.fail_value(json(std::string(text)),
+                 "is not a number; expected " +
+                     number_description(info, info.kind == Kind::integer));
+  }
+  if (ec == std::errc::result_out_of_range) {
+    w.fail_value(json(std::string(text)), "is out of the range of a double");
+  }
+  // Integers stay integers in JSON so that integer fields accept them as such.
+  if (info.kind == Kind::integer && v == std::floor(v) && std::fabs(v) < 9.0e15) {
+    return json(static_cast<long long>(v));
+  }
+  return json(v);
+}
+
+std::vector<std::string_view> split(std::string_view s, char sep) {
+  std::vector<std::string_view> parts;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t p = s.find(sep, start);
+    parts.push_back(s.substr(start, p == std::string_view::npos ? std::string_view::npos : p - start));
+    if (p == std::string_view::npos) break;
+    start = p + 1;
+  }
+  return parts;
+}
+
+}  // namespace
+
+json from_text(std::string_view text, const FieldInfo& info, const Where& w) {
+  switch (info.kind) {
+    case Kind::number:
+    case Kind::integer:
+      return number_from_text(text, info, w);
+    case Kind::boolean: {
+      const std::string t = lower(trim(text));
+      if (t == "true" || t == "1" || t == "yes" || t == "on") return true;
+      if (t == "false" || t == "0" || t == "no" || t == "off") return false;
+      w.fail_value(json(std::string(text)), "is not a boolean; expected true or false");
+    }
+    case Kind::string:
+      return std::string(text);
+    case Kind::vector: {
+      json out = json::array();
+      for (const auto part : split(text, ',')) out.push_back(number_from_text(part, info, w));
+      return out;
+    }
+    case Kind::matrix: {
+      json out = json::array();
+      for (const auto row : split(text, ';')) {
+        json r = json::array();
+        for (const auto part : split(row, ',')) r.push_back(number_from_text(part, info, w));
+        out.push_back(std::move(r));
+      }
+      return out;
+    }
+    case Kind::list:
+    case Kind::object:
+      break;
+  }
+  w.fail("cannot be given as command-line text");
+}
+
+}  // namespace detail
+}  // namespace ground::jsonconf
