@@ -1,0 +1,84 @@
+/* Odometry + INS heading fusion (complementary filter with gyro bias), low-passed rates. */
+#include "firmware/fw_estimator.h"
+
+#include <math.h>
+#include <stddef.h>
+
+void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right) {
+  est->kin.x = 0.0f;
+  est->kin.y = 0.0f;
+  est->kin.theta = 0.0f;
+  est->kin.v = 0.0f;
+  est->kin.omega = 0.0f;
+  est->wheel_rate[0] = 0.0f;
+  est->wheel_rate[1] = 0.0f;
+  est->gyro_bias = 0.0f;
+  est->yaw_offset = 0.0f;
+  est->enc[0] = enc_left;
+  est->enc[1] = enc_right;
+  est->ins.yaw_rad = 0.0f;
+  est->ins.yaw_rate_radps = 0.0f;
+  est->ins.ax_mps2 = 0.0f;
+  est->ins.ay_mps2 = 0.0f;
+  est->ins.valid = 0;
+  est->yaw_offset_set = 0;
+}
+
+static float lowpass(float y, float x, float a) { return y + a * (x - y); }
+
+void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left,
+                   int32_t enc_right, const fw_ins_reading* ins, float dt) {
+  const float tau = 1.0f / (FW_TWO_PI * FW_VEL_LPF_HZ);
+  const float a = dt / (dt + tau);
+  const float k1 = 2.0f * FW_HEADING_CROSSOVER;
+  const float k2 = FW_HEADING_CROSSOVER * FW_HEADING_CROSSOVER;
+  const int32_t dn_l = fw_diff_i32(enc_left, est->enc[0]);
+  const int32_t dn_r = fw_diff_i32(enc_right, est->enc[1]);
+  const int ins_ok = ins->valid != 0u && ins->yaw_rad == ins->yaw_rad &&
+                     ins->yaw_rate_radps == ins->yaw_rate_radps;
+  float dphi_l = 0.0f;
+  float dphi_r = 0.0f;
+  float ds = 0.0f;
+  float dth_odo = 0.0f;
+  float dth;
+  float rate;
+  float theta_mid;
+
+  est->enc[0] = enc_left;
+  est->enc[1] = enc_right;
+  est->ins = *ins;
+  if (!ins_ok) {
+    est->ins.valid = 0;
+  }
+
+  if (model != NULL) {
+    dphi_l = (float)dn_l * model->rad_per_count;
+    dphi_r = (float)dn_r * model->rad_per_count;
+    ds = 0.5f * model->wheel_radius * (dphi_r + dphi_l);
+    dth_odo = model->wheel_radius * (dphi_r - dphi_l) / (2.0f * model->half_track);
+  }
+
+  if (ins_ok) {
+    float e;
+    if (!est->yaw_offset_set) {
+      est->yaw_offset = fw_wrap_angle(est->kin.theta - ins->yaw_rad);
+      est->yaw_offset_set = 1u;
+    }
+    e = fw_wrap_angle(ins->yaw_rad + est->yaw_offset - est->kin.theta);
+    rate = ins->yaw_rate_radps - est->gyro_bias;
+    dth = rate * dt + k1 * e * dt;
+    est->gyro_bias = fw_clampf(est->gyro_bias - k2 * e * dt, -FW_GYRO_BIAS_MAX, FW_GYRO_BIAS_MAX);
+  } else {
+    dth = dth_odo;
+    rate = dth_odo / dt;
+  }
+
+  theta_mid = est->kin.theta + 0.5f * dth;
+  est->kin.x += ds * cosf(theta_mid);
+  est->kin.y += ds * sinf(theta_mid);
+  est->kin.theta = fw_wrap_angle(est->kin.theta + dth);
+  est->kin.v = lowpass(est->kin.v, ds / dt, a);
+  est->kin.omega = lowpass(est->kin.omega, rate, a);
+  est->wheel_rate[0] = lowpass(est->wheel_rate[0], dphi_l / dt, a);
+  est->wheel_rate[1] = lowpass(est->wheel_rate[1], dphi_r / dt, a);
+}

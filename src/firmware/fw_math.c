@@ -1,0 +1,130 @@
+/* Float helpers shared by the firmware modules. */
+#include "firmware/fw_math.h"
+
+float fw_wrap_angle(float a) {
+  /* Callers pass sums of wrapped angles and small increments: two corrections suffice,
+   * and a non-finite value (never produced by the firmware) falls through unchanged. */
+  if (a > FW_PI) {
+    a -= FW_TWO_PI;
+    if (a > FW_PI) {
+      a -= FW_TWO_PI;
+    }
+  } else if (a <= -FW_PI) {
+    a += FW_TWO_PI;
+    if (a <= -FW_PI) {
+      a += FW_TWO_PI;
+    }
+  }
+  return a;
+}
+
+float fw_clampf(float x, float lo, float hi) {
+  if (x < lo) {
+    return lo;
+  }
+  if (x > hi) {
+    return hi;
+  }
+  return x;
+}
+
+float fw_absf(float x) { return x < 0.0f ? -x : x; }
+
+float fw_saturate(float u, float limit, uint8_t* clipped) {
+  if (u > limit) {
+    *clipped = 1u;
+    return limit;
+  }
+  if (u < -limit) {
+    *clipped = 1u;
+    return -limit;
+  }
+  if (u != u) { /* NaN: command nothing rather than something undefined */
+    *clipped = 1u;
+    return 0.0f;
+  }
+  return u;
+}
+
+int16_t fw_to_i16(float x) {
+  if (!(x == x)) {
+    return 0;
+  }
+  if (x >= 32767.0f) {
+    return (int16_t)32767;
+  }
+  if (x <= -32768.0f) {
+    return (int16_t)-32768;
+  }
+  return (int16_t)(x >= 0.0f ? x + 0.5f : x - 0.5f);
+}
+
+int32_t fw_to_i32(float x) {
+  /* 2147483520 is the largest float below 2^31. */
+  if (!(x == x)) {
+    return 0;
+  }
+  if (x >= 2147483520.0f) {
+    return (int32_t)2147483520L;
+  }
+  if (x <= -2147483520.0f) {
+    return -(int32_t)2147483520L;
+  }
+  return (int32_t)(x >= 0.0f ? x + 0.5f : x - 0.5f);
+}
+
+int32_t fw_diff_i32(int32_t a, int32_t b) {
+  /* int32 -> uint32 is defined (modulo 2^32); the way back is rebuilt arithmetically. */
+  const uint32_t d = (uint32_t)a - (uint32_t)b;
+  if (d <= 0x7FFFFFFFul) {
+    return (int32_t)d;
+  }
+  return -(int32_t)(~d) - 1;
+}
+
+int fw_time_reached(uint32_t now, uint32_t deadline) {
+  return (uint32_t)(now - deadline) < 0x80000000ul;
+}
+
+fw_mat2 fw_mat2_mul(fw_mat2 a, fw_mat2 b) {
+  fw_mat2 c;
+  c.a11 = a.a11 * b.a11 + a.a12 * b.a21;
+  c.a12 = a.a11 * b.a12 + a.a12 * b.a22;
+  c.a21 = a.a21 * b.a11 + a.a22 * b.a21;
+  c.a22 = a.a21 * b.a12 + a.a22 * b.a22;
+  return c;
+}
+
+fw_mat2 fw_mat2_transpose(fw_mat2 a) {
+  fw_mat2 t;
+  t.a11 = a.a11;
+  t.a12 = a.a21;
+  t.a21 = a.a12;
+  t.a22 = a.a22;
+  return t;
+}
+
+fw_mat2 fw_mat2_add(fw_mat2 a, fw_mat2 b) {
+  fw_mat2 c;
+  c.a11 = a.a11 + b.a11;
+  c.a12 = a.a12 + b.a12;
+  c.a21 = a.a21 + b.a21;
+  c.a22 = a.a22 + b.a22;
+  return c;
+}
+
+fw_mat2 fw_mat2_scale(fw_mat2 a, float k) {
+  fw_mat2 c;
+  c.a11 = k * a.a11;
+  c.a12 = k * a.a12;
+  c.a21 = k * a.a21;
+  c.a22 = k * a.a22;
+  return c;
+}
+
+void fw_mat2_vec(fw_mat2 a, const float x[2], float out[2]) {
+  const float y0 = a.a11 * x[0] + a.a12 * x[1];
+  const float y1 = a.a21 * x[0] + a.a22 * x[1];
+  out[0] = y0;
+  out[1] = y1;
+}

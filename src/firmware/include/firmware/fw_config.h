@@ -1,0 +1,49 @@
+/* Compile-time configuration of the robot firmware: rates, sizes and defaults.
+ *
+ * Every figure the firmware schedules or sizes by is here, once. Integer constants carry
+ * a u/ul suffix so that they keep their meaning where int is 16 bits (XC16). */
+#ifndef GROUND_FIRMWARE_FW_CONFIG_H
+#define GROUND_FIRMWARE_FW_CONFIG_H
+
+#include <stdint.h>
+
+#define FW_VERSION_MAJOR 1
+#define FW_VERSION_MINOR 0
+#define FW_VERSION_PATCH 0
+
+#define FW_CONTROL_PERIOD_US 10000u /* 100 Hz control */
+#define FW_CONTROL_RATE_HZ 100u     /* reported in HELLO_ACK: 1e6 / FW_CONTROL_PERIOD_US */
+#define FW_SETPOINT_CAPACITY 32u    /* samples in the ring buffer, reported in HELLO_ACK */
+#define FW_STATIC_RAM_BUDGET 1536u  /* bytes: sizeof(fw_state) must not exceed this */
+
+/* Link. */
+#define FW_DEFAULT_TELEMETRY_MS 20u /* 50 Hz until SET_PARAMS says otherwise */
+#define FW_DEFAULT_WATCHDOG_MS 500u /* no valid frame for this long while ARMED/RUNNING: stop */
+#define FW_RX_CHUNK 32u             /* bytes read from the UART per hal->uart_read call */
+#define FW_RX_MAX_CHUNKS 16u        /* at most 512 bytes handled per fw_service call */
+#define FW_TXQ_SIZE 192u            /* outgoing byte ring */
+/* Bytes of the TX ring that telemetry may not use, so that ACK/NACK/EVENT/HELLO_ACK/PONG
+ * (at most 28 bytes each on the wire) always find room behind two queued telemetry frames. */
+#define FW_TXQ_CONTROL_RESERVE 60u
+#define FW_TELEMETRY_PAYLOAD 58u    /* rl_telemetry on the wire (checked by a test) */
+/* Largest frame the robot sends (TELEMETRY): COBS(body) + delimiter. */
+#define FW_TX_MAX_FRAME (RL_COBS_MAX_ENCODED(RL_HEADER_SIZE + FW_TELEMETRY_PAYLOAD + RL_CRC_SIZE) + 1u)
+
+/* Stops. */
+#define FW_DEFAULT_DECEL_MPS2 1.0f  /* watchdog, underrun and HELLO-while-running stops */
+#define FW_STOP_MIN_DECEL_MM_S2 50u
+#define FW_STOP_MAX_DECEL_MM_S2 10000u
+#define FW_STOP_TIMEOUT_US ((uint32_t)3000000ul) /* a stop still unfinished after 3 s ends at 0 V anyway */
+#define FW_REST_SPEED_MPS 0.02f      /* at rest: |v| below this ... */
+#define FW_REST_RATE_RADPS 0.2f      /* ... and |omega| below this */
+
+/* Control tick: a dt beyond this (a stalled main loop) is clamped, so that one late tick
+ * cannot integrate a huge step into the estimator or the PI loops. */
+#define FW_MAX_TICK_DT_US ((uint32_t)50000ul)
+
+/* Estimator. */
+#define FW_VEL_LPF_HZ 15.0f        /* first-order low-pass cut-off of v, omega, wheel rates */
+#define FW_HEADING_CROSSOVER 0.5f  /* rad/s: complementary filter gyro/INS-yaw crossover */
+#define FW_GYRO_BIAS_MAX 0.5f      /* rad/s: clamp of the gyro bias estimate */
+
+#endif

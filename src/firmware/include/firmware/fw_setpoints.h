@@ -1,0 +1,78 @@
+/* Setpoint ring buffer and reference interpolation.
+ *
+ * Holds up to FW_SETPOINT_CAPACITY consecutive samples of the reference of the controlled
+ * point C (rl_setpoint, 16 bytes each), sample k at trajectory time k * period. The held
+ * samples are always the contiguous index range [base_index, base_index + count); the
+ * ground is told next_index = base_index + count and free = capacity - count (credit).
+ *
+ * Between samples k and k+1 (h = period, u = (t - k h) / h in [0, 1)):
+ *   p(u)  = p_k + (p_{k+1} - p_k) h01(u) + h (h10(u) pdot_k + h11(u) pdot_{k+1})   (cubic Hermite)
+ *   pdot  = (p_{k+1} - p_k) h01'(u) / h + h10'(u) pdot_k + h11'(u) pdot_{k+1}    (its derivative)
+ *   pddot = (1 - u) pddot_k + u pddot_{k+1}                                   (linear)
+ * with h01 = 3u^2 - 2u^3, h10 = u^3 - 2u^2 + u, h11 = u^3 - u^2. Why linear for pddot: the
+ * Hermite cubic's own second derivative is piecewise linear but discontinuous at every
+ * sample and does not equal the sampled pddot there (it only matches p and pdot), whereas
+ * the sampled pddot is the generator's exact acceleration: interpolating it linearly is
+ * continuous, exact at the samples and O(h^2) between them, which is what the H2 law's
+ * feed-forward H_p pddot_r wants. Position differences are taken in integers, so p keeps
+ * the wire's 0.1 mm resolution far from the origin. */
+#ifndef GROUND_FIRMWARE_FW_SETPOINTS_H
+#define GROUND_FIRMWARE_FW_SETPOINTS_H
+
+#include <stdint.h>
+
+#include "firmware/fw_config.h"
+#include "firmware/fw_math.h"
+#include "robotlink/messages.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct fw_setpoints {
+  rl_setpoint ring[FW_SETPOINT_CAPACITY];
+  uint32_t base_index; /* sample index of the oldest held sample */
+  uint32_t end_index;  /* last sample of the trajectory, valid when end_known */
+  uint16_t period_ms;  /* sample period of the run; 0 until the first accepted frame */
+  uint8_t head;        /* ring slot of base_index */
+  uint8_t count;       /* samples held */
+  uint8_t end_known;   /* a frame flagged RL_SPF_END has been stored entirely */
+  uint8_t gap_open;    /* a gap has been reported and not yet filled */
+} fw_setpoints;
+
+typedef enum fw_sp_result {
+  FW_SP_OK = 0,         /* stored (possibly partly: duplicates ignored, no room for the rest) */
+  FW_SP_GAP = 1,        /* first_index > next_index: frame dropped, gap newly opened */
+  FW_SP_GAP_AGAIN = 2,  /* frame dropped, gap already reported */
+  FW_SP_BAD_PERIOD = 3  /* period outside 1..1000 ms or not the run's period: dropped */
+} fw_sp_result;
+
+void fw_sp_reset(fw_setpoints* sp);
+
+/* Store the samples of one SETPOINTS message (count already validated by the codec).
+ * *stored receives how many new samples were stored. */
+fw_sp_result fw_sp_push(fw_setpoints* sp, const rl_setpoints* msg, uint8_t* stored);
+
+uint32_t fw_sp_next_index(const fw_setpoints* sp);
+uint8_t fw_sp_free_slots(const fw_setpoints* sp);
+
+/* The held sample of that index, or 0 (null) when it is not held. */
+const rl_setpoint* fw_sp_get(const fw_setpoints* sp, uint32_t index);
+
+/* Release every sample older than index (samples index and later stay). */
+void fw_sp_release_before(fw_setpoints* sp, uint32_t index);
+
+/* A sample in SI units. */
+void fw_sp_to_ref(const rl_setpoint* s, fw_ref* out);
+
+/* Cubic Hermite on one axis, relative to p0 (dp = p1 - p0): position offset from p0 and
+ * velocity at u in [0, 1] over an interval of h seconds. */
+void fw_hermite(float dp, float m0, float m1, float h, float u, float* p_off, float* v);
+
+/* Reference between samples a and b (b one period after a) at fraction u, h = period [s]. */
+void fw_sp_interpolate(const rl_setpoint* a, const rl_setpoint* b, float h, float u, fw_ref* out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
