@@ -4,7 +4,7 @@
 // SI units and are converted to and from the wire's fixed point in exactly one place
 // (to_wire / from_wire). Conversions to the wire round to the nearest LSB (half away from
 // zero) and saturate to the field's integer range; NaN becomes 0. Angles are wrapped to
-// (-pi, pi] first. The framing, CRC and byte order are the C codec's; nothing is
+// [-pi, pi] first (wire range -31416..31416). The framing, CRC and byte order are the C codec's; nothing is
 // re-implemented here.
 //
 // Decoding never throws: bad frames are counted by the C decoder (stats()), payloads of a
@@ -51,7 +51,7 @@ struct Telemetry {
   double robot_time_s = 0;                 // robot clock [s] (ms on the wire, wraps at 2^32 ms)
   double traj_time_s = 0;                  // trajectory time [s], negative while ARMED
   double x = 0, y = 0;                     // axle midpoint A [m]
-  double theta = 0;                        // heading [rad] in (-pi, pi]
+  double theta = 0;                        // heading [rad] in [-pi, pi]
   double v = 0;                            // forward speed [m/s]
   double omega = 0;                        // yaw rate [rad/s]
   int32_t enc_left = 0, enc_right = 0;     // encoder counts

@@ -51,16 +51,15 @@ Int quantize(double value, double counts_per_unit) {
 // Division by the exact scale is correctly rounded: 1234 / 1e4 is the double nearest 0.1234.
 double unquantize(double raw, double counts_per_unit) { return raw / counts_per_unit; }
 
-// Wrap to (-pi, pi].
+// Wrap to [-pi, pi], leaving alone values that already quantise into the wire range
+// [-31416, 31416] (pi = 31415.9 counts): the wire value 31416 means 3.1416 rad, a hair
+// above pi, and must convert back to 31416, not to -31416.
 double wrap_angle(double a) {
-  if (!std::isfinite(a)) {
+  constexpr double limit = std::numbers::pi + 0.5 / angle_counts_per_rad;
+  if (!std::isfinite(a) || std::abs(a) <= limit) {
     return a;
   }
-  double w = std::remainder(a, 2.0 * std::numbers::pi);  // [-pi, pi]
-  if (w <= -std::numbers::pi) {
-    w += 2.0 * std::numbers::pi;
-  }
-  return w;
+  return std::remainder(a, 2.0 * std::numbers::pi);  // [-pi, pi]
 }
 
 }  // namespace detail
