@@ -1,0 +1,199 @@
+#include "ground/runlog.hpp"
+
+#include <array>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+#include <fmt/core.h>
+
+#include "ground/error.hpp"
+
+namespace ground::runlog {
+namespace {
+
+constexpr std::array<std::uint8_t, kMagicSize> kMagic = {'G', 'L', 'O', 'G', '\r', '\n', 0x1A, '\n'};
+
+constexpr std::array<std::uint32_t, 256> make_crc_table() {
+  std::array<std::uint32_t, 256> table{};
+  for (std::uint32_t i = 0; i < 256; ++i) {
+    std::uint32_t c = i;
+    for (int k = 0; k < 8; ++k) c = (c & 1u) ? (0xEDB88320u ^ (c >> 1)) : (c >> 1);
+    table[i] = c;
+  }
+  return table;
+}
+constexpr auto kCrcTable = make_crc_table();
+
+void put_u16(std::vector<std::uint8_t>& out, std::uint16_t v) {
+  out.push_back(static_cast<std::uint8_t>(v));
+  out.push_back(static_cast<std::uint8_t>(v >> 8));
+}
+void put_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+}
+void put_u64(std::vector<std::uint8_t>& out, std::uint64_t v) {
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+}
+std::uint16_t get_u16(const std::uint8_t* p) {
+  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+}
+std::uint32_t get_u32(const std::uint8_t* p) {
+  return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
+         (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
+}
+std::uint64_t get_u64(const std::uint8_t* p) {
+  return static_cast<std::uint64_t>(get_u32(p)) | (static_cast<std::uint64_t>(get_u32(p + 4)) << 32);
+}
+
+bool known_kind(std::uint8_t k) { return k >= 1 && k <= 4; }
+
+}  // namespace
+
+const char* kind_name(RecordKind kind) {
+  switch (kind) {
+    case RecordKind::kTx: return "tx";
+    case RecordKind::kRx: return "rx";
+    case RecordKind::kNote: return "note";
+    case RecordKind::kTruth: return "truth";
+  }
+  return "?";
+}
+
+std::uint32_t crc32(std::span<const std::uint8_t> data, std::uint32_t crc) {
+  crc = ~crc;
+  for (std::uint8_t b : data) crc = kCrcTable[(crc ^ b) & 0xFFu] ^ (crc >> 8);
+  return ~crc;
+}
+
+void append_header(std::vector<std::uint8_t>& out, const nlohmann::json& header) {
+  const std::string text = header.dump();
+  out.insert(out.end(), kMagic.begin(), kMagic.end());
+  const std::size_t start = out.size();
+  put_u16(out, kFormatVersion);
+  put_u16(out, 0);
+  put_u32(out, static_cast<std::uint32_t>(text.size()));
+  out.insert(out.end(), text.begin(), text.end());
+  put_u32(out, crc32(std::span(out).subspan(start)));
+}
+
+void append_record(std::vector<std::uint8_t>& out, RecordKind kind, std::uint64_t t_us,
+                   std::span<const std::uint8_t> payload) {
+  do {
+    const std::size_t n = std::min(payload.size(), kMaxRecordPayload);
+    const std::size_t start = out.size();
+    out.push_back(kSync);
+    out.push_back(static_cast<std::uint8_t>(kind));
+    put_u16(out, static_cast<std::uint16_t>(n));
+    put_u64(out, t_us);
+    out.insert(out.end(), payload.begin(), payload.begin() + static_cast<std::ptrdiff_t>(n));
+    put_u32(out, crc32(std::span(out).subspan(start)));
+    payload = payload.subspan(n);
+  } while (!payload.empty());
+}
+
+Parser::Parser(std::span<const std::uint8_t> data, std::string name)
+    : data_(data), name_(std::move(name)) {
+  if (data_.size() < kMagicSize || !std::equal(kMagic.begin(), kMagic.end(), data_.begin())) {
+    throw ConfigError(fmt::format("{}: not a ground run log (bad magic)", name_));
+  }
+  constexpr std::size_t fixed = kMagicSize + 2 + 2 + 4;
+  if (data_.size() < fixed + 4) {
+    throw ConfigError(fmt::format("{}: run log header is truncated ({} bytes)", name_, data_.size()));
+  }
+  version_ = get_u16(&data_[kMagicSize]);
+  if (version_ > kFormatVersion) {
+    throw ConfigError(fmt::format(
+        "{}: run log format version {} is newer than this tool reads (up to {}); upgrade ground",
+        name_, version_, kFormatVersion));
+  }
+  if (version_ == 0) throw ConfigError(fmt::format("{}: run log format version 0 is invalid", name_));
+  const std::uint32_t json_len = get_u32(&data_[kMagicSize + 4]);
+  if (json_len > data_.size() - fixed - 4) {
+    throw ConfigError(fmt::format("{}: run log header is truncated (JSON of {} bytes announced)",
+                                  name_, json_len));
+  }
+  const std::uint32_t crc = get_u32(&data_[fixed + json_len]);
+  if (crc32(data_.subspan(kMagicSize, fixed - kMagicSize + json_len)) != crc) {
+    throw ConfigError(fmt::format("{}: run log header is corrupt (CRC mismatch)", name_));
+  }
+  const auto* text = reinterpret_cast<const char*>(&data_[fixed]);
+  header_ = nlohmann::json::parse(text, text + json_len, nullptr, false);
+  if (header_.is_discarded() || !header_.is_object()) {
+    throw ConfigError(fmt::format("{}: run log header is not a JSON object", name_));
+  }
+  pos_ = fixed + json_len + 4;
+}
+
+std::optional<Record> Parser::next() {
+  bool resyncing = false;
+  while (pos_ < data_.size()) {
+    const std::size_t left = data_.size() - pos_;
+    const std::uint8_t* p = &data_[pos_];
+    if (p[0] != kSync) {
+      // Only reachable after a corrupt record: scan for the next sync byte.
+      ++stats_.skipped_bytes;
+      ++pos_;
+      continue;
+    }
+    if (left < kRecordOverhead) {
+      stats_.torn_tail = true;
+      stats_.torn_bytes = left;
+      pos_ = data_.size();
+      return std::nullopt;
+    }
+    const std::size_t len = get_u16(p + 2);
+    const std::size_t total = kRecordOverhead + len;
+    if (total > left) {
+      if (!resyncing) {
+        // The last record runs past the end of the file: a torn tail.
+        stats_.torn_tail = true;
+        stats_.torn_bytes = left;
+        pos_ = data_.size();
+        return std::nullopt;
+      }
+      ++stats_.skipped_bytes;
+      ++pos_;
+      continue;
+    }
+    const std::uint32_t crc = get_u32(p + total - 4);
+    if (crc32(std::span(p, total - 4)) != crc) {
+      if (!resyncing) {
+        ++stats_.corrupt_records;
+        resyncing = true;
+      }
+      ++stats_.skipped_bytes;
+      ++pos_;
+      continue;
+    }
+    const std::size_t offset = pos_;
+    pos_ += total;
+    if (!known_kind(p[1])) {
+      ++stats_.unknown_kinds;
+      resyncing = false;
+      continue;
+    }
+    ++stats_.records;
+    return Record{static_cast<RecordKind>(p[1]), get_u64(p + 4), std::span(p + 12, len), offset};
+  }
+  if (resyncing) {
+    // Corruption ran to the end of the file without another valid record: that is a torn or
+    // damaged tail, already counted as one corrupt record.
+    stats_.torn_tail = true;
+  }
+  return std::nullopt;
+}
+
+std::vector<std::uint8_t> read_file(const std::string& path) {
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) throw ConfigError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
+  std::vector<std::uint8_t> data;
+  std::array<std::uint8_t, 1 << 16> buf;
+  std::size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), f.get())) > 0) data.insert(data.end(), buf.begin(), buf.begin() + n);
+  if (std::ferror(f.get())) throw ConfigError(fmt::format("{}: read error: {}", path, std::strerror(errno)));
+  return data;
+}
+
+}  // namespace ground::runlog
