@@ -1,2 +1,4 @@
 # Unit tests of ground_core (pure C++). One executable per module; add yours to the list.
 ground_add_test(NAME test_jsonconf SOURCES test_jsonconf.cpp LIBS ground_core)
+ground_add_test(NAME test_config SOURCES test_config.cpp LIBS ground_core)
+ground_add_test(NAME test_gains SOURCES test_gains.cpp LIBS ground_core)
