@@ -64,8 +64,9 @@ void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left,
       est->yaw_offset = fw_wrap_angle(est->kin.theta - ins->yaw_rad);
       est->yaw_offset_set = 1u;
     }
-    e = fw_wrap_angle(ins->yaw_rad + est->yaw_offset - est->kin.theta);
     rate = ins->yaw_rate_radps - est->gyro_bias;
+    /* Innovation against the prediction, so that a yaw and a rate that agree give e = 0. */
+    e = fw_wrap_angle(ins->yaw_rad + est->yaw_offset - (est->kin.theta + rate * dt));
     dth = rate * dt + k1 * e * dt;
     est->gyro_bias = fw_clampf(est->gyro_bias - k2 * e * dt, -FW_GYRO_BIAS_MAX, FW_GYRO_BIAS_MAX);
   } else {

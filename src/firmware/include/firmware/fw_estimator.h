@@ -7,7 +7,7 @@
  *   dphi_i = dn_i * 2 pi / cpr,  ds_i = r dphi_i,  ds = (ds_R + ds_L)/2,
  *   dtheta_odo = (ds_R - ds_L) / (2R).
  * Heading, when the INS reading is valid: second-order complementary filter
- *   e = wrap(yaw_ins + offset - theta)
+ *   e = wrap(yaw_ins + offset - (theta + (g - b) dt))      (innovation of the prediction)
  *   theta += (g - b) dt + k1 e dt,   b -= k2 e dt   (g: gyro rate, b: bias estimate)
  * with k1 = 2 wc, k2 = wc^2 (critically damped), wc = FW_HEADING_CROSSOVER (0.5 rad/s):
  * the gyro rules above wc, the INS yaw below it, and the gyro bias is learned with the same

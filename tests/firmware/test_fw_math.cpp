@@ -1,0 +1,85 @@
+// Pure helpers: angle wrap, saturating conversions, wrap-safe counters and clock.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "firmware/fw_math.h"
+#include "robotlink/messages.h"
+
+TEST(FwMath, WireScalesMatchTheCodecHeader) {
+  // The firmware restates the wire LSBs as float constants (no double in the firmware).
+  EXPECT_EQ(FW_POS_LSB_M, static_cast<float>(RL_POS_LSB_M));
+  EXPECT_EQ(FW_VEL_LSB_MPS, static_cast<float>(RL_VEL_LSB_MPS));
+  EXPECT_EQ(FW_ACC_LSB_MPS2, static_cast<float>(RL_ACC_LSB_MPS2));
+  EXPECT_EQ(FW_ANGLE_LSB_RAD, static_cast<float>(RL_ANGLE_LSB_RAD));
+  EXPECT_EQ(FW_RATE_LSB_RADPS, static_cast<float>(RL_RATE_LSB_RADPS));
+  EXPECT_EQ(FW_WHEEL_LSB_RADPS, static_cast<float>(RL_WHEEL_LSB_RADPS));
+  EXPECT_EQ(FW_VOLT_LSB_V, static_cast<float>(RL_VOLT_LSB_V));
+  EXPECT_EQ(FW_ERR_LSB_M, static_cast<float>(RL_ERR_LSB_M));
+}
+
+TEST(FwMath, WrapAngleIntoHalfOpenInterval) {
+  EXPECT_FLOAT_EQ(fw_wrap_angle(0.5f), 0.5f);
+  EXPECT_FLOAT_EQ(fw_wrap_angle(FW_PI), FW_PI);          // pi stays (interval is (-pi, pi])
+  EXPECT_FLOAT_EQ(fw_wrap_angle(-FW_PI), FW_PI);         // -pi maps to pi
+  EXPECT_NEAR(fw_wrap_angle(4.0f), 4.0f - FW_TWO_PI, 1e-6);  // 4 - 2 pi = -2.2832
+  EXPECT_NEAR(fw_wrap_angle(-10.0f), -10.0f + 2 * FW_TWO_PI, 1e-5);  // 2.5664
+}
+
+TEST(FwMath, SaturatingRoundingConversions) {
+  EXPECT_EQ(fw_to_i16(1.5f), 2);    // half away from zero
+  EXPECT_EQ(fw_to_i16(-1.5f), -2);
+  EXPECT_EQ(fw_to_i16(1.49f), 1);
+  EXPECT_EQ(fw_to_i16(40000.0f), 32767);
+  EXPECT_EQ(fw_to_i16(-40000.0f), -32768);
+  EXPECT_EQ(fw_to_i16(std::numeric_limits<float>::quiet_NaN()), 0);
+  EXPECT_EQ(fw_to_i32(-2.5f), -3);
+  EXPECT_EQ(fw_to_i32(1e12f), 2147483520);
+  EXPECT_EQ(fw_to_i32(std::numeric_limits<float>::infinity()), 2147483520);
+}
+
+TEST(FwMath, SaturateFlagsClipping) {
+  uint8_t clipped = 0;
+  EXPECT_FLOAT_EQ(fw_saturate(3.0f, 12.0f, &clipped), 3.0f);
+  EXPECT_EQ(clipped, 0);
+  EXPECT_FLOAT_EQ(fw_saturate(-13.0f, 12.0f, &clipped), -12.0f);
+  EXPECT_EQ(clipped, 1);
+  clipped = 0;
+  EXPECT_FLOAT_EQ(fw_saturate(std::numeric_limits<float>::quiet_NaN(), 12.0f, &clipped), 0.0f);
+  EXPECT_EQ(clipped, 1);
+}
+
+TEST(FwMath, CounterDifferenceAcrossInt32Wrap) {
+  // INT32_MIN is one count after INT32_MAX on a wrapping quadrature counter.
+  EXPECT_EQ(fw_diff_i32(std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max()), 1);
+  EXPECT_EQ(fw_diff_i32(std::numeric_limits<int32_t>::max(), std::numeric_limits<int32_t>::min()), -1);
+  EXPECT_EQ(fw_diff_i32(100, 250), -150);
+}
+
+TEST(FwMath, ClockReachedAcrossUint32Wrap) {
+  EXPECT_TRUE(fw_time_reached(1000u, 1000u));
+  EXPECT_FALSE(fw_time_reached(999u, 1000u));
+  // Deadline 0x00000010 set just before the wrap: not reached at 0xFFFFFFF0, reached at 0x20.
+  EXPECT_FALSE(fw_time_reached(0xFFFFFFF0u, 0x00000010u));
+  EXPECT_TRUE(fw_time_reached(0x00000020u, 0x00000010u));
+  EXPECT_TRUE(fw_time_reached(0x00000010u, 0xFFFFFFF0u));
+}
+
+TEST(FwMath, Mat2Algebra) {
+  // [[1,2],[3,4]] [[0,1],[1,0]] = [[2,1],[4,3]]
+  const fw_mat2 a{1, 2, 3, 4};
+  const fw_mat2 p{0, 1, 1, 0};
+  const fw_mat2 c = fw_mat2_mul(a, p);
+  EXPECT_FLOAT_EQ(c.a11, 2);
+  EXPECT_FLOAT_EQ(c.a12, 1);
+  EXPECT_FLOAT_EQ(c.a21, 4);
+  EXPECT_FLOAT_EQ(c.a22, 3);
+  const fw_mat2 t = fw_mat2_transpose(a);
+  EXPECT_FLOAT_EQ(t.a12, 3);
+  float x[2] = {1, -1};
+  float y[2];
+  fw_mat2_vec(a, x, y);  // (1-2, 3-4)
+  EXPECT_FLOAT_EQ(y[0], -1);
+  EXPECT_FLOAT_EQ(y[1], -1);
+}
