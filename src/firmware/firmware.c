@@ -52,6 +52,7 @@ void fw_init(fw_state* fw, const fw_hal* hal, uint32_t robot_id) {
   fw_kan_init(&fw->kan_state, 0.0f);
   fw_set_motors(fw, 0.0f, 0.0f);
   fw_send_event(fw, (uint8_t)RL_EV_RESET, 0, 0);
+  fw_txq_drain(&fw->txq, hal);
 }
 
 void fw_set_motors(fw_state* fw, float left, float right) {

@@ -1,7 +1,7 @@
 # Firmware tests: the C API through a fake HAL (controllable clock), plus the pure modules.
 ground_add_test(NAME test_firmware
   SOURCES fw_harness.cpp test_fw_math.cpp test_fw_setpoints.cpp test_fw_h2.cpp
-          test_fw_kanayama.cpp test_fw_estimator.cpp
+          test_fw_kanayama.cpp test_fw_estimator.cpp test_fw_link.cpp
   LIBS ground_firmware robotlink
   LABELS firmware)
 ground_cxx_target(test_firmware)

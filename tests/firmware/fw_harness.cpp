@@ -225,6 +225,10 @@ void Harness::run_us(uint32_t us, uint32_t step_us) {
   }
 }
 
+void Harness::run_until_input_read() {
+  for (int i = 0; i < 100 && !hal.to_robot.empty(); ++i) run_ms(1);
+}
+
 uint16_t Harness::hello(uint8_t min_v, uint8_t max_v, uint32_t session) {
   rl_msg m{};
   m.type = RL_MSG_HELLO;

@@ -96,6 +96,8 @@ class Harness {
   void service();                                  // one fw_service at the current time
   void run_us(uint32_t us, uint32_t step_us = 1000);  // advance, plant, service every step
   void run_ms(uint32_t ms) { run_us(ms * 1000u); }
+  // 1 ms steps until the robot has read every byte sent (it reads at most 512 per service).
+  void run_until_input_read();
 
   // Ground-side helpers.
   uint16_t hello(uint8_t min_v = RL_PROTOCOL_VERSION, uint8_t max_v = RL_PROTOCOL_VERSION,
