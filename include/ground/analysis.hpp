@@ -1,0 +1,127 @@
+// Analysis of a run from the bytes that crossed the link: what `ground tx` reports at the end
+// and what `ground replay` reports from a log, computed by the same code from the same bytes.
+//
+// Everything is recovered from the frames themselves: the robot parameters (L) from SET_PARAMS,
+// the gains from SET_GAINS, the reference from the SETPOINTS samples (interpolated exactly as
+// the firmware does, see reference.hpp), round trips from PING/PONG pairs, events and
+// telemetry from the robot. Nothing is taken from the tool's own idea of what it sent.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "ground/stats.hpp"
+#include "ground/wire.hpp"
+
+namespace ground {
+
+// One telemetry frame and the reference at its trajectory time.
+struct TelemetryPoint {
+  double t_s = 0;            // host time since the first byte of the run [s]
+  wire::Telemetry tm;        // as received
+  bool has_ref = false;      // a reference sample covers tm.traj_time_s (state RUNNING)
+  double ref_x = 0, ref_y = 0;    // p_r [m]
+  double ref_vx = 0, ref_vy = 0;  // pdot_r [m/s]
+  double cx = 0, cy = 0;          // estimated controlled point C = A + L (cos, sin) [m]
+  double cvx = 0, cvy = 0;        // its velocity J(theta) nu [m/s]
+  double err_m = 0;               // |C - p_r| recomputed [m] (valid when has_ref)
+};
+
+struct AnalyzerOptions {
+  double settle_s = 2.0;            // [s] error statistics count from this trajectory time on
+  double converge_threshold_m = 0.01;  // [m] convergence: error stays below this
+  // H2 weights for the cost J (paper eq. 3.1) beyond what SET_GAINS carries: the cross weight
+  // G_212 (the wire has only alpha_2, eta = alpha_2 g_211 and Phi = alpha_2 G_222).
+  Eigen::Matrix2d g212 = Eigen::Matrix2d::Zero();
+  bool keep_points = true;          // keep every TelemetryPoint (plots, CSV)
+};
+
+struct RunSummary {
+  double duration_s = 0;              // host time from first to last byte [s]
+  double traj_duration_s = 0;         // reference length (last sample time) [s]
+  std::uint64_t telemetry = 0;        // TELEMETRY frames
+  std::uint64_t setpoint_samples = 0; // distinct samples streamed
+  std::uint64_t segments = 0;         // START count (1, or more after resumes)
+  // Tracking error of C recomputed from the pose estimate against the streamed reference,
+  // while RUNNING and from settle_s of trajectory time on.
+  double rms_err_m = 0, max_err_m = 0;
+  std::uint64_t err_samples = 0;
+  double rms_err_robot_m = 0, max_err_robot_m = 0;  // as the robot reports it, same window
+  std::optional<double> converge_s;   // trajectory time after which err stays < threshold
+  // H2 cost J of paper eq. 3.1 over the running part (trapezoid over telemetry), with the
+  // gains from SET_GAINS (and options.g212); absent when the H2 law was not running.
+  std::optional<double> h2_cost;
+  std::string controller;             // "h2", "kanayama_pi" or "" when no SET_GAINS
+  double lookahead_m = 0;
+  // Link.
+  rl_decoder_stats rx_decoder{};      // robot -> ground framing counters
+  std::uint64_t rx_unpack_errors = 0;
+  std::uint64_t rx_seq_gaps = 0;      // frames lost robot -> ground
+  std::uint64_t rx_bytes = 0, tx_bytes = 0, rx_frames = 0, tx_frames = 0;
+  std::uint64_t retransmitted_samples = 0;  // samples sent more than once
+  std::vector<double> rtt_ms;
+  double rtt_p50_ms = 0, rtt_p95_ms = 0, rtt_max_ms = 0;
+  // Robot.
+  std::uint64_t watchdog_stops = 0, underruns = 0, estops = 0, resets = 0;
+  std::uint64_t events = 0;
+  double saturated_pct = 0;           // % of RUNNING telemetry with RL_TF_SATURATED
+  double peak_volts = 0;              // max |motor command| while RUNNING [V]
+  bool traj_done = false;             // the robot reported the end of the reference
+  bool stopped = false;               // the last telemetry says STOPPED
+
+  nlohmann::json to_json() const;
+};
+
+class RunAnalyzer {
+ public:
+  explicit RunAnalyzer(AnalyzerOptions options = {});
+
+  // Bytes the ground sent / received at host time t_us, in order.
+  void tx(std::int64_t t_us, std::span<const std::uint8_t> bytes);
+  void rx(std::int64_t t_us, std::span<const std::uint8_t> bytes);
+
+  const std::vector<TelemetryPoint>& points() const { return points_; }
+  RunSummary summary() const;
+  // The reference samples of the last segment (index k at k * period).
+  const std::vector<std::optional<wire::Setpoint>>& samples() const { return samples_; }
+  std::uint16_t period_ms() const { return period_ms_; }
+  const std::optional<wire::SetParams>& params() const { return params_; }
+  const std::optional<wire::SetGains>& gains() const { return gains_; }
+
+ private:
+  void on_tx_frame(const wire::Frame& f, double t_s);
+  void on_rx_frame(const wire::Frame& f, double t_s);
+  void add_cost(const TelemetryPoint& p);
+
+  AnalyzerOptions opt_;
+  wire::Decoder tx_dec_, rx_dec_;
+  std::optional<std::int64_t> t0_us_;
+  double t_last_s_ = 0;
+  std::vector<TelemetryPoint> points_;
+  std::vector<std::optional<wire::Setpoint>> samples_;
+  std::uint16_t period_ms_ = 0;
+  bool started_ = false;
+  std::optional<wire::SetParams> params_;
+  std::optional<wire::SetGains> gains_;
+  std::optional<std::uint16_t> last_rx_seq_;
+  std::vector<std::pair<std::uint32_t, double>> pings_;  // id, host time sent [s]
+  RunSummary s_;
+  RunningStats err_, err_robot_;
+  std::uint64_t running_ = 0, saturated_ = 0;
+  std::uint64_t distinct_samples_ = 0;
+  double converge_candidate_ = -1;  // traj time of the last threshold crossing upwards
+  bool any_running_ = false;
+  bool last_above_ = false;
+  // Cost integration (trapezoid).
+  std::optional<std::pair<double, double>> last_cost_;  // (traj time, integrand)
+  double cost_ = 0;
+  bool cost_valid_ = false;
+};
+
+}  // namespace ground

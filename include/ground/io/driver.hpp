@@ -1,0 +1,88 @@
+// Runs a ground::Session in real time over a Link on one io_context.
+//
+// The driver owns the clock (steady_clock, microseconds since the driver was created) and
+// the link; the session owns every protocol decision. Received bytes go to the session as
+// they arrive; the session's output is written at once; a timer wakes the session at its
+// next_wakeup(). When the session reports a lost link (or the transport reports a
+// disconnect), the driver closes the port and tries to reopen the same spec with backoff for
+// `reopen_for`; then tells the session link_reopened() or link_abandoned().
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "ground/io/asio.hpp"
+#include "ground/io/link.hpp"
+#include "ground/runlog.hpp"
+#include "ground/session.hpp"
+
+namespace ground::io {
+
+struct DriverOptions {
+  std::string spec;                            // port spec (see link.hpp)
+  LinkOptions link;
+  std::chrono::milliseconds reopen_for{5000};  // keep trying to reopen this long after a loss
+  std::chrono::milliseconds status_every{200}; // on_status period
+};
+
+class SessionDriver {
+ public:
+  // Every byte sent (kTx) and received (kRx), with the driver's time [µs].
+  using BytesHook = std::function<void(runlog::RecordKind, Micros, std::span<const std::uint8_t>)>;
+  using NoteHook = std::function<void(const SessionNote&)>;
+  using StatusHook = std::function<void(Micros)>;
+
+  SessionDriver(asio::io_context& io, Session& session, DriverOptions options);
+  ~SessionDriver();
+
+  // Uses an already opened link (open errors are the caller's to report).
+  void attach(std::unique_ptr<Link> link);
+  // Starts the session; returns immediately. Run the io_context until done().
+  void start();
+  // Ctrl-C: the first call asks for STOP, the second for ESTOP.
+  void interrupt();
+  bool done() const { return finished_; }
+  Micros now() const;
+
+  BytesHook on_bytes;
+  NoteHook on_note;
+  StatusHook on_status;
+  std::function<void()> on_done;  // once, after the last bytes were written
+
+  std::uint64_t reopen_attempts() const { return reopen_attempts_; }
+
+ private:
+  void read_loop();
+  void pump();  // session output -> link, notes -> hook, timer -> next wake-up
+  void arm_timer();
+  void status_tick();
+  void lost(const std::string& why);
+  void try_reopen();
+  void finish();
+
+  asio::io_context& io_;
+  Session& session_;
+  DriverOptions opt_;
+  std::unique_ptr<Link> link_;
+  asio::steady_timer timer_;
+  asio::steady_timer status_timer_;
+  asio::steady_timer reopen_timer_;
+  std::chrono::steady_clock::time_point epoch_;
+  std::vector<std::uint8_t> rx_buf_;
+  std::shared_ptr<bool> alive_;
+  std::uint64_t link_generation_ = 0;  // bumps on every (re)open; stale handlers ignore themselves
+  int interrupts_ = 0;
+  bool finished_ = false;
+  bool reopening_ = false;
+  std::size_t writes_in_flight_ = 0;
+  Micros reopen_deadline_ = 0;
+  std::chrono::milliseconds backoff_{100};
+  std::uint64_t reopen_attempts_ = 0;
+};
+
+}  // namespace ground::io

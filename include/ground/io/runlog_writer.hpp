@@ -1,0 +1,61 @@
+// Writes a run log (format: include/ground/runlog.hpp, protocol/LOGFORMAT.md) to a file.
+//
+// The file is created exclusively: an existing file is never overwritten. Records are
+// buffered and written with write(2) at least every flush_interval (default 100 ms) or when
+// 64 KiB are buffered, so after a kill -9 everything older than that is in the file (the
+// kernel holds it even though the process died); a record is only ever written whole by one
+// write call, so a torn tail comes only from a crash of the machine or a full disk.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ground/runlog.hpp"
+
+namespace ground::io {
+
+class RunLogWriter {
+ public:
+  // Creates the file (and its parent directories) and writes the header.
+  // On failure returns nullptr and sets ec; why names the path and the reason.
+  static std::unique_ptr<RunLogWriter> create(const std::string& path, const nlohmann::json& header,
+                                              std::error_code& ec, std::string& why);
+  ~RunLogWriter();
+
+  // Appends one record; flushes when the buffer is older than the flush interval.
+  void record(runlog::RecordKind kind, std::uint64_t t_us, std::span<const std::uint8_t> payload);
+  void note(std::uint64_t t_us, const nlohmann::json& note);
+  // Writes everything buffered. Returns false (and remembers the error) on a write failure.
+  bool flush();
+  // Flushes if the oldest buffered record is older than the flush interval.
+  void flush_if_due();
+  // Flush, fsync and close. Idempotent.
+  void close();
+
+  const std::string& path() const { return path_; }
+  std::error_code error() const { return error_; }
+  std::uint64_t bytes_written() const { return written_; }
+  std::chrono::milliseconds flush_interval{100};
+
+ private:
+  RunLogWriter(int fd, std::string path);
+
+  int fd_ = -1;
+  std::string path_;
+  std::vector<std::uint8_t> buf_;
+  std::chrono::steady_clock::time_point oldest_{};
+  std::error_code error_;
+  std::uint64_t written_ = 0;
+};
+
+// runs/<UTC time>-<traj>.glog, e.g. runs/2026-12-12T10-00-00Z-circle.glog.
+std::string default_log_path(const std::string& dir, const std::string& traj_name);
+
+}  // namespace ground::io

@@ -1,0 +1,254 @@
+// The ground session: handshake, configuration, streaming, stop — sans-I/O.
+//
+// A state machine fed received bytes and the current time; it hands back bytes to send and
+// the next time it wants to be woken. It never reads a clock and never touches a port: the
+// Asio driver (src/io) runs it in real time over a link, the emulator (src/emu) runs the very
+// same object in virtual time. Times are host monotonic microseconds, passed in.
+//
+// Protocol behaviour (protocol/PROTOCOL.md): HELLO (retried) -> HELLO_ACK with a version and
+// capability check; SET_PARAMS and SET_GAINS each ACKed, retried `ack_tries` times
+// `retry_interval` apart, a NACK ends the session as kRefused; pre-fill the robot's setpoint
+// buffer, confirm it from telemetry, START (ACKed); while running keep `lead` seconds of
+// reference ahead of the robot, bounded by the credit telemetry reports (next_index and
+// free_slots), going back to next_index when samples were lost; PING every `ping_interval`
+// for round trip and clock offset; HEARTBEAT when nothing was sent for `heartbeat_idle`;
+// at the end STOP and wait until the robot reports STOPPED. No telemetry for `link_timeout`
+// is a lost link: the driver may reopen the port and call link_reopened().
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "ground/stats.hpp"
+#include "ground/trajectory.hpp"
+#include "ground/wire.hpp"
+
+namespace ground {
+
+using Micros = std::int64_t;  // host monotonic time [µs]
+
+struct SessionConfig {
+  rl_set_params params{};  // uploaded with SET_PARAMS (lookahead_m is used for error recomputation)
+  rl_set_gains gains{};    // uploaded with SET_GAINS
+  // Reference of the controlled point, sampled every period_ms and streamed.
+  std::shared_ptr<const Trajectory> trajectory;
+  // When set, the reference is rebuilt just before streaming, anchored at the robot's
+  // controlled point and heading from its telemetry (`trajectory` then only serves validation).
+  std::function<std::shared_ptr<const Trajectory>(const Pose2& robot_c)> anchor_reference;
+  std::uint16_t period_ms = 20;          // [ms] setpoint sample period
+  double lead_s = 0.5;                   // [s] reference kept buffered ahead of the robot
+  std::uint16_t start_delay_ms = 100;    // [ms] START delay
+  double stop_decel_mps2 = 1.0;          // [m/s^2] STOP deceleration
+  unsigned samples_per_frame = 5;        // SETPOINTS batch size (<= RL_SETPOINTS_MAX)
+  int hello_tries = 5;
+  int ack_tries = 3;
+  Micros retry_interval_us = 300'000;    // between tries of HELLO, SET_*, START, STOP
+  Micros link_timeout_us = 1'000'000;    // no frame from the robot for this long: link lost
+  Micros ping_interval_us = 1'000'000;
+  Micros heartbeat_idle_us = 100'000;    // send HEARTBEAT when nothing was sent for this long
+  Micros send_interval_us = 50'000;      // at most this long between setpoint top-ups
+  Micros stop_timeout_us = 5'000'000;    // wait this long for STOPPED after STOP is ACKed
+  Micros done_timeout_us = 3'000'000;    // after the reference ends, wait this long for TRAJ_DONE
+  double settle_s = 2.0;                 // [s] tracking metrics count after this trajectory time
+  bool resume = false;                   // after a reopened link, re-anchor and continue
+  double resume_ramp_s = 1.0;            // [s] speed ramp of a resumed reference
+  std::uint32_t session_id = 1;
+  std::uint8_t tool_major = 0, tool_minor = 0;
+
+  // @throws ConfigError naming the field when a value is unusable.
+  void validate() const;
+};
+
+enum class Phase {
+  kIdle,      // start() not called yet
+  kHello,     // waiting for HELLO_ACK
+  kParams,    // waiting for the SET_PARAMS ACK
+  kGains,     // waiting for the SET_GAINS ACK
+  kResync,    // (resume) waiting for telemetry showing the robot at rest
+  kPrefill,   // buffer pre-filled, waiting for telemetry to confirm it
+  kStart,     // waiting for the START ACK
+  kRunning,   // streaming
+  kStopping,  // STOP sent, waiting for STOPPED
+  kLinkLost,  // no frames from the robot; the driver may reopen and call link_reopened()
+  kDone,      // finished; see outcome()
+};
+const char* phase_name(Phase p);
+
+enum class Outcome {
+  kPending,      // not finished
+  kCompleted,    // trajectory done, robot stopped
+  kLinkLost,     // link lost (and not resumed)
+  kRefused,      // the robot NACKed the version, params, gains or START
+  kFaulted,      // the robot stopped itself (watchdog, underrun) or did not stop when told
+  kInterrupted,  // request_stop()/request_estop()
+};
+const char* outcome_name(Outcome o);
+
+// A notable thing that happened, for the status display and the run log.
+struct SessionNote {
+  Micros t_us;
+  enum class Level { kInfo, kWarn, kError } level;
+  std::string text;
+};
+
+// Live link statistics.
+struct LinkStats {
+  rl_decoder_stats decoder{};        // framing counters (CRC errors, COBS errors, ...)
+  std::uint64_t unpack_errors = 0;
+  std::uint64_t rx_bytes = 0, tx_bytes = 0;
+  std::uint64_t rx_frames = 0, tx_frames = 0;
+  std::uint64_t rx_seq_gaps = 0;     // frames lost robot -> ground (header sequence gaps)
+  std::uint64_t retries = 0;         // retransmitted HELLO/SET_*/START/STOP
+  std::uint64_t samples_sent = 0;    // setpoint samples sent, retransmissions included
+  std::uint64_t samples_resent = 0;  // go-back retransmissions
+  std::uint64_t link_losses = 0;
+  std::vector<double> rtt_ms;        // every PING round trip [ms]
+  double clock_offset_ms = 0;        // robot clock minus ground clock, last estimate [ms]
+};
+
+// Live tracking statistics from telemetry.
+struct TrackStats {
+  std::uint64_t telemetry = 0;       // TELEMETRY frames received
+  std::optional<wire::Telemetry> last;
+  Micros last_rx_us = 0;
+  double err_robot_m = 0;            // |err| as the robot reports it, last [m]
+  double err_ground_m = 0;           // |C_est - p_r(traj_time)| recomputed here, last [m]
+  RunningStats robot_after_settle;   // |err| reported, after settle_s [m]
+  RunningStats ground_after_settle;  // recomputed, after settle_s [m]
+  RunningStats ground_all;           // recomputed, whole run [m]
+  std::uint64_t running_telemetry = 0;  // telemetry while RUNNING
+  std::uint64_t saturated = 0;          // of those, with RL_TF_SATURATED
+  unsigned buffer_capacity = 0;         // from HELLO_ACK
+  unsigned buffer_fill = 0;             // capacity - free_slots, last
+  double traj_time_s = 0;               // robot's trajectory time, last [s]
+  double progress_s = 0;                // overall progress including resumed segments [s]
+  double duration_s = 0;                // overall reference duration [s]
+  std::vector<wire::Event> events;      // every EVENT from the robot
+};
+
+class Session {
+ public:
+  // @throws ConfigError (via SessionConfig::validate()).
+  explicit Session(SessionConfig cfg);
+
+  // Begin the handshake at time now.
+  void start(Micros now);
+  // Bytes received from the link, in order, at time now.
+  void on_bytes(std::span<const std::uint8_t> bytes, Micros now);
+  // Timers: call at or after next_wakeup() (calling earlier is harmless).
+  void on_timer(Micros now);
+  // The earliest time the session wants on_timer(); INT64_MAX when done.
+  Micros next_wakeup() const { return wakeup_; }
+
+  // Bytes to transmit, in order; the caller sends all of them. Clears the buffer.
+  std::vector<std::uint8_t> take_output();
+  bool has_output() const { return !tx_.empty(); }
+  // Notes since the last call.
+  std::vector<SessionNote> take_notes();
+
+  // Ctrl-C: a controlled STOP (first call), ESTOP (second call).
+  void request_stop(Micros now);
+  void request_estop(Micros now);
+  // The transport reported a disconnect (EOF, EIO, ...): the link is lost now, without waiting
+  // for link_timeout.
+  void link_failed(Micros now, const std::string& why);
+  // The driver reopened the link after kLinkLost: handshake again (and resume if configured).
+  void link_reopened(Micros now);
+  // The driver gave up reopening the link.
+  void link_abandoned(Micros now);
+
+  Phase phase() const { return phase_; }
+  bool done() const { return phase_ == Phase::kDone; }
+  Outcome outcome() const { return outcome_; }
+  const std::string& outcome_text() const { return outcome_text_; }
+  const SessionConfig& config() const { return cfg_; }
+  const LinkStats& link() const;
+  const TrackStats& track() const { return track_; }
+  std::optional<wire::HelloAck> robot() const { return hello_ack_; }
+
+  // The reference currently streamed (changes on resume) and its offset in the overall run.
+  const Trajectory& segment() const { return *segment_; }
+  double segment_offset_s() const { return segment_offset_s_; }
+
+  // Called for every frame received and every frame sent (after encoding), for observers.
+  std::function<void(const wire::Frame&, Micros)> on_frame_rx;
+
+ private:
+  struct PendingAck {
+    std::uint8_t type = 0;
+    std::vector<std::uint16_t> seqs;  // every try's header seq
+    int tries = 0;
+    Micros next_try_us = 0;
+    wire::Message msg;
+  };
+
+  void handle_frame(const wire::Frame& f, Micros now);
+  void handle_telemetry(const wire::Telemetry& t, Micros now);
+  void handle_ack(std::uint16_t seq, std::uint8_t type, Micros now);
+  void handle_nack(const wire::Nack& n, Micros now);
+  void handle_event(const wire::Event& e, Micros now);
+
+  std::uint16_t send(const wire::Message& m, Micros now);
+  void send_acked(wire::Message m, Micros now);
+  void retry_pending(Micros now);
+  void top_up(Micros now, bool force);
+  void send_samples(std::uint32_t from, std::uint32_t to, Micros now);
+  void begin_prefill(Micros now);
+  void enter_stopping(Micros now, Outcome outcome, std::string why);
+  void finish(Micros now, Outcome outcome, std::string why);
+  void note(Micros now, SessionNote::Level level, std::string text);
+  void schedule(Micros now);
+  wire::Setpoint sample_at(std::uint32_t index) const;
+
+  SessionConfig cfg_;
+  std::shared_ptr<const Trajectory> segment_;
+  double segment_offset_s_ = 0;  // overall time at which the segment's t = 0 happens [s]
+  std::uint32_t sample_count_ = 0;
+
+  Phase phase_ = Phase::kIdle;
+  Outcome outcome_ = Outcome::kPending;
+  Outcome stop_outcome_ = Outcome::kCompleted;  // outcome once a STOP completes
+  std::string outcome_text_;
+  std::string stop_reason_;
+  bool estop_sent_ = false;
+  bool resuming_ = false;
+  bool awaiting_anchor_ = false;
+
+  wire::Decoder decoder_;
+  mutable LinkStats link_;
+  TrackStats track_;
+  std::optional<wire::HelloAck> hello_ack_;
+  std::optional<PendingAck> pending_;
+  std::vector<std::uint8_t> tx_;
+  std::vector<SessionNote> notes_;
+
+  std::uint16_t tx_seq_ = 0;
+  std::optional<std::uint16_t> last_rx_seq_;
+  Micros wakeup_ = 0;
+  Micros last_tx_us_ = 0;
+  Micros last_rx_us_ = 0;      // any valid frame
+  Micros phase_since_us_ = 0;
+  Micros next_ping_us_ = 0;
+  Micros next_topup_us_ = 0;
+  std::uint32_t ping_id_ = 0;
+  std::deque<std::pair<std::uint32_t, Micros>> pings_;  // id, sent
+
+  // Streaming state (indices of the current segment).
+  std::uint32_t sent_upto_ = 0;     // samples [0, sent_upto_) sent at least once
+  std::uint32_t robot_next_ = 0;    // robot's next_index, last reported
+  std::uint32_t robot_window_ = 0;  // robot_next_ + free_slots, last reported
+  Micros robot_next_since_us_ = 0;  // when robot_next_ last advanced
+  Micros last_batch_us_ = 0;        // when samples beyond robot_next_ were last sent
+  double last_traj_time_s_ = 0;     // robot trajectory time at the last telemetry [s]
+  Micros last_traj_rx_us_ = 0;
+  bool traj_done_ = false;
+  Micros reference_end_us_ = 0;     // when the robot should reach the end (estimate)
+};
+
+}  // namespace ground

@@ -1,0 +1,226 @@
+#include "ground/analysis.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "ground/reference.hpp"
+
+namespace ground {
+
+RunAnalyzer::RunAnalyzer(AnalyzerOptions options) : opt_(options) {}
+
+void RunAnalyzer::tx(std::int64_t t_us, std::span<const std::uint8_t> bytes) {
+  if (!t0_us_) t0_us_ = t_us;
+  const double t = static_cast<double>(t_us - *t0_us_) / 1e6;
+  t_last_s_ = std::max(t_last_s_, t);
+  s_.tx_bytes += bytes.size();
+  tx_dec_.feed(bytes, [&](const wire::Frame& f) { on_tx_frame(f, t); });
+}
+
+void RunAnalyzer::rx(std::int64_t t_us, std::span<const std::uint8_t> bytes) {
+  if (!t0_us_) t0_us_ = t_us;
+  const double t = static_cast<double>(t_us - *t0_us_) / 1e6;
+  t_last_s_ = std::max(t_last_s_, t);
+  s_.rx_bytes += bytes.size();
+  rx_dec_.feed(bytes, [&](const wire::Frame& f) { on_rx_frame(f, t); });
+}
+
+void RunAnalyzer::on_tx_frame(const wire::Frame& f, double t_s) {
+  ++s_.tx_frames;
+  if (const auto* sp = std::get_if<wire::Setpoints>(&f.msg)) {
+    if (sp->first_index == 0 && started_) {
+      // A new run segment (resume or re-stream): its indices start over.
+      samples_.clear();
+      started_ = false;
+    }
+    period_ms_ = sp->period_ms;
+    const std::size_t end = sp->first_index + sp->samples.size();
+    if (samples_.size() < end) samples_.resize(end);
+    for (std::size_t i = 0; i < sp->samples.size(); ++i) {
+      auto& slot = samples_[sp->first_index + i];
+      if (slot) {
+        ++s_.retransmitted_samples;
+      } else {
+        ++distinct_samples_;
+      }
+      slot = sp->samples[i];
+    }
+  } else if (std::holds_alternative<wire::Start>(f.msg)) {
+    if (!started_) ++s_.segments;
+    started_ = true;
+  } else if (const auto* p = std::get_if<wire::SetParams>(&f.msg)) {
+    params_ = *p;
+    s_.lookahead_m = p->raw.lookahead_m;
+  } else if (const auto* g = std::get_if<wire::SetGains>(&f.msg)) {
+    gains_ = *g;
+    s_.controller = g->raw.controller == RL_CTRL_H2 ? "h2" : "kanayama_pi";
+  } else if (const auto* ping = std::get_if<wire::Ping>(&f.msg)) {
+    pings_.emplace_back(ping->id, t_s);
+    if (pings_.size() > 16) pings_.erase(pings_.begin());
+  }
+}
+
+void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
+  ++s_.rx_frames;
+  if (last_rx_seq_) {
+    const auto gap = static_cast<std::uint16_t>(f.seq - *last_rx_seq_ - 1u);
+    if (gap != 0 && gap < 1000) s_.rx_seq_gaps += gap;  // a huge jump is a robot reset
+  }
+  last_rx_seq_ = f.seq;
+
+  if (const auto* pong = std::get_if<wire::Pong>(&f.msg)) {
+    for (auto it = pings_.begin(); it != pings_.end(); ++it) {
+      if (it->first == pong->id) {
+        s_.rtt_ms.push_back((t_s - it->second) * 1000.0);
+        pings_.erase(pings_.begin(), it + 1);
+        break;
+      }
+    }
+    return;
+  }
+  if (const auto* e = std::get_if<wire::Event>(&f.msg)) {
+    ++s_.events;
+    if (e->code == RL_EV_WATCHDOG_STOP) ++s_.watchdog_stops;
+    if (e->code == RL_EV_UNDERRUN_STOP) ++s_.underruns;
+    if (e->code == RL_EV_ESTOP) ++s_.estops;
+    if (e->code == RL_EV_RESET) ++s_.resets;
+    return;
+  }
+  const auto* tm = std::get_if<wire::Telemetry>(&f.msg);
+  if (!tm) return;
+  ++s_.telemetry;
+  TelemetryPoint p;
+  p.t_s = t_s;
+  p.tm = *tm;
+  const double L = s_.lookahead_m;
+  const double c = std::cos(tm->theta), sn = std::sin(tm->theta);
+  p.cx = tm->x + L * c;
+  p.cy = tm->y + L * sn;
+  p.cvx = tm->v * c - L * tm->omega * sn;
+  p.cvy = tm->v * sn + L * tm->omega * c;
+  if (tm->flags & RL_TF_TRAJ_DONE) s_.traj_done = true;
+  s_.stopped = tm->state == RL_ST_STOPPED;
+
+  if (tm->state == RL_ST_RUNNING && tm->traj_time_s >= 0.0 && period_ms_ > 0 && !samples_.empty()) {
+    const double h = period_ms_ / 1000.0;
+    const double pos = tm->traj_time_s / h;
+    const auto k = static_cast<std::size_t>(std::floor(pos));
+    std::optional<wire::Setpoint> ref;
+    if (k + 1 < samples_.size() && samples_[k] && samples_[k + 1]) {
+      ref = interpolate(*samples_[k], *samples_[k + 1], h, pos - static_cast<double>(k));
+    } else if (k + 1 >= samples_.size() && samples_.back()) {
+      ref = *samples_.back();  // past the end: the robot holds the final point
+      ref->vx = ref->vy = ref->ax = ref->ay = 0;
+    }
+    if (ref) {
+      p.has_ref = true;
+      p.ref_x = ref->x;
+      p.ref_y = ref->y;
+      p.ref_vx = ref->vx;
+      p.ref_vy = ref->vy;
+      p.err_m = std::hypot(p.cx - p.ref_x, p.cy - p.ref_y);
+      any_running_ = true;
+      ++running_;
+      if (tm->flags & RL_TF_SATURATED) ++saturated_;
+      s_.peak_volts = std::max({s_.peak_volts, std::abs(tm->volts_left), std::abs(tm->volts_right)});
+      if (tm->traj_time_s >= opt_.settle_s) {
+        err_.add(p.err_m);
+        err_robot_.add(std::hypot(tm->err_x, tm->err_y));
+      }
+      // Convergence: the last time the error rose above the threshold.
+      last_above_ = p.err_m >= opt_.converge_threshold_m;
+      if (last_above_) converge_candidate_ = tm->traj_time_s;
+      add_cost(p);
+    }
+  }
+  if (opt_.keep_points) points_.push_back(p);
+}
+
+void RunAnalyzer::add_cost(const TelemetryPoint& p) {
+  if (!gains_ || gains_->raw.controller != RL_CTRL_H2) return;
+  // Paper eq. 3.1 with e = [pt_dot; pt], G2 = [[g211^2 I, G212], [G212^T, G222^T G222]],
+  // U2 = alpha2^2 I and u = -(1/alpha2)(g211 pt_dot + G222 pt), where g211 = eta / alpha2 and
+  // G222 = Phi / alpha2 (eq. 3.16-3.19).
+  const double a2 = gains_->raw.h2_alpha2;
+  const double g211 = gains_->raw.h2_eta / a2;
+  Eigen::Matrix2d g222;
+  g222 << gains_->raw.h2_phi11, gains_->raw.h2_phi12, gains_->raw.h2_phi12, gains_->raw.h2_phi22;
+  g222 /= a2;
+  const Eigen::Vector2d pt(p.cx - p.ref_x, p.cy - p.ref_y);
+  const Eigen::Vector2d pt_dot(p.cvx - p.ref_vx, p.cvy - p.ref_vy);
+  const double eGe = g211 * g211 * pt_dot.squaredNorm() + 2.0 * pt_dot.dot(opt_.g212 * pt) +
+                     pt.dot(g222.transpose() * g222 * pt);
+  const Eigen::Vector2d u = -(g211 * pt_dot + g222 * pt) / a2;
+  const double integrand = eGe + a2 * a2 * u.squaredNorm();
+  const double t = p.tm.traj_time_s;
+  if (last_cost_ && t > last_cost_->first && t - last_cost_->first < 1.0) {
+    cost_ += 0.5 * (integrand + last_cost_->second) * (t - last_cost_->first);
+  }
+  last_cost_ = std::make_pair(t, integrand);
+  cost_valid_ = true;
+}
+
+RunSummary RunAnalyzer::summary() const {
+  RunSummary s = s_;
+  s.duration_s = t_last_s_;
+  s.setpoint_samples = distinct_samples_;
+  s.traj_duration_s = samples_.empty() || period_ms_ == 0 ? 0.0 : (samples_.size() - 1) * (period_ms_ / 1000.0);
+  s.rms_err_m = err_.rms();
+  s.max_err_m = err_.max();
+  s.err_samples = err_.count();
+  s.rms_err_robot_m = err_robot_.rms();
+  s.max_err_robot_m = err_robot_.max();
+  // Converged: the error was below the threshold at the end and since converge_s.
+  if (any_running_ && !last_above_) s.converge_s = std::max(0.0, converge_candidate_);
+  if (cost_valid_) s.h2_cost = cost_;
+  s.rx_decoder = rx_dec_.stats();
+  s.rx_unpack_errors = rx_dec_.unpack_errors();
+  s.saturated_pct = running_ ? 100.0 * static_cast<double>(saturated_) / static_cast<double>(running_) : 0.0;
+  s.rtt_p50_ms = percentile(s.rtt_ms, 50);
+  s.rtt_p95_ms = percentile(s.rtt_ms, 95);
+  s.rtt_max_ms = s.rtt_ms.empty() ? 0.0 : *std::max_element(s.rtt_ms.begin(), s.rtt_ms.end());
+  return s;
+}
+
+nlohmann::json RunSummary::to_json() const {
+  nlohmann::json j;
+  j["duration_s"] = duration_s;
+  j["traj_duration_s"] = traj_duration_s;
+  j["telemetry_frames"] = telemetry;
+  j["setpoint_samples"] = setpoint_samples;
+  j["segments"] = segments;
+  j["controller"] = controller;
+  j["tracking"] = {{"rms_err_m", rms_err_m},
+                   {"max_err_m", max_err_m},
+                   {"samples", err_samples},
+                   {"rms_err_robot_m", rms_err_robot_m},
+                   {"max_err_robot_m", max_err_robot_m},
+                   {"converge_s", converge_s ? nlohmann::json(*converge_s) : nlohmann::json(nullptr)},
+                   {"h2_cost", h2_cost ? nlohmann::json(*h2_cost) : nlohmann::json(nullptr)}};
+  j["link"] = {{"crc_errors", rx_decoder.crc_errors},
+               {"cobs_errors", rx_decoder.cobs_errors},
+               {"short_frames", rx_decoder.short_frames},
+               {"oversize", rx_decoder.oversize},
+               {"bad_version", rx_decoder.bad_version},
+               {"unknown_type", rx_decoder.unknown_type},
+               {"bytes_dropped", rx_decoder.bytes_dropped},
+               {"unpack_errors", rx_unpack_errors},
+               {"rx_seq_gaps", rx_seq_gaps},
+               {"rx_bytes", rx_bytes},
+               {"tx_bytes", tx_bytes},
+               {"rx_frames", rx_frames},
+               {"tx_frames", tx_frames},
+               {"retransmitted_samples", retransmitted_samples},
+               {"rtt_p50_ms", rtt_p50_ms},
+               {"rtt_p95_ms", rtt_p95_ms},
+               {"rtt_max_ms", rtt_max_ms},
+               {"rtt_samples", rtt_ms.size()}};
+  j["robot"] = {{"events", events},       {"watchdog_stops", watchdog_stops},
+                {"underruns", underruns}, {"estops", estops},
+                {"resets", resets},       {"saturated_pct", saturated_pct},
+                {"peak_volts", peak_volts}, {"traj_done", traj_done},
+                {"stopped", stopped}};
+  return j;
+}
+
+}  // namespace ground

@@ -1,0 +1,674 @@
+#include "ground/session.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <fmt/core.h>
+
+#include "ground/error.hpp"
+
+namespace ground {
+namespace {
+
+constexpr Micros kNever = std::numeric_limits<Micros>::max();
+
+bool moving_state(std::uint8_t s) {
+  return s == RL_ST_ARMED || s == RL_ST_RUNNING || s == RL_ST_STOPPING;
+}
+bool at_rest_state(std::uint8_t s) { return s == RL_ST_READY || s == RL_ST_STOPPED || s == RL_ST_IDLE; }
+
+std::string nack_text(const wire::Nack& n) {
+  std::string text = fmt::format("robot refused {}: {}", rl_type_name(n.acked_type),
+                                 rl_nack_reason_text(n.reason));
+  if (n.field != 0xFF) {
+    const char* field = n.acked_type == RL_MSG_SET_PARAMS  ? rl_params_field_name(n.field)
+                        : n.acked_type == RL_MSG_SET_GAINS ? rl_gains_field_name(n.field)
+                                                            : "?";
+    text += fmt::format(" (field {} '{}')", n.field, field);
+  }
+  return text;
+}
+
+}  // namespace
+
+const char* phase_name(Phase p) {
+  switch (p) {
+    case Phase::kIdle: return "idle";
+    case Phase::kHello: return "handshake";
+    case Phase::kParams: return "params";
+    case Phase::kGains: return "gains";
+    case Phase::kResync: return "resync";
+    case Phase::kPrefill: return "prefill";
+    case Phase::kStart: return "start";
+    case Phase::kRunning: return "running";
+    case Phase::kStopping: return "stopping";
+    case Phase::kLinkLost: return "link lost";
+    case Phase::kDone: return "done";
+  }
+  return "?";
+}
+
+const char* outcome_name(Outcome o) {
+  switch (o) {
+    case Outcome::kPending: return "pending";
+    case Outcome::kCompleted: return "completed";
+    case Outcome::kLinkLost: return "link lost";
+    case Outcome::kRefused: return "refused";
+    case Outcome::kFaulted: return "faulted";
+    case Outcome::kInterrupted: return "interrupted";
+  }
+  return "?";
+}
+
+void SessionConfig::validate() const {
+  auto bad = [](const std::string& what) { throw ConfigError("session: " + what); };
+  if (!trajectory) bad("no trajectory");
+  if (!(trajectory->duration() > 0.0)) bad(fmt::format("trajectory duration {} s must be > 0", trajectory->duration()));
+  if (period_ms < 1 || period_ms > 1000) bad(fmt::format("period {} ms outside [1, 1000]", period_ms));
+  if (!(lead_s > 0.0 && lead_s <= 10.0)) bad(fmt::format("lead {} s outside (0, 10]", lead_s));
+  if (samples_per_frame < 1 || samples_per_frame > RL_SETPOINTS_MAX)
+    bad(fmt::format("samples per frame {} outside [1, {}]", samples_per_frame, RL_SETPOINTS_MAX));
+  if (!(stop_decel_mps2 >= 0.05 && stop_decel_mps2 <= 10.0))
+    bad(fmt::format("stop deceleration {} m/s^2 outside [0.05, 10]", stop_decel_mps2));
+  if (hello_tries < 1 || ack_tries < 1) bad("tries must be >= 1");
+  if (retry_interval_us <= 0 || link_timeout_us <= 0 || ping_interval_us <= 0 || heartbeat_idle_us <= 0 ||
+      send_interval_us <= 0)
+    bad("intervals must be > 0");
+  std::uint8_t field = 0xFF;
+  if (const rl_nack_reason r = rl_check_params(&params, &field); r != RL_NACK_NONE)
+    bad(fmt::format("robot parameter '{}' is not accepted by the protocol's safe bounds: {}",
+                    rl_params_field_name(field), rl_nack_reason_text(r)));
+  if (const rl_nack_reason r = rl_check_gains(&gains, &field); r != RL_NACK_NONE)
+    bad(fmt::format("gain '{}' is not accepted by the protocol's safe bounds: {}",
+                    rl_gains_field_name(field), rl_nack_reason_text(r)));
+}
+
+Session::Session(SessionConfig cfg) : cfg_(std::move(cfg)) {
+  cfg_.validate();
+  segment_ = cfg_.trajectory;
+  const double n = std::ceil(segment_->duration() * 1000.0 / cfg_.period_ms - 1e-9);
+  sample_count_ = static_cast<std::uint32_t>(n) + 1;
+  track_.duration_s = segment_->duration();
+}
+
+const LinkStats& Session::link() const {
+  link_.decoder = decoder_.stats();
+  link_.unpack_errors = decoder_.unpack_errors();
+  return link_;
+}
+
+std::vector<std::uint8_t> Session::take_output() {
+  std::vector<std::uint8_t> out;
+  out.swap(tx_);
+  return out;
+}
+
+std::vector<SessionNote> Session::take_notes() {
+  std::vector<SessionNote> out;
+  out.swap(notes_);
+  return out;
+}
+
+void Session::note(Micros now, SessionNote::Level level, std::string text) {
+  notes_.push_back({now, level, std::move(text)});
+}
+
+std::uint16_t Session::send(const wire::Message& m, Micros now) {
+  const std::uint16_t seq = tx_seq_++;
+  link_.tx_bytes += wire::encode(m, seq, tx_);
+  ++link_.tx_frames;
+  last_tx_us_ = now;
+  return seq;
+}
+
+void Session::send_acked(wire::Message m, Micros now) {
+  PendingAck p;
+  p.type = wire::type_of(m);
+  p.seqs.push_back(send(m, now));
+  p.tries = 1;
+  p.next_try_us = now + cfg_.retry_interval_us;
+  p.msg = std::move(m);
+  pending_ = std::move(p);
+}
+
+void Session::start(Micros now) {
+  if (phase_ != Phase::kIdle) return;
+  last_rx_us_ = now;
+  phase_since_us_ = now;
+  phase_ = Phase::kHello;
+  tx_.push_back(0x00);  // flush any partial frame the robot's decoder holds
+  wire::Hello hello;
+  hello.session_id = cfg_.session_id;
+  hello.tool_major = cfg_.tool_major;
+  hello.tool_minor = cfg_.tool_minor;
+  send_acked(hello, now);
+  note(now, SessionNote::Level::kInfo, "handshake: HELLO sent");
+  schedule(now);
+}
+
+void Session::on_bytes(std::span<const std::uint8_t> bytes, Micros now) {
+  link_.rx_bytes += bytes.size();
+  decoder_.feed(bytes, [&](const wire::Frame& f) { handle_frame(f, now); });
+  on_timer(now);
+}
+
+void Session::handle_frame(const wire::Frame& f, Micros now) {
+  ++link_.rx_frames;
+  if (last_rx_seq_) {
+    const auto gap = static_cast<std::uint16_t>(f.seq - *last_rx_seq_ - 1u);
+    // A huge jump is a robot reset (sequence restarts), not 60000 lost frames.
+    if (gap != 0 && gap < 1000) link_.rx_seq_gaps += gap;
+  }
+  last_rx_seq_ = f.seq;
+  last_rx_us_ = now;
+  if (on_frame_rx) on_frame_rx(f, now);
+  if (phase_ == Phase::kDone || phase_ == Phase::kLinkLost) return;
+
+  if (const auto* ack = std::get_if<wire::HelloAck>(&f.msg)) {
+    if (phase_ != Phase::kHello || !pending_ || pending_->type != RL_MSG_HELLO) return;
+    if (ack->session_id != cfg_.session_id) return;  // a stale reply from another session
+    pending_.reset();
+    hello_ack_ = *ack;
+    track_.buffer_capacity = ack->setpoint_capacity;
+    note(now, SessionNote::Level::kInfo,
+         fmt::format("robot {:#010x} firmware {}.{}.{}, protocol v{}, buffer {} samples", ack->robot_id,
+                     ack->fw_major, ack->fw_minor, ack->fw_patch, ack->version, ack->setpoint_capacity));
+    if (ack->version != RL_PROTOCOL_VERSION) {
+      finish(now, Outcome::kRefused, fmt::format("robot chose protocol version {}, this tool speaks {}",
+                                                 ack->version, RL_PROTOCOL_VERSION));
+      return;
+    }
+    const bool h2 = cfg_.gains.controller == RL_CTRL_H2;
+    if (!(ack->capabilities & (h2 ? RL_CAP_H2 : RL_CAP_KANAYAMA_PI))) {
+      finish(now, Outcome::kRefused,
+             fmt::format("robot firmware has no {} controller", h2 ? "H2" : "Kanayama+PI"));
+      return;
+    }
+    if (ack->setpoint_capacity < 2) {
+      finish(now, Outcome::kRefused, fmt::format("robot setpoint buffer of {} samples is too small",
+                                                 ack->setpoint_capacity));
+      return;
+    }
+    if (resuming_ || (link_.link_losses > 0 && !cfg_.resume)) {
+      phase_ = Phase::kResync;
+      phase_since_us_ = now;
+      return;
+    }
+    phase_ = Phase::kParams;
+    send_acked(wire::SetParams{cfg_.params}, now);
+    return;
+  }
+  if (const auto* ack = std::get_if<wire::Ack>(&f.msg)) {
+    handle_ack(ack->acked_seq, ack->acked_type, now);
+    return;
+  }
+  if (const auto* nack = std::get_if<wire::Nack>(&f.msg)) {
+    handle_nack(*nack, now);
+    return;
+  }
+  if (const auto* t = std::get_if<wire::Telemetry>(&f.msg)) {
+    handle_telemetry(*t, now);
+    return;
+  }
+  if (const auto* e = std::get_if<wire::Event>(&f.msg)) {
+    handle_event(*e, now);
+    return;
+  }
+  if (const auto* pong = std::get_if<wire::Pong>(&f.msg)) {
+    for (auto it = pings_.begin(); it != pings_.end(); ++it) {
+      if (it->first != pong->id) continue;
+      const Micros sent = it->second;
+      link_.rtt_ms.push_back(static_cast<double>(now - sent) / 1000.0);
+      // NTP-style offset: robot midpoint minus ground midpoint, on the robot's 32-bit clock.
+      const std::uint32_t robot_mid = pong->robot_rx_us + (pong->robot_tx_us - pong->robot_rx_us) / 2u;
+      const auto ground_mid = static_cast<std::uint32_t>((sent + now) / 2);
+      link_.clock_offset_ms = static_cast<double>(static_cast<std::int32_t>(robot_mid - ground_mid)) / 1000.0;
+      pings_.erase(pings_.begin(), it + 1);
+      break;
+    }
+  }
+}
+
+void Session::handle_ack(std::uint16_t seq, std::uint8_t type, Micros now) {
+  if (!pending_ || pending_->type != type ||
+      std::find(pending_->seqs.begin(), pending_->seqs.end(), seq) == pending_->seqs.end()) {
+    return;  // a duplicate ACK of an earlier try, or of something no longer pending
+  }
+  pending_.reset();
+  switch (type) {
+    case RL_MSG_SET_PARAMS:
+      note(now, SessionNote::Level::kInfo, "robot parameters acknowledged");
+      phase_ = Phase::kGains;
+      send_acked(wire::SetGains{cfg_.gains}, now);
+      break;
+    case RL_MSG_SET_GAINS: {
+      note(now, SessionNote::Level::kInfo,
+           fmt::format("gains acknowledged ({})", cfg_.gains.controller == RL_CTRL_H2 ? "H2" : "Kanayama+PI"));
+      begin_prefill(now);
+      break;
+    }
+    case RL_MSG_START:
+      note(now, SessionNote::Level::kInfo, "START acknowledged: running");
+      phase_ = Phase::kRunning;
+      phase_since_us_ = now;
+      last_traj_time_s_ = -cfg_.start_delay_ms / 1000.0;
+      last_traj_rx_us_ = now;
+      break;
+    case RL_MSG_STOP:
+      note(now, SessionNote::Level::kInfo, "STOP acknowledged");
+      phase_since_us_ = now;
+      break;
+    case RL_MSG_ESTOP:
+      note(now, SessionNote::Level::kWarn, "ESTOP acknowledged: motors off");
+      finish(now, stop_outcome_, stop_reason_);
+      break;
+    default: break;
+  }
+}
+
+void Session::begin_prefill(Micros now) {
+  if (cfg_.anchor_reference && segment_offset_s_ == 0.0) {
+    if (!track_.last) {
+      awaiting_anchor_ = true;  // the next telemetry brings the pose
+      return;
+    }
+    awaiting_anchor_ = false;
+    const wire::Telemetry& t = *track_.last;
+    const double L = cfg_.params.lookahead_m;
+    const Pose2 c{t.x + L * std::cos(t.theta), t.y + L * std::sin(t.theta), t.theta};
+    segment_ = cfg_.anchor_reference(c);
+    const double n = std::ceil(segment_->duration() * 1000.0 / cfg_.period_ms - 1e-9);
+    sample_count_ = static_cast<std::uint32_t>(n) + 1;
+    track_.duration_s = segment_->duration();
+    note(now, SessionNote::Level::kInfo,
+         fmt::format("reference anchored at the robot: x={:.4f} y={:.4f} theta={:.4f}", c.x, c.y, c.theta));
+  }
+  // Pre-fill: the lead (bounded by the robot's buffer), confirmed by telemetry before START.
+  phase_ = Phase::kPrefill;
+  phase_since_us_ = now;
+  sent_upto_ = 0;
+  robot_next_ = 0;
+  robot_window_ = track_.buffer_capacity;
+  traj_done_ = false;
+  top_up(now, true);
+}
+
+void Session::handle_nack(const wire::Nack& n, Micros now) {
+  if (!pending_ || pending_->type != n.acked_type ||
+      std::find(pending_->seqs.begin(), pending_->seqs.end(), n.acked_seq) == pending_->seqs.end()) {
+    return;
+  }
+  if (n.acked_type == RL_MSG_HELLO && n.reason == RL_NACK_BAD_STATE) {
+    // The robot is still running an earlier trajectory; it stops it and we HELLO again on the
+    // retry timer. This try does not count: the robot's stop is bounded (about 3 s).
+    note(now, SessionNote::Level::kWarn, "robot is stopping an earlier run; will HELLO again");
+    pending_->tries = std::max(1, pending_->tries - 1);
+    return;
+  }
+  pending_.reset();
+  if (n.acked_type == RL_MSG_STOP && n.reason == RL_NACK_BAD_STATE) {
+    // Nothing to stop: the robot is already at rest.
+    finish(now, stop_outcome_, stop_reason_);
+    return;
+  }
+  finish(now, Outcome::kRefused, nack_text(n));
+}
+
+void Session::handle_event(const wire::Event& e, Micros now) {
+  track_.events.push_back(e);
+  const bool bad = e.code == RL_EV_WATCHDOG_STOP || e.code == RL_EV_UNDERRUN_STOP ||
+                   e.code == RL_EV_PARAM_REFUSED || e.code == RL_EV_ESTOP || e.code == RL_EV_RESET;
+  note(now, bad ? SessionNote::Level::kWarn : SessionNote::Level::kInfo,
+       fmt::format("robot event: {} (arg {}, detail {}) at robot t={:.3f} s", rl_event_text(e.code), e.arg,
+                   e.detail, e.robot_time_s));
+  if (e.code == RL_EV_RESET && phase_ != Phase::kHello) {
+    // The robot rebooted under us: whatever it had is gone.
+    finish(now, Outcome::kFaulted, "robot reset during the run");
+  }
+}
+
+void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
+  ++track_.telemetry;
+  track_.last = t;
+  track_.last_rx_us = now;
+  if (t.next_index > robot_next_ || t.next_index < robot_next_) {
+    // Advancing is progress; going backwards only happens when the robot starts a new run.
+    robot_next_since_us_ = now;
+  }
+  robot_next_ = t.next_index;
+  robot_window_ = t.next_index + t.free_slots;
+  if (track_.buffer_capacity >= t.free_slots) track_.buffer_fill = track_.buffer_capacity - t.free_slots;
+  track_.err_robot_m = std::hypot(t.err_x, t.err_y);
+  if (t.flags & RL_TF_TRAJ_DONE) traj_done_ = true;
+
+  const bool tracking = t.state == RL_ST_RUNNING || t.state == RL_ST_STOPPING;
+  if (moving_state(t.state)) {
+    last_traj_time_s_ = t.traj_time_s;
+    last_traj_rx_us_ = now;
+    track_.traj_time_s = t.traj_time_s;
+    track_.progress_s = segment_offset_s_ + std::max(0.0, t.traj_time_s);
+  }
+  if (tracking && t.traj_time_s >= 0.0 &&
+      (phase_ == Phase::kRunning || phase_ == Phase::kStopping)) {
+    const double L = cfg_.params.lookahead_m;
+    const RefSample ref = segment_->sample(std::min(t.traj_time_s, segment_->duration()));
+    const double cx = t.x + L * std::cos(t.theta), cy = t.y + L * std::sin(t.theta);
+    track_.err_ground_m = std::hypot(cx - ref.p.x(), cy - ref.p.y());
+    track_.ground_all.add(track_.err_ground_m);
+    if (track_.progress_s >= cfg_.settle_s) {
+      track_.ground_after_settle.add(track_.err_ground_m);
+      track_.robot_after_settle.add(track_.err_robot_m);
+    }
+    if (t.state == RL_ST_RUNNING) {
+      ++track_.running_telemetry;
+      if (t.flags & RL_TF_SATURATED) ++track_.saturated;
+    }
+  }
+
+  if (awaiting_anchor_ && phase_ == Phase::kGains) {
+    begin_prefill(now);
+    return;
+  }
+  switch (phase_) {
+    case Phase::kResync: {
+      if (moving_state(t.state)) {
+        if (!pending_ && t.state != RL_ST_STOPPING) send_acked(wire::Stop{cfg_.stop_decel_mps2}, now);
+        return;
+      }
+      if (!cfg_.resume) {
+        finish(now, Outcome::kLinkLost, "link was lost; the robot is stopped (use --resume to continue)");
+        return;
+      }
+      // Re-anchor the rest of the reference at the robot's pose and continue from there.
+      const double L = cfg_.params.lookahead_m;
+      const Pose2 pose{t.x + L * std::cos(t.theta), t.y + L * std::sin(t.theta), t.theta};
+      const double t_resume = std::clamp(last_traj_time_s_, 0.0, segment_->duration());
+      segment_ = make_resumed(segment_, t_resume, cfg_.resume_ramp_s, pose);
+      segment_offset_s_ += t_resume;
+      const double n = std::ceil(segment_->duration() * 1000.0 / cfg_.period_ms - 1e-9);
+      sample_count_ = static_cast<std::uint32_t>(n) + 1;
+      track_.duration_s = segment_offset_s_ + segment_->duration();
+      resuming_ = false;
+      note(now, SessionNote::Level::kWarn,
+           fmt::format("resuming at t={:.2f} s, reference re-anchored at x={:.3f} y={:.3f} theta={:.3f}",
+                       segment_offset_s_, pose.x, pose.y, pose.theta));
+      phase_ = Phase::kParams;
+      send_acked(wire::SetParams{cfg_.params}, now);
+      return;
+    }
+    case Phase::kPrefill: {
+      const std::uint32_t want = std::min<std::uint32_t>(sent_upto_, sample_count_);
+      if (t.next_index >= want && want >= 2) {
+        phase_ = Phase::kStart;
+        send_acked(wire::Start{cfg_.start_delay_ms}, now);
+      } else {
+        top_up(now, false);
+      }
+      return;
+    }
+    case Phase::kStart:
+    case Phase::kRunning: {
+      if (phase_ == Phase::kRunning &&
+          (t.state == RL_ST_STOPPING || t.state == RL_ST_STOPPED || t.state == RL_ST_ESTOP) && !pending_) {
+        std::string why = "robot stopped by itself";
+        if (t.flags & RL_TF_UNDERRUN) why = "robot stopped: setpoint buffer underrun";
+        if (t.flags & RL_TF_WATCHDOG) why = "robot stopped: link watchdog expired";
+        if (t.state == RL_ST_ESTOP) why = "robot is in emergency stop";
+        note(now, SessionNote::Level::kError, why);
+        stop_outcome_ = Outcome::kFaulted;
+        stop_reason_ = why;
+        phase_ = Phase::kStopping;
+        phase_since_us_ = now;
+        if (t.state != RL_ST_STOPPING) finish(now, Outcome::kFaulted, why);
+        return;
+      }
+      if (phase_ == Phase::kRunning) {
+        top_up(now, false);
+        if (traj_done_ && sent_upto_ >= sample_count_) {
+          note(now, SessionNote::Level::kInfo, "trajectory done: stopping");
+          enter_stopping(now, Outcome::kCompleted, "trajectory completed");
+        }
+      }
+      return;
+    }
+    case Phase::kStopping:
+      // STOPPED, or at rest once the STOP was acknowledged (a robot that never started
+      // ACKs a STOP and stays READY).
+      if (t.state == RL_ST_STOPPED || (estop_sent_ && t.state == RL_ST_ESTOP) ||
+          (at_rest_state(t.state) && (!pending_ || stop_outcome_ == Outcome::kFaulted))) {
+        finish(now, stop_outcome_, stop_reason_);
+      }
+      return;
+    default: return;
+  }
+}
+
+wire::Setpoint Session::sample_at(std::uint32_t index) const {
+  const double t = std::min(index * (cfg_.period_ms / 1000.0), segment_->duration());
+  const RefSample r = segment_->sample(t);
+  return wire::Setpoint{r.p.x(), r.p.y(), r.v.x(), r.v.y(), r.a.x(), r.a.y()};
+}
+
+void Session::send_samples(std::uint32_t from, std::uint32_t to, Micros now) {
+  while (from < to) {
+    wire::Setpoints sp;
+    sp.first_index = from;
+    sp.period_ms = cfg_.period_ms;
+    const std::uint32_t end = std::min<std::uint32_t>(to, from + cfg_.samples_per_frame);
+    for (std::uint32_t k = from; k < end; ++k) sp.samples.push_back(sample_at(k));
+    sp.end = end == sample_count_;
+    send(sp, now);
+    link_.samples_sent += end - from;
+    from = end;
+  }
+  last_batch_us_ = now;
+}
+
+void Session::top_up(Micros now, bool force) {
+  // Go back to the robot's next wanted index when samples sent a while ago never arrived.
+  const double rtt_s = link_.rtt_ms.empty() ? 0.0 : link_.rtt_ms.back() / 1000.0;
+  const Micros rto = std::max<Micros>(cfg_.retry_interval_us, static_cast<Micros>(3e6 * rtt_s));
+  if (robot_next_ < sent_upto_ && now - last_batch_us_ >= rto && now - robot_next_since_us_ >= rto) {
+    link_.samples_resent += sent_upto_ - robot_next_;
+    note(now, SessionNote::Level::kWarn,
+         fmt::format("setpoints {}..{} not confirmed: resending", robot_next_, sent_upto_ - 1));
+    sent_upto_ = robot_next_;
+    force = true;
+  }
+  const double period_s = cfg_.period_ms / 1000.0;
+  double horizon_s;  // trajectory time up to which the robot should hold samples
+  if (phase_ == Phase::kPrefill || phase_ == Phase::kStart) {
+    horizon_s = cfg_.lead_s;
+  } else {
+    const double t_est = last_traj_time_s_ + static_cast<double>(now - last_traj_rx_us_) / 1e6;
+    horizon_s = t_est + cfg_.lead_s;
+  }
+  auto want = static_cast<std::uint32_t>(std::clamp(std::floor(horizon_s / period_s) + 2.0, 0.0, 4.0e9));
+  want = std::min({want, sample_count_, robot_window_});
+  if (want <= sent_upto_) return;
+  if (force || want - sent_upto_ >= cfg_.samples_per_frame || now >= next_topup_us_ || want == sample_count_) {
+    send_samples(sent_upto_, want, now);
+    sent_upto_ = want;
+    next_topup_us_ = now + cfg_.send_interval_us;
+  }
+}
+
+void Session::enter_stopping(Micros now, Outcome outcome, std::string why) {
+  stop_outcome_ = outcome;
+  stop_reason_ = std::move(why);
+  phase_ = Phase::kStopping;
+  phase_since_us_ = now;
+  send_acked(wire::Stop{cfg_.stop_decel_mps2}, now);
+}
+
+void Session::finish(Micros now, Outcome outcome, std::string why) {
+  if (phase_ == Phase::kDone) return;
+  phase_ = Phase::kDone;
+  outcome_ = outcome;
+  outcome_text_ = std::move(why);
+  pending_.reset();
+  note(now, outcome == Outcome::kCompleted ? SessionNote::Level::kInfo : SessionNote::Level::kError,
+       fmt::format("session {}: {}", outcome_name(outcome), outcome_text_));
+  wakeup_ = kNever;
+}
+
+void Session::request_stop(Micros now) {
+  switch (phase_) {
+    case Phase::kDone: return;
+    case Phase::kStart:
+    case Phase::kRunning:
+      note(now, SessionNote::Level::kWarn, "interrupted: sending STOP (interrupt again for ESTOP)");
+      enter_stopping(now, Outcome::kInterrupted, "interrupted by the user");
+      break;
+    case Phase::kStopping:
+      request_estop(now);
+      return;
+    default:
+      // Nothing is moving yet: stop right here.
+      finish(now, Outcome::kInterrupted, "interrupted by the user before the robot moved");
+      return;
+  }
+  schedule(now);
+}
+
+void Session::request_estop(Micros now) {
+  if (phase_ == Phase::kDone) return;
+  if (stop_outcome_ == Outcome::kCompleted || phase_ != Phase::kStopping) {
+    stop_outcome_ = Outcome::kInterrupted;
+    stop_reason_ = "interrupted by the user (ESTOP)";
+  }
+  note(now, SessionNote::Level::kError, "ESTOP: motors off");
+  phase_ = Phase::kStopping;
+  phase_since_us_ = now;
+  estop_sent_ = true;
+  send_acked(wire::Estop{}, now);
+  schedule(now);
+}
+
+void Session::link_reopened(Micros now) {
+  if (phase_ != Phase::kLinkLost) return;
+  note(now, SessionNote::Level::kWarn, "link reopened: handshake again");
+  last_rx_seq_.reset();
+  last_rx_us_ = now;
+  resuming_ = cfg_.resume;
+  phase_ = Phase::kHello;
+  phase_since_us_ = now;
+  tx_.push_back(0x00);
+  wire::Hello hello;
+  hello.session_id = cfg_.session_id;
+  hello.tool_major = cfg_.tool_major;
+  hello.tool_minor = cfg_.tool_minor;
+  send_acked(hello, now);
+  schedule(now);
+}
+
+void Session::link_failed(Micros now, const std::string& why) {
+  if (phase_ == Phase::kDone || phase_ == Phase::kLinkLost || phase_ == Phase::kIdle) return;
+  ++link_.link_losses;
+  pending_.reset();
+  phase_ = Phase::kLinkLost;
+  phase_since_us_ = now;
+  note(now, SessionNote::Level::kError, "link lost: " + why);
+  wakeup_ = kNever;
+}
+
+void Session::link_abandoned(Micros now) {
+  finish(now, Outcome::kLinkLost, "link lost and could not be reopened");
+}
+
+void Session::retry_pending(Micros now) {
+  if (!pending_ || now < pending_->next_try_us) return;
+  const int max_tries = pending_->type == RL_MSG_HELLO ? cfg_.hello_tries : cfg_.ack_tries;
+  if (pending_->tries < max_tries) {
+    ++pending_->tries;
+    ++link_.retries;
+    note(now, SessionNote::Level::kWarn, fmt::format("no reply to {}: try {}/{}", rl_type_name(pending_->type),
+                                                     pending_->tries, max_tries));
+    pending_->seqs.push_back(send(pending_->msg, now));
+    pending_->next_try_us = now + cfg_.retry_interval_us;
+    return;
+  }
+  const std::uint8_t type = pending_->type;
+  const double waited_s = static_cast<double>(max_tries * cfg_.retry_interval_us) / 1e6;
+  pending_.reset();
+  if (type == RL_MSG_HELLO) {
+    finish(now, Outcome::kLinkLost,
+           fmt::format("no HELLO_ACK from the robot after {} tries ({:.1f} s): is it powered and is this its port?",
+                       max_tries, waited_s));
+  } else if (type == RL_MSG_STOP) {
+    note(now, SessionNote::Level::kError, "STOP not acknowledged: sending ESTOP");
+    estop_sent_ = true;
+    send_acked(wire::Estop{}, now);
+  } else if (type == RL_MSG_ESTOP) {
+    finish(now, stop_outcome_ == Outcome::kCompleted ? Outcome::kLinkLost : stop_outcome_,
+           "ESTOP not acknowledged by the robot");
+  } else {
+    finish(now, Outcome::kLinkLost,
+           fmt::format("no ACK for {} after {} tries ({:.1f} s)", rl_type_name(type), max_tries, waited_s));
+  }
+}
+
+void Session::on_timer(Micros now) {
+  if (phase_ == Phase::kIdle || phase_ == Phase::kDone) return;
+  if (phase_ != Phase::kLinkLost) {
+    retry_pending(now);
+    if (phase_ == Phase::kDone) return;
+    if (phase_ != Phase::kHello && now - last_rx_us_ >= cfg_.link_timeout_us) {
+      link_failed(now, fmt::format("no frames from the robot for {:.1f} s",
+                                   static_cast<double>(now - last_rx_us_) / 1e6));
+      return;
+    }
+    if (phase_ == Phase::kRunning || phase_ == Phase::kPrefill) top_up(now, false);
+    if (phase_ == Phase::kRunning && !traj_done_ &&
+        last_traj_time_s_ + static_cast<double>(now - last_traj_rx_us_) / 1e6 >
+            segment_->duration() + static_cast<double>(cfg_.done_timeout_us) / 1e6) {
+      enter_stopping(now, Outcome::kFaulted, "robot did not report the end of the trajectory");
+    }
+    if (phase_ == Phase::kStopping && !pending_ && now - phase_since_us_ >= cfg_.stop_timeout_us) {
+      if (!estop_sent_) {
+        note(now, SessionNote::Level::kError, "robot did not stop in time: sending ESTOP");
+        stop_outcome_ = stop_outcome_ == Outcome::kInterrupted ? Outcome::kInterrupted : Outcome::kFaulted;
+        stop_reason_ = "robot did not report STOPPED in time; ESTOP sent";
+        estop_sent_ = true;
+        send_acked(wire::Estop{}, now);
+      } else {
+        finish(now, stop_outcome_, stop_reason_);
+        return;
+      }
+    }
+    if (hello_ack_ && phase_ != Phase::kHello && now >= next_ping_us_) {
+      wire::Ping ping;
+      ping.id = ++ping_id_;
+      ping.ground_time_us = static_cast<std::uint32_t>(now);
+      pings_.emplace_back(ping.id, now);
+      while (pings_.size() > 8) pings_.pop_front();
+      send(ping, now);
+      next_ping_us_ = now + cfg_.ping_interval_us;
+    }
+    if (hello_ack_ && now - last_tx_us_ >= cfg_.heartbeat_idle_us) {
+      send(wire::Heartbeat{static_cast<std::uint32_t>(now / 1000)}, now);
+    }
+  }
+  schedule(now);
+}
+
+void Session::schedule(Micros now) {
+  if (phase_ == Phase::kDone || phase_ == Phase::kLinkLost) {
+    wakeup_ = kNever;
+    return;
+  }
+  Micros w = now + cfg_.heartbeat_idle_us;
+  if (hello_ack_) w = std::min(w, last_tx_us_ + cfg_.heartbeat_idle_us);
+  if (pending_) w = std::min(w, pending_->next_try_us);
+  if (phase_ != Phase::kHello) w = std::min(w, last_rx_us_ + cfg_.link_timeout_us);
+  if (hello_ack_ && phase_ != Phase::kHello) w = std::min(w, next_ping_us_);
+  if ((phase_ == Phase::kRunning || phase_ == Phase::kPrefill) && sent_upto_ < sample_count_) {
+    // The horizon advances one sample per period, so nothing new is due sooner than that.
+    w = std::min(w, std::max(next_topup_us_, now + Micros{cfg_.period_ms} * 1000));
+  }
+  if (phase_ == Phase::kStopping) w = std::min(w, phase_since_us_ + cfg_.stop_timeout_us);
+  wakeup_ = std::max(w, now + 1);
+}
+
+}  // namespace ground

@@ -1,0 +1,108 @@
+#include "ground/io/runlog_writer.hpp"
+
+#include <cerrno>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <fmt/core.h>
+
+namespace ground::io {
+
+std::unique_ptr<RunLogWriter> RunLogWriter::create(const std::string& path, const nlohmann::json& header,
+                                                   std::error_code& ec, std::string& why) {
+  ec.clear();
+  const std::filesystem::path p(path);
+  if (p.has_parent_path()) {
+    std::error_code dir_ec;
+    std::filesystem::create_directories(p.parent_path(), dir_ec);
+    if (dir_ec) {
+      ec = dir_ec;
+      why = fmt::format("cannot create the log directory {}: {}", p.parent_path().string(), dir_ec.message());
+      return nullptr;
+    }
+  }
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    ec = std::error_code(errno, std::system_category());
+    why = errno == EEXIST ? fmt::format("log file {} already exists; it is never overwritten (choose another --log)", path)
+                          : fmt::format("cannot create log file {}: {}", path, std::strerror(errno));
+    return nullptr;
+  }
+  std::unique_ptr<RunLogWriter> w(new RunLogWriter(fd, path));
+  runlog::append_header(w->buf_, header);
+  if (!w->flush()) {
+    ec = w->error_;
+    why = fmt::format("cannot write log file {}: {}", path, ec.message());
+    return nullptr;
+  }
+  return w;
+}
+
+RunLogWriter::RunLogWriter(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
+
+RunLogWriter::~RunLogWriter() { close(); }
+
+void RunLogWriter::record(runlog::RecordKind kind, std::uint64_t t_us, std::span<const std::uint8_t> payload) {
+  if (fd_ < 0) return;
+  if (buf_.empty()) oldest_ = std::chrono::steady_clock::now();
+  runlog::append_record(buf_, kind, t_us, payload);
+  if (buf_.size() >= (64u << 10)) {
+    flush();
+  } else {
+    flush_if_due();
+  }
+}
+
+void RunLogWriter::note(std::uint64_t t_us, const nlohmann::json& note) {
+  const std::string text = note.dump();
+  record(runlog::RecordKind::kNote, t_us,
+         std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+}
+
+bool RunLogWriter::flush() {
+  if (fd_ < 0 || buf_.empty()) return !error_;
+  std::size_t off = 0;
+  while (off < buf_.size()) {
+    const ssize_t n = ::write(fd_, buf_.data() + off, buf_.size() - off);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      error_ = std::error_code(errno, std::system_category());
+      break;
+    }
+    off += static_cast<std::size_t>(n);
+  }
+  written_ += off;
+  buf_.clear();
+  return !error_;
+}
+
+void RunLogWriter::flush_if_due() {
+  if (!buf_.empty() && std::chrono::steady_clock::now() - oldest_ >= flush_interval) flush();
+}
+
+void RunLogWriter::close() {
+  if (fd_ < 0) return;
+  flush();
+  ::fsync(fd_);
+  ::close(fd_);
+  fd_ = -1;
+}
+
+std::string default_log_path(const std::string& dir, const std::string& traj_name) {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y-%m-%dT%H-%M-%SZ", &tm);
+  std::string base = fmt::format("{}/{}-{}", dir, stamp, traj_name);
+  // Two runs in the same second must not collide: add a counter.
+  std::string path = base + ".glog";
+  for (int i = 2; std::filesystem::exists(path); ++i) path = fmt::format("{}-{}.glog", base, i);
+  return path;
+}
+
+}  // namespace ground::io
