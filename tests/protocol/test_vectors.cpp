@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <cctype>
+#include <fstream>
 #include <functional>
 #include <set>
 
@@ -290,6 +292,139 @@ TEST(WireVectors, DecodeOneAcceptsAFrameWithOrWithoutItsDelimiter) {
     ASSERT_TRUE(with && without);
     EXPECT_EQ(with->msg, without->msg);
     EXPECT_EQ(with->seq, v.seq);
+  }
+}
+
+}  // namespace
+}  // namespace ground::wire
+
+// ---- PROTOCOL.md agrees with the vectors and the headers --------------------------------
+namespace ground::wire {
+namespace {
+
+std::vector<std::string> protocol_md_lines() {
+  std::ifstream in(std::string(GROUND_SOURCE_DIR) + "/protocol/PROTOCOL.md");
+  EXPECT_TRUE(in.good()) << "cannot open PROTOCOL.md";
+  std::vector<std::string> lines;
+  std::string line;
+  while (std::getline(in, line)) lines.push_back(line);
+  return lines;
+}
+
+std::vector<std::string> cells(const std::string& row) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (size_t i = 1; i < row.size(); ++i) {
+    if (row[i] == '|') {
+      const size_t a = cur.find_first_not_of(' ');
+      const size_t b = cur.find_last_not_of(' ');
+      out.push_back(a == std::string::npos ? "" : cur.substr(a, b - a + 1));
+      cur.clear();
+    } else {
+      cur += row[i];
+    }
+  }
+  return out;
+}
+
+TEST(ProtocolDoc, HexExamplesAreTheVectorFrames) {
+  const auto lines = protocol_md_lines();
+  int examples = 0;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const std::string& l = lines[i];
+    const size_t open = l.find("(`");
+    if (l.rfind("**", 0) != 0 || open == std::string::npos) continue;
+    const std::string file = l.substr(open + 2, l.find("`)", open) - open - 2);
+    size_t j = i + 1;
+    while (j < lines.size() && lines[j].rfind("    wire    ", 0) != 0) ++j;
+    ASSERT_LT(j, lines.size()) << "no wire line after " << l;
+    std::string hex = lines[j].substr(12);
+    while (j + 1 < lines.size() && lines[j + 1].rfind("            ", 0) == 0 &&
+           lines[j + 1].size() > 12 && lines[j + 1][12] != ' ') {
+      hex += " " + lines[++j].substr(12);
+    }
+    SCOPED_TRACE(file);
+    const auto v = test::read_vector(std::string(GROUND_VECTORS_DIR) + "/" + file);
+    EXPECT_EQ(test::parse_hex(hex), v.frame);
+    ++examples;
+  }
+  EXPECT_GE(examples, 6);
+}
+
+TEST(ProtocolDoc, MessageTableMatchesTheCodec) {
+  int rows = 0;
+  for (const std::string& l : protocol_md_lines()) {
+    if (l.rfind("| 0x", 0) != 0) continue;
+    const auto c = cells(l);
+    if (c.size() != 5 || c[0].size() != 4) continue;  // the flag table has 0x0001 etc.
+    const auto type = static_cast<uint8_t>(std::stoul(c[0], nullptr, 16));
+    EXPECT_STREQ(rl_type_name(type), c[1].c_str());
+    rl_msg m{};
+    m.type = type;
+    if (type == RL_MSG_SETPOINTS) {
+      EXPECT_EQ(c[3], "8 + 16 × count");
+    } else {
+      EXPECT_EQ(std::to_string(rl_msg_payload_size(&m)), c[3]) << c[1];
+    }
+    ++rows;
+  }
+  EXPECT_EQ(rows, 15);
+}
+
+TEST(ProtocolDoc, ParamsAndGainsTablesMatchTheXMacros) {
+  struct Row {
+    std::string name, type, lo, hi;
+    size_t offset;
+  };
+  auto type_name = [](const char* ctype) {
+    const std::string t = ctype;
+    return t == "float" ? "f32" : t == "uint32_t" ? "u32" : t == "uint16_t" ? "u16" : "u8";
+  };
+  auto size_of = [](const std::string& t) { return t == "f32" || t == "u32" ? 4u : t == "u16" ? 2u : 1u; };
+  auto strip = [](std::string s) {
+    while (!s.empty() && (s.back() == 'f' || s.back() == 'u')) s.pop_back();
+    return s;
+  };
+  std::vector<Row> want_params, want_gains;
+#define X_ROW(ctype, name, unit, lo, hi, doc) rows.push_back({#name, type_name(#ctype), strip(#lo), strip(#hi), 0});
+  {
+    auto& rows = want_params;
+    RL_PARAMS_FIELDS(X_ROW)
+  }
+  {
+    auto& rows = want_gains;
+    RL_GAINS_FIELDS(X_ROW)
+  }
+#undef X_ROW
+  for (auto* rows : {&want_params, &want_gains}) {
+    size_t off = 0;
+    for (Row& r : *rows) {
+      r.offset = off;
+      off += size_of(r.type);
+    }
+  }
+  // Doc rows: | index | offset | `name` | type | unit | min | max | meaning |
+  std::vector<std::vector<std::string>> doc;
+  for (const std::string& l : protocol_md_lines()) {
+    const auto c = cells(l);
+    if (c.size() == 8 && c[2].size() > 2 && c[2].front() == '`' && std::isdigit(c[0][0])) {
+      doc.push_back(c);
+    }
+  }
+  ASSERT_EQ(doc.size(), want_params.size() + want_gains.size());
+  size_t k = 0;
+  for (auto* rows : {&want_params, &want_gains}) {
+    for (size_t i = 0; i < rows->size(); ++i, ++k) {
+      const Row& r = (*rows)[i];
+      const auto& c = doc[k];
+      SCOPED_TRACE(r.name);
+      EXPECT_EQ(c[0], std::to_string(i));
+      EXPECT_EQ(c[1], std::to_string(r.offset));
+      EXPECT_EQ(c[2], "`" + r.name + "`");
+      EXPECT_EQ(c[3], r.type);
+      EXPECT_EQ(std::stod(c[5]), std::stod(r.lo));
+      EXPECT_EQ(std::stod(c[6]), std::stod(r.hi));
+    }
   }
 }
 
