@@ -2,6 +2,7 @@
 ground_add_test(NAME test_firmware
   SOURCES fw_harness.cpp test_fw_math.cpp test_fw_setpoints.cpp test_fw_h2.cpp
           test_fw_kanayama.cpp test_fw_estimator.cpp test_fw_link.cpp
+          test_fw_closed_loop.cpp
   LIBS ground_firmware robotlink
   LABELS firmware)
 ground_cxx_target(test_firmware)
