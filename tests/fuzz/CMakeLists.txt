@@ -1,0 +1,31 @@
+# libFuzzer targets: only with -DGROUND_BUILD_FUZZ=ON and clang.
+#   CC=clang CXX=clang++ cmake -B build-fuzz -DGROUND_BUILD_FUZZ=ON && cmake --build build-fuzz --target fuzz_decoder
+#   build-fuzz/tests/fuzz/fuzz_decoder -max_total_time=60 build-fuzz/tests/fuzz/corpus
+# The codec sources are compiled into the target (not linked from robotlink) so that they
+# carry the fuzzer's coverage instrumentation; that is the one exception to "link the library".
+if(NOT GROUND_BUILD_FUZZ)
+  return()
+endif()
+if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+  message(STATUS "GROUND_BUILD_FUZZ: C compiler is ${CMAKE_C_COMPILER_ID}, not clang: fuzz targets skipped")
+  return()
+endif()
+
+file(GLOB FUZZ_ROBOTLINK_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/protocol/src/*.c)
+add_executable(fuzz_decoder fuzz_decoder.c ${FUZZ_ROBOTLINK_SOURCES})
+target_include_directories(fuzz_decoder PRIVATE ${PROJECT_SOURCE_DIR}/protocol/include)
+target_compile_options(fuzz_decoder PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
+                       -fno-sanitize-recover=undefined)
+target_link_options(fuzz_decoder PRIVATE -fsanitize=fuzzer,address,undefined)
+ground_c_target(fuzz_decoder)
+
+# Seed corpus from the golden vector frames: `cmake --build <dir> --target fuzz_corpus`
+# writes <dir>/tests/fuzz/corpus (COBS and the CRC are hard to find from scratch).
+add_executable(fuzz_make_corpus make_corpus.c)
+file(GLOB FUZZ_VECTORS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/protocol/vectors/*.txt)
+set(FUZZ_CORPUS ${CMAKE_CURRENT_BINARY_DIR}/corpus)
+add_custom_target(fuzz_corpus
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${FUZZ_CORPUS}
+  COMMAND fuzz_make_corpus ${FUZZ_CORPUS} ${FUZZ_VECTORS}
+  DEPENDS fuzz_make_corpus fuzz_decoder
+  COMMENT "fuzz seed corpus in ${FUZZ_CORPUS}")
