@@ -333,6 +333,8 @@ class Table {
       M v = Codec<M>::read(j, info, w);
       if constexpr (std::is_same_v<M, std::string>) {
         check_choice(v, info, w);
+      } else if constexpr (std::is_same_v<M, std::optional<std::string>>) {
+        if (v) check_choice(*v, info, w);
       }
       out.*member = std::move(v);
     };

@@ -2,3 +2,4 @@
 ground_add_test(NAME test_jsonconf SOURCES test_jsonconf.cpp LIBS ground_core)
 ground_add_test(NAME test_config SOURCES test_config.cpp LIBS ground_core)
 ground_add_test(NAME test_gains SOURCES test_gains.cpp LIBS ground_core)
+ground_add_test(NAME test_trajectory SOURCES test_trajectory.cpp LIBS ground_core)
