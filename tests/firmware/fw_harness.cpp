@@ -189,6 +189,7 @@ void Harness::send_bytes(const std::vector<uint8_t>& bytes) {
 void Harness::collect() {
   size_t off = 0;
   const auto& b = hal.from_robot;
+  if (tap && !b.empty()) tap(b);
   while (off < b.size()) {
     rl_frame f;
     int got = 0;

@@ -89,6 +89,8 @@ class Harness {
   bool with_plant;
   Plant plant;
   std::vector<Frame> received;  // every frame the robot sent, in order
+  // Sees every byte the robot sends, before the harness decodes it (e.g. another decoder).
+  std::function<void(const std::vector<uint8_t>&)> tap;
   rl_decoder dec{};
 
   uint16_t send(const rl_msg& msg);                // returns the header seq used
