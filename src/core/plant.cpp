@@ -1,0 +1,264 @@
+// The robot plant: reduced dynamics + DC motors + friction, RK4 (see plant.hpp).
+#include "ground/plant.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace ground {
+
+double PlantParams::effective_mass_kg() const {
+  return mass_kg + 2.0 * gear_ratio * gear_ratio * rotor_inertia_kgm2 /
+                       (wheel_radius_m * wheel_radius_m);
+}
+
+double PlantParams::effective_inertia_kgm2() const {
+  return inertia_kgm2 + mass_kg * com_offset_m * com_offset_m +
+         2.0 * gear_ratio * gear_ratio * rotor_inertia_kgm2 * half_track_m * half_track_m /
+             (wheel_radius_m * wheel_radius_m);
+}
+
+const jsonconf::Table<PlantParams>& PlantParams::table() {
+  static const jsonconf::Table<PlantParams> t = [] {
+    using P = PlantParams;
+    jsonconf::Table<P> r;
+    r.field("mass_kg", &P::mass_kg).unit("kg").positive().max(1000).doc("body mass m");
+    r.field("inertia_kgm2", &P::inertia_kgm2).unit("kg m^2").positive().max(100)
+        .doc("yaw inertia I_c about the centre of mass");
+    r.field("com_offset_m", &P::com_offset_m).unit("m").range(-1, 1)
+        .doc("centre of mass ahead of the axle midpoint, d");
+    r.field("wheel_radius_m", &P::wheel_radius_m).unit("m").positive().max(1).doc("wheel radius r");
+    r.field("half_track_m", &P::half_track_m).unit("m").positive().max(2).doc("half the wheel separation R");
+    r.field("rotor_inertia_kgm2", &P::rotor_inertia_kgm2).unit("kg m^2").range(0, 0.1)
+        .doc("rotor inertia J_m of each motor");
+    r.field("gear_ratio", &P::gear_ratio).unit("1").range(1, 10000).doc("gear ratio N");
+    r.field("motor_resistance_ohm", &P::motor_resistance_ohm).unit("ohm").positive().max(1000)
+        .doc("armature resistance R_a");
+    r.field("torque_constant_nm_a", &P::torque_constant_nm_a).unit("N m/A").positive().max(100)
+        .doc("torque constant K_T");
+    r.field("backemf_constant_vs_rad", &P::backemf_constant_vs_rad).unit("V s/rad").positive()
+        .max(100).doc("back-emf constant K_b");
+    r.field("supply_voltage_v", &P::supply_voltage_v).unit("V").positive().max(1000)
+        .doc("motor supply voltage (saturation)");
+    r.field("left_motor_scale", &P::left_motor_scale).unit("1").positive().max(10).def(1.0)
+        .doc("scale of the left motor's K_T and K_b");
+    r.field("right_motor_scale", &P::right_motor_scale).unit("1").positive().max(10).def(1.0)
+        .doc("scale of the right motor's K_T and K_b");
+    r.field("coulomb_friction_nm", &P::coulomb_friction_nm).unit("N m").range(0, 100).def(0.0)
+        .doc("Coulomb friction torque per wheel");
+    r.field("viscous_friction_nms", &P::viscous_friction_nms).unit("N m s/rad").range(0, 100)
+        .def(0.0).doc("viscous friction per wheel");
+    r.field("coulomb_smoothing_radps", &P::coulomb_smoothing_radps).unit("rad/s").positive()
+        .max(100).def(0.05).doc("tanh width of the Coulomb friction");
+    return r;
+  }();
+  return t;
+}
+
+PlantParams PlantParams::from_robot(const RobotConfig& c) {
+  PlantParams p;
+  p.mass_kg = c.mass_kg;
+  p.inertia_kgm2 = c.inertia_kgm2;
+  p.com_offset_m = c.com_offset_m;
+  p.wheel_radius_m = c.wheel_radius_m;
+  p.half_track_m = c.half_track_m;
+  p.rotor_inertia_kgm2 = c.motor.rotor_inertia_kgm2;
+  p.gear_ratio = c.motor.gear_ratio;
+  p.motor_resistance_ohm = c.motor.resistance_ohm;
+  p.torque_constant_nm_a = c.motor.torque_constant_nm_a;
+  p.backemf_constant_vs_rad = c.motor.backemf_constant_vs_rad;
+  p.supply_voltage_v = c.motor.supply_voltage_v;
+  return p;
+}
+
+void PlantParams::validate(const std::string& source) const {
+  // The table holds the one definition of the ranges: run its checks on these values.
+  table().read(table().to_json(*this), jsonconf::Source{source});
+}
+
+const jsonconf::Table<PlantDeviations>& PlantDeviations::table() {
+  static const jsonconf::Table<PlantDeviations> t = [] {
+    using D = PlantDeviations;
+    jsonconf::Table<D> r;
+    auto scale = [&](const char* name, double D::*m, const char* doc) {
+      r.field(name, m).unit("1").range(0.1, 10).def(1.0).doc(doc);
+    };
+    scale("mass_scale", &D::mass_scale, "plant mass / model mass");
+    scale("inertia_scale", &D::inertia_scale, "plant I_c / model I_c");
+    r.field("com_offset_delta_m", &D::com_offset_delta_m).unit("m").range(-0.5, 0.5).def(0.0)
+        .doc("added to the model's centre-of-mass offset d");
+    scale("wheel_radius_scale", &D::wheel_radius_scale, "plant wheel radius / model wheel radius");
+    scale("half_track_scale", &D::half_track_scale, "plant half track / model half track");
+    r.field("rotor_inertia_scale", &D::rotor_inertia_scale).unit("1").range(0, 10).def(1.0)
+        .doc("plant J_m / model J_m");
+    scale("motor_resistance_scale", &D::motor_resistance_scale, "plant R_a / model R_a");
+    scale("torque_constant_scale", &D::torque_constant_scale, "plant K_T, K_b / model (both motors)");
+    scale("left_motor_scale", &D::left_motor_scale, "extra scale of the left motor's K_T and K_b");
+    scale("right_motor_scale", &D::right_motor_scale, "extra scale of the right motor's K_T and K_b");
+    r.field("coulomb_friction_nm", &D::coulomb_friction_nm).unit("N m").range(0, 100).def(0.0)
+        .doc("Coulomb friction torque per wheel");
+    r.field("viscous_friction_nms", &D::viscous_friction_nms).unit("N m s/rad").range(0, 100)
+        .def(0.0).doc("viscous friction per wheel");
+    r.field("coulomb_smoothing_radps", &D::coulomb_smoothing_radps).unit("rad/s").positive()
+        .max(100).def(0.05).doc("tanh width of the Coulomb friction");
+    return r;
+  }();
+  return t;
+}
+
+PlantParams PlantDeviations::apply(const RobotConfig& robot) const {
+  PlantParams p = PlantParams::from_robot(robot);
+  p.mass_kg *= mass_scale;
+  p.inertia_kgm2 *= inertia_scale;
+  p.com_offset_m += com_offset_delta_m;
+  p.wheel_radius_m *= wheel_radius_scale;
+  p.half_track_m *= half_track_scale;
+  p.rotor_inertia_kgm2 *= rotor_inertia_scale;
+  p.motor_resistance_ohm *= motor_resistance_scale;
+  p.torque_constant_nm_a *= torque_constant_scale;
+  p.backemf_constant_vs_rad *= torque_constant_scale;
+  p.left_motor_scale = left_motor_scale;
+  p.right_motor_scale = right_motor_scale;
+  p.coulomb_friction_nm = coulomb_friction_nm;
+  p.viscous_friction_nms = viscous_friction_nms;
+  p.coulomb_smoothing_radps = coulomb_smoothing_radps;
+  return p;
+}
+
+Plant::Plant(const PlantParams& params, const PlantState& initial)
+    : params_(params), state_(initial) {
+  params_.validate();
+  m_eff_ = params_.effective_mass_kg();
+  i_eff_ = params_.effective_inertia_kgm2();
+}
+
+Plant::Wheel Plant::wheel(double omega_wheel, double u, double scale) const {
+  const PlantParams& p = params_;
+  const double kt = p.torque_constant_nm_a * scale;
+  const double kb = p.backemf_constant_vs_rad * scale;
+  Wheel w;
+  w.current_a = (u - p.gear_ratio * kb * omega_wheel) / p.motor_resistance_ohm;
+  w.motor_nm = p.gear_ratio * kt * w.current_a;  // = (N K_T / R_a) u - (N^2 K_T K_b / R_a) omega
+  w.friction_nm = p.coulomb_friction_nm * std::tanh(omega_wheel / p.coulomb_smoothing_radps) +
+                  p.viscous_friction_nms * omega_wheel;
+  return w;
+}
+
+// y = [x, y, theta, v, omega, phi_L, phi_R, motor work, friction loss, electrical energy].
+Plant::Vec Plant::derivative(const Vec& y, double ul, double ur) const {
+  const PlantParams& p = params_;
+  const double theta = y(2), v = y(3), om = y(4);
+  const double r = p.wheel_radius_m, R = p.half_track_m;
+  const double wl = (v - R * om) / r, wr = (v + R * om) / r;
+  const Wheel left = wheel(wl, ul, p.left_motor_scale);
+  const Wheel right = wheel(wr, ur, p.right_motor_scale);
+  const double tl = left.motor_nm - left.friction_nm;
+  const double tr = right.motor_nm - right.friction_nm;
+  const double md = p.mass_kg * p.com_offset_m;
+  Vec d;
+  d(0) = v * std::cos(theta);
+  d(1) = v * std::sin(theta);
+  d(2) = om;
+  d(3) = ((tr + tl) / r + md * om * om) / m_eff_;
+  d(4) = (R * (tr - tl) / r - md * v * om) / i_eff_;
+  d(5) = wl;
+  d(6) = wr;
+  d(7) = left.motor_nm * wl + right.motor_nm * wr;
+  d(8) = left.friction_nm * wl + right.friction_nm * wr;
+  d(9) = ul * left.current_a + ur * right.current_a;
+  return d;
+}
+
+void Plant::step(double dt, double left_v, double right_v) {
+  if (!(dt > 0) || !std::isfinite(dt)) {
+    throw std::invalid_argument(fmt::format("Plant::step: dt = {} s must be > 0", dt));
+  }
+  if (!std::isfinite(left_v) || !std::isfinite(right_v)) {
+    throw std::invalid_argument(
+        fmt::format("Plant::step: non-finite motor voltage ({}, {})", left_v, right_v));
+  }
+  const double vmax = params_.supply_voltage_v;
+  const double ul = std::clamp(left_v, -vmax, vmax);
+  const double ur = std::clamp(right_v, -vmax, vmax);
+  saturated_ = ul != left_v || ur != right_v;
+  applied_left_v_ = ul;
+  applied_right_v_ = ur;
+
+  Vec y;
+  y << state_.x_m, state_.y_m, state_.theta_rad, state_.v_mps, state_.omega_radps,
+      state_.wheel_left_rad, state_.wheel_right_rad, work_j_, friction_j_, electrical_j_;
+  const Vec k1 = derivative(y, ul, ur);
+  const Vec k2 = derivative(y + 0.5 * dt * k1, ul, ur);
+  const Vec k3 = derivative(y + 0.5 * dt * k2, ul, ur);
+  const Vec k4 = derivative(y + dt * k3, ul, ur);
+  y += (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+
+  state_.x_m = y(0);
+  state_.y_m = y(1);
+  state_.theta_rad = y(2);
+  state_.v_mps = y(3);
+  state_.omega_radps = y(4);
+  state_.wheel_left_rad = y(5);
+  state_.wheel_right_rad = y(6);
+  work_j_ = y(7);
+  friction_j_ = y(8);
+  electrical_j_ = y(9);
+  time_s_ += dt;
+}
+
+double Plant::wheel_rate_left_radps() const {
+  return (state_.v_mps - params_.half_track_m * state_.omega_radps) / params_.wheel_radius_m;
+}
+
+double Plant::wheel_rate_right_radps() const {
+  return (state_.v_mps + params_.half_track_m * state_.omega_radps) / params_.wheel_radius_m;
+}
+
+Eigen::Vector2d Plant::controlled_point(double L) const {
+  return {state_.x_m + L * std::cos(state_.theta_rad), state_.y_m + L * std::sin(state_.theta_rad)};
+}
+
+namespace {
+Eigen::Matrix<double, 10, 1> state_vector(const PlantState& s) {
+  Eigen::Matrix<double, 10, 1> y = Eigen::Matrix<double, 10, 1>::Zero();
+  y(0) = s.x_m;
+  y(1) = s.y_m;
+  y(2) = s.theta_rad;
+  y(3) = s.v_mps;
+  y(4) = s.omega_radps;
+  y(5) = s.wheel_left_rad;
+  y(6) = s.wheel_right_rad;
+  return y;
+}
+}  // namespace
+
+double Plant::accel_mps2() const {
+  return derivative(state_vector(state_), applied_left_v_, applied_right_v_)(3);
+}
+
+double Plant::yaw_accel_radps2() const {
+  return derivative(state_vector(state_), applied_left_v_, applied_right_v_)(4);
+}
+
+Eigen::Vector2d Plant::body_accel_mps2(double xs) const {
+  const auto d = derivative(state_vector(state_), applied_left_v_, applied_right_v_);
+  const double v = state_.v_mps, om = state_.omega_radps;
+  return {d(3) - xs * om * om, v * om + xs * d(4)};
+}
+
+double Plant::motor_torque_left_nm() const {
+  return wheel(wheel_rate_left_radps(), applied_left_v_, params_.left_motor_scale).motor_nm;
+}
+
+double Plant::motor_torque_right_nm() const {
+  return wheel(wheel_rate_right_radps(), applied_right_v_, params_.right_motor_scale).motor_nm;
+}
+
+double Plant::kinetic_energy_j() const {
+  return 0.5 * m_eff_ * state_.v_mps * state_.v_mps +
+         0.5 * i_eff_ * state_.omega_radps * state_.omega_radps;
+}
+
+}  // namespace ground
