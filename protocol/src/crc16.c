@@ -1,19 +1,19 @@
-/* CRC-16/IBM-3740: poly 0x1021, init 0xFFFF, no reflection, no final xor. Bitwise: the
- * dsPIC has the cycles for 200-byte frames and this keeps 512 bytes of table out of RAM/ROM. */
+/* CRC-16/IBM-3740: poly 0x1021, init 0xFFFF, no reflection, no final xor.
+ *
+ * Byte at a time without a table: with x = (crc >> 8) ^ byte, folded once (x ^= x >> 4),
+ * the polynomial's remainder for those 8 bits is x << 12 ^ x << 5 ^ x, because
+ * 0x1021 = x^12 + x^5 + 1 and the fold makes the top nibble's feedback exact. About a dozen
+ * 16-bit operations per byte: on the dsPIC it needs no 512-byte table in ROM, and on the
+ * host it is several times faster than the bit-serial loop (tests/protocol check it against
+ * the check value and a bit-serial reference). */
 #include "robotlink/crc16.h"
 
 uint16_t rl_crc16_update(uint16_t crc, const uint8_t* data, size_t len) {
   size_t i;
   for (i = 0; i < len; ++i) {
-    unsigned bit;
-    crc = (uint16_t)(crc ^ (uint16_t)((uint16_t)data[i] << 8));
-    for (bit = 0; bit < 8u; ++bit) {
-      if (crc & 0x8000u) {
-        crc = (uint16_t)((uint16_t)(crc << 1) ^ 0x1021u);
-      } else {
-        crc = (uint16_t)(crc << 1);
-      }
-    }
+    uint16_t x = (uint16_t)(((unsigned)crc >> 8) ^ (unsigned)data[i]);
+    x = (uint16_t)(x ^ (x >> 4));
+    crc = (uint16_t)((unsigned)(crc << 8) ^ (unsigned)(x << 12) ^ (unsigned)(x << 5) ^ x);
   }
   return crc;
 }

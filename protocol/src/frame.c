@@ -1,7 +1,7 @@
 /* Frame encoding and the streaming decoder.
  *
  * Both sides run COBS incrementally so that no second body-sized buffer is needed: the
- * encoder writes COBS straight into the caller's output while it computes the CRC, and
+ * encoder writes COBS straight into the caller's output (no body-sized copy), and
  * the decoder un-stuffs each byte into dec->body as it arrives. On a 2 KB dsPIC that
  * keeps 174 bytes off the stack. */
 #include "robotlink/frame.h"
@@ -82,8 +82,6 @@ static size_t rl_cw_finish(rl_cobs_writer* w) {
   return w->pos;
 }
 
-static uint16_t rl_crc_byte(uint16_t crc, uint8_t b) { return rl_crc16_update(crc, &b, 1u); }
-
 size_t rl_frame_encode_v(uint8_t version, uint8_t type, uint16_t seq, const uint8_t* payload,
                          size_t payload_len, uint8_t* out, size_t cap) {
   rl_cobs_writer w;
@@ -102,8 +100,8 @@ size_t rl_frame_encode_v(uint8_t version, uint8_t type, uint16_t seq, const uint
   for (i = 0; i < RL_HEADER_SIZE; ++i) {
     rl_cw_put(&w, header[i]);
   }
+  crc = rl_crc16_update(crc, payload, payload_len);
   for (i = 0; i < payload_len; ++i) {
-    crc = rl_crc_byte(crc, payload[i]);
     rl_cw_put(&w, payload[i]);
   }
   rl_cw_put(&w, (uint8_t)(crc & 0xFFu));

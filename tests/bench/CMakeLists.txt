@@ -1,0 +1,34 @@
+# Benchmarks: built, never run by ctest. Run them by hand, e.g.
+#   cmake --build build --target benchmarks && build/tests/bench/bench_codec
+#
+# ground_add_bench(NAME name SOURCES a.cpp ... [LIBS lib ...] [PLAIN])
+#   A Google Benchmark executable (linked with benchmark::benchmark_main), skipped with a
+#   message when Google Benchmark is not found or GROUND_BUILD_BENCH is OFF. PLAIN builds
+#   an ordinary program with its own main() (one that prints a table) without Google
+#   Benchmark. Every benchmark is added to the `benchmarks` target.
+if(NOT TARGET benchmarks)
+  add_custom_target(benchmarks)
+endif()
+
+function(ground_add_bench)
+  cmake_parse_arguments(B "PLAIN" "NAME" "SOURCES;LIBS" ${ARGN})
+  if(NOT B_NAME OR NOT B_SOURCES)
+    message(FATAL_ERROR "ground_add_bench: NAME and SOURCES are required")
+  endif()
+  if(NOT GROUND_BUILD_BENCH)
+    return()
+  endif()
+  if(NOT B_PLAIN AND NOT benchmark_FOUND)
+    message(STATUS "Google Benchmark not found: benchmark ${B_NAME} skipped")
+    return()
+  endif()
+  add_executable(${B_NAME} ${B_SOURCES})
+  target_link_libraries(${B_NAME} PRIVATE ${B_LIBS})
+  if(NOT B_PLAIN)
+    target_link_libraries(${B_NAME} PRIVATE benchmark::benchmark_main)
+  endif()
+  ground_cxx_target(${B_NAME})
+  add_dependencies(benchmarks ${B_NAME})
+endfunction()
+
+ground_add_bench(NAME bench_codec SOURCES bench_codec.cpp LIBS ground_core robotlink)
