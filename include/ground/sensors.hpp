@@ -1,0 +1,98 @@
+// Sensor models of the emulated robot: quadrature wheel encoders and an INS, with noise from a
+// seeded generator so that every run is reproducible.
+//
+// Reproducibility across standard libraries: std::mt19937_64's output sequence is fixed by
+// the C++ standard, but std::uniform_real_distribution and std::normal_distribution are not
+// (libstdc++ and libc++ give different numbers for the same engine). Rng therefore builds its
+// distributions itself: uniform doubles from the top 53 bits, normal deviates by Box-Muller.
+#pragma once
+
+#include <cstdint>
+#include <random>
+
+#include "ground/jsonconf.hpp"
+#include "ground/plant.hpp"
+
+namespace ground {
+
+class Rng {
+ public:
+  explicit Rng(std::uint64_t seed) : engine_(seed) {}
+
+  std::uint64_t next_u64() { return engine_(); }
+  // Uniform in [0, 1): (x >> 11) * 2^-53, every double of that grid equally likely.
+  double uniform();
+  double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+  // Standard normal by Box-Muller: with u1 in (0, 1], u2 in [0, 1),
+  // z0 = sqrt(-2 ln u1) cos(2 pi u2), z1 = sqrt(-2 ln u1) sin(2 pi u2); z1 is kept for the
+  // next call.
+  double gaussian();
+  double gaussian(double mean, double stddev) { return mean + stddev * gaussian(); }
+
+ private:
+  std::mt19937_64 engine_;
+  bool has_spare_ = false;
+  double spare_ = 0;
+};
+
+// A quadrature encoder on a wheel (or on the motor shaft, counted per wheel revolution):
+// counts = floor(angle * cpr / (2 pi) + phase), exactly quantised, wrapping like a 32-bit
+// hardware counter.
+class QuadratureEncoder {
+ public:
+  // phase in [0, 1): where the first count edge lies, as a fraction of a count.
+  // @throws ConfigError for cpr == 0 or a phase outside [0, 1).
+  explicit QuadratureEncoder(std::uint32_t counts_per_rev, double phase = 0.0);
+  std::int32_t counts(double wheel_angle_rad) const;
+  std::uint32_t counts_per_rev() const { return cpr_; }
+  // [rad] one count.
+  double resolution_rad() const;
+
+ private:
+  std::uint32_t cpr_;
+  double phase_;
+};
+
+struct EncoderCounts {
+  std::int32_t left = 0;
+  std::int32_t right = 0;
+};
+EncoderCounts read_encoders(const Plant& plant, const QuadratureEncoder& left,
+                            const QuadratureEncoder& right);
+
+struct InsParams {
+  double yaw_noise_std_rad = 0;          // [rad] white noise on the yaw reading
+  double yaw_offset_rad = 0;             // [rad] constant yaw error (INS frame vs world)
+  double yaw_drift_radps = 0;            // [rad/s] yaw error growing with plant time
+  double yaw_rate_noise_std_radps = 0;   // [rad/s] white noise on the gyro
+  double yaw_rate_bias_radps = 0;        // [rad/s] gyro bias
+  double accel_noise_std_mps2 = 0;       // [m/s^2] white noise on each accelerometer axis
+  double sensor_offset_m = 0;            // [m] INS mounted this far ahead of the axle midpoint
+
+  static const jsonconf::Table<InsParams>& table();  // all optional, defaults above
+};
+
+// Same field names, types and order as the firmware's fw_ins_reading (firmware/hal.h), so the
+// emulator can copy it field by field (tests check the layout matches).
+struct InsReading {
+  float yaw_rad;         // [rad] any branch
+  float yaw_rate_radps;  // [rad/s] gyro z
+  float ax_mps2;         // [m/s^2] body-frame forward
+  float ay_mps2;         // [m/s^2] body-frame lateral (left)
+  std::uint8_t valid;    // 1: fresh reading
+};
+
+class Ins {
+ public:
+  Ins(const InsParams& params, std::uint64_t seed) : params_(params), rng_(seed) {}
+  // yaw = theta + offset + drift t + noise; yaw_rate = omega + bias + noise;
+  // (ax, ay) = plant.body_accel_mps2(sensor_offset) + noise; valid = 1.
+  InsReading read(const Plant& plant);
+  const InsParams& params() const { return params_; }
+
+ private:
+  InsParams params_;
+  Rng rng_;
+};
+
+}  // namespace ground
