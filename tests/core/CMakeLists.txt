@@ -6,3 +6,4 @@ ground_add_test(NAME test_trajectory SOURCES test_trajectory.cpp LIBS ground_cor
 ground_add_test(NAME test_plant SOURCES test_plant.cpp LIBS ground_core)
 ground_add_test(NAME test_sensors SOURCES test_sensors.cpp LIBS ground_core)
 target_include_directories(test_sensors PRIVATE ${PROJECT_SOURCE_DIR}/src/firmware/include)
+ground_add_test(NAME test_metrics SOURCES test_metrics.cpp LIBS ground_core)
