@@ -365,6 +365,25 @@ static void check_crc(void) {
         "incremental CRC");
 }
 
+/* The two frames worked by hand in the header comment, built from their fields. */
+static void check_hand_frames(void) {
+  const uint8_t ack_wire[] = {0x04, 0x01, 0x03, 0x02, 0x02, 0x05, 0x04, 0x10, 0x0d, 0x3a, 0x00};
+  const uint8_t estop_wire[] = {0x07, 0x01, 0x23, 0x34, 0x12, 0xc0, 0xd6, 0x00};
+  uint8_t out[RL_MAX_FRAME];
+  rl_msg m;
+  size_t n;
+  memset(&m, 0, sizeof m);
+  m.type = RL_MSG_ACK;
+  m.u.ack.acked_seq = 5;
+  m.u.ack.acked_type = RL_MSG_SET_PARAMS;
+  n = rl_msg_encode(&m, 2, out, sizeof out);
+  CHECK(n == sizeof ack_wire && memcmp(out, ack_wire, n) == 0, "hand-worked ACK frame");
+  memset(&m, 0, sizeof m);
+  m.type = RL_MSG_ESTOP;
+  n = rl_msg_encode(&m, 0x1234, out, sizeof out);
+  CHECK(n == sizeof estop_wire && memcmp(out, estop_wire, n) == 0, "hand-worked ESTOP frame");
+}
+
 /* ---- COBS: Wikipedia's example table ------------------------------------------------- */
 static void check_cobs_case(const uint8_t* raw, size_t raw_len, const uint8_t* enc,
                             size_t enc_len, int line) {
@@ -602,6 +621,7 @@ int main(int argc, char** argv) {
   const char* gains_path = NULL;
   memset(covered, 0, sizeof covered);
   check_crc();
+  check_hand_frames();
   check_cobs();
   for (i = 1; i < argc; ++i) {
     check_vector(argv[i], covered);
