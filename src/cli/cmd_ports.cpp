@@ -47,16 +47,18 @@ nlohmann::json to_json(const std::vector<io::PortInfo>& ports) {
     j["by_id"] = p.by_id;
     j["driver"] = p.driver.empty() ? nlohmann::json() : nlohmann::json(p.driver);
     if (p.usb) {
-      j["usb"] = {{"vendor_id", p.usb->vendor_id},       {"product_id", p.usb->product_id},
-                  {"manufacturer", p.usb->manufacturer}, {"product", p.usb->product},
+      j["usb"] = {{"vendor_id", p.usb->vendor_id},
+                  {"product_id", p.usb->product_id},
+                  {"manufacturer", p.usb->manufacturer},
+                  {"product", p.usb->product},
                   {"serial", p.usb->serial}};
     } else {
       j["usb"] = nullptr;
     }
     if (!p.bt_address.empty() || p.bt_channel >= 0) {
-      j["bluetooth"] = {{"address", p.bt_address},
-                        {"channel", p.bt_channel >= 0 ? nlohmann::json(p.bt_channel)
-                                                      : nlohmann::json()}};
+      j["bluetooth"] = {
+          {"address", p.bt_address},
+          {"channel", p.bt_channel >= 0 ? nlohmann::json(p.bt_channel) : nlohmann::json()}};
     } else {
       j["bluetooth"] = nullptr;
     }

@@ -88,7 +88,9 @@ std::error_code to_std_error(const boost::system::error_code& ec) noexcept {
   return static_cast<std::error_code>(ec);
 }
 
-std::string errno_text(int err) { return std::system_category().message(err); }
+std::string errno_text(int err) {
+  return std::system_category().message(err);
+}
 
 }  // namespace detail
 
@@ -96,12 +98,14 @@ std::string errno_text(int err) { return std::system_category().message(err); }
 
 namespace {
 constexpr std::array<unsigned, 30> kStandardBauds = {
-    50,     75,     110,    134,    150,     200,     300,     600,     1200,    1800,
-    2400,   4800,   9600,   19200,  38400,   57600,   115200,  230400,  460800,  500000,
+    50,     75,     110,     134,     150,     200,     300,     600,     1200,    1800,
+    2400,   4800,   9600,    19200,   38400,   57600,   115200,  230400,  460800,  500000,
     576000, 921600, 1000000, 1152000, 1500000, 2000000, 2500000, 3000000, 3500000, 4000000};
 }  // namespace
 
-std::span<const unsigned> standard_bauds() noexcept { return kStandardBauds; }
+std::span<const unsigned> standard_bauds() noexcept {
+  return kStandardBauds;
+}
 
 bool is_standard_baud(unsigned baud) noexcept {
   return std::binary_search(kStandardBauds.begin(), kStandardBauds.end(), baud);
@@ -164,8 +168,7 @@ void parse_rfcomm(std::string_view spec, std::string_view rest, LinkSpec& out) {
 
 namespace detail {
 
-std::pair<std::string, std::uint16_t> parse_host_port(std::string_view spec,
-                                                      std::string_view rest,
+std::pair<std::string, std::uint16_t> parse_host_port(std::string_view spec, std::string_view rest,
                                                       unsigned min_port) {
   std::string_view host;
   std::string_view port;
@@ -178,7 +181,8 @@ std::pair<std::string, std::uint16_t> parse_host_port(std::string_view spec,
     port = rest.substr(close + 2);
   } else {
     const auto colon = rest.rfind(':');
-    if (colon == std::string_view::npos) bad_spec(spec, "missing ':PORT'; expected tcp://HOST:PORT");
+    if (colon == std::string_view::npos)
+      bad_spec(spec, "missing ':PORT'; expected tcp://HOST:PORT");
     host = rest.substr(0, colon);
     port = rest.substr(colon + 1);
     if (host.find(':') != std::string_view::npos) {
@@ -223,16 +227,15 @@ void validate_link_spec(std::string_view spec, const LinkOptions& options) {
     throw ConfigError(baud_error_text(options.baud));
   }
   if (options.connect_timeout.count() <= 0 && s.kind != LinkKind::serial) {
-    throw ConfigError(fmt::format("connect timeout {} ms is not positive",
-                                  options.connect_timeout.count()));
+    throw ConfigError(
+        fmt::format("connect timeout {} ms is not positive", options.connect_timeout.count()));
   }
 }
 
 // ---- open -------------------------------------------------------------------------------------
 
 std::unique_ptr<Link> open_link(asio::io_context& io, std::string_view spec,
-                                const LinkOptions& options, std::error_code& ec,
-                                std::string& why) {
+                                const LinkOptions& options, std::error_code& ec, std::string& why) {
   ec.clear();
   why.clear();
   LinkSpec s;
@@ -417,7 +420,9 @@ UniqueFd& UniqueFd::operator=(UniqueFd&& o) noexcept {
   return *this;
 }
 
-UniqueFd::~UniqueFd() { reset(); }
+UniqueFd::~UniqueFd() {
+  reset();
+}
 
 void UniqueFd::reset(int fd) noexcept {
   if (fd_ >= 0) ::close(fd_);

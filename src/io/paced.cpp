@@ -40,8 +40,7 @@ struct Line {
   }
   // If the line has gone quiet, starts a new burst at now; `waiting` bytes already on the
   // line but not yet handed on are kept as done by now.
-  void restart_if_idle(Clock::time_point now, std::uint64_t waiting, unsigned baud,
-                       unsigned bits) {
+  void restart_if_idle(Clock::time_point now, std::uint64_t waiting, unsigned baud, unsigned bits) {
     if (now > done_at(n, baud, bits)) {
       t0 = now - span_of(waiting, baud, bits);
       n = waiting;
@@ -136,8 +135,7 @@ struct PacedLink::State : std::enable_shared_from_this<PacedLink::State> {
     tx_in_flight = true;
     const auto chunk = std::span<const std::uint8_t>(front.data).subspan(front.released, ready);
     tx.n += ready;
-    inner->async_write(chunk, [self = shared_from_this(), ready](std::error_code ec,
-                                                                 std::size_t) {
+    inner->async_write(chunk, [self = shared_from_this(), ready](std::error_code ec, std::size_t) {
       self->tx_in_flight = false;
       if (self->destroyed || self->closed) return;
       if (ec) return self->fail_tx(ec);
@@ -166,21 +164,21 @@ struct PacedLink::State : std::enable_shared_from_this<PacedLink::State> {
   void start_inner_read() {
     if (closed || rx_inner_pending || rx_error || rx_buf.size() >= kRxLimit) return;
     rx_inner_pending = true;
-    inner->async_read_some(rx_chunk, [self = shared_from_this()](std::error_code ec,
-                                                                 std::size_t n) {
-      self->rx_inner_pending = false;
-      if (self->destroyed || self->closed) return;
-      if (n > 0) {
-        const auto now = Clock::now();
-        self->rx.restart_if_idle(now, self->rx_buf.size(), self->baud, self->bits());
-        self->rx_buf.insert(self->rx_buf.end(), self->rx_chunk.begin(),
-                            self->rx_chunk.begin() + static_cast<std::ptrdiff_t>(n));
-        self->rx.n += n;
-      }
-      if (ec) self->rx_error = ec;
-      self->deliver();
-      self->start_inner_read();
-    });
+    inner->async_read_some(
+        rx_chunk, [self = shared_from_this()](std::error_code ec, std::size_t n) {
+          self->rx_inner_pending = false;
+          if (self->destroyed || self->closed) return;
+          if (n > 0) {
+            const auto now = Clock::now();
+            self->rx.restart_if_idle(now, self->rx_buf.size(), self->baud, self->bits());
+            self->rx_buf.insert(self->rx_buf.end(), self->rx_chunk.begin(),
+                                self->rx_chunk.begin() + static_cast<std::ptrdiff_t>(n));
+            self->rx.n += n;
+          }
+          if (ec) self->rx_error = ec;
+          self->deliver();
+          self->start_inner_read();
+        });
   }
 
   // Hands bytes whose wire time has passed to the pending user read.
@@ -193,9 +191,9 @@ struct PacedLink::State : std::enable_shared_from_this<PacedLink::State> {
     const auto now = Clock::now();
     const std::uint64_t handed = rx.n - rx_buf.size();  // handed out since rx.t0
     const std::uint64_t done = rx.done_by(now, baud, bits());
-    const std::uint64_t ready = done > handed ? std::min<std::uint64_t>(done - handed, rx_buf.size()) : 0;
-    const std::uint64_t want =
-        std::min<std::uint64_t>({rx_buf.size(), user_buf.size(), batch});
+    const std::uint64_t ready =
+        done > handed ? std::min<std::uint64_t>(done - handed, rx_buf.size()) : 0;
+    const std::uint64_t want = std::min<std::uint64_t>({rx_buf.size(), user_buf.size(), batch});
     if (ready < want) {
       rx_timer_armed = true;
       rx_timer.expires_at(rx.done_at(handed + want, baud, bits()));
@@ -233,10 +231,11 @@ struct PacedLink::State : std::enable_shared_from_this<PacedLink::State> {
 PacedLink::PacedLink(asio::io_context& io, std::unique_ptr<Link> inner, unsigned baud,
                      PaceOptions options) {
   if (!inner) throw ConfigError("PacedLink: no inner link");
-  if (baud == 0) throw ConfigError("PacedLink: baud 0 is not a rate; use a positive rate, e.g. 115200");
+  if (baud == 0)
+    throw ConfigError("PacedLink: baud 0 is not a rate; use a positive rate, e.g. 115200");
   if (options.bits_per_byte < 1 || options.bits_per_byte > 64) {
-    throw ConfigError(fmt::format("PacedLink: bits_per_byte {} is not in 1..64",
-                                  options.bits_per_byte));
+    throw ConfigError(
+        fmt::format("PacedLink: bits_per_byte {} is not in 1..64", options.bits_per_byte));
   }
   if (options.quantum.count() < 0) {
     throw ConfigError(fmt::format("PacedLink: quantum {} us is negative", options.quantum.count()));
@@ -252,7 +251,8 @@ PacedLink::~PacedLink() {
 void PacedLink::async_read_some(std::span<std::uint8_t> buf, Handler h) {
   auto& st = *state_;
   if (!st.options.pace_reads) return st.inner->async_read_some(buf, std::move(h));
-  if (st.closed) return st.post(std::move(h), std::make_error_code(std::errc::bad_file_descriptor), 0);
+  if (st.closed)
+    return st.post(std::move(h), std::make_error_code(std::errc::bad_file_descriptor), 0);
   st.user_buf = buf;
   st.user_read = std::move(h);
   st.deliver();
@@ -261,7 +261,8 @@ void PacedLink::async_read_some(std::span<std::uint8_t> buf, Handler h) {
 
 void PacedLink::async_write(std::span<const std::uint8_t> data, Handler h) {
   auto& st = *state_;
-  if (st.closed) return st.post(std::move(h), std::make_error_code(std::errc::bad_file_descriptor), 0);
+  if (st.closed)
+    return st.post(std::move(h), std::make_error_code(std::errc::bad_file_descriptor), 0);
   if (st.tx_queue.empty() && !st.tx_in_flight) {
     st.tx.restart_if_idle(std::chrono::steady_clock::now(), 0, st.baud, st.bits());
   }
@@ -277,7 +278,9 @@ std::string PacedLink::description() const {
   return fmt::format("{} paced @{}", state_->inner->description(), state_->baud);
 }
 
-int PacedLink::native_handle() const noexcept { return state_->inner->native_handle(); }
+int PacedLink::native_handle() const noexcept {
+  return state_->inner->native_handle();
+}
 
 std::chrono::nanoseconds PacedLink::byte_time() const noexcept {
   return Line::span_of(1, state_->baud, state_->options.bits_per_byte);

@@ -17,7 +17,9 @@
 namespace ground::io {
 
 namespace {
-std::error_code errno_code(int e) { return {e, std::system_category()}; }
+std::error_code errno_code(int e) {
+  return {e, std::system_category()};
+}
 constexpr std::chrono::milliseconds kHangupRetry{20};
 }  // namespace
 
@@ -85,24 +87,25 @@ void PtyLink::async_read_some(std::span<std::uint8_t> buf, Handler h) {
 
 void PtyLink::read_with_retry(const std::shared_ptr<State>& st, std::span<std::uint8_t> buf,
                               Handler h) {
-  st->inner->async_read_some(buf, [st, buf, h = std::move(h)](std::error_code ec,
-                                                              std::size_t n) mutable {
-    if (st->destroyed) return;
-    if (ec.value() == EIO && ec.category() == std::system_category() &&
-        st->options.survive_hangup && !st->closed) {
-      // No slave open (only without the hold fd): wait for the next client.
-      st->retry.expires_after(kHangupRetry);
-      st->retry.async_wait([st, buf, h = std::move(h)](const boost::system::error_code& tec) mutable {
+  st->inner->async_read_some(
+      buf, [st, buf, h = std::move(h)](std::error_code ec, std::size_t n) mutable {
         if (st->destroyed) return;
-        if (tec || st->closed) {
-          return h(std::make_error_code(std::errc::operation_canceled), 0);
+        if (ec.value() == EIO && ec.category() == std::system_category() &&
+            st->options.survive_hangup && !st->closed) {
+          // No slave open (only without the hold fd): wait for the next client.
+          st->retry.expires_after(kHangupRetry);
+          st->retry.async_wait(
+              [st, buf, h = std::move(h)](const boost::system::error_code& tec) mutable {
+                if (st->destroyed) return;
+                if (tec || st->closed) {
+                  return h(std::make_error_code(std::errc::operation_canceled), 0);
+                }
+                read_with_retry(st, buf, std::move(h));
+              });
+          return;
         }
-        read_with_retry(st, buf, std::move(h));
+        h(ec, n);
       });
-      return;
-    }
-    h(ec, n);
-  });
 }
 
 void PtyLink::async_write(std::span<const std::uint8_t> data, Handler h) {
@@ -144,10 +147,16 @@ void PtyLink::close() {
   state_->hold.reset();
 }
 
-std::string PtyLink::description() const { return fmt::format("pty {} (robot end)", slave_path_); }
+std::string PtyLink::description() const {
+  return fmt::format("pty {} (robot end)", slave_path_);
+}
 
-int PtyLink::native_handle() const noexcept { return state_->inner->native_handle(); }
+int PtyLink::native_handle() const noexcept {
+  return state_->inner->native_handle();
+}
 
-std::uint64_t PtyLink::dropped_bytes() const noexcept { return state_->dropped; }
+std::uint64_t PtyLink::dropped_bytes() const noexcept {
+  return state_->dropped;
+}
 
 }  // namespace ground::io

@@ -78,8 +78,8 @@ struct Connect : std::enable_shared_from_this<Connect> {
     const std::string name = name_of(mac, channel);
     if (timed_out) {
       return finish(std::make_error_code(std::errc::timed_out),
-                    fmt::format("{}: no connection within {} ms (robot off or out of range?)",
-                                name, timeout.count()),
+                    fmt::format("{}: no connection within {} ms (robot off or out of range?)", name,
+                                timeout.count()),
                     {});
     }
     const std::error_code ec = detail::to_std_error(bec);

@@ -30,12 +30,12 @@ struct BaudSpeed {
 
 // The termios constants for every rate of standard_bauds(), same order.
 constexpr BaudSpeed kSpeeds[] = {
-    {50, B50},         {75, B75},           {110, B110},         {134, B134},
-    {150, B150},       {200, B200},         {300, B300},         {600, B600},
-    {1200, B1200},     {1800, B1800},       {2400, B2400},       {4800, B4800},
-    {9600, B9600},     {19200, B19200},     {38400, B38400},     {57600, B57600},
-    {115200, B115200}, {230400, B230400},   {460800, B460800},   {500000, B500000},
-    {576000, B576000}, {921600, B921600},   {1000000, B1000000}, {1152000, B1152000},
+    {50, B50},           {75, B75},           {110, B110},         {134, B134},
+    {150, B150},         {200, B200},         {300, B300},         {600, B600},
+    {1200, B1200},       {1800, B1800},       {2400, B2400},       {4800, B4800},
+    {9600, B9600},       {19200, B19200},     {38400, B38400},     {57600, B57600},
+    {115200, B115200},   {230400, B230400},   {460800, B460800},   {500000, B500000},
+    {576000, B576000},   {921600, B921600},   {1000000, B1000000}, {1152000, B1152000},
     {1500000, B1500000}, {2000000, B2000000}, {2500000, B2500000}, {3000000, B3000000},
     {3500000, B3500000}, {4000000, B4000000}};
 
@@ -54,9 +54,13 @@ unsigned baud_for(speed_t speed) {
 }
 
 // Unix98 pty slaves have majors 136..143 (UNIX98_PTY_SLAVE_MAJOR + 0..7).
-bool is_pty_slave(dev_t rdev) { return major(rdev) >= 136 && major(rdev) <= 143; }
+bool is_pty_slave(dev_t rdev) {
+  return major(rdev) >= 136 && major(rdev) <= 143;
+}
 
-std::error_code errno_code(int e) { return {e, std::system_category()}; }
+std::error_code errno_code(int e) {
+  return {e, std::system_category()};
+}
 
 const char* file_kind(mode_t mode) {
   if (S_ISREG(mode)) return "a regular file";
@@ -99,8 +103,8 @@ std::string busy_text(const std::string& path) {
     who += fmt::format("{}pid {} ({})", who.empty() ? "" : ", ", h.pid, h.command);
   }
   return fmt::format(
-      "serial {}: busy: another process has it open exclusively{}; close that program first",
-      path, who.empty() ? "" : fmt::format(" (held by {})", who));
+      "serial {}: busy: another process has it open exclusively{}; close that program first", path,
+      who.empty() ? "" : fmt::format(" (held by {})", who));
 }
 
 }  // namespace

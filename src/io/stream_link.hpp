@@ -6,9 +6,9 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
-#include <string_view>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <system_error>
 #include <utility>
 #include <vector>
@@ -30,8 +30,7 @@ std::string errno_text(int err);
 
 // Splits "HOST:PORT" or "[V6]:PORT" (rest: the part after "tcp://") with the port in
 // min_port..65535. @throws ConfigError "port 'SPEC': ..." naming the bad part.
-std::pair<std::string, std::uint16_t> parse_host_port(std::string_view spec,
-                                                      std::string_view rest,
+std::pair<std::string, std::uint16_t> parse_host_port(std::string_view spec, std::string_view rest,
                                                       unsigned min_port);
 
 // A connected socket or open fd, before it is bound to the caller's io_context.

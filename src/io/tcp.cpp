@@ -209,8 +209,8 @@ std::unique_ptr<TcpAcceptor> TcpAcceptor::open(asio::io_context& io, std::string
     ep = tcp::endpoint(addr, ls.port);
   } else {
     tcp::resolver resolver(io);
-    const auto results = resolver.resolve(host, std::to_string(ls.port),
-                                          tcp::resolver::numeric_service, bec);
+    const auto results =
+        resolver.resolve(host, std::to_string(ls.port), tcp::resolver::numeric_service, bec);
     if (bec || results.empty()) {
       ec = detail::to_std_error(bec);
       why = fmt::format("listen {}: cannot resolve '{}': {}", spec, host, bec.message());
@@ -223,8 +223,8 @@ std::unique_ptr<TcpAcceptor> TcpAcceptor::open(asio::io_context& io, std::string
   const auto fail = [&](const char* what) -> std::unique_ptr<TcpAcceptor> {
     ec = detail::to_std_error(bec);
     why = ec == std::errc::address_in_use
-              ? fmt::format("listen {}: address in use (another program listens on port {})",
-                            spec, ls.port)
+              ? fmt::format("listen {}: address in use (another program listens on port {})", spec,
+                            ls.port)
               : fmt::format("listen {}: {}: {}", spec, what, ec.message());
     return nullptr;
   };
@@ -240,16 +240,16 @@ std::unique_ptr<TcpAcceptor> TcpAcceptor::open(asio::io_context& io, std::string
 
 void TcpAcceptor::async_accept(AcceptHandler handler) {
   auto st = state_;
-  st->acceptor.async_accept(
-      [st, h = std::move(handler)](const boost::system::error_code& bec, tcp::socket s) {
-        if (st->destroyed) return;
-        if (bec) return h(detail::to_std_error(bec), nullptr);
-        boost::system::error_code ignored;
-        const auto local = s.local_endpoint(ignored);
-        const auto peer = s.remote_endpoint(ignored);
-        h({}, make_tcp_link(std::move(s), fmt::format("tcp {} from {}", endpoint_text(local),
-                                                      endpoint_text(peer))));
-      });
+  st->acceptor.async_accept([st, h = std::move(handler)](const boost::system::error_code& bec,
+                                                         tcp::socket s) {
+    if (st->destroyed) return;
+    if (bec) return h(detail::to_std_error(bec), nullptr);
+    boost::system::error_code ignored;
+    const auto local = s.local_endpoint(ignored);
+    const auto peer = s.remote_endpoint(ignored);
+    h({}, make_tcp_link(std::move(s),
+                        fmt::format("tcp {} from {}", endpoint_text(local), endpoint_text(peer))));
+  });
 }
 
 void TcpAcceptor::close() {

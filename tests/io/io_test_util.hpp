@@ -29,7 +29,8 @@ inline bool run_until(asio::io_context& io, const std::function<bool()>& pred,
 
 // Runs io for a fixed time (to show that something does NOT happen).
 inline void run_for(asio::io_context& io, std::chrono::milliseconds d) {
-  run_until(io, [] { return false; }, d);
+  run_until(
+      io, [] { return false; }, d);
 }
 
 // Reads from link until `want` bytes arrived or a read fails; state shared with the caller.
@@ -64,7 +65,9 @@ struct Reader : std::enable_shared_from_this<Reader> {
   }
 };
 
-inline std::vector<std::uint8_t> bytes(const std::string& s) { return {s.begin(), s.end()}; }
+inline std::vector<std::uint8_t> bytes(const std::string& s) {
+  return {s.begin(), s.end()};
+}
 
 // A fixed-seed pattern of n bytes (a 32-bit LCG), so mismatches are reproducible.
 inline std::vector<std::uint8_t> pattern(std::size_t n, std::uint32_t seed = 12345) {

@@ -15,13 +15,13 @@ using ::testing::AnyOf;
 using ::testing::HasSubstr;
 using ::testing::StartsWith;
 
-struct Run {
+struct ProcessResult {
   int exit_code = -1;
   std::string out;
 };
 
-Run run(const std::string& args) {
-  Run r;
+ProcessResult run_ground(const std::string& args) {
+  ProcessResult r;
   const std::string cmd = std::string(GROUND_BINARY) + " " + args + " 2>/dev/null";
   FILE* p = popen(cmd.c_str(), "r");
   if (p == nullptr) return r;
@@ -33,7 +33,7 @@ Run run(const std::string& args) {
 }
 
 TEST(GroundPorts, ExitsZeroWithAMessage) {
-  const Run r = run("ports");
+  const ProcessResult r = run_ground("ports");
   EXPECT_EQ(r.exit_code, 0);
   // Either the "none" message naming where it looked, or a list of /dev paths.
   EXPECT_THAT(r.out, AnyOf(StartsWith("No serial ports found (looked at /dev/serial/by-id/*, "
@@ -42,7 +42,7 @@ TEST(GroundPorts, ExitsZeroWithAMessage) {
 }
 
 TEST(GroundPorts, JsonIsParsable) {
-  const Run r = run("ports --json");
+  const ProcessResult r = run_ground("ports --json");
   EXPECT_EQ(r.exit_code, 0);
   const auto j = nlohmann::json::parse(r.out);  // throws (fails the test) if not JSON
   ASSERT_TRUE(j.contains("ports"));
@@ -55,7 +55,7 @@ TEST(GroundPorts, JsonIsParsable) {
 }
 
 TEST(GroundPorts, HelpDescribesTheCommand) {
-  const Run r = run("ports --help");
+  const ProcessResult r = run_ground("ports --help");
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_THAT(r.out, HasSubstr("--json"));
 }

@@ -71,9 +71,9 @@ TEST(LinkSpec, RfcommAddressAndChannel) {
 }
 
 TEST(LinkSpec, MalformedMacIsConfigError) {
-  for (const char* bad : {"rfcomm://00:11:22:AA:BB", "rfcomm://00:11:22:AA:BB:CG",
-                          "rfcomm://00-11-22-AA-BB-CC", "rfcomm://0011.22AA.BBCC",
-                          "rfcomm://00:11:22:AA:BB:CC:DD", "rfcomm://"}) {
+  for (const char* bad :
+       {"rfcomm://00:11:22:AA:BB", "rfcomm://00:11:22:AA:BB:CG", "rfcomm://00-11-22-AA-BB-CC",
+        "rfcomm://0011.22AA.BBCC", "rfcomm://00:11:22:AA:BB:CC:DD", "rfcomm://"}) {
     EXPECT_THAT(config_error_of([&] { validate_link_spec(bad, {}); }),
                 HasSubstr("malformed Bluetooth address"))
         << bad;
@@ -169,8 +169,8 @@ TEST(ListenSpec, LoopbackOnlyUnlessAllowed) {
 TEST(IsDisconnect, Classification) {
   const auto sys = [](int e) { return std::error_code(e, std::system_category()); };
   EXPECT_TRUE(is_disconnect(make_error_code(LinkErrc::eof)));
-  for (int e : {EIO, ECONNRESET, EPIPE, ENXIO, ENODEV, ECONNABORTED, ENOTCONN, ETIMEDOUT,
-                EHOSTDOWN}) {
+  for (int e :
+       {EIO, ECONNRESET, EPIPE, ENXIO, ENODEV, ECONNABORTED, ENOTCONN, ETIMEDOUT, EHOSTDOWN}) {
     EXPECT_TRUE(is_disconnect(sys(e))) << e;
   }
   EXPECT_FALSE(is_disconnect({}));

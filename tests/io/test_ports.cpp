@@ -117,8 +117,9 @@ TEST_F(FakeTree, ListsCandidatesWithSysfsFacts) {
   EXPECT_EQ(usb.usb->manufacturer, "FTDI");
   EXPECT_EQ(usb.usb->product, "FT232R USB UART");
   EXPECT_EQ(usb.usb->serial, "A50285BI");
-  EXPECT_THAT(usb.by_id,
-              ElementsAre((dev / "serial/by-id/usb-FTDI_FT232R_USB_UART_A50285BI-if00-port0").string()));
+  EXPECT_THAT(
+      usb.by_id,
+      ElementsAre((dev / "serial/by-id/usb-FTDI_FT232R_USB_UART_A50285BI-if00-port0").string()));
   EXPECT_EQ(usb.busy, PortBusy::busy);
   ASSERT_EQ(usb.holders.size(), 1u);
   EXPECT_EQ(usb.holders[0].pid, 4242);
@@ -129,11 +130,10 @@ TEST_F(FakeTree, EmptyTreeListsNothing) {
   PortScanRoots empty{(root / "nothing/dev").string(), (root / "nothing/sys").string(),
                       (root / "nothing/proc").string()};
   EXPECT_TRUE(list_ports(empty).empty());
-  EXPECT_EQ(port_search_description(empty),
-            (root / "nothing/dev/serial/by-id").string() + "/*, " +
-                (root / "nothing/dev/ttyUSB").string() + "*, " +
-                (root / "nothing/dev/ttyACM").string() + "*, " +
-                (root / "nothing/dev/rfcomm").string() + "*");
+  EXPECT_EQ(port_search_description(empty), (root / "nothing/dev/serial/by-id").string() + "/*, " +
+                                                (root / "nothing/dev/ttyUSB").string() + "*, " +
+                                                (root / "nothing/dev/ttyACM").string() + "*, " +
+                                                (root / "nothing/dev/rfcomm").string() + "*");
 }
 
 TEST(Ports, RealMachineDoesNotThrow) {

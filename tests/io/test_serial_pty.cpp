@@ -125,7 +125,8 @@ TEST_F(SerialPty, InvalidBaudRejectedBeforeOpening) {
   std::string why;
   EXPECT_EQ(open_serial(io, path, o, ec, why), nullptr);
   EXPECT_EQ(ec, std::errc::invalid_argument);
-  EXPECT_THAT(why, StartsWith("serial " + path + ": baud 12345 is not a standard serial rate; "
+  EXPECT_THAT(why, StartsWith("serial " + path +
+                              ": baud 12345 is not a standard serial rate; "
                               "valid rates: 50, 75, 110"));
   // Nothing was opened, so the port is free for a valid open.
   EXPECT_TRUE(open_client());
@@ -231,7 +232,8 @@ TEST_F(SerialPty, PermissionDeniedNamesTheGroup) {
   close(out[1]);
   std::string msg;
   char buf[512];
-  for (ssize_t n; (n = read(out[0], buf, sizeof buf)) > 0;) msg.append(buf, static_cast<std::size_t>(n));
+  for (ssize_t n; (n = read(out[0], buf, sizeof buf)) > 0;)
+    msg.append(buf, static_cast<std::size_t>(n));
   close(out[0]);
   waitpid(child, nullptr, 0);
   EXPECT_EQ(msg, "EACCES serial " + path +
@@ -241,7 +243,8 @@ TEST_F(SerialPty, PermissionDeniedNamesTheGroup) {
 
 TEST(Serial, RegularFileIsNotATty) {
   asio::io_context io;
-  const fs::path file = fs::temp_directory_path() / ("ground_io_not_a_tty_" + std::to_string(getpid()));
+  const fs::path file =
+      fs::temp_directory_path() / ("ground_io_not_a_tty_" + std::to_string(getpid()));
   std::ofstream(file) << "hello";
   std::error_code ec;
   std::string why;

@@ -87,7 +87,8 @@ TEST_F(Tcp, ClientAgainstLocalAcceptorBothWays) {
     EXPECT_FALSE(ec);
     ++writes;
   });
-  ASSERT_TRUE(run_until(io, [&] { return at_server->done() && at_client->done() && writes == 11; }));
+  ASSERT_TRUE(
+      run_until(io, [&] { return at_server->done() && at_client->done() && writes == 11; }));
   EXPECT_EQ(at_server->got, up);
   EXPECT_EQ(at_client->got, down);
 
@@ -145,7 +146,8 @@ TEST_F(Tcp, ConnectionRefused) {
   EXPECT_EQ(ec, std::errc::connection_refused);
   EXPECT_EQ(why, "tcp 127.0.0.1:" + std::to_string(port) +
                      ": connection refused (nothing is listening there; for the emulator: ground "
-                     "emu --listen tcp://127.0.0.1:" + std::to_string(port) + ")");
+                     "emu --listen tcp://127.0.0.1:" +
+                     std::to_string(port) + ")");
 }
 
 TEST_F(Tcp, AddressInUse) {

@@ -31,7 +31,8 @@ namespace ground::io {
 // ---- errors -------------------------------------------------------------------------------
 
 // Link errors that have no errno. Everything else is reported as an errno value in
-// std::system_category(), so callers can compare with std::errc (e.g. std::errc::device_or_resource_busy).
+// std::system_category(), so callers can compare with std::errc (e.g.
+// std::errc::device_or_resource_busy).
 enum class LinkErrc {
   eof = 1,  // the peer closed the link (read returned 0)
 };
@@ -127,8 +128,7 @@ void validate_link_spec(std::string_view spec, const LinkOptions& options);
 // std::errc::invalid_argument with the ConfigError text in why. tcp:// and rfcomm:// wait for
 // the connection at most options.connect_timeout (the only wait here; serial opens at once).
 std::unique_ptr<Link> open_link(asio::io_context& io, std::string_view spec,
-                                const LinkOptions& options, std::error_code& ec,
-                                std::string& why);
+                                const LinkOptions& options, std::error_code& ec, std::string& why);
 
 // The same without blocking the io_context: handler(ec, why, link) runs from the io_context.
 using OpenHandler = std::function<void(std::error_code ec, std::string why, std::unique_ptr<Link>)>;

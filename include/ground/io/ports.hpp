@@ -44,8 +44,8 @@ struct PortInfo {
   std::vector<std::string> by_id;  // /dev/serial/by-id/... names resolving to path
   std::string driver;              // e.g. ftdi_sio, cp210x, cdc_acm; "" when unknown
   std::optional<UsbInfo> usb;
-  std::string bt_address;          // rfcomm: bound remote address, "" when unknown
-  int bt_channel = -1;             // rfcomm: bound channel, -1 when unknown
+  std::string bt_address;  // rfcomm: bound remote address, "" when unknown
+  int bt_channel = -1;     // rfcomm: bound channel, -1 when unknown
   PortBusy busy = PortBusy::unknown;
   std::vector<ProcessRef> holders;
 };

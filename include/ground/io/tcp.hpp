@@ -69,7 +69,7 @@ class TcpAcceptor {
   void close();
 
   std::uint16_t port() const noexcept { return port_; }  // the bound port
-  std::string description() const;                      // "tcp listen 127.0.0.1:5760"
+  std::string description() const;                       // "tcp listen 127.0.0.1:5760"
 
  private:
   struct State;
