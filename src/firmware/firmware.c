@@ -1,5 +1,5 @@
-/* Firmware top level: scheduling, the control tick, stops and telemetry.
- * Frame handling is in fw_link.c. */
+/* Firmware top level: scheduling, the control tick, the reference and stops.
+ * Receiving, frame handling, replies and telemetry are in fw_link.c. */
 #include "firmware/firmware.h"
 
 #include <math.h>
@@ -16,7 +16,7 @@ typedef char fw_txq_reserve_check[(FW_TXQ_CONTROL_RESERVE >= 57u &&
                                       ? 1
                                       : -1];
 
-static int run_active(uint8_t state) {
+int fw_run_active(uint8_t state) {
   return state == (uint8_t)RL_ST_ARMED || state == (uint8_t)RL_ST_RUNNING ||
          state == (uint8_t)RL_ST_STOPPING;
 }
@@ -52,6 +52,7 @@ void fw_init(fw_state* fw, const fw_hal* hal, uint32_t robot_id) {
   fw_kan_init(&fw->kan_state, 0.0f);
   fw_set_motors(fw, 0.0f, 0.0f);
   fw_send_event(fw, (uint8_t)RL_EV_RESET, 0, 0);
+  fw_flush_events(fw);
   fw_txq_drain(&fw->txq, hal);
 }
 
@@ -327,78 +328,13 @@ static void control_tick(fw_state* fw, uint32_t now) {
   hal->read_ins(hal->ctx, &ins);
   fw_est_update(&fw->est, fw->params_ok ? &fw->model : NULL, enc_l, enc_r, &ins, dt);
 
-  if (run_active(fw->state)) {
+  if (fw_run_active(fw->state)) {
     run_tick(fw, now, dt_us, dt);
   } else {
     fw->run.err[0] = 0.0f;
     fw->run.err[1] = 0.0f;
     fw_set_motors(fw, 0.0f, 0.0f);
   }
-}
-
-/* ---- telemetry -------------------------------------------------------------------------- */
-
-static int32_t traj_time_ms(const fw_state* fw) {
-  if (fw->state == (uint8_t)RL_ST_ARMED) {
-    return fw_to_i32(fw->run.traj_time_s * 1000.0f);
-  }
-  if (fw->state == (uint8_t)RL_ST_RUNNING || fw->state == (uint8_t)RL_ST_STOPPING) {
-    /* Integers: exact however long the run (to 24 days). */
-    return (int32_t)(fw->run.traj_index * (uint32_t)fw->sp.period_ms +
-                     fw->run.traj_sub_us / 1000u);
-  }
-  return 0;
-}
-
-static void send_telemetry(fw_state* fw) {
-  rl_msg m;
-  rl_telemetry* t = &m.u.telemetry;
-  const fw_estimator* e = &fw->est;
-  uint16_t flags = fw->latched;
-  m.type = (uint8_t)RL_MSG_TELEMETRY;
-  t->robot_time_ms = fw->time_ms;
-  t->traj_time_ms = traj_time_ms(fw);
-  t->x = fw_to_i32(e->kin.x / FW_POS_LSB_M);
-  t->y = fw_to_i32(e->kin.y / FW_POS_LSB_M);
-  t->theta = fw_to_i16(fw_wrap_angle(e->kin.theta) / FW_ANGLE_LSB_RAD);
-  t->v = fw_to_i16(e->kin.v / FW_VEL_LSB_MPS);
-  t->omega = fw_to_i16(e->kin.omega / FW_RATE_LSB_RADPS);
-  t->enc_left = e->enc[0];
-  t->enc_right = e->enc[1];
-  t->wheel_rate_left = fw_to_i16(e->wheel_rate[0] / FW_WHEEL_LSB_RADPS);
-  t->wheel_rate_right = fw_to_i16(e->wheel_rate[1] / FW_WHEEL_LSB_RADPS);
-  t->ins_yaw = fw_to_i16(fw_wrap_angle(e->ins.yaw_rad) / FW_ANGLE_LSB_RAD);
-  t->ins_yaw_rate = fw_to_i16(e->ins.yaw_rate_radps / FW_RATE_LSB_RADPS);
-  t->ins_ax = fw_to_i16(e->ins.ax_mps2 / FW_ACC_LSB_MPS2);
-  t->ins_ay = fw_to_i16(e->ins.ay_mps2 / FW_ACC_LSB_MPS2);
-  t->volts_left = fw_to_i16(fw->run.volts[0] / FW_VOLT_LSB_V);
-  t->volts_right = fw_to_i16(fw->run.volts[1] / FW_VOLT_LSB_V);
-  t->err_x = fw_to_i16(fw->run.err[0] / FW_ERR_LSB_M);
-  t->err_y = fw_to_i16(fw->run.err[1] / FW_ERR_LSB_M);
-  t->next_index = fw_sp_next_index(&fw->sp);
-  t->free_slots = fw_sp_free_slots(&fw->sp);
-  t->state = fw->state;
-  if (fw->params_ok) {
-    flags = (uint16_t)(flags | RL_TF_PARAMS_OK);
-  }
-  if (fw->gains_ok) {
-    flags = (uint16_t)(flags | RL_TF_GAINS_OK);
-  }
-  if (fw->run.saturated) {
-    flags = (uint16_t)(flags | RL_TF_SATURATED);
-  }
-  if (fw->controller == (uint8_t)RL_CTRL_KANAYAMA_PI) {
-    flags = (uint16_t)(flags | RL_TF_CTRL_KANAYAMA);
-  }
-  if (e->ins.valid) {
-    flags = (uint16_t)(flags | RL_TF_INS_OK);
-  }
-  if (fw->session) {
-    flags = (uint16_t)(flags | RL_TF_SESSION);
-  }
-  t->flags = flags;
-  fw_send(fw, &m, 0);
-  fw->run.saturated = 0;
 }
 
 /* ---- service ---------------------------------------------------------------------------- */
@@ -412,33 +348,10 @@ static void update_time_ms(fw_state* fw, uint32_t now) {
   }
 }
 
-static void service_rx(fw_state* fw, uint32_t now) {
-  uint8_t chunk[FW_RX_CHUNK];
-  unsigned c;
-  for (c = 0; c < FW_RX_MAX_CHUNKS; ++c) {
-    const size_t n = fw->hal->uart_read(fw->hal->ctx, chunk, sizeof chunk);
-    size_t off = 0;
-    size_t guard;
-    /* Each feed either consumes the rest or returns a frame after at least one byte:
-     * n + 1 rounds bound the loop. */
-    for (guard = 0; off < n && guard <= n; ++guard) {
-      rl_frame frame;
-      int got = 0;
-      off += rl_decoder_feed(&fw->dec, &chunk[off], n - off, &frame, &got);
-      if (got) {
-        fw_handle_frame(fw, &frame, now);
-      }
-    }
-    if (n < sizeof chunk) {
-      break;
-    }
-  }
-}
-
 void fw_service(fw_state* fw) {
   const uint32_t now = fw->hal->micros(fw->hal->ctx);
   update_time_ms(fw, now);
-  service_rx(fw, now);
+  fw_link_poll(fw, now);
   if ((fw->state == (uint8_t)RL_ST_ARMED || fw->state == (uint8_t)RL_ST_RUNNING) &&
       (uint32_t)(now - fw->last_rx_us) >= (uint32_t)fw->watchdog_ms * 1000u) {
     fw->latched = (uint16_t)(fw->latched | RL_TF_WATCHDOG);
@@ -455,9 +368,10 @@ void fw_service(fw_state* fw) {
       fw->next_telem_us = now + p;
     }
     if (fw->session) {
-      send_telemetry(fw);
+      fw_send_telemetry(fw);
     }
   }
+  fw_flush_events(fw);
   fw_txq_drain(&fw->txq, fw->hal);
 }
 
@@ -466,7 +380,7 @@ void fw_service(fw_state* fw) {
 uint8_t fw_robot_state(const fw_state* fw) { return fw->state; }
 
 int fw_current_reference(const fw_state* fw, float p_ref[2], float* traj_time_s) {
-  if (!run_active(fw->state)) {
+  if (!fw_run_active(fw->state)) {
     return 0;
   }
   p_ref[0] = fw->run.ref_p[0];

@@ -24,6 +24,14 @@ void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right) {
   est->yaw_offset_set = 0;
 }
 
+void fw_est_reset_pose(fw_estimator* est) {
+  est->kin.x = 0.0f;
+  est->kin.y = 0.0f;
+  est->kin.theta = 0.0f;
+  est->yaw_offset = 0.0f;
+  est->yaw_offset_set = 0;
+}
+
 static float lowpass(float y, float x, float a) { return y + a * (x - y); }
 
 void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left,

@@ -3,52 +3,54 @@
 
 #include <math.h>
 
-static fw_mat2 mat_j(float c, float s, float l) {
-  fw_mat2 j;
-  j.a11 = c;
-  j.a12 = -l * s;
-  j.a21 = s;
-  j.a22 = l * c;
-  return j;
+static void mat_j(float c, float s, float l, fw_mat2* j) {
+  j->a11 = c;
+  j->a12 = -l * s;
+  j->a21 = s;
+  j->a22 = l * c;
 }
 
 /* K = J^-1 = [[c, s], [-s/L, c/L]] (det J = L > 0, guaranteed by the params bounds). */
-static fw_mat2 mat_k(float c, float s, float l) {
-  fw_mat2 k;
-  k.a11 = c;
-  k.a12 = s;
-  k.a21 = -s / l;
-  k.a22 = c / l;
-  return k;
+static void mat_k(float c, float s, float l, fw_mat2* k) {
+  k->a11 = c;
+  k->a12 = s;
+  k->a21 = -s / l;
+  k->a22 = c / l;
 }
 
 void fw_h2_matrices(const fw_model* m, float theta, float omega, fw_mat2* h_p, fw_mat2* c_p) {
   const float c = cosf(theta);
   const float s = sinf(theta);
   const float l = m->lookahead;
-  const fw_mat2 k = mat_k(c, s, l);
-  const fw_mat2 kt = fw_mat2_transpose(k);
-  fw_mat2 jdot;
+  fw_mat2 k;
   fw_mat2 kdot;
   fw_mat2 ktm;
-  fw_mat2 vbar;
-  /* Jdot = omega dJ/dtheta */
-  jdot.a11 = -omega * s;
-  jdot.a12 = -omega * l * c;
-  jdot.a21 = omega * c;
-  jdot.a22 = -omega * l * s;
-  kdot = fw_mat2_scale(fw_mat2_mul(fw_mat2_mul(k, jdot), k), -1.0f);
-  /* K^T Mbar with Mbar diagonal: scale the columns of K^T. */
-  ktm.a11 = kt.a11 * m->mbar_v;
-  ktm.a12 = kt.a12 * m->mbar_w;
-  ktm.a21 = kt.a21 * m->mbar_v;
-  ktm.a22 = kt.a22 * m->mbar_w;
-  vbar.a11 = 0.0f;
-  vbar.a12 = -m->mass_d * omega;
-  vbar.a21 = m->mass_d * omega;
-  vbar.a22 = 0.0f;
-  *h_p = fw_mat2_mul(ktm, k);
-  *c_p = fw_mat2_add(fw_mat2_mul(ktm, kdot), fw_mat2_mul(fw_mat2_mul(kt, vbar), k));
+  fw_mat2 t;
+  mat_k(c, s, l, &k);
+  /* Jdot = omega dJ/dtheta; Kdot = -K Jdot K */
+  t.a11 = -omega * s;
+  t.a12 = -omega * l * c;
+  t.a21 = omega * c;
+  t.a22 = -omega * l * s;
+  fw_mat2_mul(&k, &t, &kdot);
+  fw_mat2_mul(&kdot, &k, &kdot);
+  fw_mat2_scale(&kdot, -1.0f, &kdot);
+  /* K^T Mbar with Mbar diagonal: the columns of K^T scaled. */
+  ktm.a11 = k.a11 * m->mbar_v;
+  ktm.a12 = k.a21 * m->mbar_w;
+  ktm.a21 = k.a12 * m->mbar_v;
+  ktm.a22 = k.a22 * m->mbar_w;
+  /* H_p = K^T Mbar K */
+  fw_mat2_mul(&ktm, &k, h_p);
+  /* C_p = K^T Mbar Kdot + K^T Vbar K,  Vbar = [[0, -m d omega], [m d omega, 0]] */
+  t.a11 = 0.0f;
+  t.a12 = -m->mass_d * omega;
+  t.a21 = m->mass_d * omega;
+  t.a22 = 0.0f;
+  fw_mat2_mul(&t, &k, &t);
+  fw_mat2_tmul(&k, &t, &t);
+  fw_mat2_mul(&ktm, &kdot, c_p);
+  fw_mat2_add(c_p, &t, c_p);
 }
 
 void fw_h2_law(const fw_model* m, const fw_h2_gains* g, const fw_kin* x, const fw_ref* ref,
@@ -58,22 +60,18 @@ void fw_h2_law(const fw_model* m, const fw_h2_gains* g, const fw_kin* x, const f
   const float l = m->lookahead;
   const float r = m->wheel_radius;
   const float rr = m->half_track;
-  const fw_mat2 j = mat_j(c, s, l);
   const float nu[2] = {x->v, x->omega};
+  fw_mat2 j;
   fw_mat2 phi;
   fw_mat2 h_p;
   fw_mat2 c_p;
-  float phi_pt[2];
-  float phi_ptd[2];
-  float acc_term[2];
-  float vel_term[2];
-  float h_acc[2];
-  float c_vel[2];
-  float q[2];
+  float a[2]; /* phi pt, then pddot_r - Phi ptd / eta, then Q = J^T F */
+  float b[2]; /* phi ptd, then pdot_r - Phi pt / eta */
   float k_s;
   uint8_t clipped = 0;
   int i;
 
+  mat_j(c, s, l, &j);
   phi.a11 = g->phi11;
   phi.a12 = g->phi12;
   phi.a21 = g->phi12;
@@ -81,31 +79,35 @@ void fw_h2_law(const fw_model* m, const fw_h2_gains* g, const fw_kin* x, const f
 
   out->p[0] = x->x + l * c;
   out->p[1] = x->y + l * s;
-  fw_mat2_vec(j, nu, out->pdot);
+  fw_mat2_vec(&j, nu, out->pdot);
   for (i = 0; i < 2; ++i) {
     out->pt[i] = out->p[i] - ref->p[i];
     out->ptd[i] = out->pdot[i] - ref->v[i];
   }
-  fw_mat2_vec(phi, out->pt, phi_pt);
-  fw_mat2_vec(phi, out->ptd, phi_ptd);
+  fw_mat2_vec(&phi, out->pt, a);
+  fw_mat2_vec(&phi, out->ptd, b);
   for (i = 0; i < 2; ++i) {
-    out->s[i] = g->eta * out->ptd[i] + phi_pt[i];
-    acc_term[i] = ref->a[i] - phi_ptd[i] / g->eta;
-    vel_term[i] = ref->v[i] - phi_pt[i] / g->eta;
+    const float phi_pt = a[i];
+    const float phi_ptd = b[i];
+    out->s[i] = g->eta * out->ptd[i] + phi_pt;
+    a[i] = ref->a[i] - phi_ptd / g->eta;
+    b[i] = ref->v[i] - phi_pt / g->eta;
   }
 
+  /* F = H_p a + C_p b - s / (alpha2^2 eta) */
   fw_h2_matrices(m, x->theta, x->omega, &h_p, &c_p);
-  fw_mat2_vec(h_p, acc_term, h_acc);
-  fw_mat2_vec(c_p, vel_term, c_vel);
+  fw_mat2_vec(&h_p, a, a);
+  fw_mat2_vec(&c_p, b, b);
   k_s = 1.0f / (g->alpha2 * g->alpha2 * g->eta);
   for (i = 0; i < 2; ++i) {
-    out->force[i] = h_acc[i] + c_vel[i] - k_s * out->s[i];
+    out->force[i] = a[i] + b[i] - k_s * out->s[i];
   }
 
-  /* Q = J^T F: the generalised force along the heading [N] and the yaw torque [N m]. */
-  fw_mat2_vec(fw_mat2_transpose(j), out->force, q);
-  out->tau_right = 0.5f * r * (q[0] + q[1] / rr);
-  out->tau_left = 0.5f * r * (q[0] - q[1] / rr);
+  /* Q = J^T F: the generalised force along the heading [N] and the yaw torque [N m];
+   * tau = Bbar^-1 Q with Bbar^-1 = (r/2) [[1, 1/R], [1, -1/R]]. */
+  fw_mat2_tvec(&j, out->force, a);
+  out->tau_right = 0.5f * r * (a[0] + a[1] / rr);
+  out->tau_left = 0.5f * r * (a[0] - a[1] / rr);
 
   out->omega_right = (x->v + rr * x->omega) / r;
   out->omega_left = (x->v - rr * x->omega) / r;

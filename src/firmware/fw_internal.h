@@ -7,9 +7,23 @@
 
 /* Queue one message; priority frames may use the TX reserve. Returns 1 when queued. */
 int fw_send(fw_state* fw, const rl_msg* msg, int priority);
+/* Raise an EVENT: queued, sent by fw_flush_events (end of fw_service, fw_init). */
 void fw_send_event(fw_state* fw, uint8_t code, uint8_t arg, uint16_t detail);
-void fw_send_ack(fw_state* fw, const rl_frame* f);
-void fw_send_nack(fw_state* fw, const rl_frame* f, uint8_t reason, uint8_t field);
+void fw_flush_events(fw_state* fw);
+/* Replies built in the caller's scratch message m (overwritten). */
+void fw_send_ack(fw_state* fw, rl_msg* m, const rl_frame* f);
+void fw_send_nack(fw_state* fw, rl_msg* m, const rl_frame* f, uint8_t reason, uint8_t field);
+
+/* Read the UART (at most FW_RX_MAX_CHUNKS x FW_RX_CHUNK bytes) and handle every frame.
+ * In its own translation unit from fw_service on purpose: the compiler cannot inline it
+ * and so cannot stack its frame on top of the control tick's or the telemetry's. */
+void fw_link_poll(fw_state* fw, uint32_t now);
+
+/* Queue one TELEMETRY frame (low priority: dropped and counted if the TX ring is full). */
+void fw_send_telemetry(fw_state* fw);
+
+/* 1 in ARMED, RUNNING and STOPPING (a reference is active). */
+int fw_run_active(uint8_t state);
 
 /* Motor command through the HAL, remembered for telemetry. */
 void fw_set_motors(fw_state* fw, float left, float right);

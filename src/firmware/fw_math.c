@@ -86,45 +86,60 @@ int fw_time_reached(uint32_t now, uint32_t deadline) {
   return (uint32_t)(now - deadline) < 0x80000000ul;
 }
 
-fw_mat2 fw_mat2_mul(fw_mat2 a, fw_mat2 b) {
-  fw_mat2 c;
-  c.a11 = a.a11 * b.a11 + a.a12 * b.a21;
-  c.a12 = a.a11 * b.a12 + a.a12 * b.a22;
-  c.a21 = a.a21 * b.a11 + a.a22 * b.a21;
-  c.a22 = a.a21 * b.a12 + a.a22 * b.a22;
-  return c;
+void fw_mat2_mul(const fw_mat2* a, const fw_mat2* b, fw_mat2* out) {
+  const float c11 = a->a11 * b->a11 + a->a12 * b->a21;
+  const float c12 = a->a11 * b->a12 + a->a12 * b->a22;
+  const float c21 = a->a21 * b->a11 + a->a22 * b->a21;
+  const float c22 = a->a21 * b->a12 + a->a22 * b->a22;
+  out->a11 = c11;
+  out->a12 = c12;
+  out->a21 = c21;
+  out->a22 = c22;
 }
 
-fw_mat2 fw_mat2_transpose(fw_mat2 a) {
-  fw_mat2 t;
-  t.a11 = a.a11;
-  t.a12 = a.a21;
-  t.a21 = a.a12;
-  t.a22 = a.a22;
-  return t;
+void fw_mat2_tmul(const fw_mat2* a, const fw_mat2* b, fw_mat2* out) {
+  const float c11 = a->a11 * b->a11 + a->a21 * b->a21;
+  const float c12 = a->a11 * b->a12 + a->a21 * b->a22;
+  const float c21 = a->a12 * b->a11 + a->a22 * b->a21;
+  const float c22 = a->a12 * b->a12 + a->a22 * b->a22;
+  out->a11 = c11;
+  out->a12 = c12;
+  out->a21 = c21;
+  out->a22 = c22;
 }
 
-fw_mat2 fw_mat2_add(fw_mat2 a, fw_mat2 b) {
-  fw_mat2 c;
-  c.a11 = a.a11 + b.a11;
-  c.a12 = a.a12 + b.a12;
-  c.a21 = a.a21 + b.a21;
-  c.a22 = a.a22 + b.a22;
-  return c;
+void fw_mat2_transpose(const fw_mat2* a, fw_mat2* out) {
+  const float t = a->a12;
+  out->a11 = a->a11;
+  out->a12 = a->a21;
+  out->a21 = t;
+  out->a22 = a->a22;
 }
 
-fw_mat2 fw_mat2_scale(fw_mat2 a, float k) {
-  fw_mat2 c;
-  c.a11 = k * a.a11;
-  c.a12 = k * a.a12;
-  c.a21 = k * a.a21;
-  c.a22 = k * a.a22;
-  return c;
+void fw_mat2_add(const fw_mat2* a, const fw_mat2* b, fw_mat2* out) {
+  out->a11 = a->a11 + b->a11;
+  out->a12 = a->a12 + b->a12;
+  out->a21 = a->a21 + b->a21;
+  out->a22 = a->a22 + b->a22;
 }
 
-void fw_mat2_vec(fw_mat2 a, const float x[2], float out[2]) {
-  const float y0 = a.a11 * x[0] + a.a12 * x[1];
-  const float y1 = a.a21 * x[0] + a.a22 * x[1];
+void fw_mat2_scale(const fw_mat2* a, float k, fw_mat2* out) {
+  out->a11 = k * a->a11;
+  out->a12 = k * a->a12;
+  out->a21 = k * a->a21;
+  out->a22 = k * a->a22;
+}
+
+void fw_mat2_vec(const fw_mat2* a, const float x[2], float out[2]) {
+  const float y0 = a->a11 * x[0] + a->a12 * x[1];
+  const float y1 = a->a21 * x[0] + a->a22 * x[1];
+  out[0] = y0;
+  out[1] = y1;
+}
+
+void fw_mat2_tvec(const fw_mat2* a, const float x[2], float out[2]) {
+  const float y0 = a->a11 * x[0] + a->a21 * x[1];
+  const float y1 = a->a12 * x[0] + a->a22 * x[1];
   out[0] = y0;
   out[1] = y1;
 }

@@ -8,8 +8,10 @@ ground_add_test(NAME test_firmware
 ground_cxx_target(test_firmware)
 
 # The firmware against the ground side's C++ codec wrapper (ground::wire in ground_core).
-ground_add_test(NAME test_firmware_wire
-  SOURCES fw_harness.cpp test_fw_wire.cpp
-  LIBS ground_firmware ground_core
-  LABELS firmware)
-ground_cxx_target(test_firmware_wire)
+if(TARGET ground_core)
+  ground_add_test(NAME test_firmware_wire
+    SOURCES fw_harness.cpp test_fw_wire.cpp
+    LIBS ground_firmware ground_core
+    LABELS firmware)
+  ground_cxx_target(test_firmware_wire)
+endif()

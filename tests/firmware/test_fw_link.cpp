@@ -53,7 +53,13 @@ TEST(FwLink, StaticRamWithinBudget) {
             << "\n  estimator     " << sizeof(fw_estimator) << "\n  model         "
             << sizeof(fw_model) << "\n  gains         " << sizeof(fw_h2_gains) + sizeof(fw_kan_gains)
             << "\n  kanayama st.  " << sizeof(fw_kan_state) << "\n  run           "
-            << sizeof(fw_run) << "\n  stats         " << sizeof(fw_stats) << "\n";
+            << sizeof(fw_run) << "\n  event queue   " << sizeof(fw_event_queue)
+            << "\n  stats         " << sizeof(fw_stats) << "\n  other         "
+            << sizeof(fw_state) - sizeof(fw_setpoints) - sizeof(rl_decoder) - sizeof(fw_txq) -
+                   sizeof(fw_estimator) - sizeof(fw_model) - sizeof(fw_h2_gains) -
+                   sizeof(fw_kan_gains) - sizeof(fw_kan_state) - sizeof(fw_run) -
+                   sizeof(fw_event_queue) - sizeof(fw_stats)
+            << " (HAL pointer, clocks, ids, flags, padding)\n";
   EXPECT_LE(sizeof(fw_state), FW_STATIC_RAM_BUDGET);
   EXPECT_EQ(sizeof(rl_setpoint), 16u);
 }
@@ -103,6 +109,26 @@ TEST(FwLink, HelloAckAndTelemetryAtFiftyHertz) {
   EXPECT_EQ(t->state, RL_ST_IDLE);
   EXPECT_EQ(t->next_index, 0u);
   EXPECT_EQ(t->free_slots, FW_SETPOINT_CAPACITY);
+}
+
+TEST(FwLink, AcceptedHelloMakesThePoseTheOrigin) {
+  Harness h;
+  configured(h);
+  for (int i = 0; i < 50; ++i) {  // pushed forward: 24 counts per 10 ms on both wheels
+    h.hal.enc_left += 24;
+    h.hal.enc_right += 24;
+    h.run_ms(10);
+  }
+  fw_kin k;
+  fw_estimate(&h.fw, &k);
+  EXPECT_NEAR(k.x, 50 * 24 * (2 * M_PI / 1440) * 0.03, 1e-4);  // 0.157 m
+  h.hello();
+  h.run_ms(1);
+  fw_estimate(&h.fw, &k);
+  EXPECT_FLOAT_EQ(k.x, 0.0f);
+  EXPECT_FLOAT_EQ(k.theta, 0.0f);
+  h.run_ms(25);
+  EXPECT_EQ(h.last_telemetry()->x, 0);
 }
 
 TEST(FwLink, TelemetryPeriodFromSetParams) {

@@ -67,19 +67,33 @@ TEST(FwMath, ClockReachedAcrossUint32Wrap) {
 }
 
 TEST(FwMath, Mat2Algebra) {
-  // [[1,2],[3,4]] [[0,1],[1,0]] = [[2,1],[4,3]]
+  // [[1,2],[3,4]] [[0,1],[1,0]] = [[2,1],[4,3]];  [[1,2],[3,4]]^T [[0,1],[1,0]] = [[3,1],[4,2]]
   const fw_mat2 a{1, 2, 3, 4};
   const fw_mat2 p{0, 1, 1, 0};
-  const fw_mat2 c = fw_mat2_mul(a, p);
+  fw_mat2 c;
+  fw_mat2_mul(&a, &p, &c);
   EXPECT_FLOAT_EQ(c.a11, 2);
   EXPECT_FLOAT_EQ(c.a12, 1);
   EXPECT_FLOAT_EQ(c.a21, 4);
   EXPECT_FLOAT_EQ(c.a22, 3);
-  const fw_mat2 t = fw_mat2_transpose(a);
+  fw_mat2_tmul(&a, &p, &c);
+  EXPECT_FLOAT_EQ(c.a11, 3);
+  EXPECT_FLOAT_EQ(c.a12, 1);
+  EXPECT_FLOAT_EQ(c.a21, 4);
+  EXPECT_FLOAT_EQ(c.a22, 2);
+  fw_mat2 t = a;
+  fw_mat2_mul(&t, &p, &t);  // in place
+  EXPECT_FLOAT_EQ(t.a11, 2);
+  EXPECT_FLOAT_EQ(t.a22, 3);
+  fw_mat2_transpose(&a, &t);
   EXPECT_FLOAT_EQ(t.a12, 3);
+  EXPECT_FLOAT_EQ(t.a21, 2);
   float x[2] = {1, -1};
   float y[2];
-  fw_mat2_vec(a, x, y);  // (1-2, 3-4)
+  fw_mat2_vec(&a, x, y);  // (1-2, 3-4)
   EXPECT_FLOAT_EQ(y[0], -1);
   EXPECT_FLOAT_EQ(y[1], -1);
+  fw_mat2_tvec(&a, x, y);  // (1-3, 2-4)
+  EXPECT_FLOAT_EQ(y[0], -2);
+  EXPECT_FLOAT_EQ(y[1], -2);
 }

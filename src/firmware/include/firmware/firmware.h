@@ -23,8 +23,8 @@
 extern "C" {
 #endif
 
-/* Reset everything, read the encoders once (odometry origin: pose (0, 0, 0) here), queue
- * EVENT RESET. hal must outlive fw. */
+/* Reset everything, read the encoders once (odometry origin: pose (0, 0, 0) here and again
+ * at every accepted HELLO), queue and send EVENT RESET. hal must outlive fw. */
 void fw_init(fw_state* fw, const fw_hal* hal, uint32_t robot_id);
 
 /* Call every 1 ms (or faster); schedules by hal->micros. */

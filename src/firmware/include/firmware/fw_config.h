@@ -25,6 +25,7 @@
 /* Bytes of the TX ring that telemetry may not use, so that ACK/NACK/EVENT/HELLO_ACK/PONG
  * (at most 28 bytes each on the wire) always find room behind two queued telemetry frames. */
 #define FW_TXQ_CONTROL_RESERVE 60u
+#define FW_EVENT_QUEUE 8u           /* EVENTs raised within one fw_service call, sent at its end */
 #define FW_TELEMETRY_PAYLOAD 58u    /* rl_telemetry on the wire (checked by a test) */
 /* Largest frame the robot sends (TELEMETRY): COBS(body) + delimiter. */
 #define FW_TX_MAX_FRAME (RL_COBS_MAX_ENCODED(RL_HEADER_SIZE + FW_TELEMETRY_PAYLOAD + RL_CRC_SIZE) + 1u)

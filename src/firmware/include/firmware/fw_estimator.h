@@ -1,7 +1,8 @@
 /* State estimation: wheel odometry fused with the INS for heading, filtered velocities.
  *
- * Frame: the pose of the axle midpoint A is (0, 0, 0) at fw_est_init; x, y in metres,
- * theta in (-pi, pi].
+ * Frame: the pose of the axle midpoint A is (0, 0, 0) at fw_est_init and after
+ * fw_est_reset_pose (the firmware calls it on every accepted HELLO: PROTOCOL.md 7.7); x, y in
+ * metres, theta in (-pi, pi].
  *
  * Each update with encoder count differences (dn_L, dn_R) over dt:
  *   dphi_i = dn_i * 2 pi / cpr,  ds_i = r dphi_i,  ds = (ds_R + ds_L)/2,
@@ -42,6 +43,10 @@ typedef struct fw_estimator {
 } fw_estimator;
 
 void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right);
+
+/* Make the current pose the origin (0, 0, 0); velocities, gyro bias and encoder baseline
+ * carry on, the INS yaw offset is captured again at the next valid reading. */
+void fw_est_reset_pose(fw_estimator* est);
 
 /* One step of dt seconds (dt > 0). model may be null (no SET_PARAMS yet): then only the
  * encoder counts and the heading from the INS are tracked. */

@@ -65,12 +65,15 @@ int32_t fw_diff_i32(int32_t a, int32_t b);
  * less than 2^31 us (35 min) apart: the wrap-safe (now - deadline) >= 0. */
 int fw_time_reached(uint32_t now, uint32_t deadline);
 
-/* 2x2 algebra. */
-fw_mat2 fw_mat2_mul(fw_mat2 a, fw_mat2 b);
-fw_mat2 fw_mat2_transpose(fw_mat2 a);
-fw_mat2 fw_mat2_add(fw_mat2 a, fw_mat2 b);
-fw_mat2 fw_mat2_scale(fw_mat2 a, float k);
-void fw_mat2_vec(fw_mat2 a, const float x[2], float out[2]);
+/* 2x2 algebra through pointers (no struct copies on a small stack). out may alias an
+ * input in every function. */
+void fw_mat2_mul(const fw_mat2* a, const fw_mat2* b, fw_mat2* out);     /* a b */
+void fw_mat2_tmul(const fw_mat2* a, const fw_mat2* b, fw_mat2* out);    /* a^T b */
+void fw_mat2_transpose(const fw_mat2* a, fw_mat2* out);
+void fw_mat2_add(const fw_mat2* a, const fw_mat2* b, fw_mat2* out);
+void fw_mat2_scale(const fw_mat2* a, float k, fw_mat2* out);
+void fw_mat2_vec(const fw_mat2* a, const float x[2], float out[2]);       /* a x */
+void fw_mat2_tvec(const fw_mat2* a, const float x[2], float out[2]);      /* a^T x */
 
 #ifdef __cplusplus
 }

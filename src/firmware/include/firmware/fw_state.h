@@ -31,12 +31,22 @@ typedef struct fw_stats {
   uint32_t saturated_ticks;      /* control ticks with a clipped motor command */
   uint32_t tx_frames;            /* frames queued */
   uint32_t tx_dropped_telemetry; /* telemetry frames that did not fit the TX ring */
-  uint32_t tx_dropped_priority;  /* ACK/NACK/EVENT/... that did not fit (0 unless flooded) */
+  uint32_t tx_dropped_priority;  /* ACK/NACK/EVENT/... that did not fit (0 unless flooded),
+                                    EVENTs beyond FW_EVENT_QUEUE in one service included */
   uint32_t rx_frames;            /* frames handled (bad frames: see the decoder's stats) */
   uint32_t rx_ignored;           /* robot->ground types and setpoints during ESTOP */
   uint16_t setpoint_gaps;        /* SETPOINT_GAP events */
   uint16_t nacks;                /* NACKs sent */
 } fw_stats;
+
+/* EVENTs raised anywhere (the control tick, a stop, a handler) wait here and are sent from
+ * the top of fw_service, so that no deep call path carries a message on its stack. */
+typedef struct fw_event_queue {
+  uint8_t code[FW_EVENT_QUEUE];
+  uint8_t arg[FW_EVENT_QUEUE];
+  uint16_t detail[FW_EVENT_QUEUE];
+  uint8_t count;
+} fw_event_queue;
 
 /* Stop causes (EVENT STOPPED arg). */
 #define FW_STOP_CAUSE_COMMAND 0u
@@ -92,6 +102,7 @@ typedef struct fw_state {
   fw_run run;
   fw_setpoints sp;
   fw_txq txq;
+  fw_event_queue events;
   rl_decoder dec;
   fw_stats stats;
 } fw_state;
