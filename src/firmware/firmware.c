@@ -9,6 +9,9 @@
 
 /* The RAM budget, at compile time (C99 has no static_assert: a negative array size). */
 typedef char fw_ram_budget_check[(sizeof(fw_state) <= FW_STATIC_RAM_BUDGET) ? 1 : -1];
+/* The control rate reported in HELLO_ACK is the tick period's. */
+typedef char fw_control_rate_check[(1000000ul / FW_CONTROL_PERIOD_US == FW_CONTROL_RATE_HZ) ? 1
+                                                                                           : -1];
 /* The TX reserve must hold at least one of every priority frame the robot can queue in a
  * burst (HELLO_ACK 28, EVENT 16, NACK 13 bytes on the wire). */
 typedef char fw_txq_reserve_check[(FW_TXQ_CONTROL_RESERVE >= 57u &&
