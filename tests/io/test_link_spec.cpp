@@ -112,6 +112,9 @@ TEST(LinkSpec, BaudValidatedForTtysOnly) {
   o.baud = 0;
   EXPECT_THAT(config_error_of([&] { validate_link_spec("/dev/ttyUSB0", o); }),
               StartsWith("baud 0 is not a standard serial rate"));
+  o.connect_timeout = std::chrono::milliseconds(0);
+  EXPECT_EQ(config_error_of([&] { validate_link_spec("tcp://127.0.0.1:1", o); }),
+            "connect timeout 0 ms is not positive");
 }
 
 TEST(LinkSpec, StandardBauds) {

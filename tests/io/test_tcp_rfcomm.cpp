@@ -179,6 +179,37 @@ TEST_F(Tcp, CloseCancelsAPendingAccept) {
   EXPECT_EQ(server, nullptr);
 }
 
+TEST(TcpTimeout, ConnectGivesUpAtTheDeadline) {
+  // A listener that never accepts, with its backlog full: Linux drops further SYNs, so the
+  // next connect gets no answer at all, like a host that is off.
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  ASSERT_EQ(::listen(fd, 0), 0);
+  socklen_t len = sizeof addr;
+  ASSERT_EQ(::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+  const std::string spec = "tcp://127.0.0.1:" + std::to_string(ntohs(addr.sin_port));
+  asio::io_context io;
+  LinkOptions o;
+  o.connect_timeout = std::chrono::milliseconds(300);
+  std::vector<std::unique_ptr<Link>> fillers;
+  std::error_code ec;
+  std::string why;
+  // The first connections fill the queue; one of the next few must time out.
+  for (int i = 0; i < 4 && !ec; ++i) {
+    auto l = open_link(io, spec, o, ec, why);
+    if (l) fillers.push_back(std::move(l));
+  }
+  ::close(fd);
+  if (!ec) GTEST_SKIP() << "this kernel answered every connect to a full backlog";
+  EXPECT_EQ(ec, std::errc::timed_out);
+  EXPECT_EQ(why, "tcp 127.0.0.1:" + std::to_string(ntohs(addr.sin_port)) +
+                     ": no connection within 300 ms");
+}
+
 TEST(TcpResolve, UnknownHostIsNamed) {
   asio::io_context io;
   std::error_code ec;
