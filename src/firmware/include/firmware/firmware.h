@@ -6,10 +6,24 @@
  * period, all scheduled by the HAL clock. All state lives in one fw_state struct, no heap.
  * The detailed layout of fw_state is given in fw_state.h.
  *
- * HAL use per fw_service call: micros() once or twice; uart_read() until it returns fewer
- * bytes than asked (at most FW_RX_MAX_CHUNKS calls); on a control tick read_encoders(),
- * read_ins() and set_motor_volts() once each; set_motor_volts(0, 0) at once on ESTOP;
- * uart_write() at most twice when bytes are queued. Nothing blocks. */
+ * HAL use:
+ *   fw_init: micros() once, read_encoders() once (odometry baseline), set_motor_volts(0, 0),
+ *     uart_write() for EVENT RESET.
+ *   each fw_service: micros() once (more only to stamp a PONG); uart_read() with a 32-byte
+ *     buffer until it returns fewer than 32 (at most 16 calls: 512 bytes per service);
+ *     on a control tick read_encoders(), read_ins() and set_motor_volts() once each, the
+ *     motors at 0 V in every state but ARMED/RUNNING/STOPPING; set_motor_volts(0, 0) at
+ *     once when an ESTOP is handled; uart_write() at most twice when bytes are queued (it
+ *     may take fewer bytes than offered; the rest waits for the next service). Nothing
+ *     blocks; no HAL call is made from anywhere else.
+ * Timing: a control tick runs at the first fw_service at or after each 10 ms deadline; dt
+ *   is measured from the HAL clock (clamped to 50 ms), and a schedule more than a period
+ *   late is re-based (fw_stats.control_overruns) rather than caught up. Call fw_service at
+ *   least every 1 ms for the 1 ms watchdog/PONG resolution the tests assume; anything up to
+ *   a few ms works, with that much jitter on ticks and telemetry.
+ * INS: read_ins() once per tick; yaw_rad is an absolute heading (any branch; only
+ *   differences are used), yaw_rate_radps the gyro z rate, valid = 0 when there is no fresh
+ *   reading (the heading then follows wheel odometry alone). The gyro bias is estimated. */
 #ifndef GROUND_FIRMWARE_FIRMWARE_H
 #define GROUND_FIRMWARE_FIRMWARE_H
 
