@@ -306,6 +306,13 @@ void Session::handle_nack(const wire::Nack& n, Micros now) {
     pending_->tries = std::max(1, pending_->tries - 1);
     return;
   }
+  if (n.acked_type == RL_MSG_START && n.reason == RL_NACK_BAD_STATE && track_.last &&
+      moving_state(track_.last->state)) {
+    // A retried START whose first try arrived (its ACK was lost): the robot is already
+    // armed or running our trajectory. That is the acknowledgement.
+    handle_ack(n.acked_seq, n.acked_type, now);
+    return;
+  }
   pending_.reset();
   if (n.acked_type == RL_MSG_STOP && n.reason == RL_NACK_BAD_STATE) {
     // Nothing to stop: the robot is already at rest.

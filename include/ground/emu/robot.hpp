@@ -1,0 +1,82 @@
+// The emulated robot: the firmware of src/firmware running against the simulated plant and
+// sensors through its HAL. Nothing here re-implements the robot's behaviour: every byte it
+// answers and every volt it applies comes from the firmware code a real robot runs.
+//
+// Time is passed in (virtual microseconds in-process, monotonic time in process mode).
+// step(now) runs the firmware's service loop at `now` and then integrates the plant over
+// the plant period (1 ms), so calling it every millisecond gives a 1 kHz plant and the
+// firmware's own 100 Hz control tick.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "firmware/firmware.h"
+#include "ground/emu/scenario.hpp"
+#include "ground/plant.hpp"
+#include "ground/sensors.hpp"
+
+namespace ground::emu {
+
+using Micros = std::int64_t;
+
+// The truth the firmware cannot see.
+struct Truth {
+  double t_s = 0;                       // [s]
+  double x = 0, y = 0, theta = 0;       // true axle midpoint A and heading [m], [rad]
+  double v = 0, omega = 0;              // [m/s], [rad/s]
+  double cx = 0, cy = 0;                // true controlled point C [m]
+  bool has_ref = false;                 // the firmware has an active reference
+  double ref_x = 0, ref_y = 0;          // the firmware's reference of C [m]
+  double traj_time_s = 0;               // its trajectory time [s]
+  double err_m = 0;                     // |C_true - p_ref| [m] (valid with has_ref)
+  double volts_left = 0, volts_right = 0;  // [V]
+};
+
+class EmuRobot {
+ public:
+  static constexpr Micros kPlantPeriodUs = 1000;  // 1 kHz
+
+  // The robot's model as the firmware will be told it (robot.json) is not needed here: the
+  // ground uploads it. `scenario` gives the true plant, sensors and start pose.
+  EmuRobot(const Scenario& scenario, std::uint32_t robot_id = 0x454D5531u /* "EMU1" */);
+  ~EmuRobot();
+  EmuRobot(const EmuRobot&) = delete;
+  EmuRobot& operator=(const EmuRobot&) = delete;
+
+  // Bytes arriving at the robot's UART.
+  void deliver(std::span<const std::uint8_t> bytes);
+  // Firmware service at now, then the plant over one plant period.
+  void step(Micros now);
+  // Bytes the firmware wrote to its UART since the last call.
+  std::vector<std::uint8_t> take_tx();
+  bool has_tx() const { return !tx_.empty(); }
+
+  Truth truth() const;
+  const fw_state& firmware() const { return *fw_; }
+  const Plant& plant() const { return plant_; }
+  Micros now() const { return now_; }
+
+ private:
+  static std::uint32_t hal_micros(void* ctx);
+  static void hal_read_encoders(void* ctx, std::int32_t* left, std::int32_t* right);
+  static void hal_read_ins(void* ctx, fw_ins_reading* out);
+  static void hal_set_motor_volts(void* ctx, float left, float right);
+  static std::size_t hal_uart_read(void* ctx, std::uint8_t* buf, std::size_t max);
+  static std::size_t hal_uart_write(void* ctx, const std::uint8_t* buf, std::size_t len);
+
+  Plant plant_;
+  QuadratureEncoder enc_left_, enc_right_;
+  Ins ins_;
+  fw_hal hal_{};
+  std::unique_ptr<fw_state> fw_;
+  Micros now_ = 0;
+  double volts_[2] = {0, 0};           // left, right [V] as commanded
+  std::vector<std::uint8_t> rx_;       // bytes waiting in the UART receive buffer
+  std::size_t rx_pos_ = 0;
+  std::vector<std::uint8_t> tx_;
+};
+
+}  // namespace ground::emu

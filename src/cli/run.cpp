@@ -1,0 +1,306 @@
+#include "run.hpp"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <ctime>
+#include <cstring>
+#include <filesystem>
+
+#include <fmt/core.h>
+
+#include "command.hpp"
+#include "ground/emu/inprocess.hpp"
+#include "ground/emu/robot.hpp"
+#include "ground/io/asio.hpp"
+#include "ground/io/driver.hpp"
+#include "ground/io/runlog_writer.hpp"
+#include "ground/runlog.hpp"
+#include "ground/version.hpp"
+#include "report.hpp"
+
+#ifndef GROUND_CONFIG_DIR
+#define GROUND_CONFIG_DIR "config"
+#endif
+
+namespace ground::cli {
+namespace {
+
+volatile std::sig_atomic_t g_interrupts = 0;
+extern "C" void on_sigint(int) { g_interrupts = g_interrupts + 1; }
+
+std::string iso_utc_now() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::int64_t steady_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// Live display on stderr: a rewritten status line on a terminal, plain lines otherwise.
+class Display {
+ public:
+  explicit Display(const RunUi& ui) : ui_(ui), tty_(::isatty(STDERR_FILENO) == 1) {}
+  ~Display() { clear(); }
+
+  void status(const Session& s, double t_s) {
+    if (ui_.quiet) return;
+    if (tty_) {
+      fmt::print(stderr, "\r{}\x1b[K", status_line(s));
+      std::fflush(stderr);
+      shown_ = true;
+    } else if (t_s - last_plain_s_ >= 2.0) {
+      fmt::print(stderr, "ground: {}\n", status_line(s));
+      last_plain_s_ = t_s;
+    }
+  }
+  void note(const SessionNote& n) {
+    if (ui_.quiet && n.level == SessionNote::Level::kInfo) return;
+    clear();
+    const char* level = n.level == SessionNote::Level::kInfo ? "" : n.level == SessionNote::Level::kWarn ? "warning: " : "error: ";
+    fmt::print(stderr, "ground: [{:7.3f} s] {}{}\n", static_cast<double>(n.t_us) / 1e6, level, n.text);
+  }
+  void clear() {
+    if (shown_) {
+      fmt::print(stderr, "\r\x1b[K");
+      shown_ = false;
+    }
+  }
+
+ private:
+  const RunUi& ui_;
+  bool tty_;
+  bool shown_ = false;
+  double last_plain_s_ = -1e9;
+};
+
+const char* level_name(SessionNote::Level l) {
+  switch (l) {
+    case SessionNote::Level::kInfo: return "info";
+    case SessionNote::Level::kWarn: return "warn";
+    case SessionNote::Level::kError: return "error";
+  }
+  return "?";
+}
+
+}  // namespace
+
+std::string find_config(const std::string& path) {
+  if (std::filesystem::exists(path)) return path;
+  const std::filesystem::path p(path);
+  // "config/robot.json" -> <source>/config/robot.json; "gains.json" -> <source>/config/gains.json
+  std::filesystem::path rel = p;
+  if (!p.empty() && p.begin()->string() == "config") rel = p.lexically_relative("config");
+  const std::filesystem::path alt = std::filesystem::path(GROUND_CONFIG_DIR) / rel;
+  if (p.is_relative() && std::filesystem::exists(alt)) return alt.string();
+  return path;  // let the loader name the missing file
+}
+
+int exit_code_for(Outcome o) {
+  switch (o) {
+    case Outcome::kCompleted: return kExitOk;
+    case Outcome::kLinkLost: return kExitLink;
+    case Outcome::kRefused:
+    case Outcome::kFaulted: return kExitRobot;
+    case Outcome::kInterrupted: return kExitInterrupted;
+    case Outcome::kPending: return kExitFailure;
+  }
+  return kExitFailure;
+}
+
+nlohmann::json base_header(const std::vector<std::string>& argv, const RunTarget& target) {
+  nlohmann::json h;
+  h["tool"] = "ground";
+  h["tool_version"] = kVersion;
+  h["command_line"] = argv;
+  h["port"] = target.emulate ? std::string("emulator") : target.port;
+  if (!target.emulate) h["baud"] = target.link.baud;
+  h["wall_clock_start"] = iso_utc_now();
+  if (target.emulate && target.scenario) {
+    h["scenario"] = target.scenario->to_json();
+    h["time_base"] = "virtual";
+  } else {
+    h["time_base"] = "monotonic";
+  }
+  return h;
+}
+
+RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui, nlohmann::json header,
+                      const AnalyzerOptions& analysis) {
+  RunResult result;
+  RunAnalyzer analyzer(analysis);
+  Display display(ui);
+
+  // The time base of the records: the host monotonic clock for a real link, virtual time for
+  // the in-process emulator.
+  const std::int64_t epoch_us = target.emulate ? 0 : steady_us();
+  header["monotonic_start_us"] = epoch_us;
+
+  std::unique_ptr<io::RunLogWriter> log;
+  if (!ui.log_path.empty()) {
+    std::error_code ec;
+    std::string why;
+    log = io::RunLogWriter::create(ui.log_path, header, ec, why);
+    if (!log) throw Exit(kExitUsage, why);
+  }
+
+  auto on_bytes = [&](runlog::RecordKind kind, Micros t, std::span<const std::uint8_t> bytes) {
+    if (log) log->record(kind, static_cast<std::uint64_t>(epoch_us + t), bytes);
+    if (kind == runlog::RecordKind::kTx) {
+      analyzer.tx(epoch_us + t, bytes);
+    } else {
+      analyzer.rx(epoch_us + t, bytes);
+    }
+  };
+  auto on_note = [&](const SessionNote& n) {
+    display.note(n);
+    if (log) log->note(static_cast<std::uint64_t>(epoch_us + n.t_us), {{"level", level_name(n.level)}, {"text", n.text}});
+  };
+
+  g_interrupts = 0;
+  struct sigaction sa {}, old_int{}, old_term{};
+  sa.sa_handler = on_sigint;
+  sigemptyset(&sa.sa_mask);
+
+  if (target.emulate) {
+    emu::EmuRobot robot(*target.scenario);
+    emu::InProcessOptions opt;
+    opt.realtime = target.realtime;
+    emu::InProcessRun run(session, robot, *target.scenario, opt);
+    run.on_bytes = on_bytes;
+    run.on_note = on_note;
+    RunningStats truth_stats;
+    std::unique_ptr<io::RunLogWriter> truth_log;
+    if (!target.truth_log.empty()) {
+      std::error_code ec;
+      std::string why;
+      nlohmann::json th = header;
+      th["truth_log"] = true;
+      truth_log = io::RunLogWriter::create(target.truth_log, th, ec, why);
+      if (!truth_log) throw Exit(kExitUsage, why);
+    }
+    double last_status_s = -1;
+    run.on_truth = [&](const emu::Truth& tr) {
+      if (tr.has_ref && tr.traj_time_s >= analysis.settle_s && session.phase() == Phase::kRunning) {
+        truth_stats.add(tr.err_m);
+      }
+      if (truth_log) {
+        const double v[10] = {tr.t_s, tr.x, tr.y, tr.theta, tr.v, tr.omega, tr.cx, tr.cy,
+                              tr.has_ref ? tr.ref_x : std::nan(""), tr.has_ref ? tr.ref_y : std::nan("")};
+        std::uint8_t buf[80];
+        for (int i = 0; i < 10; ++i) {
+          std::uint64_t bits;
+          std::memcpy(&bits, &v[i], 8);
+          for (int b = 0; b < 8; ++b) buf[i * 8 + b] = static_cast<std::uint8_t>(bits >> (8 * b));
+        }
+        truth_log->record(runlog::RecordKind::kTruth, static_cast<std::uint64_t>(tr.t_s * 1e6), buf);
+      }
+      if (target.realtime && tr.t_s - last_status_s >= 0.2) {
+        display.status(session, tr.t_s);
+        last_status_s = tr.t_s;
+      }
+    };
+    sigaction(SIGINT, &sa, &old_int);
+    sigaction(SIGTERM, &sa, &old_term);
+    run.run(&g_interrupts);  // polls the counter the handler increments
+    sigaction(SIGINT, &old_int, nullptr);
+    sigaction(SIGTERM, &old_term, nullptr);
+    if (truth_stats.count() > 0) {
+      result.true_rms_m = truth_stats.rms();
+      result.true_max_m = truth_stats.max();
+    }
+    if (truth_log) truth_log->close();
+  } else {
+    io::asio::io_context io;
+    std::error_code ec;
+    std::string why;
+    std::unique_ptr<io::Link> link = io::open_link(io, target.port, target.link, ec, why);
+    if (!link) throw Exit(kExitLink, why);
+    io::DriverOptions dopt;
+    dopt.spec = target.port;
+    dopt.link = target.link;
+    dopt.reopen_for = target.reopen_for;
+    io::SessionDriver driver(io, session, dopt);
+    driver.attach(std::move(link));
+    driver.on_bytes = on_bytes;
+    driver.on_note = on_note;
+    driver.on_status = [&](Micros t) {
+      display.status(session, static_cast<double>(t) / 1e6);
+      if (log) log->flush_if_due();
+    };
+    io::asio::signal_set signals(io, SIGINT, SIGTERM);
+    std::function<void()> arm = [&] {
+      signals.async_wait([&](const boost::system::error_code& sec, int) {
+        if (sec) return;
+        driver.interrupt();
+        arm();
+      });
+    };
+    arm();
+    io::asio::steady_timer guard(io);
+    driver.on_done = [&] {
+      // The last bytes are out: give the kernel a moment, then stop.
+      guard.expires_after(std::chrono::milliseconds(50));
+      guard.async_wait([&](const boost::system::error_code&) { io.stop(); });
+    };
+    driver.start();
+    // If the final writes never complete (a dead port), stop 1 s after the session ended.
+    while (!io.stopped()) {
+      io.run_for(std::chrono::milliseconds(100));
+      if (driver.done()) {
+        io.run_for(std::chrono::milliseconds(1000));
+        break;
+      }
+    }
+    signals.cancel();
+  }
+  display.clear();
+
+  result.outcome = session.outcome();
+  result.outcome_text = session.outcome_text();
+  result.summary = analyzer.summary();
+  result.exit_code = exit_code_for(result.outcome);
+
+  nlohmann::json summary = result.summary.to_json();
+  summary["outcome"] = outcome_name(result.outcome);
+  summary["outcome_text"] = result.outcome_text;
+  summary["exit_code"] = result.exit_code;
+  if (result.true_rms_m) {
+    summary["tracking"]["true_rms_err_m"] = *result.true_rms_m;
+    summary["tracking"]["true_max_err_m"] = *result.true_max_m;
+  }
+  if (log) {
+    summary["log"] = log->path();
+    log->note(static_cast<std::uint64_t>(epoch_us) + static_cast<std::uint64_t>(result.summary.duration_s * 1e6),
+              {{"summary", summary}});
+    log->close();
+  }
+
+  if (ui.json) {
+    fmt::print("{}\n", summary.dump(2));
+  } else {
+    Report r;
+    r.title = ui.title.empty() ? "run summary" : "run summary: " + ui.title;
+    r.add("outcome", fmt::format("{}{}", outcome_name(result.outcome),
+                                 result.outcome_text.empty() ? "" : " (" + result.outcome_text + ")"));
+    add_summary_rows(r, result.summary, analysis.settle_s);
+    if (result.true_rms_m) {
+      r.add("true error (emulator)", fmt::format("rms {}, max {}", format_length(*result.true_rms_m),
+                                                 format_length(*result.true_max_m)));
+    }
+    if (log) r.add("log", log->path());
+    fmt::print("{}", r.str());
+  }
+  return result;
+}
+
+}  // namespace ground::cli

@@ -1,0 +1,60 @@
+// Executing a run: the part of `ground tx` that `ground replay --to` reuses. Everything is
+// validated before this is called; execute_run() opens the log, then the port (or builds the
+// emulator), drives the one Session until it is done, and reports.
+#pragma once
+
+#include <csignal>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "ground/analysis.hpp"
+#include "ground/emu/scenario.hpp"
+#include "ground/io/link.hpp"
+#include "ground/session.hpp"
+
+namespace ground::cli {
+
+struct RunTarget {
+  bool emulate = false;
+  std::string port;                 // spec, when !emulate
+  io::LinkOptions link;
+  std::chrono::milliseconds reopen_for{5000};
+  std::optional<emu::Scenario> scenario;  // when emulate
+  bool realtime = false;            // emulate: pace to the wall clock
+  std::string truth_log;            // emulate: write the truth here ("" = none)
+};
+
+struct RunUi {
+  bool quiet = false;
+  bool json = false;                // summary as JSON on stdout
+  std::string log_path;             // "" = no log
+  std::string title;                // "circle, H2, emulator (scenario nominal)"
+};
+
+struct RunResult {
+  Outcome outcome = Outcome::kPending;
+  std::string outcome_text;
+  RunSummary summary;
+  std::optional<double> true_rms_m, true_max_m;  // emulator truth after settling
+  int exit_code = 1;
+};
+
+// The run-log header fields common to every run (tool, version, command line, time, port).
+nlohmann::json base_header(const std::vector<std::string>& argv, const RunTarget& target);
+
+// Maps a session outcome to the documented exit code.
+int exit_code_for(Outcome o);
+
+// Runs the session against the target. Throws cli::Exit for a log or port that cannot be
+// opened (exit 2 and 3).
+RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui, nlohmann::json header,
+                      const AnalyzerOptions& analysis);
+
+// Where a config file named on the command line (or its default) is: as given if it exists,
+// else under the source tree's config/ (so the tool works from any directory).
+std::string find_config(const std::string& path);
+
+}  // namespace ground::cli

@@ -1,0 +1,116 @@
+#include "ground/emu/robot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace ground::emu {
+
+EmuRobot::EmuRobot(const Scenario& scenario, std::uint32_t robot_id)
+    : plant_(scenario.plant, PlantState{scenario.start.x, scenario.start.y, scenario.start.theta, 0, 0, 0, 0}),
+      // Different phases per wheel: their counts do not flip together.
+      enc_left_(scenario.encoder_cpr, 0.25),
+      enc_right_(scenario.encoder_cpr, 0.75),
+      ins_(scenario.ins, scenario.seed * 0x9E3779B97F4A7C15ull + 3),
+      fw_(std::make_unique<fw_state>()) {
+  hal_.ctx = this;
+  hal_.micros = &EmuRobot::hal_micros;
+  hal_.read_encoders = &EmuRobot::hal_read_encoders;
+  hal_.read_ins = &EmuRobot::hal_read_ins;
+  hal_.set_motor_volts = &EmuRobot::hal_set_motor_volts;
+  hal_.uart_read = &EmuRobot::hal_uart_read;
+  hal_.uart_write = &EmuRobot::hal_uart_write;
+  std::memset(fw_.get(), 0, sizeof(fw_state));
+  fw_init(fw_.get(), &hal_, robot_id);
+}
+
+EmuRobot::~EmuRobot() = default;
+
+void EmuRobot::deliver(std::span<const std::uint8_t> bytes) {
+  if (rx_pos_ == rx_.size()) {
+    rx_.clear();
+    rx_pos_ = 0;
+  }
+  rx_.insert(rx_.end(), bytes.begin(), bytes.end());
+}
+
+void EmuRobot::step(Micros now) {
+  now_ = now;
+  fw_service(fw_.get());
+  plant_.step(static_cast<double>(kPlantPeriodUs) * 1e-6, volts_[0], volts_[1]);
+}
+
+std::vector<std::uint8_t> EmuRobot::take_tx() {
+  std::vector<std::uint8_t> out;
+  out.swap(tx_);
+  return out;
+}
+
+Truth EmuRobot::truth() const {
+  Truth t;
+  const PlantState& s = plant_.state();
+  t.t_s = static_cast<double>(now_) / 1e6;
+  t.x = s.x_m;
+  t.y = s.y_m;
+  t.theta = s.theta_rad;
+  t.v = s.v_mps;
+  t.omega = s.omega_radps;
+  const double L = fw_->model.lookahead;
+  t.cx = s.x_m + L * std::cos(s.theta_rad);
+  t.cy = s.y_m + L * std::sin(s.theta_rad);
+  float p[2] = {0, 0};
+  float tt = 0;
+  if (fw_current_reference(fw_.get(), p, &tt) != 0) {
+    t.has_ref = true;
+    t.ref_x = p[0];
+    t.ref_y = p[1];
+    t.traj_time_s = tt;
+    t.err_m = std::hypot(t.cx - t.ref_x, t.cy - t.ref_y);
+  }
+  t.volts_left = volts_[0];
+  t.volts_right = volts_[1];
+  return t;
+}
+
+std::uint32_t EmuRobot::hal_micros(void* ctx) {
+  return static_cast<std::uint32_t>(static_cast<EmuRobot*>(ctx)->now_);
+}
+
+void EmuRobot::hal_read_encoders(void* ctx, std::int32_t* left, std::int32_t* right) {
+  auto* self = static_cast<EmuRobot*>(ctx);
+  const EncoderCounts c = read_encoders(self->plant_, self->enc_left_, self->enc_right_);
+  *left = c.left;
+  *right = c.right;
+}
+
+void EmuRobot::hal_read_ins(void* ctx, fw_ins_reading* out) {
+  auto* self = static_cast<EmuRobot*>(ctx);
+  const InsReading r = self->ins_.read(self->plant_);
+  out->yaw_rad = r.yaw_rad;
+  out->yaw_rate_radps = r.yaw_rate_radps;
+  out->ax_mps2 = r.ax_mps2;
+  out->ay_mps2 = r.ay_mps2;
+  out->valid = r.valid;
+}
+
+void EmuRobot::hal_set_motor_volts(void* ctx, float left, float right) {
+  auto* self = static_cast<EmuRobot*>(ctx);
+  self->volts_[0] = left;
+  self->volts_[1] = right;
+}
+
+std::size_t EmuRobot::hal_uart_read(void* ctx, std::uint8_t* buf, std::size_t max) {
+  auto* self = static_cast<EmuRobot*>(ctx);
+  const std::size_t n = std::min(max, self->rx_.size() - self->rx_pos_);
+  std::memcpy(buf, self->rx_.data() + self->rx_pos_, n);
+  self->rx_pos_ += n;
+  return n;
+}
+
+std::size_t EmuRobot::hal_uart_write(void* ctx, const std::uint8_t* buf, std::size_t len) {
+  auto* self = static_cast<EmuRobot*>(ctx);
+  self->tx_.insert(self->tx_.end(), buf, buf + len);
+  return len;
+}
+
+}  // namespace ground::emu
