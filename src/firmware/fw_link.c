@@ -117,6 +117,7 @@ static void on_hello(fw_state* fw, const rl_frame* f, rl_msg* m, uint32_t now) {
   fw->session_id = h.session_id;
   /* The odometry frame of a session: its origin is the pose at the accepted HELLO. */
   fw_est_reset_pose(&fw->est);
+  fw->stats.pose_resets = (uint16_t)(fw->stats.pose_resets + 1u);
   /* Leaves ESTOP and STOPPED; a new session streams its setpoints from index 0. */
   fw->state = (fw->params_ok && fw->gains_ok) ? (uint8_t)RL_ST_READY : (uint8_t)RL_ST_IDLE;
   fw_sp_reset(&fw->sp);

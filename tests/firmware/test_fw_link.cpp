@@ -122,8 +122,10 @@ TEST(FwLink, AcceptedHelloMakesThePoseTheOrigin) {
   fw_kin k;
   fw_estimate(&h.fw, &k);
   EXPECT_NEAR(k.x, 50 * 24 * (2 * M_PI / 1440) * 0.03, 1e-4);  // 0.157 m
+  const uint16_t resets = h.fw.stats.pose_resets;
   h.hello();
   h.run_ms(1);
+  EXPECT_EQ(h.fw.stats.pose_resets, resets + 1);
   fw_estimate(&h.fw, &k);
   EXPECT_FLOAT_EQ(k.x, 0.0f);
   EXPECT_FLOAT_EQ(k.theta, 0.0f);

@@ -37,6 +37,10 @@ typedef struct fw_stats {
   uint32_t rx_ignored;           /* robot->ground types and setpoints during ESTOP */
   uint16_t setpoint_gaps;        /* SETPOINT_GAP events */
   uint16_t nacks;                /* NACKs sent */
+  /* Times the odometry origin was reset (each accepted HELLO): a simulator that keeps the
+   * truth in its own frame notes its pose whenever this changes (the reset happens inside
+   * that fw_service call, at the pose the robot has then). */
+  uint16_t pose_resets;
 } fw_stats;
 
 /* EVENTs raised anywhere (the control tick, a stop, a handler) wait here and are sent from
