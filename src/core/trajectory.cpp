@@ -717,25 +717,18 @@ TrajectoryStats analyse(const Trajectory& traj, double dt) {
     const double speed = r.v.norm();
     const double acc = r.a.norm();
     const double yaw = std::fabs(r.omega);
-    if (speed > st.peak_speed_mps) {
-      st.peak_speed_mps = speed;
-      st.peak_speed_t_s = t;
-    }
-    if (acc > st.peak_accel_mps2) {
-      st.peak_accel_mps2 = acc;
-      st.peak_accel_t_s = t;
-    }
-    if (yaw > st.peak_yaw_rate_radps) {
-      st.peak_yaw_rate_radps = yaw;
-      st.peak_yaw_rate_t_s = t;
-    }
-    if (speed > 1e-3) {
-      const double kappa = yaw / speed;
-      if (kappa > st.peak_curvature_1pm) {
-        st.peak_curvature_1pm = kappa;
-        st.peak_curvature_t_s = t;
+    // A new peak must beat the old one by more than rounding, so that a plateau (cruise) is
+    // reported where it starts.
+    auto peak = [t](double value, double& best, double& when) {
+      if (value > best * (1.0 + 1e-9) + 1e-15) {
+        best = value;
+        when = t;
       }
-    }
+    };
+    peak(speed, st.peak_speed_mps, st.peak_speed_t_s);
+    peak(acc, st.peak_accel_mps2, st.peak_accel_t_s);
+    peak(yaw, st.peak_yaw_rate_radps, st.peak_yaw_rate_t_s);
+    if (speed > 1e-3) peak(yaw / speed, st.peak_curvature_1pm, st.peak_curvature_t_s);
   }
   return st;
 }

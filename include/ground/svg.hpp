@@ -1,0 +1,84 @@
+// A small native SVG plot writer: polylines in data coordinates, optional equal axis scales
+// (paths in metres), axes with "nice" ticks (1, 2, 5 x 10^k) and a light grid, axis labels,
+// a title, a legend and point markers (start/end, with an optional heading arrow).
+// Pure: render() returns the document; the caller writes it.
+//
+//   svg::Plot plot("circle, radius 0.5 m");
+//   plot.labels("x [m]", "y [m]").equal_axes();
+//   plot.line("reference", points, {"#1f77b4", 2.0});
+//   plot.marker("start", points.front(), {"#2ca02c", svg::Shape::circle, 0.0});
+//   std::string doc = plot.render();
+//
+// A NaN point breaks a polyline (a gap, e.g. lost telemetry).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace ground::svg {
+
+struct LineStyle {
+  LineStyle(std::string color_ = "#1f77b4", double width = 1.5, std::string dash_ = {},
+            double opacity_ = 1.0)
+      : color(std::move(color_)), width_px(width), dash(std::move(dash_)), opacity(opacity_) {}
+  std::string color;  // any SVG colour
+  double width_px;
+  std::string dash;   // SVG stroke-dasharray, "" = solid (e.g. "6 4")
+  double opacity;
+};
+
+enum class Shape { circle, square, triangle, cross };
+
+struct MarkerStyle {
+  MarkerStyle(std::string color_ = "#2ca02c", Shape shape_ = Shape::circle,
+              std::optional<double> heading = std::nullopt, double size = 6.0)
+      : color(std::move(color_)), shape(shape_), heading_rad(heading), size_px(size) {}
+  std::string color;
+  Shape shape;
+  std::optional<double> heading_rad;  // draw an arrow in this direction (data frame)
+  double size_px;
+};
+
+// Tick spacing: 1, 2 or 5 x 10^k giving about `target` intervals over span (span > 0).
+double nice_step(double span, int target = 6);
+// XML-escapes &, <, >, " and '.
+std::string escape(std::string_view text);
+
+class Plot {
+ public:
+  explicit Plot(std::string title = {}) : title_(std::move(title)) {}
+
+  Plot& labels(std::string x_label, std::string y_label);
+  // Same scale on both axes (one metre is as long in x as in y).
+  Plot& equal_axes(bool on = true);
+  Plot& size(double width_px, double height_px);
+  Plot& line(std::string label, std::vector<Eigen::Vector2d> points, LineStyle style = {});
+  Plot& marker(std::string label, const Eigen::Vector2d& at, MarkerStyle style = {});
+
+  // The whole SVG document. An empty plot renders axes over [0, 1] x [0, 1].
+  std::string render() const;
+
+ private:
+  struct Series {
+    std::string label;
+    std::vector<Eigen::Vector2d> points;
+    LineStyle style;
+  };
+  struct Marker {
+    std::string label;
+    Eigen::Vector2d at;
+    MarkerStyle style;
+  };
+  std::string title_, x_label_, y_label_;
+  bool equal_ = false;
+  double width_ = 800, height_ = 600;
+  std::vector<Series> series_;
+  std::vector<Marker> markers_;
+};
+
+}  // namespace ground::svg
