@@ -6,3 +6,6 @@ target_link_libraries(ground PRIVATE ground_io ground_emu ground_core ground_ver
                       CLI11::CLI11 spdlog::spdlog fmt::fmt)
 ground_cxx_target(ground)
 set_target_properties(ground PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# Config files named by their default relative path (config/robot.json) are found in the
+# source tree when the tool runs from elsewhere.
+target_compile_definitions(ground PRIVATE GROUND_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

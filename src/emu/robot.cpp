@@ -22,6 +22,8 @@ EmuRobot::EmuRobot(const Scenario& scenario, std::uint32_t robot_id)
   hal_.uart_write = &EmuRobot::hal_uart_write;
   std::memset(fw_.get(), 0, sizeof(fw_state));
   fw_init(fw_.get(), &hal_, robot_id);
+  odom_origin_ = scenario.start;
+  pose_resets_ = fw_get_stats(fw_.get())->pose_resets;
 }
 
 EmuRobot::~EmuRobot() = default;
@@ -37,6 +39,12 @@ void EmuRobot::deliver(std::span<const std::uint8_t> bytes) {
 void EmuRobot::step(Micros now) {
   now_ = now;
   fw_service(fw_.get());
+  if (const std::uint16_t resets = fw_get_stats(fw_.get())->pose_resets; resets != pose_resets_) {
+    // The firmware's odometry restarted at (0, 0, 0) here (an accepted HELLO).
+    pose_resets_ = resets;
+    const PlantState& s = plant_.state();
+    odom_origin_ = Pose2{s.x_m, s.y_m, s.theta_rad};
+  }
   plant_.step(static_cast<double>(kPlantPeriodUs) * 1e-6, volts_[0], volts_[1]);
 }
 
@@ -50,14 +58,17 @@ Truth EmuRobot::truth() const {
   Truth t;
   const PlantState& s = plant_.state();
   t.t_s = static_cast<double>(now_) / 1e6;
-  t.x = s.x_m;
-  t.y = s.y_m;
-  t.theta = s.theta_rad;
+  // World -> odometry frame: q = R(-theta0) (w - A0).
+  const double c0 = std::cos(odom_origin_.theta), s0 = std::sin(odom_origin_.theta);
+  const double dx = s.x_m - odom_origin_.x, dy = s.y_m - odom_origin_.y;
+  t.x = c0 * dx + s0 * dy;
+  t.y = -s0 * dx + c0 * dy;
+  t.theta = s.theta_rad - odom_origin_.theta;
   t.v = s.v_mps;
   t.omega = s.omega_radps;
   const double L = fw_->model.lookahead;
-  t.cx = s.x_m + L * std::cos(s.theta_rad);
-  t.cy = s.y_m + L * std::sin(s.theta_rad);
+  t.cx = t.x + L * std::cos(t.theta);
+  t.cy = t.y + L * std::sin(t.theta);
   float p[2] = {0, 0};
   float tt = 0;
   if (fw_current_reference(fw_.get(), p, &tt) != 0) {

@@ -22,7 +22,9 @@ namespace ground::emu {
 
 using Micros = std::int64_t;
 
-// The truth the firmware cannot see.
+// The truth the firmware cannot see, in the firmware's odometry frame (its origin is the true
+// pose at the last odometry reset, fw_init or an accepted HELLO), where its estimate and its
+// reference live.
 struct Truth {
   double t_s = 0;                       // [s]
   double x = 0, y = 0, theta = 0;       // true axle midpoint A and heading [m], [rad]
@@ -73,6 +75,8 @@ class EmuRobot {
   fw_hal hal_{};
   std::unique_ptr<fw_state> fw_;
   Micros now_ = 0;
+  Pose2 odom_origin_;                  // true pose where the firmware's odometry is (0, 0, 0)
+  std::uint16_t pose_resets_ = 0;
   double volts_[2] = {0, 0};           // left, right [V] as commanded
   std::vector<std::uint8_t> rx_;       // bytes waiting in the UART receive buffer
   std::size_t rx_pos_ = 0;
