@@ -1,0 +1,110 @@
+// ground gains [FILE] [--robot FILE]: print the derived H2 gains, every design check with
+// pass/fail, the error time constants and stiffness. Exit 1 when a check fails, 2 when the
+// file cannot be read or is invalid.
+#include <fmt/format.h>
+
+#include <cmath>
+#include <memory>
+#include <optional>
+
+#include "command.hpp"
+#include "ground/config.hpp"
+#include "ground/gains.hpp"
+
+namespace ground::cli {
+namespace {
+
+struct GainsArgs {
+  std::string file = "config/gains.json";
+  std::string robot;
+};
+
+std::string mat(const Eigen::Matrix2d& m) {
+  return fmt::format("[[{:.6g}, {:.6g}], [{:.6g}, {:.6g}]]", m(0, 0), m(0, 1), m(1, 0), m(1, 1));
+}
+
+const char* status_text(GainCheck::Status s) {
+  switch (s) {
+    case GainCheck::Status::pass:
+      return "pass";
+    case GainCheck::Status::fail:
+      return "FAIL";
+    case GainCheck::Status::skip:
+      return "skip";
+  }
+  return "?";
+}
+
+void run(const GainsArgs& a, Context& ctx) {
+  const GainsConfig g = GainsConfig::load(a.file);  // unreadable/invalid: ConfigError, exit 2
+  std::optional<RobotConfig> robot;
+  if (!a.robot.empty()) robot = RobotConfig::load(a.robot);
+  const GainReport r = design_gains(g, robot ? &*robot : nullptr);
+
+  fmt::print("gains: {}\n", a.file);
+  fmt::print("controller: {}\n", controller_name(g.controller));
+  const H2Gains& h = g.h2;
+  if (g.h2_weights) {
+    const H2Weights& w = *g.h2_weights;
+    fmt::print("H2 weights:\n");
+    fmt::print("  alpha2 = {:.6g}   g211 = {:.6g}\n", w.alpha2, w.g211);
+    fmt::print("  G222 = {}\n  G212 = {}\n", mat(w.G222), mat(w.G212));
+    fmt::print("derived (sent in SET_GAINS):\n");
+    fmt::print("  eta = alpha2 g211 = {:.6g}\n", h.eta);
+    fmt::print("  Phi = alpha2 G222 = {}\n", mat(h.Phi));
+    fmt::print("  X2  = g211 G222 - G212 = {}\n", mat(*r.X2));
+  } else {
+    fmt::print("H2 derived gains (sent in SET_GAINS):\n");
+    fmt::print("  alpha2 = {:.6g}   eta = {:.6g}\n", h.alpha2, h.eta);
+    fmt::print("  Phi = {}\n", mat(h.Phi));
+  }
+  fmt::print("checks:\n");
+  for (const auto& c : r.checks) {
+    fmt::print("  [{}] {}{}\n", status_text(c.status), c.name, c.detail.empty() ? "" : ": " + c.detail);
+  }
+  fmt::print("error dynamics (once s = eta pt_dot + Phi pt is 0: pt_dot = -(Phi / eta) pt):\n");
+  fmt::print("  eigenvalues of Phi: {:.6g}, {:.6g} 1/s\n", r.phi_eigenvalues(0), r.phi_eigenvalues(1));
+  auto tau = [&](int i) {
+    return std::isfinite(r.time_constants_s(i)) ? fmt::format("{:.4g} s", r.time_constants_s(i))
+                                                : std::string("none (lambda <= 0: no decay)");
+  };
+  fmt::print("  time constants eta / lambda: {}, {}\n", tau(0), tau(1));
+  fmt::print("  position stiffness Phi / (alpha2^2 eta): {:.4g} N/m, {:.4g} N/m\n", r.stiffness_npm(0),
+             r.stiffness_npm(1));
+  if (r.stiffness_npm(0) > 0) {
+    fmt::print("  (steady error per newton of disturbance: up to {:.3g} mm/N)\n", 1000.0 / r.stiffness_npm(0));
+  }
+  fmt::print("  damping 1 / alpha2^2: {:.4g} N s/m\n", r.damping_nspm);
+  if (r.s_time_constants_s) {
+    fmt::print("  s-loop time constants alpha2^2 {{m_eff, I_eff / L^2}} ({}): {:.4g} s, {:.4g} s\n",
+               a.robot, (*r.s_time_constants_s)(0), (*r.s_time_constants_s)(1));
+  }
+  fmt::print("Kanayama: kx = {:.6g} 1/s, ky = {:.6g} 1/m^2, ktheta = {:.6g} 1/m; PI: kp = {:.6g} V s/rad, "
+             "ki = {:.6g} V/rad\n",
+             g.kanayama.kx, g.kanayama.ky, g.kanayama.ktheta, g.pi.kp, g.pi.ki);
+  if (r.ok()) {
+    fmt::print("result: all checks pass\n");
+    ctx.exit_code = kExitOk;
+  } else {
+    int failed = 0;
+    for (const auto& c : r.checks) failed += c.status == GainCheck::Status::fail;
+    fmt::print("result: {} check{} FAILED\n", failed, failed == 1 ? "" : "s");
+    ctx.exit_code = kExitFailure;
+  }
+}
+
+void setup(CLI::App& app, Context& ctx) {
+  auto args = std::make_shared<GainsArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "gains", "Check H2 weights, print the derived gains, time constants and stiffness");
+  sub->add_option("file", args->file, "gains file (default config/gains.json)")->type_name("FILE");
+  sub->add_option("--robot", args->robot,
+                  "robot config: also print the s-loop time constants of its model")
+      ->type_name("FILE");
+  sub->callback([args, &ctx] { run(*args, ctx); });
+}
+
+GROUND_COMMAND("gains", setup);
+
+}  // namespace
+}  // namespace ground::cli
