@@ -194,15 +194,8 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
         truth_stats.add(tr.err_m);
       }
       if (truth_log) {
-        const double v[10] = {tr.t_s, tr.x, tr.y, tr.theta, tr.v, tr.omega, tr.cx, tr.cy,
-                              tr.has_ref ? tr.ref_x : std::nan(""), tr.has_ref ? tr.ref_y : std::nan("")};
-        std::uint8_t buf[80];
-        for (int i = 0; i < 10; ++i) {
-          std::uint64_t bits;
-          std::memcpy(&bits, &v[i], 8);
-          for (int b = 0; b < 8; ++b) buf[i * 8 + b] = static_cast<std::uint8_t>(bits >> (8 * b));
-        }
-        truth_log->record(runlog::RecordKind::kTruth, static_cast<std::uint64_t>(tr.t_s * 1e6), buf);
+        const auto payload = emu::encode_truth(tr);
+        truth_log->record(runlog::RecordKind::kTruth, static_cast<std::uint64_t>(tr.t_s * 1e6), payload);
       }
       if (target.realtime && tr.t_s - last_status_s >= 0.2) {
         display.status(session, tr.t_s);

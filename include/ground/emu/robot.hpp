@@ -8,6 +8,7 @@
 // firmware's own 100 Hz control tick.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -36,6 +37,13 @@ struct Truth {
   double err_m = 0;                     // |C_true - p_ref| [m] (valid with has_ref)
   double volts_left = 0, volts_right = 0;  // [V]
 };
+
+// The TRUTH record payload of a truth log (protocol/LOGFORMAT.md): 10 little-endian binary64
+// values t_s, x, y, theta, v, omega, cx, cy, ref_x, ref_y (the reference NaN when none).
+inline constexpr std::size_t kTruthPayloadSize = 80;
+std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const Truth& t);
+// @returns false when the payload is not kTruthPayloadSize bytes.
+bool decode_truth(std::span<const std::uint8_t> payload, Truth& out);
 
 class EmuRobot {
  public:

@@ -1,0 +1,72 @@
+// The emulator in real time on a byte link (`ground emu --pty | --port | --listen`).
+//
+// A 1 kHz timer steps the emulated robot (firmware + plant) in step with the monotonic clock;
+// bytes from the link reach the robot through the scenario's uplink impairments, the robot's
+// bytes leave through the downlink impairments. The link is normally a PacedLink, so bytes
+// take their wire time at the baud rate. Clients may come and go (serve() replaces the link);
+// while none is connected the robot's bytes go nowhere, like a UART's.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "ground/emu/channel.hpp"
+#include "ground/emu/robot.hpp"
+#include "ground/emu/scenario.hpp"
+#include "ground/io/asio.hpp"
+#include "ground/io/link.hpp"
+
+namespace ground::io {
+
+struct EmuServerStats {
+  std::uint64_t steps = 0;          // plant steps
+  std::uint64_t late_ticks = 0;     // timer wake-ups more than 5 ms late
+  std::uint64_t skipped_ms = 0;     // virtual ms skipped after a stall longer than 100 ms
+  std::uint64_t rx_bytes = 0, tx_bytes = 0;
+  std::uint64_t clients = 0;
+};
+
+class EmuServer {
+ public:
+  EmuServer(asio::io_context& io, const emu::Scenario& scenario);
+  ~EmuServer();
+
+  // Starts the plant clock.
+  void start();
+  // Serves a (new) client link; the previous one, if any, is closed.
+  void serve(std::unique_ptr<Link> link);
+  // Stops the clock and closes the link.
+  void stop();
+  // Called when the current client's link fails (EOF, reset): the server keeps running.
+  std::function<void(std::error_code)> on_client_gone;
+  // The robot's truth every 10 ms of emulated time.
+  std::function<void(const emu::Truth&)> on_truth;
+
+  const emu::EmuRobot& robot() const { return robot_; }
+  const EmuServerStats& stats() const { return stats_; }
+
+ private:
+  void tick();
+  void read_loop();
+  emu::Micros now_us() const;
+
+  asio::io_context& io_;
+  emu::EmuRobot robot_;
+  emu::ByteChannel up_, down_;
+  asio::steady_timer timer_;
+  std::chrono::steady_clock::time_point epoch_;
+  std::chrono::steady_clock::time_point next_tick_;
+  emu::Micros virtual_us_ = 0;   // next plant step time
+  emu::Micros next_truth_us_ = 0;
+  std::unique_ptr<Link> link_;
+  std::uint64_t generation_ = 0;
+  std::vector<std::uint8_t> rx_buf_;
+  std::shared_ptr<bool> alive_;
+  bool running_ = false;
+  EmuServerStats stats_;
+};
+
+}  // namespace ground::io
