@@ -32,3 +32,4 @@ function(ground_add_bench)
 endfunction()
 
 ground_add_bench(NAME bench_codec SOURCES bench_codec.cpp LIBS ground_core robotlink)
+ground_add_bench(NAME bench_plant SOURCES bench_plant.cpp LIBS ground_core)

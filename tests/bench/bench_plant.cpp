@@ -1,0 +1,75 @@
+// Core hot paths of the emulator and the streamer: one plant RK4 step, sensor reads, and a
+// reference sample of each trajectory kind. The emulator needs ~1e6 plant steps per second
+// of wall time for 1000x real time at 1 kHz, so a step must cost well under 1 us.
+#include <benchmark/benchmark.h>
+
+#include "ground/plant.hpp"
+#include "ground/sensors.hpp"
+#include "ground/trajectory.hpp"
+
+namespace {
+
+ground::PlantParams params() {
+  ground::PlantParams p;
+  p.mass_kg = 1.5;
+  p.inertia_kgm2 = 0.01;
+  p.com_offset_m = 0.01;
+  p.wheel_radius_m = 0.035;
+  p.half_track_m = 0.1;
+  p.rotor_inertia_kgm2 = 5e-7;
+  p.gear_ratio = 30;
+  p.motor_resistance_ohm = 5;
+  p.torque_constant_nm_a = 0.01;
+  p.backemf_constant_vs_rad = 0.01;
+  p.supply_voltage_v = 12;
+  p.coulomb_friction_nm = 0.01;
+  p.viscous_friction_nms = 0.001;
+  return p;
+}
+
+void BM_PlantStep(benchmark::State& state) {
+  ground::Plant plant(params());
+  double u = 3.0;
+  for (auto _ : state) {
+    plant.step(1e-3, u, 6.0 - u);
+    u = u > 5.9 ? 0.1 : u + 1e-4;  // keep the state moving
+    benchmark::DoNotOptimize(plant.state());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_PlantStep);
+
+void BM_SensorsRead(benchmark::State& state) {
+  ground::Plant plant(params());
+  plant.step(1e-3, 4, 5);
+  ground::InsParams ip;
+  ip.yaw_noise_std_rad = 0.01;
+  ip.yaw_rate_noise_std_radps = 0.01;
+  ip.accel_noise_std_mps2 = 0.05;
+  ground::Ins ins(ip, 1);
+  const ground::QuadratureEncoder enc(1440);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(ground::read_encoders(plant, enc, enc));
+    benchmark::DoNotOptimize(ins.read(plant));
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_SensorsRead);
+
+void BM_TrajectorySample(benchmark::State& state, const char* json) {
+  const auto traj = ground::make_trajectory(
+      ground::TrajectorySpec::from_json(ground::jsonconf::parse(json, "bench"), "bench"), nullptr);
+  double t = 0;
+  const double end = traj->duration();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(traj->sample(t));
+    t += 0.0137;
+    if (t > end) t = 0;
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK_CAPTURE(BM_TrajectorySample, circle, R"({"kind": "circle"})");
+BENCHMARK_CAPTURE(BM_TrajectorySample, square_rounded, R"({"kind": "square", "corner_radius_m": 0.1})");
+BENCHMARK_CAPTURE(BM_TrajectorySample, figure8, R"({"kind": "figure8"})");
+
+}  // namespace
