@@ -13,7 +13,7 @@ void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right) {
   est->wheel_rate[0] = 0.0f;
   est->wheel_rate[1] = 0.0f;
   est->gyro_bias = 0.0f;
-  est->yaw_offset = 0.0f;
+  est->theta_odo = 0.0f;
   est->enc[0] = enc_left;
   est->enc[1] = enc_right;
   est->ins.yaw_rad = 0.0f;
@@ -21,15 +21,14 @@ void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right) {
   est->ins.ax_mps2 = 0.0f;
   est->ins.ay_mps2 = 0.0f;
   est->ins.valid = 0;
-  est->yaw_offset_set = 0;
+  est->rest_ticks = 0;
 }
 
 void fw_est_reset_pose(fw_estimator* est) {
   est->kin.x = 0.0f;
   est->kin.y = 0.0f;
   est->kin.theta = 0.0f;
-  est->yaw_offset = 0.0f;
-  est->yaw_offset_set = 0;
+  est->theta_odo = 0.0f;
 }
 
 static float lowpass(float y, float x, float a) { return y + a * (x - y); }
@@ -42,8 +41,7 @@ void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left,
   const float k2 = FW_HEADING_CROSSOVER * FW_HEADING_CROSSOVER;
   const int32_t dn_l = fw_diff_i32(enc_left, est->enc[0]);
   const int32_t dn_r = fw_diff_i32(enc_right, est->enc[1]);
-  const int ins_ok = ins->valid != 0u && ins->yaw_rad == ins->yaw_rad &&
-                     ins->yaw_rate_radps == ins->yaw_rate_radps;
+  const int ins_ok = ins->valid != 0u && ins->yaw_rate_radps == ins->yaw_rate_radps;
   float dphi_l = 0.0f;
   float dphi_r = 0.0f;
   float ds = 0.0f;
@@ -66,15 +64,26 @@ void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left,
     dth_odo = model->wheel_radius * (dphi_r - dphi_l) / (2.0f * model->half_track);
   }
 
-  if (ins_ok) {
-    float e;
-    if (!est->yaw_offset_set) {
-      est->yaw_offset = fw_wrap_angle(est->kin.theta - ins->yaw_rad);
-      est->yaw_offset_set = 1u;
+  est->theta_odo = fw_wrap_angle(est->theta_odo + dth_odo);
+  if (dn_l == 0 && dn_r == 0) {
+    if (est->rest_ticks < 255u) {
+      ++est->rest_ticks;
     }
+  } else {
+    est->rest_ticks = 0;
+  }
+
+  if (ins_ok && est->rest_ticks >= FW_REST_TICKS) {
+    /* Standing still: the gyro reads its bias; the heading holds. */
+    est->gyro_bias = fw_clampf(lowpass(est->gyro_bias, ins->yaw_rate_radps, dt / (dt + FW_REST_BIAS_TAU_S)),
+                               -FW_GYRO_BIAS_MAX, FW_GYRO_BIAS_MAX);
+    rate = 0.0f;
+    dth = 0.0f;
+  } else if (ins_ok) {
+    float e;
     rate = ins->yaw_rate_radps - est->gyro_bias;
-    /* Innovation against the prediction, so that a yaw and a rate that agree give e = 0. */
-    e = fw_wrap_angle(ins->yaw_rad + est->yaw_offset - (est->kin.theta + rate * dt));
+    /* Innovation against the prediction, so that a rate and wheels that agree give e = 0. */
+    e = fw_wrap_angle(est->theta_odo - (est->kin.theta + rate * dt));
     dth = rate * dt + k1 * e * dt;
     est->gyro_bias = fw_clampf(est->gyro_bias - k2 * e * dt, -FW_GYRO_BIAS_MAX, FW_GYRO_BIAS_MAX);
   } else {

@@ -60,40 +60,72 @@ TEST(FwEstimator, LowPassFirstStepMatchesTheCutOff) {
   EXPECT_NEAR(e.kin.v, 0.152427, 2e-6);
 }
 
-TEST(FwEstimator, GyroBiasIsLearnedFromTheInsYaw) {
-  // At rest: the INS yaw reads a constant 0.3 rad, its gyro reads a 0.05 rad/s bias.
-  // The complementary filter (wc = 0.5 rad/s, critically damped) learns b -> 0.05 and keeps
-  // the heading at the start heading (offset captured at the first reading).
+TEST(FwEstimator, GyroBiasIsLearnedAtRest) {
+  // At rest (no encoder counts): the gyro reads a 0.05 rad/s bias, the INS yaw a constant
+  // 0.3 rad. After FW_REST_TICKS ticks the bias is low-passed with tau = 0.1 s: after 1 s it is
+  // 0.05 (1 - (1 - a)^90), a = 0.01/0.11, i.e. within 1e-4; the heading never moves, and the
+  // INS absolute yaw is not used for it.
   const fw_model m = est_model();
   fw_estimator e;
   fw_est_init(&e, 0, 0);
   const fw_ins_reading ins{0.3f, 0.05f, 0.0f, 0.0f, 1};
   double max_dev = 0;
-  for (int k = 0; k < 3000; ++k) {  // 30 s
+  for (int k = 0; k < 100; ++k) {  // 1 s
     fw_est_update(&e, &m, 0, 0, &ins, 0.01f);
     max_dev = std::max(max_dev, std::abs(static_cast<double>(e.kin.theta)));
   }
   EXPECT_NEAR(e.gyro_bias, 0.05, 1e-4);
-  EXPECT_NEAR(e.kin.theta, 0.0, 1e-4);
-  // Peak excursion of a critically damped loop with a rate bias: b/(wc e) = 0.05/(0.5 e)
-  // = 0.0368 rad; the heading never strays further than that.
-  EXPECT_LT(max_dev, 0.04);
-  EXPECT_GT(max_dev, 0.03);
+  // Before rest is declared (10 ticks) the gyro is integrated through the filter: at most
+  // 10 ticks of 0.05 rad/s = 5 mrad.
+  EXPECT_LT(max_dev, 0.005);
 }
 
-TEST(FwEstimator, HeadingFollowsTheGyroShortTerm) {
-  // At rest first (offset captured with yaw 0), then 1 rad/s for 1 s with a consistent INS
-  // yaw: the innovation stays 0 and theta = 1.0 rad, omega = 1 rad/s, without lag.
+TEST(FwEstimator, GyroBiasIsLearnedFromTheWheelsWhileMoving) {
+  // Driving straight (equal counts, odometric heading 0) with a gyro bias of 0.05 rad/s the
+  // bias estimate converges through the complementary filter (wc = 1 rad/s, critically damped:
+  // time constant 1 s) and the heading returns to 0; its peak excursion is b/(wc e) =
+  // 0.05/(1 * 2.718) = 0.0184 rad.
   const fw_model m = est_model();
   fw_estimator e;
   fw_est_init(&e, 0, 0);
-  const fw_ins_reading still{0.0f, 0.0f, 0.0f, 0.0f, 1};
-  fw_est_update(&e, &m, 0, 0, &still, 0.01f);
-  for (int k = 1; k <= 100; ++k) {
-    const fw_ins_reading ins{0.01f * k, 1.0f, 0.0f, 0.0f, 1};
-    fw_est_update(&e, &m, 0, 0, &ins, 0.01f);
+  const fw_ins_reading ins{0.0f, 0.05f, 0.0f, 0.0f, 1};
+  double max_dev = 0;
+  for (int k = 1; k <= 2000; ++k) {  // 20 s
+    fw_est_update(&e, &m, 24 * k, 24 * k, &ins, 0.01f);
+    max_dev = std::max(max_dev, std::abs(static_cast<double>(e.kin.theta)));
   }
-  EXPECT_NEAR(e.kin.theta, 1.0, 1e-4);
-  EXPECT_NEAR(e.kin.omega, 1.0, 1e-3);
+  EXPECT_NEAR(e.gyro_bias, 0.05, 1e-4);
+  EXPECT_NEAR(e.kin.theta, 0.0, 1e-4);
+  EXPECT_LT(max_dev, 0.020);
+  EXPECT_GT(max_dev, 0.016);
+}
+
+TEST(FwEstimator, HeadingFollowsTheGyroShortTerm) {
+  // A spin at 1 rad/s for 1 s where gyro and wheels agree (12 counts per tick each way:
+  // 0.0209440 rad per tick, i.e. 2.0944 rad/s... so use 6 counts: 1.0472 rad/s) and the gyro
+  // reads the same 1.0472 rad/s: the innovation stays 0, theta = 1.0472 rad without lag.
+  const fw_model m = est_model();
+  fw_estimator e;
+  fw_est_init(&e, 0, 0);
+  for (int k = 1; k <= 100; ++k) {
+    const fw_ins_reading ins{0.0f, 1.047198f, 0.0f, 0.0f, 1};
+    fw_est_update(&e, &m, -6 * k, 6 * k, &ins, 0.01f);
+  }
+  EXPECT_NEAR(e.kin.theta, 1.047198, 1e-4);
+  EXPECT_NEAR(e.kin.omega, 1.047198, 1e-3);
   EXPECT_NEAR(e.gyro_bias, 0.0, 1e-5);
+}
+
+TEST(FwEstimator, InsYawNoiseDoesNotReachTheHeading) {
+  // Driving straight with an INS whose absolute yaw is wildly wrong (+-0.5 rad alternating):
+  // the heading comes from gyro and wheels only, so it stays at 0.
+  const fw_model m = est_model();
+  fw_estimator e;
+  fw_est_init(&e, 0, 0);
+  for (int k = 1; k <= 500; ++k) {
+    const fw_ins_reading ins{(k % 2) ? 0.5f : -0.5f, 0.0f, 0.0f, 0.0f, 1};
+    fw_est_update(&e, &m, 24 * k, 24 * k, &ins, 0.01f);
+  }
+  EXPECT_NEAR(e.kin.theta, 0.0, 1e-9);
+  EXPECT_NEAR(e.kin.y, 0.0, 1e-9);
 }

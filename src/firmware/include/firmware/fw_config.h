@@ -44,7 +44,9 @@
 
 /* Estimator. */
 #define FW_VEL_LPF_HZ 15.0f        /* first-order low-pass cut-off of v, omega, wheel rates */
-#define FW_HEADING_CROSSOVER 0.5f  /* rad/s: complementary filter gyro/INS-yaw crossover */
+#define FW_HEADING_CROSSOVER 1.0f  /* rad/s: complementary filter crossover gyro / wheels */
+#define FW_REST_TICKS 10u          /* ticks without an encoder count: at rest */
+#define FW_REST_BIAS_TAU_S 0.1f    /* [s] gyro bias learning at rest */
 #define FW_GYRO_BIAS_MAX 0.5f      /* rad/s: clamp of the gyro bias estimate */
 
 #endif

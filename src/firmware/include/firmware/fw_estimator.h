@@ -7,13 +7,21 @@
  * Each update with encoder count differences (dn_L, dn_R) over dt:
  *   dphi_i = dn_i * 2 pi / cpr,  ds_i = r dphi_i,  ds = (ds_R + ds_L)/2,
  *   dtheta_odo = (ds_R - ds_L) / (2R).
- * Heading, when the INS reading is valid: second-order complementary filter
- *   e = wrap(yaw_ins + offset - (theta + (g - b) dt))      (innovation of the prediction)
+ * Heading: the INS yaw RATE fused with the odometric heading (second-order complementary
+ * filter with a gyro bias estimate):
+ *   theta_odo += dtheta_odo
+ *   e = wrap(theta_odo - (theta + (g - b) dt))             (innovation of the prediction)
  *   theta += (g - b) dt + k1 e dt,   b -= k2 e dt   (g: gyro rate, b: bias estimate)
- * with k1 = 2 wc, k2 = wc^2 (critically damped), wc = FW_HEADING_CROSSOVER (0.5 rad/s):
- * the gyro rules above wc, the INS yaw below it, and the gyro bias is learned with the same
- * time constant (2 s). offset aligns the INS yaw with the odometry frame at the first valid
- * reading. Without a valid INS reading the heading integrates dtheta_odo.
+ * with k1 = 2 wc, k2 = wc^2 (critically damped), wc = FW_HEADING_CROSSOVER: the gyro rules
+ * above wc (wheel slip, encoder quantisation), the wheels below it (no drift).
+ * At rest (no encoder count for FW_REST_TICKS ticks) the gyro's reading is its bias: b is
+ * learned with the time constant FW_REST_BIAS_TAU_S and the heading holds, so a robot that
+ * stood still starts with its bias known.
+ * The INS absolute yaw is not used for the heading, only reported: a magnetometer yaw is
+ * noisy and disturbed indoors, and aligning it with the odometry frame from any one reading
+ * turns that reading's noise into a lasting heading error (0.01 rad of yaw noise gave 9.7 mm
+ * of true RMS error on the reference circle). Without a valid INS reading the heading
+ * integrates dtheta_odo alone.
  * Position: x += ds cos(theta_mid), y += ds sin(theta_mid), theta_mid = heading mid-step.
  * Velocities: v = ds/dt, omega = g - b (INS) or dtheta_odo/dt, wheel rates dphi_i/dt, each
  * through a first-order low-pass with cut-off FW_VEL_LPF_HZ (15 Hz): y += a (x - y),
@@ -36,16 +44,16 @@ typedef struct fw_estimator {
   fw_kin kin;              /* pose of A and filtered v [m/s], omega [rad/s] */
   float wheel_rate[2];     /* filtered wheel rates, left, right [rad/s] */
   float gyro_bias;         /* [rad/s] */
-  float yaw_offset;        /* odometry-frame heading minus INS yaw [rad] */
+  float theta_odo;         /* odometric heading (wheels only) [rad], wrapped */
   int32_t enc[2];          /* last encoder counts, left, right */
   fw_ins_reading ins;      /* last INS reading (for telemetry) */
-  uint8_t yaw_offset_set;  /* offset captured */
+  uint8_t rest_ticks;      /* consecutive ticks without an encoder count (saturates) */
 } fw_estimator;
 
 void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right);
 
 /* Make the current pose the origin (0, 0, 0); velocities, gyro bias and encoder baseline
- * carry on, the INS yaw offset is captured again at the next valid reading. */
+ * carry on. */
 void fw_est_reset_pose(fw_estimator* est);
 
 /* One step of dt seconds (dt > 0). model may be null (no SET_PARAMS yet): then only the
