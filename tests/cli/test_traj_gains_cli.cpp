@@ -33,13 +33,16 @@ void write(const std::string& path, const std::string& text) {
 }
 
 // Runs `ground <args>` through the shell (args are quoted by the caller where needed).
+// ctest runs the cases in parallel in one directory: output files are named by the test.
 Result ground(const std::string& args) {
-  const std::string cmd = std::string("'") + GROUND_BINARY + "' " + args + " >cli_out.txt 2>cli_err.txt";
+  const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  const std::string out = "cli_" + name + ".out", err = "cli_" + name + ".err";
+  const std::string cmd = std::string("'") + GROUND_BINARY + "' " + args + " >" + out + " 2>" + err;
   const int status = std::system(cmd.c_str());
   Result r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp("cli_out.txt");
-  r.err = slurp("cli_err.txt");
+  r.out = slurp(out);
+  r.err = slurp(err);
   return r;
 }
 
