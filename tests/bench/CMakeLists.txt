@@ -33,3 +33,7 @@ endfunction()
 
 ground_add_bench(NAME bench_codec SOURCES bench_codec.cpp LIBS ground_core robotlink)
 ground_add_bench(NAME bench_plant SOURCES bench_plant.cpp LIBS ground_core)
+ground_add_bench(NAME bench_emulator SOURCES bench_emulator.cpp LIBS ground_emu ground_core PLAIN)
+if(TARGET bench_emulator)
+  target_compile_definitions(bench_emulator PRIVATE GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
