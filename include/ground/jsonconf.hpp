@@ -320,6 +320,7 @@ class Table {
     FieldInfo info_;
     std::function<void(const FieldInfo&, const json&, T&, const Where&)> read_;
     std::function<json(const T&)> write_;
+    std::function<std::string(const std::string&)> reference_;  // nested objects
   };
 
   using Check = std::function<void(const T&, const Where&)>;
@@ -374,6 +375,7 @@ class Table {
       sub.read(j, out.*member, w);
     };
     f.write_ = [member, sub](const T& in) { return sub.to_json(in.*member); };
+    f.reference_ = [sub](const std::string& prefix) { return sub.reference(prefix); };
     return f;
   }
 
@@ -455,7 +457,8 @@ class Table {
     return nullptr;
   }
 
-  // Documentation: one line per field, "prefix.name  value description  [unit]  doc  (default)".
+  // Documentation: one line per field, nested objects expanded:
+  //   "prefix.name: <value description> - <doc> (default <value>)".
   std::string reference(const std::string& prefix = {}) const;
 
  private:
@@ -499,9 +502,9 @@ std::string Table<T>::reference(const std::string& prefix) const {
     const FieldInfo& i = f->info_;
     const std::string name = prefix.empty() ? i.name : prefix + "." + i.name;
     if (i.kind == Kind::object) {
-      out += name + ": object" + (i.doc.empty() ? "" : " - " + i.doc) + "\n";
-      // Nested tables document themselves: the object's writer knows the sub-table only
-      // through the closures, so nested fields are listed by the nested table's reference().
+      out += name + ": object" + (i.doc.empty() ? "" : " - " + i.doc) +
+             (i.required || i.default_value ? "" : " (optional)") + "\n";
+      if (f->reference_) out += f->reference_(name);
       continue;
     }
     out += name + ": " + i.describe_value();

@@ -294,6 +294,7 @@ TEST(JsonConf, ReferenceDocumentsEveryField) {
   EXPECT_THAT(ref, HasSubstr("mass_kg: a number in (0, 200] kg - robot mass m\n"));
   EXPECT_THAT(ref, HasSubstr("period_ms: an integer in [10, 1000] ms (default 20)\n"));
   EXPECT_THAT(ref, HasSubstr("mode: one of: fast, safe (default \"fast\")\n"));
+  EXPECT_THAT(ref, HasSubstr("motor: object\nmotor.resistance_ohm: a number in [0.01, 200] ohm"));
   EXPECT_THAT(motor_table().reference("motor"),
               HasSubstr("motor.resistance_ohm: a number in [0.01, 200] ohm - armature resistance R_a\n"));
 }
