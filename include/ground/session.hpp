@@ -199,6 +199,9 @@ class Session {
   void retry_pending(Micros now);
   void top_up(Micros now, bool force);
   void send_samples(std::uint32_t from, std::uint32_t to, Micros now);
+  void go_back(std::uint32_t from, Micros now, const char* why);
+  std::optional<Micros> sent_time(std::uint32_t index) const;
+  Micros setpoint_timeout() const;
   void begin_prefill(Micros now);
   void enter_stopping(Micros now, Outcome outcome, std::string why);
   void finish(Micros now, Outcome outcome, std::string why);
@@ -243,8 +246,11 @@ class Session {
   std::uint32_t sent_upto_ = 0;     // samples [0, sent_upto_) sent at least once
   std::uint32_t robot_next_ = 0;    // robot's next_index, last reported
   std::uint32_t robot_window_ = 0;  // robot_next_ + free_slots, last reported
-  Micros robot_next_since_us_ = 0;  // when robot_next_ last advanced
-  Micros last_batch_us_ = 0;        // when samples beyond robot_next_ were last sent
+  struct Batch {
+    std::uint32_t first = 0, end = 0;  // samples [first, end) ...
+    Micros t_us = 0;                   // ... sent at this time
+  };
+  std::deque<Batch> batches_;       // SETPOINTS sends not yet confirmed by telemetry, oldest first
   double last_traj_time_s_ = 0;     // robot trajectory time at the last telemetry [s]
   Micros last_traj_rx_us_ = 0;
   bool traj_done_ = false;

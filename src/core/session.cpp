@@ -290,6 +290,7 @@ void Session::begin_prefill(Micros now) {
   sent_upto_ = 0;
   robot_next_ = 0;
   robot_window_ = track_.buffer_capacity;
+  batches_.clear();
   traj_done_ = false;
   top_up(now, true);
 }
@@ -329,6 +330,21 @@ void Session::handle_event(const wire::Event& e, Micros now) {
   note(now, bad ? SessionNote::Level::kWarn : SessionNote::Level::kInfo,
        fmt::format("robot event: {} (arg {}, detail {}) at robot t={:.3f} s", rl_event_text(e.code), e.arg,
                    e.detail, e.robot_time_s));
+  if (e.code == RL_EV_SETPOINT_GAP &&
+      (phase_ == Phase::kPrefill || phase_ == Phase::kStart || phase_ == Phase::kRunning)) {
+    // The robot dropped a frame beyond its next_index: the frame holding next_index was lost.
+    // Go back at once rather than waiting for telemetry to show it; detail is the low 16 bits.
+    const auto delta = static_cast<std::int16_t>(static_cast<std::uint16_t>(e.detail - (robot_next_ & 0xFFFFu)));
+    const auto n = static_cast<std::uint32_t>(static_cast<std::int64_t>(robot_next_) + delta);
+    const std::optional<Micros> ts = sent_time(n);
+    // A gap reported less than a round trip after n was sent again may predate that resend.
+    const double rtt_ms = link_.rtt_ms.empty() ? 0.0 : link_.rtt_ms.back();
+    if (n < sent_upto_ && (!ts || static_cast<double>(now - *ts) >= rtt_ms * 1000.0)) {
+      if (n > robot_next_) robot_next_ = n;
+      go_back(n, now, "gap");
+      top_up(now, true);
+    }
+  }
   if (e.code == RL_EV_RESET && phase_ != Phase::kHello) {
     // The robot rebooted under us: whatever it had is gone.
     finish(now, Outcome::kFaulted, "robot reset during the run");
@@ -339,11 +355,9 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
   ++track_.telemetry;
   track_.last = t;
   track_.last_rx_us = now;
-  if (t.next_index > robot_next_ || t.next_index < robot_next_) {
-    // Advancing is progress; going backwards only happens when the robot starts a new run.
-    robot_next_since_us_ = now;
-  }
   robot_next_ = t.next_index;
+  // Sends the robot has confirmed are done with.
+  while (!batches_.empty() && batches_.front().end <= robot_next_) batches_.pop_front();
   robot_window_ = t.next_index + t.free_slots;
   if (track_.buffer_capacity >= t.free_slots) track_.buffer_fill = track_.buffer_capacity - t.free_slots;
   track_.err_robot_m = std::hypot(t.err_x, t.err_y);
@@ -467,21 +481,59 @@ void Session::send_samples(std::uint32_t from, std::uint32_t to, Micros now) {
     sp.end = end == sample_count_;
     send(sp, now);
     link_.samples_sent += end - from;
+    batches_.push_back({from, end, now});
     from = end;
   }
-  last_batch_us_ = now;
+  // Bounded: what is in flight is about a round trip's worth; older records only matter for
+  // sent_time(), which treats a forgotten send as long ago.
+  while (batches_.size() > 256) batches_.pop_front();
+}
+
+std::optional<Micros> Session::sent_time(std::uint32_t index) const {
+  // The newest send that covered index (a go-back sends indices again).
+  for (auto it = batches_.rbegin(); it != batches_.rend(); ++it) {
+    if (it->first <= index && index < it->end) return it->t_us;
+  }
+  return std::nullopt;
+}
+
+Micros Session::setpoint_timeout() const {
+  // A sample sent at ts reaches the robot about half a round trip later, shows up in the next
+  // telemetry (one telemetry period at most), which takes the other half back. The worst of the
+  // last four round trips covers jitter; one more period and 20 ms cover the wire time of a
+  // burst of frames. Too short only costs a needless resend (the robot ignores what it holds).
+  double rtt_ms = 0;
+  const std::size_t n = link_.rtt_ms.size();
+  for (std::size_t i = n > 4 ? n - 4 : 0; i < n; ++i) rtt_ms = std::max(rtt_ms, link_.rtt_ms[i]);
+  const double period_ms = std::max<double>(cfg_.params.telemetry_period_ms, 1.0);
+  return static_cast<Micros>((rtt_ms + 2.0 * period_ms + 20.0) * 1000.0);
+}
+
+void Session::go_back(std::uint32_t from, Micros now, const char* why) {
+  if (from >= sent_upto_) return;
+  link_.samples_resent += sent_upto_ - from;
+  note(now, SessionNote::Level::kWarn,
+       fmt::format("setpoints {}..{} not confirmed ({}): resending", from, sent_upto_ - 1, why));
+  sent_upto_ = from;
 }
 
 void Session::top_up(Micros now, bool force) {
-  // Go back to the robot's next wanted index when samples sent a while ago never arrived.
-  const double rtt_s = link_.rtt_ms.empty() ? 0.0 : link_.rtt_ms.back() / 1000.0;
-  const Micros rto = std::max<Micros>(cfg_.retry_interval_us, static_cast<Micros>(3e6 * rtt_s));
-  if (robot_next_ < sent_upto_ && now - last_batch_us_ >= rto && now - robot_next_since_us_ >= rto) {
-    link_.samples_resent += sent_upto_ - robot_next_;
-    note(now, SessionNote::Level::kWarn,
-         fmt::format("setpoints {}..{} not confirmed: resending", robot_next_, sent_upto_ - 1));
-    sent_upto_ = robot_next_;
-    force = true;
+  // Go back to the robot's next wanted index (PROTOCOL.md 8.5) when the last telemetry came long
+  // enough after that sample was (last) sent that it should have shown it: the frame was lost.
+  // When no telemetry came for that long either, resend blindly: an uplink outage often comes
+  // with a downlink one, and the robot ignores samples it holds already, so the cost is only
+  // bandwidth. (The robot drops every frame after a gap: waiting for a pause in the stream, as
+  // before, let its buffer run dry while new frames kept being sent and dropped.)
+  if (robot_next_ < sent_upto_) {
+    const std::optional<Micros> ts = sent_time(robot_next_);
+    const Micros rto = setpoint_timeout();
+    if (!ts || track_.last_rx_us - *ts >= rto) {
+      go_back(robot_next_, now, "telemetry");
+      force = true;
+    } else if (now - track_.last_rx_us >= rto && now - *ts >= rto) {
+      go_back(robot_next_, now, "no telemetry");
+      force = true;
+    }
   }
   const double period_s = cfg_.period_ms / 1000.0;
   double horizon_s;  // trajectory time up to which the robot should hold samples
