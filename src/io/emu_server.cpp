@@ -65,8 +65,14 @@ void EmuServer::read_loop() {
 void EmuServer::tick() {
   if (!running_) return;
   const emu::Micros now = now_us();
-  if (now - virtual_us_ > 100'000) {
-    // The process was stalled (stopped, swapped): do not replay a burst of plant steps.
+  if (now - virtual_us_ > 2'000'000) {
+    // The process was stopped for long (Ctrl-Z, swapped): do not replay it all. Shorter
+    // stalls (a loaded host deschedules us for tens or hundreds of ms) are replayed below:
+    // skipping them froze the plant while the firmware's clock jumped, which the controller
+    // saw as a jump of the reference (a 0.2 s stall at 0.25 m/s: an 11 mm error spike).
+    // Replaying 2 s costs about a millisecond of CPU and keeps plant and firmware
+    // consistent; the ground only sees the link delayed, and a stall longer than the
+    // firmware's watchdog stops the robot as a real link stall would.
     stats_.skipped_ms += static_cast<std::uint64_t>((now - virtual_us_) / 1000);
     virtual_us_ = now - now % emu::EmuRobot::kPlantPeriodUs;
   } else if (now - virtual_us_ > 5'000) {

@@ -24,7 +24,7 @@ namespace ground::io {
 struct EmuServerStats {
   std::uint64_t steps = 0;          // plant steps
   std::uint64_t late_ticks = 0;     // timer wake-ups more than 5 ms late
-  std::uint64_t skipped_ms = 0;     // virtual ms skipped after a stall longer than 100 ms
+  std::uint64_t skipped_ms = 0;     // virtual ms skipped after a stall longer than 2 s
   std::uint64_t rx_bytes = 0, tx_bytes = 0;
   std::uint64_t clients = 0;
 };
