@@ -16,6 +16,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "ground/runlog.hpp"
 #include "ground/stats.hpp"
 #include "ground/wire.hpp"
 
@@ -87,6 +88,8 @@ class RunAnalyzer {
   void rx(std::int64_t t_us, std::span<const std::uint8_t> bytes);
 
   const std::vector<TelemetryPoint>& points() const { return points_; }
+  // Moves the points out (the analyzer keeps none after this).
+  std::vector<TelemetryPoint> take_points() { return std::move(points_); }
   RunSummary summary() const;
   // The reference samples of the last segment (index k at k * period).
   const std::vector<std::optional<wire::Setpoint>>& samples() const { return samples_; }
@@ -123,5 +126,35 @@ class RunAnalyzer {
   double cost_ = 0;
   bool cost_valid_ = false;
 };
+
+// A whole run log read back (what `ground replay` reports): the records of the file in order,
+// TX and RX bytes fed to one RunAnalyzer exactly as `ground tx` fed its own analyzer during the
+// run, so the summary is the same, number for number. Corrupt records are skipped and counted
+// and a torn tail is never decoded (runlog::Parser); what remains is summarised.
+struct LogAnalysis {
+  nlohmann::json header;                 // the log's header JSON
+  std::uint16_t format_version = 0;
+  runlog::ParseStats parse;              // torn tail, corrupt records, skipped bytes
+  std::uint64_t tx_records = 0, rx_records = 0, note_records = 0, truth_records = 0;
+  RunSummary summary;
+  std::vector<TelemetryPoint> points;    // every telemetry frame (when options.keep_points)
+  // Session notes in order: {"level", "text", "t_s"} (t_s: host time since the first TX/RX
+  // record [s]). The summary NOTE is not among them.
+  std::vector<nlohmann::json> notes;
+  std::optional<nlohmann::json> recorded_summary;  // the {"summary": ...} NOTE of the run
+  // The reference of the last segment, as RunAnalyzer::samples() and period_ms().
+  std::vector<std::optional<wire::Setpoint>> samples;
+  std::uint16_t period_ms = 0;
+};
+
+// The analysis options a run used, from its log header, as `ground tx` sets them: settle_s
+// from "session"."settle_s" (2 s when absent), G_212 from "gains"."h2"."G212" (zero when absent
+// or not a 2x2 array of numbers). keep_points is true.
+AnalyzerOptions analyzer_options_for(const nlohmann::json& header);
+
+// Parses and analyses a run log held in memory; `name` names it in errors.
+// @throws ConfigError as runlog::Parser (not a log, newer format version, corrupt header).
+LogAnalysis analyze_log(std::span<const std::uint8_t> data, const std::string& name,
+                        const AnalyzerOptions& options);
 
 }  // namespace ground

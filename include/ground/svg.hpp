@@ -59,6 +59,9 @@ class Plot {
   Plot& size(double width_px, double height_px);
   Plot& line(std::string label, std::vector<Eigen::Vector2d> points, LineStyle style = {});
   Plot& marker(std::string label, const Eigen::Vector2d& at, MarkerStyle style = {});
+  // Prefix of the ids in the document ("plot": the clip path is "plot-area"); give each plot
+  // its own when several documents are nested in one SVG (ids must be unique in a document).
+  Plot& id(std::string prefix);
 
   // The whole SVG document. An empty plot renders axes over [0, 1] x [0, 1].
   std::string render() const;
@@ -75,6 +78,7 @@ class Plot {
     MarkerStyle style;
   };
   std::string title_, x_label_, y_label_;
+  std::string id_ = "plot";
   bool equal_ = false;
   double width_ = 800, height_ = 600;
   std::vector<Series> series_;

@@ -223,4 +223,80 @@ nlohmann::json RunSummary::to_json() const {
   return j;
 }
 
+AnalyzerOptions analyzer_options_for(const nlohmann::json& header) {
+  AnalyzerOptions o;
+  o.keep_points = true;
+  if (const auto s = header.find("session"); s != header.end() && s->is_object()) {
+    if (const auto v = s->find("settle_s"); v != s->end() && v->is_number()) o.settle_s = v->get<double>();
+  }
+  // `ground tx` takes G_212 from the gains file's weights; the header holds that file as loaded.
+  if (const auto g = header.find("gains"); g != header.end() && g->is_object()) {
+    if (const auto h2 = g->find("h2"); h2 != g->end() && h2->is_object()) {
+      if (const auto m = h2->find("G212"); m != h2->end() && m->is_array() && m->size() == 2) {
+        Eigen::Matrix2d g212;
+        bool ok = true;
+        for (int i = 0; i < 2 && ok; ++i) {
+          const auto& row = (*m)[static_cast<std::size_t>(i)];
+          ok = row.is_array() && row.size() == 2 && row[0].is_number() && row[1].is_number();
+          if (ok) {
+            g212(i, 0) = row[0].get<double>();
+            g212(i, 1) = row[1].get<double>();
+          }
+        }
+        if (ok) o.g212 = g212;
+      }
+    }
+  }
+  return o;
+}
+
+LogAnalysis analyze_log(std::span<const std::uint8_t> data, const std::string& name,
+                        const AnalyzerOptions& options) {
+  runlog::Parser parser(data, name);
+  LogAnalysis out;
+  out.header = parser.header();
+  out.format_version = parser.version();
+  RunAnalyzer analyzer(options);
+  std::optional<std::uint64_t> t0_us;  // first TX/RX record, the analyzer's origin too
+  while (const std::optional<runlog::Record> r = parser.next()) {
+    // The analyzer takes signed time; record times are u64 host microseconds (far below 2^63).
+    const auto t_us = static_cast<std::int64_t>(r->t_us);
+    switch (r->kind) {
+      case runlog::RecordKind::kTx:
+        ++out.tx_records;
+        if (!t0_us) t0_us = r->t_us;
+        analyzer.tx(t_us, r->payload);
+        break;
+      case runlog::RecordKind::kRx:
+        ++out.rx_records;
+        if (!t0_us) t0_us = r->t_us;
+        analyzer.rx(t_us, r->payload);
+        break;
+      case runlog::RecordKind::kNote: {
+        ++out.note_records;
+        const auto* text = reinterpret_cast<const char*>(r->payload.data());
+        nlohmann::json j = nlohmann::json::parse(text, text + r->payload.size(), nullptr, false);
+        if (j.is_discarded() || !j.is_object()) break;  // a valid CRC over bad JSON: ignore it
+        if (const auto s = j.find("summary"); s != j.end()) {
+          out.recorded_summary = *s;
+        } else {
+          const double rel = t0_us ? (static_cast<double>(r->t_us) - static_cast<double>(*t0_us)) / 1e6 : 0.0;
+          j["t_s"] = rel;
+          out.notes.push_back(std::move(j));
+        }
+        break;
+      }
+      case runlog::RecordKind::kTruth:
+        ++out.truth_records;
+        break;
+    }
+  }
+  out.parse = parser.stats();
+  out.summary = analyzer.summary();
+  out.samples = analyzer.samples();
+  out.period_ms = analyzer.period_ms();
+  out.points = analyzer.take_points();
+  return out;
+}
+
 }  // namespace ground

@@ -56,6 +56,11 @@ Plot& Plot::line(std::string label, std::vector<Eigen::Vector2d> points, LineSty
   return *this;
 }
 
+Plot& Plot::id(std::string prefix) {
+  id_ = std::move(prefix);
+  return *this;
+}
+
 Plot& Plot::marker(std::string label, const Eigen::Vector2d& at, MarkerStyle style) {
   markers_.push_back({std::move(label), at, std::move(style)});
   return *this;
@@ -184,9 +189,11 @@ std::string Plot::render() const {
   }
 
   // Data, clipped to the plot area.
-  out += fmt::format(R"(<clipPath id="plot-area"><rect x="{}" y="{}" width="{}" height="{}"/></clipPath>)" "\n",
-                     num(left), num(top), num(pw), num(ph));
-  out += R"~(<g clip-path="url(#plot-area)" fill="none" stroke-linejoin="round" stroke-linecap="round">)~" "\n";
+  const std::string clip_id = escape(id_ + "-area");
+  out += fmt::format(R"(<clipPath id="{}"><rect x="{}" y="{}" width="{}" height="{}"/></clipPath>)" "\n",
+                     clip_id, num(left), num(top), num(pw), num(ph));
+  out += fmt::format(R"~(<g clip-path="url(#{})" fill="none" stroke-linejoin="round" stroke-linecap="round">)~" "\n",
+                     clip_id);
   for (const auto& s : series_) {
     std::string attrs = fmt::format(R"(stroke="{}" stroke-width="{}")", s.style.color, s.style.width_px);
     if (!s.style.dash.empty()) attrs += fmt::format(R"( stroke-dasharray="{}")", s.style.dash);

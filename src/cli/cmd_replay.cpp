@@ -1,0 +1,332 @@
+// ground replay LOG [--json] [--csv FILE|-] [--plot FILE.svg]: summary, CSV export and plots of
+// a recorded run, decoded with the same codec and analysed by the same code as `ground tx`.
+// ground replay --compare A.glog B.glog [--json] [--plot FILE.svg]: two runs side by side.
+// ground replay LOG --to PORT|emulate [--speed X|max]: the recorded params, gains and setpoints
+// sent again through the live session of `ground tx`, logging a new run.
+//
+// Errors (exit 2, nothing opened or sent): a missing or unreadable file, not a run log, a log
+// of a newer format version, a corrupt header, a bad --speed, a recording that cannot be
+// re-streamed (no params, gains or complete reference), a reference over the robot's limits.
+#include <fmt/core.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <random>
+
+#include "command.hpp"
+#include "ground/config.hpp"
+#include "ground/emu/scenario.hpp"
+#include "ground/error.hpp"
+#include "ground/io/link.hpp"
+#include "ground/io/runlog_writer.hpp"
+#include "ground/reference.hpp"
+#include "ground/session.hpp"
+#include "ground/version.hpp"
+#include "replay_plot.hpp"
+#include "replay_report.hpp"
+#include "replay_stream.hpp"
+#include "run.hpp"
+
+namespace ground::cli {
+namespace {
+
+struct ReplayArgs {
+  std::string log;
+  std::vector<std::string> compare;
+  bool json = false;
+  std::string csv;
+  std::string plot;
+  std::optional<double> settle_s;
+  // Re-streaming.
+  std::string to;
+  bool emulate = false;
+  std::string speed = "1";
+  unsigned baud = 115200;
+  std::string scenario;  // "" = the recorded run's
+  std::optional<std::uint64_t> seed;
+  std::string log_path;
+  std::string log_dir = "runs";
+  bool no_log = false;
+  bool quiet = false;
+  std::string truth_log;
+  double reopen_for_s = 5.0;
+};
+
+void write_text_file(const std::string& path, const std::string& text, const char* what) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw Exit(kExitUsage, fmt::format("{} {}: cannot create the file", what, path));
+  out << text;
+  out.close();
+  if (!out) throw Exit(kExitFailure, fmt::format("{} {}: write failed", what, path));
+}
+
+// Fails before anything is written when an output file cannot be created (its directory is
+// missing): checked up front so a bad path is a usage error.
+void check_writable(const std::string& path, const char* option) {
+  if (path.empty() || path == "-") return;
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  if (!dir.empty() && !std::filesystem::is_directory(dir)) {
+    throw Exit(kExitUsage, fmt::format("{} {}: directory {} does not exist", option, path, dir.string()));
+  }
+}
+
+void write_plot(const std::string& path, const std::vector<const replay::LoadedLog*>& logs, bool to_stderr) {
+  write_text_file(path, replay::render_figure(logs), "--plot");
+  fmt::print(to_stderr ? stderr : stdout, "  {:<10} {}\n", "plot", path);
+}
+
+// ---- summary, CSV, plot of one log -------------------------------------------------------
+void run_summary(const ReplayArgs& a) {
+  if (a.json && a.csv == "-") throw Exit(kExitUsage, "--json and --csv - both write to stdout: give --csv a file");
+  check_writable(a.csv, "--csv");
+  check_writable(a.plot, "--plot");
+  const replay::LoadedLog log = replay::load_log(a.log, a.settle_s);
+  // With the CSV on stdout the human summary goes to stderr.
+  std::FILE* text = a.csv == "-" ? stderr : stdout;
+  if (a.json) {
+    fmt::print("{}\n", replay::summary_json(log).dump(2));
+  } else {
+    fmt::print(text, "{}", replay::summary_report(log).str());
+  }
+  if (!a.csv.empty()) {
+    std::size_t rows = 0;
+    if (a.csv == "-") {
+      rows = replay::write_csv(std::cout, log.analysis);
+      std::cout.flush();
+    } else {
+      std::ofstream out(a.csv, std::ios::binary | std::ios::trunc);
+      if (!out) throw Exit(kExitUsage, fmt::format("--csv {}: cannot create the file", a.csv));
+      rows = replay::write_csv(out, log.analysis);
+      out.close();
+      if (!out) throw Exit(kExitFailure, fmt::format("--csv {}: write failed", a.csv));
+      if (!a.json) fmt::print(text, "  {:<10} {} ({} rows, one per telemetry frame)\n", "csv", a.csv, rows);
+    }
+  }
+  if (!a.plot.empty()) {
+    write_text_file(a.plot, replay::render_figure({&log}), "--plot");
+    if (!a.json) fmt::print(text, "  {:<10} {}\n", "plot", a.plot);
+  }
+}
+
+// ---- two logs side by side -----------------------------------------------------------------
+void run_compare(const ReplayArgs& a) {
+  if (!a.csv.empty()) throw Exit(kExitUsage, "--csv takes one log, not --compare");
+  check_writable(a.plot, "--plot");
+  const replay::LoadedLog la = replay::load_log(a.compare[0], a.settle_s);
+  const replay::LoadedLog lb = replay::load_log(a.compare[1], a.settle_s);
+  if (a.json) {
+    fmt::print("{}\n", replay::compare_json(la, lb).dump(2));
+  } else {
+    fmt::print("{}", replay::compare_table(la, lb));
+  }
+  if (!a.plot.empty()) {
+    write_text_file(a.plot, replay::render_figure({&la, &lb}), "--plot");
+    if (!a.json) fmt::print("\n  {:<10} {}\n", "plot", a.plot);
+  }
+}
+
+// Resolves --scenario: a name in config/scenarios/ or a path.
+std::string scenario_path(const std::string& s) {
+  if (s.find('/') != std::string::npos || s.ends_with(".json")) return s;
+  return find_config("config/scenarios/" + s + ".json");
+}
+
+template <class T>
+T header_value(const nlohmann::json& h, const char* section, const char* key, T fallback) {
+  const auto s = h.find(section);
+  if (s == h.end() || !s->is_object()) return fallback;
+  const auto v = s->find(key);
+  if (v == s->end() || v->is_null()) return fallback;
+  try {
+    return v->get<T>();
+  } catch (const nlohmann::json::exception&) {
+    return fallback;
+  }
+}
+
+// ---- re-streaming --------------------------------------------------------------------------
+void run_restream(const ReplayArgs& a, Context& ctx) {
+  // ---- validate everything first: nothing is opened or sent before this block ends ----
+  const bool emulate = a.emulate || a.to == "emulate";
+  if (a.emulate && !a.to.empty() && a.to != "emulate") {
+    throw Exit(kExitUsage, "give either --to PORT or --emulate, not both");
+  }
+  if (!a.csv.empty()) throw Exit(kExitUsage, "--csv takes a log to export; with --to, export the new run's log instead");
+  check_writable(a.plot, "--plot");
+  const std::optional<double> speed = replay::parse_speed(a.speed);
+  if (!speed && !emulate) {
+    throw Exit(kExitUsage, "--speed max runs the in-process emulator as fast as it goes: it needs --emulate (or --to "
+                           "emulate); a real robot runs at a factor in (0, 100]");
+  }
+  const replay::LoadedLog original = replay::load_log(a.log, a.settle_s);
+  const nlohmann::json& oh = original.analysis.header;
+  const replay::RecordedCommands rec = replay::recorded_commands(original.bytes, a.log);
+  if (const std::string why = replay::restream_problem(rec); !why.empty()) {
+    throw ConfigError(fmt::format("{}: cannot re-stream: {}", a.log, why));
+  }
+  if (!oh.contains("robot")) {
+    throw ConfigError(fmt::format("{}: cannot re-stream: the header has no robot configuration (needed to check the "
+                                  "reference against the robot's limits)",
+                                  a.log));
+  }
+  const RobotConfig robot = RobotConfig::from_json(oh["robot"], a.log + ": header robot");
+
+  std::shared_ptr<const Trajectory> traj = make_sampled(rec.samples, rec.period_ms / 1000.0);
+  if (speed && *speed != 1.0) traj = make_time_scaled(traj, *speed);
+  replay::check_restream_limits(*traj, speed.value_or(1.0), robot, a.log + " (header robot)");
+
+  RunTarget target;
+  target.emulate = emulate;
+  target.link.baud = a.baud;
+  target.reopen_for = std::chrono::milliseconds(static_cast<long>(a.reopen_for_s * 1000));
+  target.truth_log = a.truth_log;
+  target.realtime = emulate && speed.has_value();  // a factor is relative to the wall clock
+  if (!emulate) {
+    target.port = a.to;
+    io::validate_link_spec(a.to, target.link);
+    if (!a.truth_log.empty()) throw Exit(kExitUsage, "--truth-log needs the emulator (--emulate or --to emulate)");
+  } else if (!a.scenario.empty()) {
+    target.scenario = emu::load_scenario(scenario_path(a.scenario), a.scenario, robot);
+  } else if (const auto s = oh.find("scenario"); s != oh.end() && s->is_object()) {
+    // The recorded run's scenario, exactly as its header holds it (the name is not a field).
+    nlohmann::json file = *s;
+    const std::string name = file.value("name", std::string("recorded"));
+    file.erase("name");
+    target.scenario = emu::make_scenario(file, name, robot);
+  } else {
+    target.scenario = emu::load_scenario(scenario_path("nominal"), "nominal", robot);
+  }
+  if (target.scenario && a.seed) target.scenario->seed = *a.seed;
+
+  RunUi ui;
+  ui.quiet = a.quiet;
+  ui.json = a.json;
+  const std::string kind = oh.contains("trajectory") && oh["trajectory"].is_object()
+                               ? oh["trajectory"].value("kind", std::string("run"))
+                               : std::string("run");
+  if (!a.no_log) {
+    ui.log_path = a.log_path.empty() ? io::default_log_path(a.log_dir, "replay-" + kind) : a.log_path;
+    if (std::filesystem::exists(ui.log_path)) {
+      throw Exit(kExitUsage, fmt::format("log file {} already exists; it is never overwritten (choose another --log)",
+                                         ui.log_path));
+    }
+  } else if (!a.plot.empty()) {
+    throw Exit(kExitUsage, "--plot with --to plots the new run from its log: drop --no-log");
+  }
+  if (!a.truth_log.empty() && std::filesystem::exists(a.truth_log)) {
+    throw Exit(kExitUsage, fmt::format("truth log {} already exists; it is never overwritten", a.truth_log));
+  }
+  const std::string speed_text = speed ? fmt::format("{:g}", *speed) : std::string("max");
+  ui.title = fmt::format("replay of {} at speed {}, {}, {}", std::filesystem::path(a.log).filename().string(), speed_text,
+                         replay::controller_title(original.analysis.summary.controller),
+                         emulate ? fmt::format("emulator (scenario {})", target.scenario->name) : a.to);
+
+  SessionConfig cfg;
+  cfg.params = rec.params->raw;
+  cfg.gains = rec.gains->raw;
+  cfg.trajectory = traj;
+  cfg.period_ms = rec.period_ms;
+  cfg.lead_s = header_value(oh, "session", "lead_s", 0.5);
+  cfg.start_delay_ms = rec.start_delay_ms.value_or(header_value<std::uint16_t>(oh, "session", "start_delay_ms", 100));
+  cfg.stop_decel_mps2 = header_value(oh, "session", "stop_decel_mps2", rec.stop_decel_mps2.value_or(1.0));
+  cfg.settle_s = original.options.settle_s;
+  cfg.link_timeout_us = static_cast<Micros>(header_value(oh, "session", "link_timeout_s", 1.0) * 1e6);
+  cfg.resume = false;  // the recorded reference is re-sent as it was, never re-anchored
+  cfg.tool_major = static_cast<std::uint8_t>(kVersionMajor);
+  cfg.tool_minor = static_cast<std::uint8_t>(kVersionMinor);
+  cfg.session_id = emulate ? 1u : static_cast<std::uint32_t>(std::random_device{}());
+  Session session(cfg);  // validates the session settings (ConfigError -> exit 2)
+
+  nlohmann::json header = base_header(ctx.argv, target);
+  for (const char* key : {"robot", "robot_file", "gains", "gains_file", "trajectory"}) {
+    if (oh.contains(key)) header[key] = oh[key];
+  }
+  header["trajectory_text"] = fmt::format("{} recorded setpoints every {} ms from {}{} ({})", rec.samples.size(),
+                                          rec.period_ms, a.log, speed && *speed != 1.0 ? fmt::format(" at {:g}x", *speed) : "",
+                                          oh.value("trajectory_text", std::string("?")));
+  header["session"] = {{"period_ms", cfg.period_ms},         {"lead_s", cfg.lead_s},
+                       {"start_delay_ms", cfg.start_delay_ms}, {"stop_decel_mps2", cfg.stop_decel_mps2},
+                       {"settle_s", cfg.settle_s},           {"anchor", "recorded"},
+                       {"resume", cfg.resume},               {"link_timeout_s", cfg.link_timeout_us / 1e6}};
+  header["replay_of"] = {{"log", a.log},
+                         {"wall_clock_start", oh.value("wall_clock_start", std::string())},
+                         {"speed", speed_text}};
+
+  AnalyzerOptions analysis = original.options;
+  analysis.keep_points = false;
+
+  const RunResult r = execute_run(session, target, ui, header, analysis);
+  ctx.exit_code = r.exit_code;
+
+  const RunSummary& o = original.analysis.summary;
+  if (!a.json) {
+    fmt::print("  {:<26} rms {}, max {} ({})\n", "original run", format_length(o.rms_err_m), format_length(o.max_err_m),
+               a.log);
+  }
+  if (!a.plot.empty()) {
+    const replay::LoadedLog fresh = replay::load_log(ui.log_path, a.settle_s);
+    write_plot(a.plot, {&original, &fresh}, a.json);
+  }
+}
+
+void run_replay(const ReplayArgs& a, Context& ctx) {
+  const bool restream = !a.to.empty() || a.emulate;
+  if (!a.compare.empty()) {
+    if (!a.log.empty()) throw Exit(kExitUsage, "give either LOG or --compare A B, not both");
+    if (restream) throw Exit(kExitUsage, "--compare does not re-stream: drop --to/--emulate");
+    run_compare(a);
+    return;
+  }
+  if (a.log.empty()) throw Exit(kExitUsage, "no log: give LOG (a .glog file) or --compare A.glog B.glog");
+  if (restream) {
+    run_restream(a, ctx);
+  } else {
+    if (a.speed != "1") throw Exit(kExitUsage, "--speed applies to re-streaming: add --to PORT or --emulate");
+    run_summary(a);
+  }
+}
+
+void setup(CLI::App& app, Context& ctx) {
+  auto a = std::make_shared<ReplayArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "replay", "Summarise, export, plot, compare or re-stream recorded runs (.glog files written by ground tx)");
+  cmd->add_option("log", a->log, "Run log (.glog)");
+  cmd->add_option("--compare", a->compare, "Two run logs side by side (metrics table; overlaid --plot)")->expected(2);
+  cmd->add_flag("--json", a->json, "Print the summary (or the comparison) as JSON on stdout");
+  cmd->add_option("--csv", a->csv, "Write one CSV row per telemetry frame to FILE ('-' for stdout)");
+  cmd->add_option("--plot", a->plot, "Write an SVG: path against reference (equal axes) and error over time");
+  cmd->add_option("--settle", a->settle_s, "Error statistics count from this trajectory time [s] (default: the run's)")
+      ->check(CLI::Range(0.0, 3600.0));
+  cmd->add_option("--to", a->to, "Re-stream the recorded run to a port (tty path, tcp://HOST:PORT, rfcomm://MAC) or 'emulate'");
+  cmd->add_flag("--emulate", a->emulate, "Re-stream to the in-process emulator (same as --to emulate)");
+  cmd->add_option("--speed", a->speed,
+                  "Re-streaming speed: the reference played X times faster, X in (0, 100]; 'max': the in-process "
+                  "emulator as fast as it computes")
+      ->default_val("1");
+  cmd->add_option("--baud", a->baud, "Serial baud rate (standard rates)")->default_val(115200);
+  cmd->add_option("--scenario", a->scenario, "Emulator scenario (default: the recorded run's, else nominal)");
+  cmd->add_option("--seed", a->seed, "Emulator seed (overrides the scenario's)");
+  cmd->add_option("--log", a->log_path, "Log of the new run (default runs/<UTC time>-replay-<traj>.glog; never overwritten)");
+  cmd->add_option("--log-dir", a->log_dir, "Directory of default log files")->default_val("runs");
+  cmd->add_flag("--no-log", a->no_log, "Do not log the new run");
+  cmd->add_flag("--quiet,-q", a->quiet, "Only warnings, errors and the summary");
+  cmd->add_option("--truth-log", a->truth_log, "With the emulator: write its truth log here");
+  cmd->add_option("--reopen-for", a->reopen_for_s, "After a lost link, try to reopen the port this long [s]")
+      ->default_val(5.0)->check(CLI::Range(0.0, 600.0));
+  cmd->footer(
+      "Examples:\n"
+      "  ground replay runs/run.glog                      summary\n"
+      "  ground replay runs/run.glog --csv run.csv --plot run.svg\n"
+      "  ground replay --compare a.glog b.glog --plot ab.svg\n"
+      "  ground replay runs/run.glog --emulate --speed max   re-stream to the emulator\n"
+      "  ground replay runs/run.glog --to /dev/rfcomm0 --speed 0.5\n"
+      "Exit codes: 0 done, 2 usage error, missing file, not a run log, newer log format, bad --speed; "
+      "with --to as ground tx (3 link, 4 robot, 130 interrupted).");
+  cmd->callback([a, &ctx] { run_replay(*a, ctx); });
+}
+
+GROUND_COMMAND("replay", setup);
+
+}  // namespace
+}  // namespace ground::cli
