@@ -361,7 +361,10 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
   robot_window_ = t.next_index + t.free_slots;
   if (track_.buffer_capacity >= t.free_slots) track_.buffer_fill = track_.buffer_capacity - t.free_slots;
   track_.err_robot_m = std::hypot(t.err_x, t.err_y);
-  if (t.flags & RL_TF_TRAJ_DONE) traj_done_ = true;
+  // TRAJ_DONE is latched until the next START (PROTOCOL.md 7.14): before our START is
+  // acknowledged it is the previous run's. (Honoured in any phase, a second session on the same
+  // robot stopped its run a lead before the end and called it completed.)
+  if ((t.flags & RL_TF_TRAJ_DONE) && phase_ == Phase::kRunning && t.state == RL_ST_RUNNING) traj_done_ = true;
 
   const bool tracking = t.state == RL_ST_RUNNING || t.state == RL_ST_STOPPING;
   if (moving_state(t.state)) {
