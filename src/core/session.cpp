@@ -219,7 +219,10 @@ void Session::handle_frame(const wire::Frame& f, Micros now) {
     for (auto it = pings_.begin(); it != pings_.end(); ++it) {
       if (it->first != pong->id) continue;
       const Micros sent = it->second;
-      link_.rtt_ms.push_back(static_cast<double>(now - sent) / 1000.0);
+      // PROTOCOL.md 7.12: the robot's own time between receiving the PING and queueing the
+      // PONG is not part of the round trip (modulo 2^32, like every robot time).
+      const std::uint32_t turnaround_us = pong->robot_tx_us - pong->robot_rx_us;
+      link_.rtt_ms.push_back(static_cast<double>(now - sent - static_cast<Micros>(turnaround_us)) / 1000.0);
       // NTP-style offset: robot midpoint minus ground midpoint, on the robot's 32-bit clock.
       const std::uint32_t robot_mid = pong->robot_rx_us + (pong->robot_tx_us - pong->robot_rx_us) / 2u;
       const auto ground_mid = static_cast<std::uint32_t>((sent + now) / 2);
