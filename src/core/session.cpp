@@ -526,10 +526,12 @@ void Session::go_back(std::uint32_t from, Micros now, const char* why) {
 void Session::top_up(Micros now, bool force) {
   // Go back to the robot's next wanted index (PROTOCOL.md 8.5) when the last telemetry came long
   // enough after that sample was (last) sent that it should have shown it: the frame was lost.
-  // When no telemetry came for that long either, resend blindly: an uplink outage often comes
-  // with a downlink one, and the robot ignores samples it holds already, so the cost is only
-  // bandwidth. (The robot drops every frame after a gap: waiting for a pause in the stream, as
-  // before, let its buffer run dry while new frames kept being sent and dropped.)
+  // When no telemetry came for that long either, resend blindly, every timeout: an uplink outage
+  // often comes with a downlink one, and the robot ignores samples it holds already, so the cost
+  // is bandwidth (at most the credit window, 32 samples or ~600 bytes, per timeout, and only
+  // until the link timeout). Resending less often missed the end of 300 ms uplink outages
+  // within the lead. (The robot drops every frame after a gap: waiting for a pause in the
+  // stream, as before, let its buffer run dry while new frames kept being sent and dropped.)
   if (robot_next_ < sent_upto_) {
     const std::optional<Micros> ts = sent_time(robot_next_);
     const Micros rto = setpoint_timeout();
@@ -731,6 +733,11 @@ void Session::schedule(Micros now) {
   if ((phase_ == Phase::kRunning || phase_ == Phase::kPrefill) && sent_upto_ < sample_count_) {
     // The horizon advances one sample per period, so nothing new is due sooner than that.
     w = std::min(w, std::max(next_topup_us_, now + Micros{cfg_.period_ms} * 1000));
+  }
+  if ((phase_ == Phase::kRunning || phase_ == Phase::kPrefill) && robot_next_ < sent_upto_) {
+    // A blind go-back (top_up) is due a timeout after both the send and the last telemetry.
+    if (const std::optional<Micros> ts = sent_time(robot_next_))
+      w = std::min(w, std::max(*ts, track_.last_rx_us) + setpoint_timeout());
   }
   if (phase_ == Phase::kStopping) w = std::min(w, phase_since_us_ + cfg_.stop_timeout_us);
   wakeup_ = std::max(w, now + 1);
