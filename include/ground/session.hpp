@@ -221,6 +221,7 @@ class Session {
   std::string stop_reason_;
   bool estop_sent_ = false;
   bool resuming_ = false;
+  double resume_old_theta_ = 0;  // [rad] robot heading in the old odometry frame at the re-HELLO
   bool awaiting_anchor_ = false;
 
   wire::Decoder decoder_;

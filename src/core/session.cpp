@@ -30,6 +30,31 @@ std::string nack_text(const wire::Nack& n) {
   return text;
 }
 
+// A trajectory turned by `angle` about the origin: p' = R p, pdot' = R pdot, pddot' = R pddot.
+class RotatedTrajectory final : public Trajectory {
+ public:
+  RotatedTrajectory(std::shared_ptr<const Trajectory> base, double angle)
+      : base_(std::move(base)), angle_(angle), c_(std::cos(angle)), s_(std::sin(angle)) {}
+  double duration() const override { return base_->duration(); }
+  double length() const override { return base_->length(); }
+  std::string describe() const override { return fmt::format("{} (turned by {:.4f} rad)", base_->describe(), angle_); }
+  RefSample sample(double t) const override {
+    RefSample r = base_->sample(t);
+    const auto turn = [this](const Eigen::Vector2d& v) {
+      return Eigen::Vector2d(c_ * v.x() - s_ * v.y(), s_ * v.x() + c_ * v.y());
+    };
+    r.p = turn(r.p);
+    r.v = turn(r.v);
+    r.a = turn(r.a);
+    r.psi = std::remainder(r.psi + angle_, 2.0 * M_PI);
+    return r;
+  }
+
+ private:
+  std::shared_ptr<const Trajectory> base_;
+  double angle_, c_, s_;  // [rad], cos, sin
+};
+
 }  // namespace
 
 const char* phase_name(Phase p) {
@@ -191,6 +216,9 @@ void Session::handle_frame(const wire::Frame& f, Micros now) {
       return;
     }
     if (resuming_ || (link_.link_losses > 0 && !cfg_.resume)) {
+      // The robot's odometry restarts at this HELLO (PROTOCOL.md 7.7): its pose then, in the
+      // old frame, is about the last pose telemetry showed before this HELLO_ACK (in order).
+      resume_old_theta_ = track_.last ? track_.last->theta : 0.0;
       phase_ = Phase::kResync;
       phase_since_us_ = now;
       return;
@@ -411,7 +439,13 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
       const double L = cfg_.params.lookahead_m;
       const Pose2 pose{t.x + L * std::cos(t.theta), t.y + L * std::sin(t.theta), t.theta};
       const double t_resume = std::clamp(last_traj_time_s_, 0.0, segment_->duration());
-      segment_ = make_resumed(segment_, t_resume, cfg_.resume_ramp_s, pose);
+      // The rest of the reference is in the old odometry frame; the new one (origin at the
+      // robot's pose at the HELLO) is turned by the robot's heading then. Rotate the rest into
+      // it; make_resumed translates it onto the robot. (Translated only, the rest of a circle
+      // resumed half way round was driven turned by pi, ending 1-2 m from where it should.)
+      std::shared_ptr<const Trajectory> rest = segment_;
+      if (resume_old_theta_ != 0.0) rest = std::make_shared<RotatedTrajectory>(segment_, -resume_old_theta_);
+      segment_ = make_resumed(rest, t_resume, cfg_.resume_ramp_s, pose);
       segment_offset_s_ += t_resume;
       const double n = std::ceil(segment_->duration() * 1000.0 / cfg_.period_ms - 1e-9);
       sample_count_ = static_cast<std::uint32_t>(n) + 1;
