@@ -222,6 +222,8 @@ class Session {
   bool estop_sent_ = false;
   bool resuming_ = false;
   double resume_old_theta_ = 0;  // [rad] robot heading in the old odometry frame at the re-HELLO
+  std::optional<Pose2> resume_old_pose_;  // its controlled point then, if newer than the last traj time
+  double resume_old_ahead_s_ = 0;         // [s] how much newer
   bool awaiting_anchor_ = false;
 
   wire::Decoder decoder_;

@@ -219,6 +219,13 @@ void Session::handle_frame(const wire::Frame& f, Micros now) {
       // The robot's odometry restarts at this HELLO (PROTOCOL.md 7.7): its pose then, in the
       // old frame, is about the last pose telemetry showed before this HELLO_ACK (in order).
       resume_old_theta_ = track_.last ? track_.last->theta : 0.0;
+      resume_old_pose_.reset();
+      if (track_.last && track_.last_rx_us > last_traj_rx_us_) {
+        const double L = cfg_.params.lookahead_m;
+        const wire::Telemetry& t = *track_.last;
+        resume_old_pose_ = Pose2{t.x + L * std::cos(t.theta), t.y + L * std::sin(t.theta), t.theta};
+        resume_old_ahead_s_ = static_cast<double>(track_.last_rx_us - last_traj_rx_us_) / 1e6;
+      }
       phase_ = Phase::kResync;
       phase_since_us_ = now;
       return;
@@ -438,7 +445,22 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
       // Re-anchor the rest of the reference at the robot's pose and continue from there.
       const double L = cfg_.params.lookahead_m;
       const Pose2 pose{t.x + L * std::cos(t.theta), t.y + L * std::sin(t.theta), t.theta};
-      const double t_resume = std::clamp(last_traj_time_s_, 0.0, segment_->duration());
+      double t_resume = std::clamp(last_traj_time_s_, 0.0, segment_->duration());
+      if (resume_old_pose_) {
+        // The robot went on (and then stopped along the path) after the last trajectory time
+        // the session saw: resume at the reference point nearest to where it came to rest.
+        // Its trajectory time cannot have run faster than real time since then.
+        const double end = std::min(segment_->duration(), t_resume + resume_old_ahead_s_);
+        const Eigen::Vector2d at(resume_old_pose_->x, resume_old_pose_->y);
+        double best = (segment_->sample(t_resume).p - at).norm();
+        for (double t = t_resume + 0.01; t <= end; t += 0.01) {
+          const double d = (segment_->sample(t).p - at).norm();
+          if (d < best) {
+            best = d;
+            t_resume = t;
+          }
+        }
+      }
       // The rest of the reference is in the old odometry frame; the new one (origin at the
       // robot's pose at the HELLO) is turned by the robot's heading then. Rotate the rest into
       // it; make_resumed translates it onto the robot. (Translated only, the rest of a circle
