@@ -142,7 +142,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
 
   // The time base of the records: the host monotonic clock for a real link, virtual time for
   // the in-process emulator.
-  const std::int64_t epoch_us = target.emulate ? 0 : steady_us();
+  std::int64_t epoch_us = target.emulate ? 0 : steady_us();
   header["monotonic_start_us"] = epoch_us;
 
   std::unique_ptr<io::RunLogWriter> log;
@@ -223,6 +223,9 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     dopt.link = target.link;
     dopt.reopen_for = target.reopen_for;
     io::SessionDriver driver(io, session, dopt);
+    // The driver's clock starts now, after the log and the port were opened: put its times on
+    // the host monotonic clock from its own start, or every record would be early by that.
+    epoch_us = steady_us() - driver.now();
     driver.attach(std::move(link));
     driver.on_bytes = on_bytes;
     driver.on_note = on_note;
