@@ -158,12 +158,14 @@ TEST(TrajCli, BadInputNamesTheProblem) {
 TEST(GainsCli, ShippedGainsPass) {
   const Result r = ground("gains " + kConfig + "gains.json --robot " + kConfig + "robot.json");
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_THAT(r.out, HasSubstr("  eta = alpha2 g211 = 0.12\n"));
-  EXPECT_THAT(r.out, HasSubstr("  Phi = alpha2 G222 = [[0.48, 0], [0, 0.48]]\n"));
-  EXPECT_THAT(r.out, HasSubstr("  [pass] G222 symmetric positive definite: eigenvalues 4, 4\n"));
+  // alpha2 = 0.08, g211 = 1, G222 = 24 I: eta = 0.08, Phi = 1.92 I, tau = 0.08 / 1.92 = 1/24 s,
+  // stiffness = 1.92 / (0.0064 * 0.08) = 3750 N/m.
+  EXPECT_THAT(r.out, HasSubstr("  eta = alpha2 g211 = 0.08\n"));
+  EXPECT_THAT(r.out, HasSubstr("  Phi = alpha2 G222 = [[1.92, 0], [0, 1.92]]\n"));
+  EXPECT_THAT(r.out, HasSubstr("  [pass] G222 symmetric positive definite: eigenvalues 24, 24\n"));
   EXPECT_THAT(r.out, HasSubstr("  [pass] X2 = g211 G222 - G212 symmetric positive definite"));
-  EXPECT_THAT(r.out, HasSubstr("  time constants eta / lambda: 0.25 s, 0.25 s\n"));
-  EXPECT_THAT(r.out, HasSubstr("  position stiffness Phi / (alpha2^2 eta): 277.8 N/m, 277.8 N/m\n"));
+  EXPECT_THAT(r.out, HasSubstr("  time constants eta / lambda: 0.04167 s, 0.04167 s\n"));
+  EXPECT_THAT(r.out, HasSubstr("  position stiffness Phi / (alpha2^2 eta): 3750 N/m, 3750 N/m\n"));
   EXPECT_THAT(r.out, HasSubstr("s-loop time constants"));
   EXPECT_THAT(r.out, HasSubstr("result: all checks pass\n"));
 }

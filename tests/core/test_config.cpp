@@ -156,18 +156,18 @@ TEST(GainsConfig, ShippedFileLoadsAsWeights) {
   const GainsConfig g = GainsConfig::load(kGainsPath);
   EXPECT_EQ(g.controller, Controller::h2);
   ASSERT_TRUE(g.h2_weights.has_value());
-  // eta = alpha2 g211 = 0.12 * 1; Phi = alpha2 G222 = 0.12 * 4 I = 0.48 I
-  EXPECT_DOUBLE_EQ(g.h2.eta, 0.12);
-  EXPECT_DOUBLE_EQ(g.h2.Phi(0, 0), 0.48);
+  // eta = alpha2 g211 = 0.08 * 1; Phi = alpha2 G222 = 0.08 * 24 I = 1.92 I
+  EXPECT_DOUBLE_EQ(g.h2.eta, 0.08);
+  EXPECT_DOUBLE_EQ(g.h2.Phi(0, 0), 0.08 * 24.0);
   EXPECT_DOUBLE_EQ(g.h2.Phi(0, 1), 0.0);
   EXPECT_EQ(g.kanayama.ky, 100);
   EXPECT_EQ(g.pi.ki, 7);
   const rl_set_gains w = to_wire(g);
   EXPECT_EQ(w.controller, RL_CTRL_H2);
-  EXPECT_EQ(w.h2_alpha2, 0.12f);
-  EXPECT_EQ(w.h2_eta, 0.12f);
-  EXPECT_EQ(w.h2_phi11, 0.48f);
-  EXPECT_EQ(w.h2_phi22, 0.48f);
+  EXPECT_EQ(w.h2_alpha2, 0.08f);
+  EXPECT_EQ(w.h2_eta, 0.08f);
+  EXPECT_EQ(w.h2_phi11, static_cast<float>(0.08 * 24.0));
+  EXPECT_EQ(w.h2_phi22, static_cast<float>(0.08 * 24.0));
   EXPECT_EQ(w.kan_kx, 4.0f);
   EXPECT_EQ(w.pi_kp, 0.5f);
   const GainsConfig back = GainsConfig::from_json(g.to_json(), "round trip");

@@ -58,18 +58,18 @@ TEST(Gains, DefaultsPassWithTimeConstantsAndStiffness) {
   const GainReport r = design_gains(g, &robot);
   EXPECT_TRUE(r.ok());
   for (const auto& c : r.checks) EXPECT_EQ(c.status, Status::pass) << c.name << ": " << c.detail;
-  // tau = eta / lambda(Phi) = 0.12 / 0.48 = 0.25 s (both)
-  EXPECT_NEAR(r.time_constants_s(0), 0.25, 1e-12);
-  EXPECT_NEAR(r.time_constants_s(1), 0.25, 1e-12);
-  // stiffness = lambda / (alpha2^2 eta) = 0.48 / (0.0144 * 0.12) = 277.78 N/m
-  EXPECT_NEAR(r.stiffness_npm(0), 277.7778, 1e-3);
-  // damping 1 / alpha2^2 = 69.444 N s/m
-  EXPECT_NEAR(r.damping_nspm, 69.4444, 1e-3);
-  // s-loop: alpha2^2 m_eff = 0.0144 * 2.234694 = 0.032180 s;
-  //         alpha2^2 I_eff / L^2 = 0.0144 * 0.0174969 / 0.0064 = 0.039368 s
+  // tau = eta / lambda(Phi) = 0.08 / 1.92 = 0.0416667 s (both)
+  EXPECT_NEAR(r.time_constants_s(0), 0.08 / 1.92, 1e-12);
+  EXPECT_NEAR(r.time_constants_s(1), 0.08 / 1.92, 1e-12);
+  // stiffness = lambda / (alpha2^2 eta) = 1.92 / (0.0064 * 0.08) = 3750 N/m
+  EXPECT_NEAR(r.stiffness_npm(0), 3750.0, 1e-6);
+  // damping 1 / alpha2^2 = 156.25 N s/m
+  EXPECT_NEAR(r.damping_nspm, 156.25, 1e-9);
+  // s-loop: alpha2^2 m_eff = 0.0064 * 2.234694 = 0.0143020 s;
+  //         alpha2^2 I_eff / L^2 = 0.0064 * 0.0174969 / 0.0064 = 0.0174969 s
   ASSERT_TRUE(r.s_time_constants_s.has_value());
-  EXPECT_NEAR((*r.s_time_constants_s)(0), 0.032180, 1e-6);
-  EXPECT_NEAR((*r.s_time_constants_s)(1), 0.039368, 1e-6);
+  EXPECT_NEAR((*r.s_time_constants_s)(0), 0.0143020, 1e-6);
+  EXPECT_NEAR((*r.s_time_constants_s)(1), 0.0174969, 1e-6);
 }
 
 TEST(Gains, TimeConstantsFollowTheEigenvaluesOfPhi) {
