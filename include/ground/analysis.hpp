@@ -32,6 +32,9 @@ struct TelemetryPoint {
   double cx = 0, cy = 0;          // estimated controlled point C = A + L (cos, sin) [m]
   double cvx = 0, cvy = 0;        // its velocity J(theta) nu [m/s]
   double err_m = 0;               // |C - p_r| recomputed [m] (valid when has_ref)
+  // HELLO_ACKs received before this frame. The robot's pose estimate restarts at the origin at
+  // each accepted HELLO (PROTOCOL.md 7.7), so poses of different sessions are in different frames.
+  std::uint32_t session = 0;
 };
 
 struct AnalyzerOptions {
@@ -113,6 +116,7 @@ class RunAnalyzer {
   std::optional<wire::SetParams> params_;
   std::optional<wire::SetGains> gains_;
   std::optional<std::uint16_t> last_rx_seq_;
+  std::uint32_t hello_acks_ = 0;
   std::vector<std::pair<std::uint32_t, double>> pings_;  // id, host time sent [s]
   RunSummary s_;
   RunningStats err_, err_robot_;

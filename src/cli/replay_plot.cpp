@@ -42,7 +42,14 @@ RunCurves curves_of(const LogAnalysis& a) {
   bool first = true;
   double host_zero = 0, offset = 0, prev_tt = -1e300;
   bool prev_had_ref = false;
+  std::optional<std::uint32_t> session;
   for (const TelemetryPoint& p : pts) {
+    if (session && p.session != *session) {
+      // A new session: the robot's odometry restarted at the origin, so do not join the poses.
+      c.actual.push_back(kGap);
+      c.reference.push_back(kGap);
+    }
+    session = p.session;
     c.actual.emplace_back(p.cx, p.cy);
     if (!c.start_heading) c.start_heading = p.tm.theta;
     if (!p.has_ref) {
@@ -158,6 +165,7 @@ std::string key_numbers(const LoadedLog& log) {
   if (s.rx_decoder.crc_errors || s.rx_seq_gaps) {
     t += fmt::format(" · {} CRC errors, {} frames lost", s.rx_decoder.crc_errors, s.rx_seq_gaps);
   }
+  if (s.segments > 1) t += fmt::format(" · {} segments (resumed; each in its own odometry frame)", s.segments);
   if (log.analysis.parse.torn_tail) t += " · torn tail";
   if (log.analysis.parse.corrupt_records) t += fmt::format(" · {} corrupt records", log.analysis.parse.corrupt_records);
   return t;

@@ -312,7 +312,7 @@ const std::vector<std::string>& csv_columns() {
       "wheel_left_radps", "wheel_right_radps", "enc_left_counts", "enc_right_counts",
       "ins_yaw_rad",   "ins_yaw_rate_radps", "ins_ax_mps2",     "ins_ay_mps2",
       "volts_left_v",  "volts_right_v",      "robot_err_x_m",   "robot_err_y_m",
-      "next_index",    "free_slots",         "cx_m",            "cy_m",
+      "next_index",    "free_slots",         "session",         "cx_m",            "cy_m",
       "has_ref",       "xr_m",               "yr_m",            "vxr_mps",
       "vyr_mps",       "err_m",              "state",           "flags"};
   return columns;
@@ -332,10 +332,10 @@ std::size_t write_csv(std::ostream& out, const LogAnalysis& analysis) {
     // fmt formats with the C locale's '.', whatever the user's locale.
     fmt::format_to(std::back_inserter(buf),
                    "{:.6f},{:.3f},{:.3f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{},{},{:.6f},{:.6f},{:.5f},{:.5f},"
-                   "{:.4f},{:.4f},{:.6f},{:.6f},{},{},{:.6f},{:.6f},",
+                   "{:.4f},{:.4f},{:.6f},{:.6f},{},{},{},{:.6f},{:.6f},",
                    p.t_s, t.robot_time_s, t.traj_time_s, t.x, t.y, t.theta, t.v, t.omega, t.wheel_rate_left,
                    t.wheel_rate_right, t.enc_left, t.enc_right, t.ins_yaw, t.ins_yaw_rate, t.ins_ax, t.ins_ay,
-                   t.volts_left, t.volts_right, t.err_x, t.err_y, t.next_index, t.free_slots, p.cx, p.cy);
+                   t.volts_left, t.volts_right, t.err_x, t.err_y, t.next_index, t.free_slots, p.session, p.cx, p.cy);
     if (p.has_ref) {
       fmt::format_to(std::back_inserter(buf), "1,{:.6f},{:.6f},{:.6f},{:.6f},{:.7f},", p.ref_x, p.ref_y, p.ref_vx,
                      p.ref_vy, p.err_m);

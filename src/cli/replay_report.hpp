@@ -52,7 +52,8 @@ nlohmann::json summary_json(const LoadedLog& log);
 std::string compare_table(const LoadedLog& a, const LoadedLog& b);
 nlohmann::json compare_json(const LoadedLog& a, const LoadedLog& b);
 
-// The CSV columns, in order (time first, SI units in the names).
+// The CSV columns, in order (time first, SI units in the names; "session" counts the robot's
+// accepted HELLOs: its pose estimate restarts at the origin at each).
 const std::vector<std::string>& csv_columns();
 // One header line, then one row per telemetry frame: plain comma-separated values, '.' as the
 // decimal point, no spaces, no quoting; "nan" where there is no reference (has_ref = 0).

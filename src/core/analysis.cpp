@@ -68,6 +68,10 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
   }
   last_rx_seq_ = f.seq;
 
+  if (std::holds_alternative<wire::HelloAck>(f.msg)) {
+    ++hello_acks_;
+    return;
+  }
   if (const auto* pong = std::get_if<wire::Pong>(&f.msg)) {
     for (auto it = pings_.begin(); it != pings_.end(); ++it) {
       if (it->first == pong->id) {
@@ -92,6 +96,7 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
   TelemetryPoint p;
   p.t_s = t_s;
   p.tm = *tm;
+  p.session = hello_acks_;
   const double L = s_.lookahead_m;
   const double c = std::cos(tm->theta), sn = std::sin(tm->theta);
   p.cx = tm->x + L * c;

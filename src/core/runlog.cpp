@@ -126,13 +126,30 @@ Parser::Parser(std::span<const std::uint8_t> data, std::string name)
   pos_ = fixed + json_len + 4;
 }
 
+namespace {
+
+// A whole record with a valid CRC starts at data[pos].
+bool valid_record_at(std::span<const std::uint8_t> data, std::size_t pos) {
+  if (data.size() - pos < kRecordOverhead || data[pos] != kSync) return false;
+  const std::size_t total = kRecordOverhead + get_u16(&data[pos + 2]);
+  if (total > data.size() - pos) return false;
+  return crc32(data.subspan(pos, total - 4)) == get_u32(&data[pos + total - 4]);
+}
+
+}  // namespace
+
 std::optional<Record> Parser::next() {
   bool resyncing = false;
   while (pos_ < data_.size()) {
     const std::size_t left = data_.size() - pos_;
     const std::uint8_t* p = &data_[pos_];
     if (p[0] != kSync) {
-      // Only reachable after a corrupt record: scan for the next sync byte.
+      // A record should start here (the previous one ended here, or we are resynchronising):
+      // a damaged sync byte is a corrupt record too. Scan for the next sync byte.
+      if (!resyncing) {
+        ++stats_.corrupt_records;
+        resyncing = true;
+      }
       ++stats_.skipped_bytes;
       ++pos_;
       continue;
@@ -146,6 +163,15 @@ std::optional<Record> Parser::next() {
     const std::size_t len = get_u16(p + 2);
     const std::size_t total = kRecordOverhead + len;
     if (total > left) {
+      // Past the end of the file: a torn tail, unless a valid record follows, in which case
+      // this length is damaged (a corrupt record in the middle). The scan is bounded: a torn
+      // record is shorter than kRecordOverhead + kMaxRecordPayload.
+      bool later = false;
+      for (std::size_t q = pos_ + 1; !resyncing && !later && q < data_.size(); ++q) later = valid_record_at(data_, q);
+      if (later) {
+        ++stats_.corrupt_records;
+        resyncing = true;
+      }
       if (!resyncing) {
         // The last record runs past the end of the file: a torn tail.
         stats_.torn_tail = true;
