@@ -199,7 +199,7 @@ class Session {
   void retry_pending(Micros now);
   void top_up(Micros now, bool force);
   void send_samples(std::uint32_t from, std::uint32_t to, Micros now);
-  void go_back(std::uint32_t from, Micros now, const char* why);
+  void go_back(std::uint32_t from, Micros now, const char* why, bool say = true);
   std::optional<Micros> sent_time(std::uint32_t index) const;
   Micros setpoint_timeout() const;
   void begin_prefill(Micros now);
@@ -254,6 +254,7 @@ class Session {
     Micros t_us = 0;                   // ... sent at this time
   };
   std::deque<Batch> batches_;       // SETPOINTS sends not yet confirmed by telemetry, oldest first
+  bool blind_noted_ = false;        // a blind resend was noted since the last telemetry
   double last_traj_time_s_ = 0;     // robot trajectory time at the last telemetry [s]
   Micros last_traj_rx_us_ = 0;
   bool traj_done_ = false;

@@ -394,6 +394,7 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
   track_.last = t;
   track_.last_rx_us = now;
   robot_next_ = t.next_index;
+  blind_noted_ = false;
   // Sends the robot has confirmed are done with.
   while (!batches_.empty() && batches_.front().end <= robot_next_) batches_.pop_front();
   robot_window_ = t.next_index + t.free_slots;
@@ -571,11 +572,13 @@ Micros Session::setpoint_timeout() const {
   return static_cast<Micros>((rtt_ms + 2.0 * period_ms + 20.0) * 1000.0);
 }
 
-void Session::go_back(std::uint32_t from, Micros now, const char* why) {
+void Session::go_back(std::uint32_t from, Micros now, const char* why, bool say) {
   if (from >= sent_upto_) return;
   link_.samples_resent += sent_upto_ - from;
-  note(now, SessionNote::Level::kWarn,
-       fmt::format("setpoints {}..{} not confirmed ({}): resending", from, sent_upto_ - 1, why));
+  if (say) {
+    note(now, SessionNote::Level::kWarn,
+         fmt::format("setpoints {}..{} not confirmed ({}): resending", from, sent_upto_ - 1, why));
+  }
   sent_upto_ = from;
 }
 
@@ -595,7 +598,9 @@ void Session::top_up(Micros now, bool force) {
       go_back(robot_next_, now, "telemetry");
       force = true;
     } else if (now - track_.last_rx_us >= rto && now - *ts >= rto) {
-      go_back(robot_next_, now, "no telemetry");
+      // Said once per silence: repeated every timeout, it would flood the status display.
+      go_back(robot_next_, now, "no telemetry", !blind_noted_);
+      blind_noted_ = true;
       force = true;
     }
   }
