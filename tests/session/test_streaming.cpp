@@ -351,7 +351,8 @@ TEST(GoBack, BlindResendWhileTheDownlinkIsSilentToo) {
   const Micros again = resent_at(l, 300, drop->at);
   ASSERT_GT(again, 0);
   EXPECT_EQ(again - drop->at, 61 * kMs);
-  EXPECT_FALSE(l.note_times("(no telemetry): resending").empty());
+  // Resent every 61 ms while the downlink is silent (200 ms: 3 times), said once.
+  EXPECT_EQ(l.note_times("(no telemetry): resending").size(), 1u);
   EXPECT_EQ(c.events(RL_EV_UNDERRUN_STOP), 0u);
   EXPECT_EQ(c.session->outcome(), Outcome::kCompleted) << c.session->outcome_text();
 }
