@@ -16,3 +16,19 @@ ground_add_test(NAME test_integration_bad_input SOURCES test_tx_bad_input.cpp
   LIBS itest_support LABELS integration TIMEOUT 60)
 ground_cxx_target(test_integration_bad_input)
 add_dependencies(test_integration_bad_input ground)
+
+# Two processes over a real pty, in real time (about 35 s of runs in all).
+ground_add_test(NAME test_integration_pty SOURCES test_tx_pty.cpp
+  LIBS itest_support ground_emu LABELS integration TIMEOUT 90)
+ground_cxx_target(test_integration_pty)
+add_dependencies(test_integration_pty ground)
+
+# The independent peer (issue 3): Python 3, standard library only, from PROTOCOL.md alone,
+# against `ground emu --pty` through the kernel.
+if(Python3_Interpreter_FOUND)
+  add_test(NAME integration_python_peer
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/peer.py --ground $<TARGET_FILE:ground>)
+  set_tests_properties(integration_python_peer PROPERTIES LABELS integration TIMEOUT 60)
+else()
+  message(WARNING "python3 not found: the independent-peer test integration_python_peer is not registered")
+endif()
