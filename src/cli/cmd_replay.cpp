@@ -81,7 +81,7 @@ void run_summary(const ReplayArgs& a) {
   if (a.json && a.csv == "-") throw Exit(kExitUsage, "--json and --csv - both write to stdout: give --csv a file");
   check_writable(a.csv, "--csv");
   check_writable(a.plot, "--plot");
-  const replay::LoadedLog log = replay::load_log(a.log, a.settle_s);
+  const replay::LoadedLog log = replay::load_log(a.log, a.settle_s, !a.csv.empty() || !a.plot.empty());
   // With the CSV on stdout the human summary goes to stderr.
   std::FILE* text = a.csv == "-" ? stderr : stdout;
   if (a.json) {
@@ -113,8 +113,8 @@ void run_summary(const ReplayArgs& a) {
 void run_compare(const ReplayArgs& a) {
   if (!a.csv.empty()) throw Exit(kExitUsage, "--csv takes one log, not --compare");
   check_writable(a.plot, "--plot");
-  const replay::LoadedLog la = replay::load_log(a.compare[0], a.settle_s);
-  const replay::LoadedLog lb = replay::load_log(a.compare[1], a.settle_s);
+  const replay::LoadedLog la = replay::load_log(a.compare[0], a.settle_s, !a.plot.empty());
+  const replay::LoadedLog lb = replay::load_log(a.compare[1], a.settle_s, !a.plot.empty());
   if (a.json) {
     fmt::print("{}\n", replay::compare_json(la, lb).dump(2));
   } else {
@@ -159,7 +159,7 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
     throw Exit(kExitUsage, "--speed max runs the in-process emulator as fast as it goes: it needs --emulate (or --to "
                            "emulate); a real robot runs at a factor in (0, 100]");
   }
-  const replay::LoadedLog original = replay::load_log(a.log, a.settle_s);
+  const replay::LoadedLog original = replay::load_log(a.log, a.settle_s, !a.plot.empty());
   const nlohmann::json& oh = original.analysis.header;
   const replay::RecordedCommands rec = replay::recorded_commands(original.bytes, a.log);
   if (const std::string why = replay::restream_problem(rec); !why.empty()) {

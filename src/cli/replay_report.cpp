@@ -78,7 +78,7 @@ std::string controller_title(const std::string& controller) {
   return "?";
 }
 
-LoadedLog load_log(const std::string& path, std::optional<double> settle_s) {
+LoadedLog load_log(const std::string& path, std::optional<double> settle_s, bool keep_points) {
   LoadedLog log;
   log.path = path;
   log.bytes = runlog::read_file(path);
@@ -86,6 +86,7 @@ LoadedLog load_log(const std::string& path, std::optional<double> settle_s) {
   const runlog::Parser peek(log.bytes, path);
   log.options = analyzer_options_for(peek.header());
   if (settle_s) log.options.settle_s = *settle_s;
+  log.options.keep_points = keep_points;
   log.analysis = analyze_log(log.bytes, path, log.options);
   return log;
 }

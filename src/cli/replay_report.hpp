@@ -23,10 +23,11 @@ struct LoadedLog {
   LogAnalysis analysis;
 };
 
-// Reads and analyses a log. settle_s overrides the header's settling time when given.
+// Reads and analyses a log. settle_s overrides the header's settling time when given;
+// keep_points keeps every telemetry point (for the CSV and the plot; the summary needs none).
 // @throws ConfigError naming the path: missing or unreadable file, not a run log, a newer
 // format version, a corrupt header.
-LoadedLog load_log(const std::string& path, std::optional<double> settle_s = std::nullopt);
+LoadedLog load_log(const std::string& path, std::optional<double> settle_s = std::nullopt, bool keep_points = true);
 
 // "circle, H2, emulator (scenario nominal)" from the header and the recorded gains.
 std::string run_title(const LoadedLog& log);

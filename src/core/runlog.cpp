@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 
 #include <fmt/core.h>
@@ -215,9 +216,17 @@ std::vector<std::uint8_t> read_file(const std::string& path) {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!f) throw ConfigError(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
   std::vector<std::uint8_t> data;
-  std::array<std::uint8_t, 1 << 16> buf;
-  std::size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), f.get())) > 0) data.insert(data.end(), buf.begin(), buf.begin() + n);
+  // Read straight into the vector, sized from the file (a log is read whole, often tens of MB):
+  // no chunk copies, no regrowth. A file that grows meanwhile is read to its end all the same.
+  std::error_code size_ec;
+  const auto size = std::filesystem::file_size(path, size_ec);
+  data.resize(size_ec ? std::size_t{1} << 16 : static_cast<std::size_t>(size) + 1);
+  std::size_t used = 0, n;
+  while ((n = std::fread(data.data() + used, 1, data.size() - used, f.get())) > 0) {
+    used += n;
+    if (used == data.size()) data.resize(data.size() * 2);
+  }
+  data.resize(used);
   if (std::ferror(f.get())) throw ConfigError(fmt::format("{}: read error: {}", path, std::strerror(errno)));
   return data;
 }

@@ -37,3 +37,4 @@ ground_add_bench(NAME bench_emulator SOURCES bench_emulator.cpp LIBS ground_emu 
 if(TARGET bench_emulator)
   target_compile_definitions(bench_emulator PRIVATE GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+ground_add_bench(NAME bench_replay SOURCES bench_replay.cpp LIBS ground_core robotlink PLAIN)
