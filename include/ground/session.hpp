@@ -255,6 +255,7 @@ class Session {
   };
   std::deque<Batch> batches_;       // SETPOINTS sends not yet confirmed by telemetry, oldest first
   bool blind_noted_ = false;        // a blind resend was noted since the last telemetry
+  bool resend_first_ = false;       // the next SETPOINTS frame is the first after a go-back
   double last_traj_time_s_ = 0;     // robot trajectory time at the last telemetry [s]
   Micros last_traj_rx_us_ = 0;
   bool traj_done_ = false;

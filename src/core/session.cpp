@@ -12,6 +12,7 @@ namespace ground {
 namespace {
 
 constexpr Micros kNever = std::numeric_limits<Micros>::max();
+constexpr int kResendCopies = 3;  // copies of the first SETPOINTS frame after a go-back
 
 bool moving_state(std::uint8_t s) {
   return s == RL_ST_ARMED || s == RL_ST_RUNNING || s == RL_ST_STOPPING;
@@ -542,7 +543,12 @@ void Session::send_samples(std::uint32_t from, std::uint32_t to, Micros now) {
     const std::uint32_t end = std::min<std::uint32_t>(to, from + cfg_.samples_per_frame);
     for (std::uint32_t k = from; k < end; ++k) sp.samples.push_back(sample_at(k));
     sp.end = end == sample_count_;
-    send(sp, now);
+    // The first frame after a go-back holds the sample the robot waits for, and every later
+    // frame is dropped (a gap) unless it arrives: send it kResendCopies times. On a link losing
+    // 0.1-0.3 % of the bytes, a lost frame lost again on its resend was what ran the buffer dry.
+    const int copies = resend_first_ ? kResendCopies : 1;
+    resend_first_ = false;
+    for (int c = 0; c < copies; ++c) send(sp, now);
     link_.samples_sent += end - from;
     batches_.push_back({from, end, now});
     from = end;
@@ -580,6 +586,7 @@ void Session::go_back(std::uint32_t from, Micros now, const char* why, bool say)
          fmt::format("setpoints {}..{} not confirmed ({}): resending", from, sent_upto_ - 1, why));
   }
   sent_upto_ = from;
+  resend_first_ = true;
 }
 
 void Session::top_up(Micros now, bool force) {
