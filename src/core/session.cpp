@@ -164,6 +164,7 @@ void Session::start(Micros now) {
   phase_since_us_ = now;
   phase_ = Phase::kHello;
   tx_.push_back(0x00);  // flush any partial frame the robot's decoder holds
+  ++link_.tx_bytes;
   wire::Hello hello;
   hello.session_id = cfg_.session_id;
   hello.tool_major = cfg_.tool_major;
@@ -690,6 +691,7 @@ void Session::link_reopened(Micros now) {
   phase_ = Phase::kHello;
   phase_since_us_ = now;
   tx_.push_back(0x00);
+  ++link_.tx_bytes;
   wire::Hello hello;
   hello.session_id = cfg_.session_id;
   hello.tool_major = cfg_.tool_major;
