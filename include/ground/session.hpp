@@ -176,7 +176,8 @@ class Session {
   const Trajectory& segment() const { return *segment_; }
   double segment_offset_s() const { return segment_offset_s_; }
 
-  // Called for every frame received and every frame sent (after encoding), for observers.
+  // Called for every valid frame received (decoded, before the session acts on it, in any phase),
+  // for observers. Frames sent are not reported here: take_output() has their bytes.
   std::function<void(const wire::Frame&, Micros)> on_frame_rx;
 
  private:
