@@ -10,10 +10,15 @@
 // `retry_interval` apart, a NACK ends the session as kRefused; pre-fill the robot's setpoint
 // buffer, confirm it from telemetry, START (ACKed); while running keep `lead` seconds of
 // reference ahead of the robot, bounded by the credit telemetry reports (next_index and
-// free_slots), going back to next_index when samples were lost; PING every `ping_interval`
-// for round trip and clock offset; HEARTBEAT when nothing was sent for `heartbeat_idle`;
-// at the end STOP and wait until the robot reports STOPPED. No telemetry for `link_timeout`
-// is a lost link: the driver may reopen the port and call link_reopened().
+// free_slots), going back to next_index when samples were lost (on the robot's SETPOINT_GAP
+// event; when telemetry received worst-RTT + 2 telemetry periods + 20 ms after a sample was
+// sent does not show it; blindly, every such timeout, while no telemetry comes), the first
+// frame of a go-back sent three times; PING every `ping_interval` for round trip and clock
+// offset; HEARTBEAT when nothing was sent for `heartbeat_idle`; at the end STOP and wait until
+// the robot reports STOPPED. No frame for `link_timeout` is a lost link: the driver may reopen
+// the port and call link_reopened(); with `resume`, the rest of the reference (from the point
+// nearest to where the robot came to rest) is turned into the robot's new odometry frame (it
+// restarts at every accepted HELLO) and re-anchored at the robot.
 #pragma once
 
 #include <cstdint>
