@@ -32,3 +32,9 @@ if(Python3_Interpreter_FOUND)
 else()
   message(WARNING "python3 not found: the independent-peer test integration_python_peer is not registered")
 endif()
+
+# `ground tx --emulate` runs (virtual time: fast) and the lossy-link proof of zero wrong frames.
+ground_add_test(NAME test_integration_emulate SOURCES test_tx_emulate.cpp
+  LIBS itest_support ground_emu LABELS integration TIMEOUT 60)
+ground_cxx_target(test_integration_emulate)
+add_dependencies(test_integration_emulate ground)

@@ -1,0 +1,322 @@
+// `ground tx --emulate` (the in-process emulator in virtual time) as the real binary, and
+// the same runs rebuilt in the test with the emulator API to see what the robot really sent.
+//
+// Reference runs (config/robot.json, config/gains.json, scenario nominal unless said):
+//   circle (default): radius 0.5 m at 0.2 m/s, ramps T_r = 1.5 V / a = 1.5 * 0.2 / 0.25 = 1.2 s;
+//     duration 2 pi 0.5 / 0.2 + 1.2 = 16.908 s: samples every 20 ms up to index
+//     ceil(16.908 / 0.02) = 846, so 847 samples and a reference of 846 * 0.02 = 16.92 s.
+//   square (default): side 1 m, sharp corners, 4 / 0.2 + 1.2 = 21.2 s: 1061 samples, 21.2 s.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "ground/config.hpp"
+#include "ground/emu/channel.hpp"
+#include "ground/emu/robot.hpp"
+#include "ground/emu/scenario.hpp"
+#include "ground/session.hpp"
+#include "ground/trajectory.hpp"
+#include "ground/version.hpp"
+#include "itest.hpp"
+#include "log_util.hpp"
+
+namespace ground::itest {
+namespace {
+
+using ::testing::HasSubstr;
+
+struct TxRun {
+  RunOutput out;
+  nlohmann::json summary;  // stdout (--json)
+};
+
+// `ground tx --emulate --json <args>`.
+TxRun tx_emulate(const std::string& dir, const std::vector<std::string>& args, const std::string& name = "tx") {
+  std::vector<std::string> argv{kGround, "tx", "--emulate", "--json"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  TxRun r;
+  r.out = run(argv, dir + "/" + name + ".out", dir + "/" + name + ".err", 60s);
+  EXPECT_FALSE(r.out.timed_out);
+  try {
+    r.summary = nlohmann::json::parse(r.out.out);
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "stdout is not JSON: " << e.what() << "\n" << r.out.out << "\n" << r.out.err;
+  }
+  return r;
+}
+
+struct Expect {
+  double traj_duration_s;
+  std::uint64_t samples;     // setpoint samples
+  double rms_m, max_m;       // bounds after settling, recomputed from the pose estimate
+  double true_rms_m, true_max_m;
+};
+
+// What every completed nominal run must show, and the tracking bounds of `e`.
+void check_completed(const TxRun& r, const Expect& e) {
+  const nlohmann::json& j = r.summary;
+  ASSERT_TRUE(r.out.status.exited);
+  EXPECT_EQ(r.out.status.code, 0) << r.out.err;
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j.at("outcome"), "completed");
+  EXPECT_EQ(j.at("exit_code"), 0);
+  EXPECT_EQ(j.at("segments"), 1);
+  EXPECT_NEAR(j.at("traj_duration_s").get<double>(), e.traj_duration_s, 1e-9);
+  EXPECT_EQ(j.at("setpoint_samples"), e.samples);
+  // One telemetry frame every 20 ms of the run, none lost on the ideal link.
+  const double dur = j.at("duration_s").get<double>();
+  EXPECT_NEAR(j.at("telemetry_frames").get<double>(), dur / 0.02, 2.0);
+  // Error samples: the telemetry from trajectory time 2 s (--settle) to the end.
+  EXPECT_NEAR(j.at("tracking").at("samples").get<double>(), (e.traj_duration_s - 2.0) / 0.02, 3.0);
+  const nlohmann::json& link = j.at("link");
+  for (const char* k : {"crc_errors", "cobs_errors", "short_frames", "unpack_errors", "rx_seq_gaps",
+                        "retransmitted_samples", "bytes_dropped"}) {
+    EXPECT_EQ(link.at(k), 0) << k;
+  }
+  // A PING a second: 17 s or more of run.
+  EXPECT_GE(link.at("rtt_samples").get<int>(), static_cast<int>(dur) - 1);
+  const nlohmann::json& robot = j.at("robot");
+  EXPECT_EQ(robot.at("traj_done"), true);
+  EXPECT_EQ(robot.at("stopped"), true);
+  EXPECT_EQ(robot.at("watchdog_stops"), 0);
+  EXPECT_EQ(robot.at("underruns"), 0);
+  EXPECT_EQ(robot.at("estops"), 0);
+  const nlohmann::json& t = j.at("tracking");
+  EXPECT_LE(t.at("rms_err_m").get<double>(), e.rms_m);
+  EXPECT_LE(t.at("max_err_m").get<double>(), e.max_m);
+  EXPECT_LE(t.at("true_rms_err_m").get<double>(), e.true_rms_m);
+  EXPECT_LE(t.at("true_max_err_m").get<double>(), e.true_max_m);
+  // The robot's own report and the recomputation from its pose agree to a fraction of a mm.
+  EXPECT_NEAR(t.at("rms_err_robot_m").get<double>(), t.at("rms_err_m").get<double>(), 0.1e-3);
+  std::printf("[ figures  ] rms %.3f mm, max %.3f mm, true rms %.3f mm, max %.3f mm, peak %.2f V, saturated %.2f %%\n",
+              t.at("rms_err_m").get<double>() * 1e3, t.at("max_err_m").get<double>() * 1e3,
+              t.at("true_rms_err_m").get<double>() * 1e3, t.at("true_max_err_m").get<double>() * 1e3,
+              robot.at("peak_volts").get<double>(), robot.at("saturated_pct").get<double>());
+}
+
+// ---- 2. nominal runs --------------------------------------------------------------------------
+//
+// Bounds. The nominal scenario is the exact model (plant = the firmware's model, ideal INS,
+// the robot's encoder resolution, ideal link), where the law converges to numerical zero up to
+// the encoder quantisation and the 20 ms sampling of the reference: sub-millimetre on a circle.
+// The bounds are a few times the errors seen (circle: rms 0.09 mm, max 0.31 mm) so that retuned
+// gains pass, while a broken stream, wrong units or a frame mismatch give centimetres.
+
+TEST(TxEmulate, CircleH2) {
+  const std::string dir = test_dir();
+  const TxRun r = tx_emulate(dir, {"--traj", "circle", "--no-log"});
+  check_completed(r, {16.92, 847, 0.5e-3, 1.5e-3, 1.0e-3, 2.0e-3});
+  EXPECT_EQ(r.summary.at("controller"), "h2");
+  EXPECT_EQ(r.summary.at("robot").at("saturated_pct"), 0.0);
+}
+
+// The sharp square: at each corner the reference velocity turns through 90 degrees at once
+// (a step of 0.2 sqrt 2 = 0.28 m/s) with pddot_r = 0, which no robot can follow; the error
+// grows at about that rate until the loop catches it, over its error time constant
+// (eta / eig(Phi), 42 ms with the default gains): 0.28 * 0.042 = 12 mm at most. Between the
+// corners the error returns to the circle's level, hence rms <= 2 mm.
+TEST(TxEmulate, SquareH2) {
+  const std::string dir = test_dir();
+  const TxRun r = tx_emulate(dir, {"--traj", "square", "--no-log"});
+  check_completed(r, {21.2, 1061, 2.0e-3, 12.0e-3, 3.0e-3, 14.0e-3});
+}
+
+// The baseline controller, selected by the command line: SET_GAINS carries controller 2 and
+// the robot's telemetry says Kanayama+PI is running. Kinematic law + wheel PI, no model: a
+// little looser than H2 on the circle (seen: rms 0.19 mm, max 1.0 mm; square rms 1.0, max 4.8).
+TEST(TxEmulate, KanayamaPiCircleAndSquare) {
+  const std::string dir = test_dir();
+  const TxRun c = tx_emulate(dir, {"--traj", "circle", "--controller", "kanayama_pi", "--log", dir + "/circle.glog"});
+  check_completed(c, {16.92, 847, 1.0e-3, 3.0e-3, 1.5e-3, 3.0e-3});
+  EXPECT_EQ(c.summary.at("controller"), "kanayama_pi");
+  // No H2 cost for a run without the H2 law.
+  EXPECT_FALSE(c.summary.at("tracking").contains("h2_cost") && !c.summary.at("tracking").at("h2_cost").is_null());
+  const LogContents log = read_log(dir + "/circle.glog");
+  ASSERT_EQ(log.tx_count(RL_MSG_SET_GAINS), 1u);
+  for (const auto& f : log.tx) {
+    if (const auto* g = std::get_if<wire::SetGains>(&f.frame.msg)) {
+      EXPECT_EQ(g->raw.controller, RL_CTRL_KANAYAMA_PI);
+    }
+  }
+  std::size_t running = 0, kanayama = 0;
+  for (const auto& p : log.points) {
+    if (p.tm.state != RL_ST_RUNNING) continue;
+    ++running;
+    kanayama += (p.tm.flags & RL_TF_CTRL_KANAYAMA) ? 1u : 0u;
+  }
+  EXPECT_GT(running, 800u);
+  EXPECT_EQ(kanayama, running);
+  EXPECT_EQ(log.final_summary() ? *log.final_summary() : nlohmann::json(), c.summary);
+
+  const TxRun s = tx_emulate(dir, {"--traj", "square", "--controller", "kanayama_pi", "--no-log"}, "square");
+  check_completed(s, {21.2, 1061, 3.0e-3, 12.0e-3, 3.5e-3, 14.0e-3});
+}
+
+// ---- 3a. the lossy link -----------------------------------------------------------------------
+
+// The binary: the run completes in spite of the losses, and they were seen (counted).
+TEST(TxEmulateFaults, LossyLinkRunCompletes) {
+  const std::string dir = test_dir();
+  const TxRun r = tx_emulate(dir, {"--traj", "circle", "--scenario", "lossy", "--no-log"});
+  EXPECT_EQ(r.out.status.code, 0) << r.out.err;
+  ASSERT_TRUE(r.summary.is_object());
+  EXPECT_EQ(r.summary.at("outcome"), "completed") << r.summary.at("outcome_text");
+  EXPECT_GT(r.summary.at("link").at("crc_errors").get<int>(), 0);
+  EXPECT_GT(r.summary.at("link").at("rx_seq_gaps").get<int>(), 0);
+  EXPECT_EQ(r.summary.at("robot").at("traj_done"), true);
+}
+
+// The in-process run of `ground tx --emulate`, rebuilt here step for step (the order of
+// InProcessRun::run) with a tap on the robot's UART output before the downlink channel.
+struct TapRun {
+  RobotConfig robot = RobotConfig::load(kConfig + "robot.json");
+  GainsConfig gains = GainsConfig::load(kConfig + "gains.json");
+  emu::Scenario scenario;
+  std::unique_ptr<Session> session;
+  std::unique_ptr<emu::EmuRobot> emu;
+  std::vector<std::uint8_t> robot_raw;   // every byte the firmware wrote
+  std::vector<std::uint8_t> ground_rx;   // every byte delivered to the session
+  std::vector<std::uint8_t> ground_tx;   // every byte the session sent
+  std::vector<wire::Frame> accepted;     // frames the session accepted
+  std::vector<PlantState> world;         // the true world pose every 10 ms
+  Micros end_us = 0;
+
+  // As cmd_tx.cpp builds it for `--traj <spec> --emulate --scenario <scenario>`.
+  TapRun(const std::string& scenario_path, const std::string& name, const TrajectorySpec& spec, bool resume = false) {
+    scenario = emu::load_scenario(scenario_path, name, robot);
+    SessionConfig cfg;
+    cfg.params = to_wire(robot);
+    cfg.gains = to_wire(gains);
+    const Pose2 origin{};
+    cfg.trajectory = make_trajectory(spec, &origin);
+    cfg.anchor_reference = [spec](const Pose2& c) -> std::shared_ptr<const Trajectory> {
+      return make_trajectory(spec, &c);
+    };
+    cfg.resume = resume;
+    cfg.tool_major = static_cast<std::uint8_t>(kVersionMajor);
+    cfg.tool_minor = static_cast<std::uint8_t>(kVersionMinor);
+    cfg.session_id = 1;
+    session = std::make_unique<Session>(cfg);
+    session->on_frame_rx = [this](const wire::Frame& f, Micros) { accepted.push_back(f); };
+    emu = std::make_unique<emu::EmuRobot>(scenario);
+  }
+
+  void run() {
+    emu::ByteChannel up(scenario.uplink, scenario.seed * 2654435761u + 1);
+    emu::ByteChannel down(scenario.downlink, scenario.seed * 2654435761u + 2);
+    std::vector<std::uint8_t> buf;
+    Micros lost_at = -1;
+    Micros t = 0;
+    session->start(t);
+    for (; t <= 600'000'000; t += emu::EmuRobot::kPlantPeriodUs) {
+      buf.clear();
+      if (up.receive(t, buf) > 0) emu->deliver(buf);
+      emu->step(t);
+      if (emu->has_tx()) {
+        const std::vector<std::uint8_t> out = emu->take_tx();
+        robot_raw.insert(robot_raw.end(), out.begin(), out.end());
+        down.send(out, t);
+      }
+      buf.clear();
+      if (down.receive(t, buf) > 0) {
+        ground_rx.insert(ground_rx.end(), buf.begin(), buf.end());
+        session->on_bytes(buf, t);
+      }
+      if (t >= session->next_wakeup()) session->on_timer(t);
+      if (session->phase() == Phase::kLinkLost) {
+        if (lost_at < 0) lost_at = t;
+        if (t - lost_at >= 200'000) {  // InProcessOptions::reopen_after_s
+          lost_at = -1;
+          session->link_reopened(t);
+        }
+      }
+      if (session->has_output()) {
+        const std::vector<std::uint8_t> out = session->take_output();
+        ground_tx.insert(ground_tx.end(), out.begin(), out.end());
+        up.send(out, t);
+      }
+      (void)session->take_notes();
+      if (t % 10'000 == 0) world.push_back(emu->plant().state());
+      if (session->done()) break;
+    }
+    end_us = t;
+  }
+};
+
+std::vector<std::uint8_t> concat(const LogContents&, const std::string& path, runlog::RecordKind kind) {
+  std::vector<std::uint8_t> out;
+  const std::vector<std::uint8_t> bytes = runlog::read_file(path);
+  runlog::Parser p(bytes, path);
+  while (const auto r = p.next()) {
+    if (r->kind == kind) out.insert(out.end(), r->payload.begin(), r->payload.end());
+  }
+  return out;
+}
+
+// Zero wrong frames accepted: every frame the ground accepted through 1e-3 bit flips and 1 %
+// byte drops is, field for field, the frame the robot sent with that sequence number. Checked
+// on the session's own deliveries and on the binary's log (the same run: identical bytes).
+TEST(TxEmulateFaults, LossyLinkAcceptsNoWrongFrame) {
+  const std::string dir = test_dir();
+  TrajectorySpec spec;  // circle, defaults
+  TapRun tap(kConfig + "scenarios/lossy.json", "lossy", spec);
+  tap.run();
+
+  // The robot's output, before the channel: a clean stream of consecutive sequence numbers.
+  wire::Decoder robot_dec;
+  std::map<std::uint16_t, wire::Frame> sent;
+  std::optional<std::uint16_t> prev;
+  robot_dec.feed(tap.robot_raw, [&](const wire::Frame& f) {
+    if (prev) {
+      EXPECT_EQ(f.seq, static_cast<std::uint16_t>(*prev + 1));
+    }
+    prev = f.seq;
+    sent.emplace(f.seq, f);
+  });
+  EXPECT_EQ(robot_dec.stats().crc_errors + robot_dec.stats().cobs_errors + robot_dec.unpack_errors(), 0u);
+  ASSERT_GT(sent.size(), 50u);
+  ASSERT_LT(sent.size(), 65536u);  // no sequence wrap: the seq identifies the frame
+
+  auto check_frames = [&](const std::vector<wire::Frame>& got, const char* who) {
+    std::size_t wrong = 0;
+    for (const wire::Frame& f : got) {
+      const auto it = sent.find(f.seq);
+      const bool ok = it != sent.end() && it->second.type == f.type && it->second.msg == f.msg;
+      if (!ok) {
+        ++wrong;
+        ADD_FAILURE() << who << " accepted a frame the robot did not send: seq " << f.seq << " "
+                      << wire::describe(f.msg);
+      }
+    }
+    EXPECT_EQ(wrong, 0u) << who;
+    // The losses were real: some frames never arrived, some arrived corrupted and were refused.
+    EXPECT_LT(got.size(), sent.size()) << who;
+    EXPECT_GT(got.size(), sent.size() / 4) << who;
+  };
+  check_frames(tap.accepted, "the session");
+  EXPECT_GT(tap.session->link().decoder.crc_errors, 0u);
+
+  // The binary's run of the same scenario is the same run: identical bytes both ways; its log's
+  // RX records, decoded as replay and the analyzer do, give only frames the robot sent.
+  const std::string log_path = dir + "/lossy.glog";
+  const TxRun r = tx_emulate(dir, {"--traj", "circle", "--scenario", "lossy", "--log", log_path});
+  const LogContents log = read_log(log_path);
+  const std::vector<std::uint8_t> rx = concat(log, log_path, runlog::RecordKind::kRx);
+  const std::vector<std::uint8_t> tx = concat(log, log_path, runlog::RecordKind::kTx);
+  ASSERT_EQ(tx.size(), tap.ground_tx.size()) << "the rebuilt run differs from the binary's";
+  ASSERT_TRUE(tx == tap.ground_tx) << "the rebuilt run differs from the binary's";
+  ASSERT_TRUE(rx == tap.ground_rx);
+  std::vector<wire::Frame> from_log;
+  for (const auto& f : log.rx) from_log.push_back(f.frame);
+  check_frames(from_log, "the log");
+  EXPECT_EQ(from_log.size(), tap.accepted.size());
+  EXPECT_GT(log.rx_decoder.crc_errors, 0u);
+  EXPECT_EQ(r.summary.at("link").at("crc_errors"), log.rx_decoder.crc_errors);
+  std::printf("[ figures  ] robot sent %zu frames, ground accepted %zu, CRC errors %u, COBS errors %u, 0 wrong\n",
+              sent.size(), from_log.size(), log.rx_decoder.crc_errors, log.rx_decoder.cobs_errors);
+}
+
+}  // namespace
+}  // namespace ground::itest
