@@ -67,21 +67,25 @@ void check_writable(const std::string& path, const char* option) {
   if (path.empty() || path == "-") return;
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
   if (!dir.empty() && !std::filesystem::is_directory(dir)) {
-    throw Exit(kExitUsage, fmt::format("{} {}: directory {} does not exist", option, path, dir.string()));
+    throw Exit(kExitUsage,
+               fmt::format("{} {}: directory {} does not exist", option, path, dir.string()));
   }
 }
 
-void write_plot(const std::string& path, const std::vector<const replay::LoadedLog*>& logs, bool to_stderr) {
+void write_plot(const std::string& path, const std::vector<const replay::LoadedLog*>& logs,
+                bool to_stderr) {
   write_text_file(path, replay::render_figure(logs), "--plot");
   fmt::print(to_stderr ? stderr : stdout, "  {:<10} {}\n", "plot", path);
 }
 
 // ---- summary, CSV, plot of one log -------------------------------------------------------
 void run_summary(const ReplayArgs& a) {
-  if (a.json && a.csv == "-") throw Exit(kExitUsage, "--json and --csv - both write to stdout: give --csv a file");
+  if (a.json && a.csv == "-")
+    throw Exit(kExitUsage, "--json and --csv - both write to stdout: give --csv a file");
   check_writable(a.csv, "--csv");
   check_writable(a.plot, "--plot");
-  const replay::LoadedLog log = replay::load_log(a.log, a.settle_s, !a.csv.empty() || !a.plot.empty());
+  const replay::LoadedLog log =
+      replay::load_log(a.log, a.settle_s, !a.csv.empty() || !a.plot.empty());
   // With the CSV on stdout the human summary goes to stderr.
   std::FILE* text = a.csv == "-" ? stderr : stdout;
   if (a.json) {
@@ -100,7 +104,8 @@ void run_summary(const ReplayArgs& a) {
       rows = replay::write_csv(out, log.analysis);
       out.close();
       if (!out) throw Exit(kExitFailure, fmt::format("--csv {}: write failed", a.csv));
-      if (!a.json) fmt::print(text, "  {:<10} {} ({} rows, one per telemetry frame)\n", "csv", a.csv, rows);
+      if (!a.json)
+        fmt::print(text, "  {:<10} {} ({} rows, one per telemetry frame)\n", "csv", a.csv, rows);
     }
   }
   if (!a.plot.empty()) {
@@ -152,12 +157,16 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
   if (a.emulate && !a.to.empty() && a.to != "emulate") {
     throw Exit(kExitUsage, "give either --to PORT or --emulate, not both");
   }
-  if (!a.csv.empty()) throw Exit(kExitUsage, "--csv takes a log to export; with --to, export the new run's log instead");
+  if (!a.csv.empty())
+    throw Exit(kExitUsage,
+               "--csv takes a log to export; with --to, export the new run's log instead");
   check_writable(a.plot, "--plot");
   const std::optional<double> speed = replay::parse_speed(a.speed);
   if (!speed && !emulate) {
-    throw Exit(kExitUsage, "--speed max runs the in-process emulator as fast as it goes: it needs --emulate (or --to "
-                           "emulate); a real robot runs at a factor in (0, 100]");
+    throw Exit(
+        kExitUsage,
+        "--speed max runs the in-process emulator as fast as it goes: it needs --emulate (or --to "
+        "emulate); a real robot runs at a factor in (0, 100]");
   }
   const replay::LoadedLog original = replay::load_log(a.log, a.settle_s, !a.plot.empty());
   const nlohmann::json& oh = original.analysis.header;
@@ -166,9 +175,10 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
     throw ConfigError(fmt::format("{}: cannot re-stream: {}", a.log, why));
   }
   if (!oh.contains("robot")) {
-    throw ConfigError(fmt::format("{}: cannot re-stream: the header has no robot configuration (needed to check the "
-                                  "reference against the robot's limits)",
-                                  a.log));
+    throw ConfigError(fmt::format(
+        "{}: cannot re-stream: the header has no robot configuration (needed to check the "
+        "reference against the robot's limits)",
+        a.log));
   }
   const RobotConfig robot = RobotConfig::from_json(oh["robot"], a.log + ": header robot");
 
@@ -185,7 +195,8 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
   if (!emulate) {
     target.port = a.to;
     io::validate_link_spec(a.to, target.link);
-    if (!a.truth_log.empty()) throw Exit(kExitUsage, "--truth-log needs the emulator (--emulate or --to emulate)");
+    if (!a.truth_log.empty())
+      throw Exit(kExitUsage, "--truth-log needs the emulator (--emulate or --to emulate)");
   } else if (!a.scenario.empty()) {
     target.scenario = emu::load_scenario(scenario_path(a.scenario), a.scenario, robot);
   } else if (const auto s = oh.find("scenario"); s != oh.end() && s->is_object()) {
@@ -206,21 +217,26 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
                                ? oh["trajectory"].value("kind", std::string("run"))
                                : std::string("run");
   if (!a.no_log) {
-    ui.log_path = a.log_path.empty() ? io::default_log_path(a.log_dir, "replay-" + kind) : a.log_path;
+    ui.log_path =
+        a.log_path.empty() ? io::default_log_path(a.log_dir, "replay-" + kind) : a.log_path;
     if (std::filesystem::exists(ui.log_path)) {
-      throw Exit(kExitUsage, fmt::format("log file {} already exists; it is never overwritten (choose another --log)",
-                                         ui.log_path));
+      throw Exit(
+          kExitUsage,
+          fmt::format("log file {} already exists; it is never overwritten (choose another --log)",
+                      ui.log_path));
     }
   } else if (!a.plot.empty()) {
     throw Exit(kExitUsage, "--plot with --to plots the new run from its log: drop --no-log");
   }
   if (!a.truth_log.empty() && std::filesystem::exists(a.truth_log)) {
-    throw Exit(kExitUsage, fmt::format("truth log {} already exists; it is never overwritten", a.truth_log));
+    throw Exit(kExitUsage,
+               fmt::format("truth log {} already exists; it is never overwritten", a.truth_log));
   }
   const std::string speed_text = speed ? fmt::format("{:g}", *speed) : std::string("max");
-  ui.title = fmt::format("replay of {} at speed {}, {}, {}", std::filesystem::path(a.log).filename().string(), speed_text,
-                         replay::controller_title(original.analysis.summary.controller),
-                         emulate ? fmt::format("emulator (scenario {})", target.scenario->name) : a.to);
+  ui.title = fmt::format(
+      "replay of {} at speed {}, {}, {}", std::filesystem::path(a.log).filename().string(),
+      speed_text, replay::controller_title(original.analysis.summary.controller),
+      emulate ? fmt::format("emulator (scenario {})", target.scenario->name) : a.to);
 
   SessionConfig cfg;
   cfg.params = rec.params->raw;
@@ -228,10 +244,13 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
   cfg.trajectory = traj;
   cfg.period_ms = rec.period_ms;
   cfg.lead_s = header_value(oh, "session", "lead_s", 0.5);
-  cfg.start_delay_ms = rec.start_delay_ms.value_or(header_value<std::uint16_t>(oh, "session", "start_delay_ms", 100));
-  cfg.stop_decel_mps2 = header_value(oh, "session", "stop_decel_mps2", rec.stop_decel_mps2.value_or(1.0));
+  cfg.start_delay_ms = rec.start_delay_ms.value_or(
+      header_value<std::uint16_t>(oh, "session", "start_delay_ms", 100));
+  cfg.stop_decel_mps2 =
+      header_value(oh, "session", "stop_decel_mps2", rec.stop_decel_mps2.value_or(1.0));
   cfg.settle_s = original.options.settle_s;
-  cfg.link_timeout_us = static_cast<Micros>(header_value(oh, "session", "link_timeout_s", 1.0) * 1e6);
+  cfg.link_timeout_us =
+      static_cast<Micros>(header_value(oh, "session", "link_timeout_s", 1.0) * 1e6);
   cfg.resume = false;  // the recorded reference is re-sent as it was, never re-anchored
   cfg.tool_major = static_cast<std::uint8_t>(kVersionMajor);
   cfg.tool_minor = static_cast<std::uint8_t>(kVersionMinor);
@@ -242,13 +261,18 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
   for (const char* key : {"robot", "robot_file", "gains", "gains_file", "trajectory"}) {
     if (oh.contains(key)) header[key] = oh[key];
   }
-  header["trajectory_text"] = fmt::format("{} recorded setpoints every {} ms from {}{} ({})", rec.samples.size(),
-                                          rec.period_ms, a.log, speed && *speed != 1.0 ? fmt::format(" at {:g}x", *speed) : "",
-                                          oh.value("trajectory_text", std::string("?")));
-  header["session"] = {{"period_ms", cfg.period_ms},         {"lead_s", cfg.lead_s},
-                       {"start_delay_ms", cfg.start_delay_ms}, {"stop_decel_mps2", cfg.stop_decel_mps2},
-                       {"settle_s", cfg.settle_s},           {"anchor", "recorded"},
-                       {"resume", cfg.resume},               {"link_timeout_s", cfg.link_timeout_us / 1e6}};
+  header["trajectory_text"] = fmt::format(
+      "{} recorded setpoints every {} ms from {}{} ({})", rec.samples.size(), rec.period_ms, a.log,
+      speed && *speed != 1.0 ? fmt::format(" at {:g}x", *speed) : "",
+      oh.value("trajectory_text", std::string("?")));
+  header["session"] = {{"period_ms", cfg.period_ms},
+                       {"lead_s", cfg.lead_s},
+                       {"start_delay_ms", cfg.start_delay_ms},
+                       {"stop_decel_mps2", cfg.stop_decel_mps2},
+                       {"settle_s", cfg.settle_s},
+                       {"anchor", "recorded"},
+                       {"resume", cfg.resume},
+                       {"link_timeout_s", cfg.link_timeout_us / 1e6}};
   header["replay_of"] = {{"log", a.log},
                          {"wall_clock_start", oh.value("wall_clock_start", std::string())},
                          {"speed", speed_text}};
@@ -261,8 +285,8 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
 
   const RunSummary& o = original.analysis.summary;
   if (!a.json) {
-    fmt::print("  {:<26} rms {}, max {} ({})\n", "original run", format_length(o.rms_err_m), format_length(o.max_err_m),
-               a.log);
+    fmt::print("  {:<26} rms {}, max {} ({})\n", "original run", format_length(o.rms_err_m),
+               format_length(o.max_err_m), a.log);
   }
   if (!a.plot.empty()) {
     const replay::LoadedLog fresh = replay::load_log(ui.log_path, a.settle_s);
@@ -278,42 +302,59 @@ void run_replay(const ReplayArgs& a, Context& ctx) {
     run_compare(a);
     return;
   }
-  if (a.log.empty()) throw Exit(kExitUsage, "no log: give LOG (a .glog file) or --compare A.glog B.glog");
+  if (a.log.empty())
+    throw Exit(kExitUsage, "no log: give LOG (a .glog file) or --compare A.glog B.glog");
   if (restream) {
     run_restream(a, ctx);
   } else {
-    if (a.speed != "1") throw Exit(kExitUsage, "--speed applies to re-streaming: add --to PORT or --emulate");
+    if (a.speed != "1")
+      throw Exit(kExitUsage, "--speed applies to re-streaming: add --to PORT or --emulate");
     run_summary(a);
   }
 }
 
 void setup(CLI::App& app, Context& ctx) {
   auto a = std::make_shared<ReplayArgs>();
-  CLI::App* cmd = app.add_subcommand(
-      "replay", "Summarise, export, plot, compare or re-stream recorded runs (.glog files written by ground tx)");
+  CLI::App* cmd = app.add_subcommand("replay",
+                                     "Summarise, export, plot, compare or re-stream recorded runs "
+                                     "(.glog files written by ground tx)");
   cmd->add_option("log", a->log, "Run log (.glog)");
-  cmd->add_option("--compare", a->compare, "Two run logs side by side (metrics table; overlaid --plot)")->expected(2);
+  cmd->add_option("--compare", a->compare,
+                  "Two run logs side by side (metrics table; overlaid --plot)")
+      ->expected(2);
   cmd->add_flag("--json", a->json, "Print the summary (or the comparison) as JSON on stdout");
-  cmd->add_option("--csv", a->csv, "Write one CSV row per telemetry frame to FILE ('-' for stdout)");
-  cmd->add_option("--plot", a->plot, "Write an SVG: path against reference (equal axes) and error over time");
-  cmd->add_option("--settle", a->settle_s, "Error statistics count from this trajectory time [s] (default: the run's)")
+  cmd->add_option("--csv", a->csv,
+                  "Write one CSV row per telemetry frame to FILE ('-' for stdout)");
+  cmd->add_option("--plot", a->plot,
+                  "Write an SVG: path against reference (equal axes) and error over time");
+  cmd->add_option("--settle", a->settle_s,
+                  "Error statistics count from this trajectory time [s] (default: the run's)")
       ->check(CLI::Range(0.0, 3600.0));
-  cmd->add_option("--to", a->to, "Re-stream the recorded run to a port (tty path, tcp://HOST:PORT, rfcomm://MAC) or 'emulate'");
-  cmd->add_flag("--emulate", a->emulate, "Re-stream to the in-process emulator (same as --to emulate)");
+  cmd->add_option("--to", a->to,
+                  "Re-stream the recorded run to a port (tty path, tcp://HOST:PORT, rfcomm://MAC) "
+                  "or 'emulate'");
+  cmd->add_flag("--emulate", a->emulate,
+                "Re-stream to the in-process emulator (same as --to emulate)");
   cmd->add_option("--speed", a->speed,
-                  "Re-streaming speed: the reference played X times faster, X in (0, 100]; 'max': the in-process "
+                  "Re-streaming speed: the reference played X times faster, X in (0, 100]; 'max': "
+                  "the in-process "
                   "emulator as fast as it computes")
       ->default_val("1");
   cmd->add_option("--baud", a->baud, "Serial baud rate (standard rates)")->default_val(115200);
-  cmd->add_option("--scenario", a->scenario, "Emulator scenario (default: the recorded run's, else nominal)");
+  cmd->add_option("--scenario", a->scenario,
+                  "Emulator scenario (default: the recorded run's, else nominal)");
   cmd->add_option("--seed", a->seed, "Emulator seed (overrides the scenario's)");
-  cmd->add_option("--log", a->log_path, "Log of the new run (default runs/<UTC time>-replay-<traj>.glog; never overwritten)");
+  cmd->add_option(
+      "--log", a->log_path,
+      "Log of the new run (default runs/<UTC time>-replay-<traj>.glog; never overwritten)");
   cmd->add_option("--log-dir", a->log_dir, "Directory of default log files")->default_val("runs");
   cmd->add_flag("--no-log", a->no_log, "Do not log the new run");
   cmd->add_flag("--quiet,-q", a->quiet, "Only warnings, errors and the summary");
   cmd->add_option("--truth-log", a->truth_log, "With the emulator: write its truth log here");
-  cmd->add_option("--reopen-for", a->reopen_for_s, "After a lost link, try to reopen the port this long [s]")
-      ->default_val(5.0)->check(CLI::Range(0.0, 600.0));
+  cmd->add_option("--reopen-for", a->reopen_for_s,
+                  "After a lost link, try to reopen the port this long [s]")
+      ->default_val(5.0)
+      ->check(CLI::Range(0.0, 600.0));
   cmd->footer(
       "Examples:\n"
       "  ground replay runs/run.glog                      summary\n"
@@ -321,7 +362,8 @@ void setup(CLI::App& app, Context& ctx) {
       "  ground replay --compare a.glog b.glog --plot ab.svg\n"
       "  ground replay runs/run.glog --emulate --speed max   re-stream to the emulator\n"
       "  ground replay runs/run.glog --to /dev/rfcomm0 --speed 0.5\n"
-      "Exit codes: 0 done, 2 usage error, missing file, not a run log, newer log format, bad --speed; "
+      "Exit codes: 0 done, 2 usage error, missing file, not a run log, newer log format, bad "
+      "--speed; "
       "with --to as ground tx (3 link, 4 robot, 130 interrupted).");
   cmd->callback([a, &ctx] { run_replay(*a, ctx); });
 }

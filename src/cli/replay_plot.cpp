@@ -23,14 +23,16 @@ struct Palette {
   const char* error;
 };
 constexpr Palette kSingle = {"#b9d3ec", "#d62728", "#d62728"};
-constexpr Palette kComparePalettes[2] = {{"#b9d3ec", "#1f5fa8", "#1f5fa8"}, {"#fdd3ad", "#e8590c", "#e8590c"}};
+constexpr Palette kComparePalettes[2] = {{"#b9d3ec", "#1f5fa8", "#1f5fa8"},
+                                         {"#fdd3ad", "#e8590c", "#e8590c"}};
 
 // What one run contributes to the figure, in plot coordinates.
 struct RunCurves {
-  std::vector<Eigen::Vector2d> reference;  // p_r at each telemetry while RUNNING, NaN between segments
-  std::vector<Eigen::Vector2d> actual;     // the estimated controlled point C, every telemetry frame
-  std::vector<Eigen::Vector2d> error;      // (time [s], |C - p_r| [m])
-  std::optional<double> start_heading;     // [rad] robot heading at the first frame
+  std::vector<Eigen::Vector2d>
+      reference;                        // p_r at each telemetry while RUNNING, NaN between segments
+  std::vector<Eigen::Vector2d> actual;  // the estimated controlled point C, every telemetry frame
+  std::vector<Eigen::Vector2d> error;   // (time [s], |C - p_r| [m])
+  std::optional<double> start_heading;  // [rad] robot heading at the first frame
 };
 
 // Time on the error plot: the robot's trajectory time in the first segment; later segments
@@ -153,21 +155,26 @@ std::string nested(std::string doc, double x, double y) {
   return doc;
 }
 
-std::string short_name(const std::string& path) { return std::filesystem::path(path).filename().string(); }
+std::string short_name(const std::string& path) {
+  return std::filesystem::path(path).filename().string();
+}
 
 std::string key_numbers(const LoadedLog& log) {
   const RunSummary& s = log.analysis.summary;
-  std::string t = s.err_samples ? fmt::format("rms {}, max {} after {:g} s", format_length(s.rms_err_m),
-                                              format_length(s.max_err_m), log.options.settle_s)
-                                : std::string("no tracking error (never running)");
+  std::string t = s.err_samples
+                      ? fmt::format("rms {}, max {} after {:g} s", format_length(s.rms_err_m),
+                                    format_length(s.max_err_m), log.options.settle_s)
+                      : std::string("no tracking error (never running)");
   if (s.h2_cost) t += fmt::format(" · J = {:.3g}", *s.h2_cost);
   t += fmt::format(" · {} telemetry frames over {:.1f} s", s.telemetry, s.duration_s);
   if (s.rx_decoder.crc_errors || s.rx_seq_gaps) {
     t += fmt::format(" · {} CRC errors, {} frames lost", s.rx_decoder.crc_errors, s.rx_seq_gaps);
   }
-  if (s.segments > 1) t += fmt::format(" · {} segments (resumed; each in its own odometry frame)", s.segments);
+  if (s.segments > 1)
+    t += fmt::format(" · {} segments (resumed; each in its own odometry frame)", s.segments);
   if (log.analysis.parse.torn_tail) t += " · torn tail";
-  if (log.analysis.parse.corrupt_records) t += fmt::format(" · {} corrupt records", log.analysis.parse.corrupt_records);
+  if (log.analysis.parse.corrupt_records)
+    t += fmt::format(" · {} corrupt records", log.analysis.parse.corrupt_records);
   return t;
 }
 
@@ -187,23 +194,31 @@ std::string render_figure(const std::vector<const LoadedLog*>& logs) {
   for (std::size_t i = 0; i < logs.size(); ++i) {
     if (i == 1 && same_ref) continue;
     const Palette& pal = compare ? kComparePalettes[i] : kSingle;
-    const std::string label = !compare ? "reference" : same_ref ? "reference (A and B)" : i == 0 ? "A reference" : "B reference";
+    const std::string label = !compare   ? "reference"
+                              : same_ref ? "reference (A and B)"
+                              : i == 0   ? "A reference"
+                                         : "B reference";
     path.line(label, thin(curves[i].reference, 20000), svg::LineStyle(pal.reference, 6.0));
   }
   for (std::size_t i = 0; i < logs.size(); ++i) {
     const Palette& pal = compare ? kComparePalettes[i] : kSingle;
-    const std::string label = compare ? std::string(i == 0 ? "A robot (C, estimated)" : "B robot (C, estimated)")
-                                      : std::string("robot (C, estimated)");
-    path.line(label, thin(curves[i].actual, 20000), svg::LineStyle(pal.actual, 1.6, i == 1 ? "6 3" : ""));
+    const std::string label =
+        compare ? std::string(i == 0 ? "A robot (C, estimated)" : "B robot (C, estimated)")
+                : std::string("robot (C, estimated)");
+    path.line(label, thin(curves[i].actual, 20000),
+              svg::LineStyle(pal.actual, 1.6, i == 1 ? "6 3" : ""));
   }
   if (!curves[0].actual.empty()) {
     // The start with the robot's heading; the end as a cross, which leaves the start visible
     // when a closed path ends where it began.
-    path.marker("start", curves[0].actual.front(), svg::MarkerStyle("#2ca02c", svg::Shape::circle, curves[0].start_heading, 5.5));
+    path.marker("start", curves[0].actual.front(),
+                svg::MarkerStyle("#2ca02c", svg::Shape::circle, curves[0].start_heading, 5.5));
     for (std::size_t i = 0; i < logs.size(); ++i) {
       if (curves[i].actual.empty()) continue;
-      path.marker(compare ? std::string(i == 0 ? "A end" : "B end") : std::string("end"), curves[i].actual.back(),
-                  svg::MarkerStyle(compare ? kComparePalettes[i].actual : "#222222", svg::Shape::cross, std::nullopt, 5.0));
+      path.marker(compare ? std::string(i == 0 ? "A end" : "B end") : std::string("end"),
+                  curves[i].actual.back(),
+                  svg::MarkerStyle(compare ? kComparePalettes[i].actual : "#222222",
+                                   svg::Shape::cross, std::nullopt, 5.0));
     }
   }
 
@@ -228,8 +243,8 @@ std::string render_figure(const std::vector<const LoadedLog*>& logs) {
     const Palette& pal = compare ? kComparePalettes[i] : kSingle;
     std::vector<Eigen::Vector2d> e = envelope(curves[i].error, 3000);
     for (auto& p : e) p.y() *= scale;
-    err.line(compare ? std::string(i == 0 ? "A error" : "B error") : std::string("error"), std::move(e),
-             svg::LineStyle(pal.error, 1.4, i == 1 ? "6 3" : ""));
+    err.line(compare ? std::string(i == 0 ? "A error" : "B error") : std::string("error"),
+             std::move(e), svg::LineStyle(pal.error, 1.4, i == 1 ? "6 3" : ""));
   }
   double t_hi = -std::numeric_limits<double>::infinity();
   for (const auto& c : curves) {
@@ -243,14 +258,15 @@ std::string render_figure(const std::vector<const LoadedLog*>& logs) {
     const Palette& pal = compare ? kComparePalettes[i] : kSingle;
     const double settle = logs[i]->options.settle_s;
     const double y = s.rms_err_m * scale;
-    err.line(fmt::format("{}rms after {:g} s: {}", compare ? (i == 0 ? "A " : "B ") : "", settle, format_length(s.rms_err_m)),
+    err.line(fmt::format("{}rms after {:g} s: {}", compare ? (i == 0 ? "A " : "B ") : "", settle,
+                         format_length(s.rms_err_m)),
              {{std::max(settle, t_lo), y}, {t_hi, y}}, svg::LineStyle(pal.error, 1.2, "2 3", 0.9));
   }
   if (std::isfinite(t_hi) && worst > 0) {
     const double settle = logs[0]->options.settle_s;
     if (settle > t_lo && settle < t_hi) {
-      err.line(fmt::format("settling ends ({:g} s)", settle), {{settle, 0.0}, {settle, worst * scale}},
-               svg::LineStyle("#777777", 1.0, "4 4"));
+      err.line(fmt::format("settling ends ({:g} s)", settle),
+               {{settle, 0.0}, {settle, worst * scale}}, svg::LineStyle("#777777", 1.0, "4 4"));
     }
   }
 
@@ -262,16 +278,20 @@ std::string render_figure(const std::vector<const LoadedLog*>& logs) {
   const double total_w = std::max({pw, ew, width});
   const double total_h = header_h + ph + eh;
   std::string out = fmt::format(
-      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0:.0f}\" height=\"{1:.0f}\" viewBox=\"0 0 {0:.0f} {1:.0f}\" "
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0:.0f}\" height=\"{1:.0f}\" viewBox=\"0 "
+      "0 {0:.0f} {1:.0f}\" "
       "font-family=\"Helvetica, Arial, sans-serif\" font-size=\"12\">\n"
       "<rect width=\"{0:.0f}\" height=\"{1:.0f}\" fill=\"#fff\"/>\n",
       total_w, total_h);
   if (compare) {
-    out += fmt::format("<text x=\"24\" y=\"26\" font-size=\"17\" font-weight=\"bold\">{}</text>\n",
-                       svg::escape("A vs B: " + short_name(logs[0]->path) + " and " + short_name(logs[1]->path)));
+    out += fmt::format(
+        "<text x=\"24\" y=\"26\" font-size=\"17\" font-weight=\"bold\">{}</text>\n",
+        svg::escape("A vs B: " + short_name(logs[0]->path) + " and " + short_name(logs[1]->path)));
     for (std::size_t i = 0; i < 2; ++i) {
-      out += fmt::format("<text x=\"24\" y=\"{}\" fill=\"{}\">{}</text>\n", i == 0 ? 48 : 66, kComparePalettes[i].actual,
-                         svg::escape(fmt::format("{}: {} — {}", i == 0 ? "A" : "B", run_title(*logs[i]), key_numbers(*logs[i]))));
+      out += fmt::format("<text x=\"24\" y=\"{}\" fill=\"{}\">{}</text>\n", i == 0 ? 48 : 66,
+                         kComparePalettes[i].actual,
+                         svg::escape(fmt::format("{}: {} — {}", i == 0 ? "A" : "B",
+                                                 run_title(*logs[i]), key_numbers(*logs[i]))));
     }
   } else {
     out += fmt::format("<text x=\"24\" y=\"26\" font-size=\"17\" font-weight=\"bold\">{}</text>\n",

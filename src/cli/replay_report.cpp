@@ -35,8 +35,8 @@ std::string kind_text(const nlohmann::json& h) {
   return "trajectory";
 }
 
-void diff_into(const nlohmann::json& computed, const nlohmann::json& recorded, const std::string& prefix,
-               std::vector<std::string>& out) {
+void diff_into(const nlohmann::json& computed, const nlohmann::json& recorded,
+               const std::string& prefix, std::vector<std::string>& out) {
   for (auto it = computed.begin(); it != computed.end(); ++it) {
     const std::string path = prefix.empty() ? it.key() : prefix + "." + it.key();
     const auto r = recorded.find(it.key());
@@ -56,19 +56,25 @@ void diff_into(const nlohmann::json& computed, const nlohmann::json& recorded, c
 
 std::string integrity_text(const LogAnalysis& a) {
   const runlog::ParseStats& p = a.parse;
-  std::string s = fmt::format("{} records (tx {}, rx {}, notes {}{})", p.records, a.tx_records, a.rx_records,
-                              a.note_records, a.truth_records ? fmt::format(", truth {}", a.truth_records) : "");
+  std::string s = fmt::format("{} records (tx {}, rx {}, notes {}{})", p.records, a.tx_records,
+                              a.rx_records, a.note_records,
+                              a.truth_records ? fmt::format(", truth {}", a.truth_records) : "");
   if (p.corrupt_records == 0 && !p.torn_tail && p.unknown_kinds == 0) return s + ", intact";
   if (p.corrupt_records > 0) {
-    s += fmt::format("; {} corrupt record{} skipped ({} bytes)", p.corrupt_records, p.corrupt_records == 1 ? "" : "s",
-                     p.skipped_bytes);
+    s += fmt::format("; {} corrupt record{} skipped ({} bytes)", p.corrupt_records,
+                     p.corrupt_records == 1 ? "" : "s", p.skipped_bytes);
   }
-  if (p.unknown_kinds > 0) s += fmt::format("; {} records of unknown kinds skipped", p.unknown_kinds);
-  if (p.torn_tail) s += fmt::format("; TORN TAIL: the last {} bytes are an incomplete record, ignored", p.torn_bytes);
+  if (p.unknown_kinds > 0)
+    s += fmt::format("; {} records of unknown kinds skipped", p.unknown_kinds);
+  if (p.torn_tail)
+    s += fmt::format("; TORN TAIL: the last {} bytes are an incomplete record, ignored",
+                     p.torn_bytes);
   return s;
 }
 
-double ratio(double a, double b) { return a != 0 ? b / a : std::nan(""); }
+double ratio(double a, double b) {
+  return a != 0 ? b / a : std::nan("");
+}
 
 }  // namespace
 
@@ -95,14 +101,18 @@ std::string run_title(const LoadedLog& log) {
   const nlohmann::json& h = log.analysis.header;
   const std::string port = header_string(h, "port");
   const std::string sc = scenario_text(h);
-  std::string where = port == "emulator" || port.empty() ? (sc.empty() ? std::string("emulator") : "emulator (" + sc + ")")
-                                                          : port;
-  std::string t = fmt::format("{}, {}, {}", kind_text(h), controller_title(log.analysis.summary.controller), where);
+  std::string where = port == "emulator" || port.empty()
+                          ? (sc.empty() ? std::string("emulator") : "emulator (" + sc + ")")
+                          : port;
+  std::string t = fmt::format("{}, {}, {}", kind_text(h),
+                              controller_title(log.analysis.summary.controller), where);
   if (const auto r = h.find("replay_of"); r != h.end() && r->is_object()) {
     const auto speed = r->find("speed");
     t += fmt::format(", replay of {} at speed {}",
                      std::filesystem::path(r->value("log", std::string("?"))).filename().string(),
-                     speed == r->end() ? std::string("?") : speed->is_string() ? speed->get<std::string>() : speed->dump());
+                     speed == r->end()    ? std::string("?")
+                     : speed->is_string() ? speed->get<std::string>()
+                                          : speed->dump());
   }
   return t;
 }
@@ -132,16 +142,21 @@ Report summary_report(const LoadedLog& log) {
     const std::string why = a.recorded_summary->value("outcome_text", std::string());
     r.add("outcome (recorded)", why.empty() ? outcome : outcome + " (" + why + ")");
   } else {
-    r.add("outcome (recorded)", "none: the run did not write its summary (killed, or the log is cut short)");
+    r.add("outcome (recorded)",
+          "none: the run did not write its summary (killed, or the log is cut short)");
   }
   add_summary_rows(r, a.summary, log.options.settle_s);
-  r.add("setpoints", a.period_ms ? fmt::format("{} samples every {} ms in {} segment{}", a.summary.setpoint_samples,
-                                               a.period_ms, a.summary.segments, a.summary.segments == 1 ? "" : "s")
-                                 : std::string("none"));
+  r.add("setpoints",
+        a.period_ms
+            ? fmt::format("{} samples every {} ms in {} segment{}", a.summary.setpoint_samples,
+                          a.period_ms, a.summary.segments, a.summary.segments == 1 ? "" : "s")
+            : std::string("none"));
   if (a.recorded_summary) {
-    if (const auto* t = &(*a.recorded_summary)["tracking"]; t->is_object() && t->contains("true_rms_err_m")) {
-      r.add("true error (recorded)", fmt::format("rms {}, max {} (emulator)", format_length(t->value("true_rms_err_m", 0.0)),
-                                                 format_length(t->value("true_max_err_m", 0.0))));
+    if (const auto* t = &(*a.recorded_summary)["tracking"];
+        t->is_object() && t->contains("true_rms_err_m")) {
+      r.add("true error (recorded)",
+            fmt::format("rms {}, max {} (emulator)", format_length(t->value("true_rms_err_m", 0.0)),
+                        format_length(t->value("true_max_err_m", 0.0))));
     }
   }
   r.add("log", integrity_text(a));
@@ -171,7 +186,8 @@ Report summary_report(const LoadedLog& log) {
       r.add("", fmt::format("... {} more", warn + err - 8));
       break;
     }
-    r.add("", fmt::format("[{:7.3f} s] {}: {}", n.value("t_s", 0.0), level, n.value("text", std::string())));
+    r.add("", fmt::format("[{:7.3f} s] {}: {}", n.value("t_s", 0.0), level,
+                          n.value("text", std::string())));
   }
   return r;
 }
@@ -182,20 +198,27 @@ nlohmann::json summary_json(const LoadedLog& log) {
   j["log"] = log.path;
   j["format_version"] = a.format_version;
   const runlog::ParseStats& p = a.parse;
-  j["integrity"] = {{"records", p.records},          {"tx_records", a.tx_records},
-                    {"rx_records", a.rx_records},    {"note_records", a.note_records},
-                    {"truth_records", a.truth_records}, {"corrupt_records", p.corrupt_records},
-                    {"skipped_bytes", p.skipped_bytes}, {"unknown_kinds", p.unknown_kinds},
-                    {"torn_tail", p.torn_tail},      {"torn_bytes", p.torn_bytes}};
+  j["integrity"] = {{"records", p.records},
+                    {"tx_records", a.tx_records},
+                    {"rx_records", a.rx_records},
+                    {"note_records", a.note_records},
+                    {"truth_records", a.truth_records},
+                    {"corrupt_records", p.corrupt_records},
+                    {"skipped_bytes", p.skipped_bytes},
+                    {"unknown_kinds", p.unknown_kinds},
+                    {"torn_tail", p.torn_tail},
+                    {"torn_bytes", p.torn_bytes}};
   const nlohmann::json& h = a.header;
-  j["run"] = {{"title", run_title(log)},
-              {"trajectory", h.value("trajectory", nlohmann::json(nullptr))},
-              {"trajectory_text", h.value("trajectory_text", nlohmann::json(nullptr))},
-              {"port", h.value("port", nlohmann::json(nullptr))},
-              {"scenario", h.contains("scenario") ? h["scenario"].value("name", nlohmann::json(nullptr)) : nlohmann::json(nullptr)},
-              {"wall_clock_start", h.value("wall_clock_start", nlohmann::json(nullptr))},
-              {"tool_version", h.value("tool_version", nlohmann::json(nullptr))},
-              {"period_ms", a.period_ms}};
+  j["run"] = {
+      {"title", run_title(log)},
+      {"trajectory", h.value("trajectory", nlohmann::json(nullptr))},
+      {"trajectory_text", h.value("trajectory_text", nlohmann::json(nullptr))},
+      {"port", h.value("port", nlohmann::json(nullptr))},
+      {"scenario", h.contains("scenario") ? h["scenario"].value("name", nlohmann::json(nullptr))
+                                          : nlohmann::json(nullptr)},
+      {"wall_clock_start", h.value("wall_clock_start", nlohmann::json(nullptr))},
+      {"tool_version", h.value("tool_version", nlohmann::json(nullptr))},
+      {"period_ms", a.period_ms}};
   if (h.contains("replay_of")) j["run"]["replay_of"] = h["replay_of"];
   j["settle_s"] = log.options.settle_s;
   if (a.recorded_summary && a.recorded_summary->is_object()) {
@@ -221,7 +244,8 @@ struct Row {
 };
 
 Row num_row(std::string label, double a, double b, int decimals, bool with_ratio) {
-  Row r{std::move(label), fmt::format("{:.{}f}", a, decimals), fmt::format("{:.{}f}", b, decimals), ""};
+  Row r{std::move(label), fmt::format("{:.{}f}", a, decimals), fmt::format("{:.{}f}", b, decimals),
+        ""};
   if (with_ratio) {
     const double q = ratio(a, b);
     r.ratio = std::isfinite(q) ? fmt::format("{:.3g}", q) : "-";
@@ -237,20 +261,26 @@ std::vector<Row> compare_rows(const LoadedLog& la, const LoadedLog& lb) {
   const RunSummary& a = la.analysis.summary;
   const RunSummary& b = lb.analysis.summary;
   std::vector<Row> rows;
-  rows.push_back({"controller", controller_title(a.controller), controller_title(b.controller), ""});
+  rows.push_back(
+      {"controller", controller_title(a.controller), controller_title(b.controller), ""});
   rows.push_back(num_row("duration on the link [s]", a.duration_s, b.duration_s, 2, false));
   rows.push_back(num_row("reference duration [s]", a.traj_duration_s, b.traj_duration_s, 2, false));
   rows.push_back(int_row("telemetry frames", a.telemetry, b.telemetry));
-  const std::string settle =
-      la.options.settle_s == lb.options.settle_s ? fmt::format("{:g} s", la.options.settle_s) : "settling";
-  rows.push_back(num_row(fmt::format("rms error after {} [mm]", settle), a.rms_err_m * 1e3, b.rms_err_m * 1e3, 3, true));
-  rows.push_back(num_row(fmt::format("max error after {} [mm]", settle), a.max_err_m * 1e3, b.max_err_m * 1e3, 3, true));
-  rows.push_back(num_row("robot-reported rms [mm]", a.rms_err_robot_m * 1e3, b.rms_err_robot_m * 1e3, 3, true));
+  const std::string settle = la.options.settle_s == lb.options.settle_s
+                                 ? fmt::format("{:g} s", la.options.settle_s)
+                                 : "settling";
+  rows.push_back(num_row(fmt::format("rms error after {} [mm]", settle), a.rms_err_m * 1e3,
+                         b.rms_err_m * 1e3, 3, true));
+  rows.push_back(num_row(fmt::format("max error after {} [mm]", settle), a.max_err_m * 1e3,
+                         b.max_err_m * 1e3, 3, true));
+  rows.push_back(num_row("robot-reported rms [mm]", a.rms_err_robot_m * 1e3,
+                         b.rms_err_robot_m * 1e3, 3, true));
   rows.push_back({"converged at [s]", a.converge_s ? fmt::format("{:.2f}", *a.converge_s) : "no",
                   b.converge_s ? fmt::format("{:.2f}", *b.converge_s) : "no", ""});
   Row j{"H2 cost J (eq. 3.1)", a.h2_cost ? fmt::format("{:.6g}", *a.h2_cost) : "-",
         b.h2_cost ? fmt::format("{:.6g}", *b.h2_cost) : "-", ""};
-  if (a.h2_cost && b.h2_cost && *a.h2_cost != 0) j.ratio = fmt::format("{:.3g}", *b.h2_cost / *a.h2_cost);
+  if (a.h2_cost && b.h2_cost && *a.h2_cost != 0)
+    j.ratio = fmt::format("{:.3g}", *b.h2_cost / *a.h2_cost);
   rows.push_back(j);
   rows.push_back(num_row("saturated [%]", a.saturated_pct, b.saturated_pct, 1, false));
   rows.push_back(num_row("peak motor command [V]", a.peak_volts, b.peak_volts, 2, false));
@@ -295,27 +325,54 @@ std::string compare_table(const LoadedLog& a, const LoadedLog& b) {
 nlohmann::json compare_json(const LoadedLog& a, const LoadedLog& b) {
   const RunSummary& sa = a.analysis.summary;
   const RunSummary& sb = b.analysis.summary;
-  auto q = [](double x, double y) { return x != 0 ? nlohmann::json(y / x) : nlohmann::json(nullptr); };
+  auto q = [](double x, double y) {
+    return x != 0 ? nlohmann::json(y / x) : nlohmann::json(nullptr);
+  };
   nlohmann::json j;
   j["a"] = summary_json(a);
   j["b"] = summary_json(b);
   j["ratio_b_over_a"] = {{"rms_err_m", q(sa.rms_err_m, sb.rms_err_m)},
                          {"max_err_m", q(sa.max_err_m, sb.max_err_m)},
                          {"rms_err_robot_m", q(sa.rms_err_robot_m, sb.rms_err_robot_m)},
-                         {"h2_cost", sa.h2_cost && sb.h2_cost ? q(*sa.h2_cost, *sb.h2_cost) : nlohmann::json(nullptr)}};
+                         {"h2_cost", sa.h2_cost && sb.h2_cost ? q(*sa.h2_cost, *sb.h2_cost)
+                                                              : nlohmann::json(nullptr)}};
   return j;
 }
 
 const std::vector<std::string>& csv_columns() {
-  static const std::vector<std::string> columns = {
-      "t_s",           "robot_t_s",          "traj_t_s",        "x_m",
-      "y_m",           "theta_rad",          "v_mps",           "omega_radps",
-      "wheel_left_radps", "wheel_right_radps", "enc_left_counts", "enc_right_counts",
-      "ins_yaw_rad",   "ins_yaw_rate_radps", "ins_ax_mps2",     "ins_ay_mps2",
-      "volts_left_v",  "volts_right_v",      "robot_err_x_m",   "robot_err_y_m",
-      "next_index",    "free_slots",         "session",         "cx_m",            "cy_m",
-      "has_ref",       "xr_m",               "yr_m",            "vxr_mps",
-      "vyr_mps",       "err_m",              "state",           "flags"};
+  static const std::vector<std::string> columns = {"t_s",
+                                                   "robot_t_s",
+                                                   "traj_t_s",
+                                                   "x_m",
+                                                   "y_m",
+                                                   "theta_rad",
+                                                   "v_mps",
+                                                   "omega_radps",
+                                                   "wheel_left_radps",
+                                                   "wheel_right_radps",
+                                                   "enc_left_counts",
+                                                   "enc_right_counts",
+                                                   "ins_yaw_rad",
+                                                   "ins_yaw_rate_radps",
+                                                   "ins_ax_mps2",
+                                                   "ins_ay_mps2",
+                                                   "volts_left_v",
+                                                   "volts_right_v",
+                                                   "robot_err_x_m",
+                                                   "robot_err_y_m",
+                                                   "next_index",
+                                                   "free_slots",
+                                                   "session",
+                                                   "cx_m",
+                                                   "cy_m",
+                                                   "has_ref",
+                                                   "xr_m",
+                                                   "yr_m",
+                                                   "vxr_mps",
+                                                   "vyr_mps",
+                                                   "err_m",
+                                                   "state",
+                                                   "flags"};
   return columns;
 }
 
@@ -332,14 +389,16 @@ std::size_t write_csv(std::ostream& out, const LogAnalysis& analysis) {
     const wire::Telemetry& t = p.tm;
     // fmt formats with the C locale's '.', whatever the user's locale.
     fmt::format_to(std::back_inserter(buf),
-                   "{:.6f},{:.3f},{:.3f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{},{},{:.6f},{:.6f},{:.5f},{:.5f},"
+                   "{:.6f},{:.3f},{:.3f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{},{},{:."
+                   "6f},{:.6f},{:.5f},{:.5f},"
                    "{:.4f},{:.4f},{:.6f},{:.6f},{},{},{},{:.6f},{:.6f},",
-                   p.t_s, t.robot_time_s, t.traj_time_s, t.x, t.y, t.theta, t.v, t.omega, t.wheel_rate_left,
-                   t.wheel_rate_right, t.enc_left, t.enc_right, t.ins_yaw, t.ins_yaw_rate, t.ins_ax, t.ins_ay,
-                   t.volts_left, t.volts_right, t.err_x, t.err_y, t.next_index, t.free_slots, p.session, p.cx, p.cy);
+                   p.t_s, t.robot_time_s, t.traj_time_s, t.x, t.y, t.theta, t.v, t.omega,
+                   t.wheel_rate_left, t.wheel_rate_right, t.enc_left, t.enc_right, t.ins_yaw,
+                   t.ins_yaw_rate, t.ins_ax, t.ins_ay, t.volts_left, t.volts_right, t.err_x,
+                   t.err_y, t.next_index, t.free_slots, p.session, p.cx, p.cy);
     if (p.has_ref) {
-      fmt::format_to(std::back_inserter(buf), "1,{:.6f},{:.6f},{:.6f},{:.6f},{:.7f},", p.ref_x, p.ref_y, p.ref_vx,
-                     p.ref_vy, p.err_m);
+      fmt::format_to(std::back_inserter(buf), "1,{:.6f},{:.6f},{:.6f},{:.6f},{:.7f},", p.ref_x,
+                     p.ref_y, p.ref_vx, p.ref_vy, p.err_m);
     } else {
       fmt::format_to(std::back_inserter(buf), "0,nan,nan,nan,nan,nan,");
     }

@@ -27,7 +27,8 @@ struct LoadedLog {
 // keep_points keeps every telemetry point (for the CSV and the plot; the summary needs none).
 // @throws ConfigError naming the path: missing or unreadable file, not a run log, a newer
 // format version, a corrupt header.
-LoadedLog load_log(const std::string& path, std::optional<double> settle_s = std::nullopt, bool keep_points = true);
+LoadedLog load_log(const std::string& path, std::optional<double> settle_s = std::nullopt,
+                   bool keep_points = true);
 
 // "circle, H2, emulator (scenario nominal)" from the header and the recorded gains.
 std::string run_title(const LoadedLog& log);

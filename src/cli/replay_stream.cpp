@@ -1,9 +1,9 @@
 #include "replay_stream.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <algorithm>
 
 #include <fmt/core.h>
 
@@ -16,11 +16,11 @@ RecordedCommands recorded_commands(std::span<const std::uint8_t> data, const std
   runlog::Parser parser(data, name);
   RecordedCommands rec;
   wire::Decoder dec;
-  std::vector<bool> sent;   // first segment: which indices were sent
+  std::vector<bool> sent;  // first segment: which indices were sent
   bool end_seen = false;
   std::size_t end_index = 0;
-  bool started = false;       // a START was sent in the current segment
-  unsigned segment = 0;       // 0: the first segment
+  bool started = false;  // a START was sent in the current segment
+  unsigned segment = 0;  // 0: the first segment
   auto on_frame = [&](const wire::Frame& f) {
     if (const auto* sp = std::get_if<wire::Setpoints>(&f.msg)) {
       // After a START, index 0 again is a new segment (a resume re-anchors and starts over),
@@ -69,16 +69,19 @@ RecordedCommands recorded_commands(std::span<const std::uint8_t> data, const std
 std::string restream_problem(const RecordedCommands& rec) {
   if (!rec.params) return "no SET_PARAMS was sent in the recorded run";
   if (!rec.gains) return "no SET_GAINS was sent in the recorded run";
-  if (rec.samples.size() < 2) return "the recorded run streamed no reference (fewer than 2 setpoints)";
+  if (rec.samples.size() < 2)
+    return "the recorded run streamed no reference (fewer than 2 setpoints)";
   if (!rec.complete) {
     if (rec.missing > 0) {
-      return fmt::format("the recorded reference has holes: {} of its first {} setpoints were never sent", rec.missing,
-                         rec.samples.size());
+      return fmt::format(
+          "the recorded reference has holes: {} of its first {} setpoints were never sent",
+          rec.missing, rec.samples.size());
     }
-    return fmt::format("the recorded reference was not streamed to its end (the run stopped after {} setpoints, "
-                       "{:.2f} s of reference{})",
-                       rec.samples.size(), static_cast<double>(rec.samples.size() - 1) * rec.period_ms / 1000.0,
-                       rec.segments > 1 ? ", then resumed with a new reference" : "");
+    return fmt::format(
+        "the recorded reference was not streamed to its end (the run stopped after {} setpoints, "
+        "{:.2f} s of reference{})",
+        rec.samples.size(), static_cast<double>(rec.samples.size() - 1) * rec.period_ms / 1000.0,
+        rec.segments > 1 ? ", then resumed with a new reference" : "");
   }
   return {};
 }
@@ -108,21 +111,25 @@ void check_restream_limits(const Trajectory& traj, double speed_factor, const Ro
     }
   }
   auto over = [](double value, double limit) { return value > limit * (1.0 + 1e-9); };
-  const std::string hint = speed_factor != 1.0 ? fmt::format(" at --speed {:g}", speed_factor) : std::string();
+  const std::string hint =
+      speed_factor != 1.0 ? fmt::format(" at --speed {:g}", speed_factor) : std::string();
   if (over(v_max, l.max_speed_mps)) {
-    throw ConfigError(fmt::format("re-streamed reference{} exceeds limits.max_speed_mps: peak speed {:.4g} m/s at t = "
-                                  "{:.3f} s (limit {} m/s in {})",
-                                  hint, v_max, v_t, l.max_speed_mps, source));
+    throw ConfigError(fmt::format(
+        "re-streamed reference{} exceeds limits.max_speed_mps: peak speed {:.4g} m/s at t = "
+        "{:.3f} s (limit {} m/s in {})",
+        hint, v_max, v_t, l.max_speed_mps, source));
   }
   if (over(a_max, l.max_accel_mps2)) {
-    throw ConfigError(fmt::format("re-streamed reference{} exceeds limits.max_accel_mps2: peak acceleration {:.4g} "
-                                  "m/s^2 at t = {:.3f} s (limit {} m/s^2 in {})",
-                                  hint, a_max, a_t, l.max_accel_mps2, source));
+    throw ConfigError(fmt::format(
+        "re-streamed reference{} exceeds limits.max_accel_mps2: peak acceleration {:.4g} "
+        "m/s^2 at t = {:.3f} s (limit {} m/s^2 in {})",
+        hint, a_max, a_t, l.max_accel_mps2, source));
   }
   if (over(w_max, l.max_yaw_rate_radps)) {
-    throw ConfigError(fmt::format("re-streamed reference{} exceeds limits.max_yaw_rate_radps: peak yaw rate {:.4g} "
-                                  "rad/s at t = {:.3f} s (limit {} rad/s in {})",
-                                  hint, w_max, w_t, l.max_yaw_rate_radps, source));
+    throw ConfigError(fmt::format(
+        "re-streamed reference{} exceeds limits.max_yaw_rate_radps: peak yaw rate {:.4g} "
+        "rad/s at t = {:.3f} s (limit {} rad/s in {})",
+        hint, w_max, w_t, l.max_yaw_rate_radps, source));
   }
 }
 
@@ -132,11 +139,13 @@ std::optional<double> parse_speed(const std::string& text) {
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
   if (text.empty() || end == text.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v)) {
-    throw ConfigError(fmt::format("--speed: '{}' is not a speed: give a factor in (0, 100] (1 = as recorded) or 'max'",
-                                  text));
+    throw ConfigError(fmt::format(
+        "--speed: '{}' is not a speed: give a factor in (0, 100] (1 = as recorded) or 'max'",
+        text));
   }
   if (!(v > 0 && v <= 100)) {
-    throw ConfigError(fmt::format("--speed: {} is out of range: the factor must be in (0, 100] (1 = as recorded)", text));
+    throw ConfigError(fmt::format(
+        "--speed: {} is out of range: the factor must be in (0, 100] (1 = as recorded)", text));
   }
   return v;
 }

@@ -54,10 +54,12 @@ int main(int argc, char** argv) {
   const std::vector<std::uint8_t> bytes = testing::synth_line_run(run);
   const double synth_s = seconds_since(t_synth);
 
-  const std::filesystem::path path = std::filesystem::temp_directory_path() / "bench_replay_1h.glog";
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / "bench_replay_1h.glog";
   {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.write(reinterpret_cast<const char*>(bytes.data()),
+              static_cast<std::streamsize>(bytes.size()));
   }
   const double mb = static_cast<double>(bytes.size()) / 1e6;
 
@@ -77,27 +79,33 @@ int main(int argc, char** argv) {
     points = analyze_log(data, path.string(), with_points).points.size();
   });
 
-  fmt::print("replay of a synthetic one-hour run, 50 Hz telemetry ({} frames, {} records, {:.1f} MB)\n",
-             a.summary.telemetry, a.parse.records, mb);
+  fmt::print(
+      "replay of a synthetic one-hour run, 50 Hz telemetry ({} frames, {} records, {:.1f} MB)\n",
+      a.summary.telemetry, a.parse.records, mb);
   fmt::print("  (synthesised in {:.2f} s; best of 3 runs each)\n\n", synth_s);
   fmt::print("  {:<44} {:>9} {:>10}\n", "step", "seconds", "MB/s");
   fmt::print("  {:<44} {:>9.3f} {:>10.0f}\n", "read the file", read_s, mb / read_s);
-  fmt::print("  {:<44} {:>9.3f} {:>10.0f}\n", "read + parse + decode + summarise", summary_s, mb / summary_s);
-  fmt::print("  {:<44} {:>9.3f} {:>10.0f}\n", fmt::format("same, keeping {} points (CSV, plot)", points), points_s,
-             mb / points_s);
+  fmt::print("  {:<44} {:>9.3f} {:>10.0f}\n", "read + parse + decode + summarise", summary_s,
+             mb / summary_s);
+  fmt::print("  {:<44} {:>9.3f} {:>10.0f}\n",
+             fmt::format("same, keeping {} points (CSV, plot)", points), points_s, mb / points_s);
   double binary_s = -1;
   if (argc > 1) {
-    const std::string cmd = fmt::format("'{}' replay '{}' --json > /dev/null", argv[1], path.string());
+    const std::string cmd =
+        fmt::format("'{}' replay '{}' --json > /dev/null", argv[1], path.string());
     binary_s = best_of(3, [&] {
       const int status = std::system(cmd.c_str());
       if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) fmt::print(stderr, "failed: {}\n", cmd);
     });
-    fmt::print("  {:<44} {:>9.3f} {:>10.0f}\n", "ground replay LOG --json (process)", binary_s, mb / binary_s);
+    fmt::print("  {:<44} {:>9.3f} {:>10.0f}\n", "ground replay LOG --json (process)", binary_s,
+               mb / binary_s);
   }
-  fmt::print("\n  summary: rms {:.3f} mm over {} samples, J = {:.4g}, {} pings\n", a.summary.rms_err_m * 1e3,
-             a.summary.err_samples, a.summary.h2_cost.value_or(0.0), a.summary.rtt_ms.size());
+  fmt::print("\n  summary: rms {:.3f} mm over {} samples, J = {:.4g}, {} pings\n",
+             a.summary.rms_err_m * 1e3, a.summary.err_samples, a.summary.h2_cost.value_or(0.0),
+             a.summary.rtt_ms.size());
   const double worst = std::max(summary_s, binary_s);
-  fmt::print("  target: one hour summarised in < 1 s: {} ({:.3f} s)\n", worst < 1.0 ? "met" : "NOT MET", worst);
+  fmt::print("  target: one hour summarised in < 1 s: {} ({:.3f} s)\n",
+             worst < 1.0 ? "met" : "NOT MET", worst);
   if (!std::getenv("BENCH_KEEP")) std::filesystem::remove(path);
   return worst < 1.0 ? 0 : 1;
 }

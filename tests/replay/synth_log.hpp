@@ -45,15 +45,17 @@ class LogBuilder {
     std::size_t at = 0;
     while (at < data.size()) {
       const std::size_t left = data.size() - at;
-      const std::size_t n = left <= 8 ? left : std::uniform_int_distribution<std::size_t>(1, left)(rng_);
+      const std::size_t n =
+          left <= 8 ? left : std::uniform_int_distribution<std::size_t>(1, left)(rng_);
       runlog::append_record(bytes, runlog::RecordKind::kRx, t_us, data.subspan(at, n));
       at += n;
     }
   }
   void note(std::uint64_t t_us, const nlohmann::json& j) {
     const std::string text = j.dump();
-    runlog::append_record(bytes, runlog::RecordKind::kNote, t_us,
-                          std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+    runlog::append_record(
+        bytes, runlog::RecordKind::kNote, t_us,
+        std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
   }
 
   std::vector<std::uint8_t> bytes;
@@ -64,21 +66,21 @@ class LogBuilder {
 };
 
 struct LineRun {
-  double duration_s = 10.0;        // [s] reference length: samples 0 .. duration / period
-  std::uint16_t period_ms = 20;    // [ms] setpoint period
-  std::uint16_t telemetry_ms = 20; // [ms]
-  double telemetry_end_s = 9.98;   // [s] last RUNNING telemetry (trajectory time)
-  double speed_mps = 0.1;          // [m/s]
-  float lookahead_m = 0.125f;      // L [m] (exact in binary32)
+  double duration_s = 10.0;         // [s] reference length: samples 0 .. duration / period
+  std::uint16_t period_ms = 20;     // [ms] setpoint period
+  std::uint16_t telemetry_ms = 20;  // [ms]
+  double telemetry_end_s = 9.98;    // [s] last RUNNING telemetry (trajectory time)
+  double speed_mps = 0.1;           // [m/s]
+  float lookahead_m = 0.125f;       // L [m] (exact in binary32)
   float alpha2 = 0.12f, eta = 0.12f, phi = 0.48f;  // H2 gains: g211 = 1, G222 = 4 I
   std::function<double(double t)> offset_m = [](double) { return 0.01; };  // C - p_r in y [m]
   std::function<bool(std::size_t j)> saturated = [](std::size_t) { return false; };
   std::function<double(std::size_t j)> volts_right = [](std::size_t) { return 1.0; };
   std::function<double(std::size_t k)> rtt_ms = [](std::size_t) { return 5.0; };  // PING k
-  std::size_t skip_seq_at = SIZE_MAX;   // telemetry frame j after which one seq is lost
-  std::size_t resend_from = SIZE_MAX;   // SETPOINTS starting here are sent twice
-  std::size_t ready_frames = 5;         // READY telemetry before START
-  std::uint64_t t0_us = 1'000'000;      // host time of the first record [µs]
+  std::size_t skip_seq_at = SIZE_MAX;  // telemetry frame j after which one seq is lost
+  std::size_t resend_from = SIZE_MAX;  // SETPOINTS starting here are sent twice
+  std::size_t ready_frames = 5;        // READY telemetry before START
+  std::uint64_t t0_us = 1'000'000;     // host time of the first record [µs]
   std::uint32_t seed = 1;
 };
 
@@ -146,7 +148,8 @@ inline std::vector<std::uint8_t> synth_line_run(const LineRun& r) {
   b.rx(t, wire::Event{RL_EV_STARTED, 0, 0, 0.0});
 
   const std::uint64_t run_us = t + 100'000;  // trajectory time 0 on the host clock
-  const auto frames = static_cast<std::size_t>(std::llround(r.telemetry_end_s * 1000.0 / r.telemetry_ms)) + 1;
+  const auto frames =
+      static_cast<std::size_t>(std::llround(r.telemetry_end_s * 1000.0 / r.telemetry_ms)) + 1;
   std::size_t ping = 0;
   for (std::size_t j = 0; j < frames; ++j) {
     const double tt = static_cast<double>(j) * r.telemetry_ms / 1000.0;
@@ -163,7 +166,8 @@ inline std::vector<std::uint8_t> synth_line_run(const LineRun& r) {
     tm.volts_right = r.volts_right(j);
     tm.err_y = e;
     tm.state = RL_ST_RUNNING;
-    tm.flags = static_cast<std::uint16_t>(RL_TF_PARAMS_OK | RL_TF_GAINS_OK | (r.saturated(j) ? RL_TF_SATURATED : 0u));
+    tm.flags = static_cast<std::uint16_t>(RL_TF_PARAMS_OK | RL_TF_GAINS_OK |
+                                          (r.saturated(j) ? RL_TF_SATURATED : 0u));
     tm.next_index = static_cast<std::uint32_t>(tt / h) + 1;
     b.rx(t, tm, r.skip_seq_at != SIZE_MAX && j == r.skip_seq_at + 1 ? 1u : 0u);
     if (j > 0 && (j * r.telemetry_ms) % 1000 == 0) {

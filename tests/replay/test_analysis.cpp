@@ -32,7 +32,8 @@ LineRun hand_run() {
 
 TEST(AnalyzeLog, HandWorkedLineRun) {
   const std::vector<std::uint8_t> log = synth_line_run(hand_run());
-  const LogAnalysis a = analyze_log(log, "hand.glog", analyzer_options_for(testing::line_header(hand_run())));
+  const LogAnalysis a =
+      analyze_log(log, "hand.glog", analyzer_options_for(testing::line_header(hand_run())));
   const RunSummary& s = a.summary;
   // 5 READY + 500 RUNNING + 1 STOPPED.
   EXPECT_EQ(s.telemetry, 506u);
@@ -116,7 +117,7 @@ TEST(AnalyzeLog, TornTailIsIgnoredAndTheRestSummarised) {
   EXPECT_TRUE(a.parse.torn_tail);
   EXPECT_GT(a.parse.torn_bytes, 0u);
   EXPECT_EQ(a.parse.corrupt_records, 0u);
-  EXPECT_TRUE(a.notes.empty());                        // the note was the torn record
+  EXPECT_TRUE(a.notes.empty());                             // the note was the torn record
   EXPECT_EQ(a.summary.telemetry, whole.summary.telemetry);  // everything before it is there
   EXPECT_EQ(a.summary.rms_err_m, whole.summary.rms_err_m);
 }
@@ -131,7 +132,9 @@ TEST(AnalyzeLog, CorruptRecordInTheMiddleIsSkippedAndCounted) {
   EXPECT_FALSE(a.parse.torn_tail);
   EXPECT_EQ(a.parse.records + 1, whole.parse.records);
   // One record's bytes are missing: at most the two frames it touched are lost.
-  EXPECT_LE(whole.summary.rx_frames - a.summary.rx_frames + whole.summary.tx_frames - a.summary.tx_frames, 2u);
+  EXPECT_LE(
+      whole.summary.rx_frames - a.summary.rx_frames + whole.summary.tx_frames - a.summary.tx_frames,
+      2u);
   EXPECT_GT(a.summary.err_samples, 390u);
 }
 
@@ -165,8 +168,8 @@ TEST(AnalyzeLog, DamagedLengthOrSyncInTheMiddleIsCorruptionNotATornTail) {
 }
 
 TEST(AnalyzeLog, NamedErrorsForWhatIsNotALog) {
-  const std::vector<std::uint8_t> text = {'h', 'e', 'l', 'l', 'o', ' ', 'w', 'o', 'r', 'l', 'd', '\n',
-                                          'x', 'x', 'x', 'x', 'x', 'x', 'x', 'x', 'x', 'x'};
+  const std::vector<std::uint8_t> text = {'h',  'e', 'l', 'l', 'o', ' ', 'w', 'o', 'r', 'l', 'd',
+                                          '\n', 'x', 'x', 'x', 'x', 'x', 'x', 'x', 'x', 'x', 'x'};
   try {
     analyze_log(text, "notes.txt", {});
     FAIL() << "no error";
@@ -179,7 +182,9 @@ TEST(AnalyzeLog, NamedErrorsForWhatIsNotALog) {
     analyze_log(newer, "new.glog", {});
     FAIL() << "no error";
   } catch (const ConfigError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("new.glog: run log format version 2 is newer than this tool reads (up to 1)"));
+    EXPECT_THAT(
+        e.what(),
+        HasSubstr("new.glog: run log format version 2 is newer than this tool reads (up to 1)"));
   }
 }
 

@@ -8,11 +8,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -45,7 +45,8 @@ void spit(const std::string& path, const std::string& bytes) {
 
 // Runs `ground <args>` through the shell (args quoted by the caller where needed).
 Result ground(const std::string& args) {
-  const std::string cmd = std::string("'") + GROUND_BINARY + "' " + args + " >replay_out.txt 2>replay_err.txt";
+  const std::string cmd =
+      std::string("'") + GROUND_BINARY + "' " + args + " >replay_out.txt 2>replay_err.txt";
   const int status = std::system(cmd.c_str());
   Result r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -64,7 +65,8 @@ json parse_json(const Result& r) {
 class ReplayCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::absolute(fs::path("replay_files") / ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::absolute(fs::path("replay_files") /
+                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -87,7 +89,8 @@ class ReplayCli : public ::testing::Test {
 };
 
 // Every key of `want` (recursively) has the same value in `got`, except those in `skip`.
-void expect_same_fields(const json& want, const json& got, const std::set<std::string>& skip, const std::string& at = "") {
+void expect_same_fields(const json& want, const json& got, const std::set<std::string>& skip,
+                        const std::string& at = "") {
   for (auto it = want.begin(); it != want.end(); ++it) {
     const std::string path = at.empty() ? it.key() : at + "." + it.key();
     if (skip.count(path)) continue;
@@ -101,21 +104,27 @@ void expect_same_fields(const json& want, const json& got, const std::set<std::s
 }
 
 // What tx knows beyond the bytes of the log: the session outcome and the emulator's truth.
-const std::set<std::string> kNotInTheBytes = {"outcome", "outcome_text", "exit_code", "log",
-                                              "tracking.true_rms_err_m", "tracking.true_max_err_m"};
+const std::set<std::string> kNotInTheBytes = {"outcome",
+                                              "outcome_text",
+                                              "exit_code",
+                                              "log",
+                                              "tracking.true_rms_err_m",
+                                              "tracking.true_max_err_m"};
 
 TEST_F(ReplayCli, SummaryOfAnEmulatorRunEqualsWhatTxPrinted) {
   // Nominal circle and a lossy one (CRC errors, lost frames, resends, an underrun stop), whose
   // link statistics are anything but zero.
   for (const char* args : {"--traj circle", "--traj circle --scenario lossy"}) {
     SCOPED_TRACE(args);
-    const std::string log = file(std::string("run") + (std::string(args).find("lossy") != std::string::npos ? "-lossy" : "") + ".glog");
+    const std::string log =
+        file(std::string("run") +
+             (std::string(args).find("lossy") != std::string::npos ? "-lossy" : "") + ".glog");
     const json tx = record(log, args, false);
     const Result r = ground("replay '" + log + "' --json");
     ASSERT_EQ(r.code, 0) << r.err;
     const json rp = parse_json(r);
     expect_same_fields(tx, rp, kNotInTheBytes);
-    EXPECT_EQ(rp["outcome"], tx["outcome"]);          // taken from the recorded summary
+    EXPECT_EQ(rp["outcome"], tx["outcome"]);  // taken from the recorded summary
     EXPECT_EQ(rp["matches_recorded"], true);
     EXPECT_EQ(rp["differences"].size(), 0u);
     EXPECT_EQ(rp["integrity"]["corrupt_records"], 0);
@@ -140,8 +149,8 @@ TEST_F(ReplayCli, HumanSummaryHasTxRowsAndTheLogState) {
     std::istringstream in(text);
     std::string line;
     while (std::getline(in, line)) {
-      for (const char* label : {"duration", "tracking error (t >= 2 s)", "H2 cost J (eq. 3.1)", "link", "round trip",
-                                "traffic", "robot", "converged"}) {
+      for (const char* label : {"duration", "tracking error (t >= 2 s)", "H2 cost J (eq. 3.1)",
+                                "link", "round trip", "traffic", "robot", "converged"}) {
         const std::string l = std::string("  ") + label + " ";
         if (line.rfind(l, 0) == 0) {
           std::string v = line.substr(l.size());
@@ -183,9 +192,12 @@ TEST_F(ReplayCli, CsvHasUnitsInTheHeaderAndOneRowPerTelemetryFrame) {
   std::string header;
   std::getline(lines, header);
   EXPECT_EQ(header,
-            "t_s,robot_t_s,traj_t_s,x_m,y_m,theta_rad,v_mps,omega_radps,wheel_left_radps,wheel_right_radps,"
-            "enc_left_counts,enc_right_counts,ins_yaw_rad,ins_yaw_rate_radps,ins_ax_mps2,ins_ay_mps2,volts_left_v,"
-            "volts_right_v,robot_err_x_m,robot_err_y_m,next_index,free_slots,session,cx_m,cy_m,has_ref,xr_m,yr_m,vxr_mps,"
+            "t_s,robot_t_s,traj_t_s,x_m,y_m,theta_rad,v_mps,omega_radps,wheel_left_radps,wheel_"
+            "right_radps,"
+            "enc_left_counts,enc_right_counts,ins_yaw_rad,ins_yaw_rate_radps,ins_ax_mps2,ins_ay_"
+            "mps2,volts_left_v,"
+            "volts_right_v,robot_err_x_m,robot_err_y_m,next_index,free_slots,session,cx_m,cy_m,has_"
+            "ref,xr_m,yr_m,vxr_mps,"
             "vyr_mps,err_m,state,flags");
   const std::vector<std::string> cols = split(header);
   ASSERT_EQ(cols.size(), 33u);
@@ -205,7 +217,8 @@ TEST_F(ReplayCli, CsvHasUnitsInTheHeaderAndOneRowPerTelemetryFrame) {
       // Every cell a plain number ('.' decimals) or nan where there is no reference.
       char* end = nullptr;
       std::strtod(cell.c_str(), &end);
-      ASSERT_TRUE(!cell.empty() && (*end == '\0' || cell == "nan")) << "cell '" << cell << "' in " << line;
+      ASSERT_TRUE(!cell.empty() && (*end == '\0' || cell == "nan"))
+          << "cell '" << cell << "' in " << line;
       ASSERT_EQ(cell.find(';'), std::string::npos);
     }
     const double t = std::stod(f[0]);
@@ -229,7 +242,8 @@ TEST_F(ReplayCli, CsvHasUnitsInTheHeaderAndOneRowPerTelemetryFrame) {
   EXPECT_GT(with_ref, rows * 9 / 10);
   // The RMS after settling from the CSV's own columns is the summary's (to printing precision).
   EXPECT_EQ(err_n, tx["tracking"]["samples"].get<std::size_t>());
-  EXPECT_NEAR(std::sqrt(err_sq / static_cast<double>(err_n)), tx["tracking"]["rms_err_m"].get<double>(), 1e-7);
+  EXPECT_NEAR(std::sqrt(err_sq / static_cast<double>(err_n)),
+              tx["tracking"]["rms_err_m"].get<double>(), 1e-7);
   EXPECT_THAT(r.out, HasSubstr("(" + std::to_string(rows) + " rows, one per telemetry frame)"));
   // "-" writes the same CSV to stdout, the summary to stderr.
   const Result s = ground("replay '" + log + "' --csv -");
@@ -249,13 +263,16 @@ json svg_facts(const std::string& svg) {
        "polys = [p for p in root.iter(ns + 'polyline')]\n"
        "strokes = {}\n"
        "for p in polys:\n"
-       "    strokes[p.get('stroke')] = strokes.get(p.get('stroke'), 0) + len(p.get('points').split())\n"
+       "    strokes[p.get('stroke')] = strokes.get(p.get('stroke'), 0) + "
+       "len(p.get('points').split())\n"
        "ids = [e.get('id') for e in root.iter() if e.get('id')]\n"
-       "print(json.dumps({'root': root.tag, 'width': root.get('width'), 'texts': texts, 'strokes': strokes,\n"
+       "print(json.dumps({'root': root.tag, 'width': root.get('width'), 'texts': texts, 'strokes': "
+       "strokes,\n"
        "                  'ids': ids, 'nested': len(root.findall(ns + 'svg'))}))\n");
   const std::string cmd = "python3 '" + script + "' '" + svg + "' > svg_facts.txt 2> svg_err.txt";
   const int status = std::system(cmd.c_str());
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "not well-formed XML: " << slurp("svg_err.txt");
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
+      << "not well-formed XML: " << slurp("svg_err.txt");
   return json::parse(slurp("svg_facts.txt"), nullptr, false);
 }
 
@@ -283,8 +300,9 @@ TEST_F(ReplayCli, PlotIsWellFormedSvgWithReferenceAndRobotPaths) {
   ASSERT_TRUE(f["strokes"].contains("#d62728")) << f.dump();
   EXPECT_GT(f["strokes"]["#b9d3ec"].get<int>(), frames * 9 / 10);
   EXPECT_GT(f["strokes"]["#d62728"].get<int>(), frames);
-  for (const char* t : {"reference", "robot (C, estimated)", "start", "end", "x [m]", "y [m]", "trajectory time [s]",
-                        "error [mm]", "rms after 2 s", "circle, H2, emulator"}) {
+  for (const char* t :
+       {"reference", "robot (C, estimated)", "start", "end", "x [m]", "y [m]",
+        "trajectory time [s]", "error [mm]", "rms after 2 s", "circle, H2, emulator"}) {
     EXPECT_TRUE(has_text(f, t)) << t << " in " << f["texts"].dump();
   }
   // Ids are unique in the document (each panel clips to its own area).
@@ -299,7 +317,8 @@ TEST_F(ReplayCli, CompareShowsBothRunsAndOverlaysThem) {
   const Result r = ground("replay --compare '" + a + "' '" + b + "' --plot '" + svg + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("  A  " + a + ": square, H2, emulator (scenario reference"));
-  EXPECT_THAT(r.out, HasSubstr("  B  " + b + ": square, Kanayama+PI, emulator (scenario reference"));
+  EXPECT_THAT(r.out,
+              HasSubstr("  B  " + b + ": square, Kanayama+PI, emulator (scenario reference"));
   EXPECT_THAT(r.out, HasSubstr("rms error after 2 s [mm]"));
   EXPECT_THAT(r.out, HasSubstr("controller                       H2  Kanayama+PI"));
   const Result js = ground("replay --compare '" + a + "' '" + b + "' --json");
@@ -308,10 +327,12 @@ TEST_F(ReplayCli, CompareShowsBothRunsAndOverlaysThem) {
   EXPECT_EQ(j["a"]["tracking"]["rms_err_m"], ja["tracking"]["rms_err_m"]);
   EXPECT_EQ(j["b"]["tracking"]["rms_err_m"], jb["tracking"]["rms_err_m"]);
   EXPECT_NEAR(j["ratio_b_over_a"]["rms_err_m"].get<double>(),
-              jb["tracking"]["rms_err_m"].get<double>() / ja["tracking"]["rms_err_m"].get<double>(), 1e-12);
+              jb["tracking"]["rms_err_m"].get<double>() / ja["tracking"]["rms_err_m"].get<double>(),
+              1e-12);
   const json f = svg_facts(svg);
   ASSERT_FALSE(f.is_discarded());
-  for (const char* t : {"A robot (C, estimated)", "B robot (C, estimated)", "reference (A and B)", "A error", "B error"}) {
+  for (const char* t : {"A robot (C, estimated)", "B robot (C, estimated)", "reference (A and B)",
+                        "A error", "B error"}) {
     EXPECT_TRUE(has_text(f, t)) << t << " in " << f["texts"].dump();
   }
 }
@@ -348,7 +369,8 @@ TEST_F(ReplayCli, CorruptionInTheMiddleIsCountedAndSkipped) {
   const json tx = record(log, "--traj circle");
   std::string bytes = slurp(log);
   // Flip bytes in three places of the middle of the file.
-  for (double at : {0.3, 0.5, 0.7}) bytes[static_cast<std::size_t>(static_cast<double>(bytes.size()) * at)] ^= 0x5A;
+  for (double at : {0.3, 0.5, 0.7})
+    bytes[static_cast<std::size_t>(static_cast<double>(bytes.size()) * at)] ^= 0x5A;
   spit(file("bad.glog"), bytes);
   const Result r = ground("replay '" + file("bad.glog") + "' --json");
   ASSERT_EQ(r.code, 0) << r.err;
@@ -414,7 +436,8 @@ TEST_F(ReplayCli, RestreamingAtASpeedFactorScalesTheReference) {
   const json fast = parse_json(r);
   const auto n = orig["setpoint_samples"].get<long>();
   EXPECT_EQ(fast["setpoint_samples"].get<long>(), n / 2 + 1);
-  EXPECT_NEAR(fast["traj_duration_s"].get<double>(), orig["traj_duration_s"].get<double>() / 2, 0.0201);
+  EXPECT_NEAR(fast["traj_duration_s"].get<double>(), orig["traj_duration_s"].get<double>() / 2,
+              0.0201);
   EXPECT_EQ(fast["outcome"], "completed");
 }
 
@@ -426,7 +449,10 @@ TEST_F(ReplayCli, ResumedRunIsSummarisedPlottedPerSessionAndNotRestreamed) {
   json tx;
   for (int seed = 1; seed <= 8 && log.empty(); ++seed) {
     const std::string f = file("resumed-" + std::to_string(seed) + ".glog");
-    const json j = record(f, "--traj circle --scenario outages --resume --link-timeout 0.3 --seed " + std::to_string(seed), false);
+    const json j = record(f,
+                          "--traj circle --scenario outages --resume --link-timeout 0.3 --seed " +
+                              std::to_string(seed),
+                          false);
     if (j["segments"].get<int>() > 1) {
       log = f;
       tx = j;
@@ -436,13 +462,15 @@ TEST_F(ReplayCli, ResumedRunIsSummarisedPlottedPerSessionAndNotRestreamed) {
   const json j = parse_json(ground("replay '" + log + "' --json"));
   expect_same_fields(tx, j, kNotInTheBytes);
   // The CSV's session column counts the sessions; the plot does not join their paths.
-  const Result r = ground("replay '" + log + "' --csv '" + file("r.csv") + "' --plot '" + file("r.svg") + "'");
+  const Result r =
+      ground("replay '" + log + "' --csv '" + file("r.csv") + "' --plot '" + file("r.svg") + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   std::istringstream lines(slurp(file("r.csv")));
   std::string line;
   std::getline(lines, line);
   const std::vector<std::string> cols = split(line);
-  const auto at = static_cast<std::size_t>(std::find(cols.begin(), cols.end(), "session") - cols.begin());
+  const auto at =
+      static_cast<std::size_t>(std::find(cols.begin(), cols.end(), "session") - cols.begin());
   std::set<std::string> sessions;
   while (std::getline(lines, line)) sessions.insert(split(line)[at]);
   EXPECT_GE(sessions.size(), static_cast<std::size_t>(tx["segments"].get<int>()));
@@ -452,7 +480,8 @@ TEST_F(ReplayCli, ResumedRunIsSummarisedPlottedPerSessionAndNotRestreamed) {
   // Its reference is pieces: not something to send again.
   const Result re = ground("replay '" + log + "' --emulate --speed max --no-log");
   EXPECT_EQ(re.code, 2);
-  EXPECT_THAT(re.err, HasSubstr("cannot re-stream: the recorded reference was not streamed to its end"));
+  EXPECT_THAT(re.err,
+              HasSubstr("cannot re-stream: the recorded reference was not streamed to its end"));
   EXPECT_THAT(re.err, HasSubstr("then resumed with a new reference"));
 }
 
@@ -460,7 +489,8 @@ TEST_F(ReplayCli, BadInputGetsNamedErrorsAndExit2) {
   const std::string missing = file("nosuch.glog");
   Result r = ground("replay '" + missing + "'");
   EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr("ground: error: " + missing + ": cannot open: No such file or directory"));
+  EXPECT_THAT(r.err,
+              HasSubstr("ground: error: " + missing + ": cannot open: No such file or directory"));
 
   spit(file("notes.txt"), "t_s,x_m\n0,0\n");
   r = ground("replay '" + file("notes.txt") + "'");
@@ -475,8 +505,10 @@ TEST_F(ReplayCli, BadInputGetsNamedErrorsAndExit2) {
   spit(file("v2.glog"), newer);
   r = ground("replay '" + file("v2.glog") + "'");
   EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr(file("v2.glog") + ": run log format version 2 is newer than this tool reads (up to 1); "
-                                                 "upgrade ground"));
+  EXPECT_THAT(r.err,
+              HasSubstr(file("v2.glog") +
+                        ": run log format version 2 is newer than this tool reads (up to 1); "
+                        "upgrade ground"));
 
   std::string header = bytes;
   header[20] ^= 0x01;  // inside the header JSON
@@ -491,12 +523,17 @@ TEST_F(ReplayCli, BadInputGetsNamedErrorsAndExit2) {
     EXPECT_THAT(r.err, HasSubstr("--speed")) << speed;
   }
   r = ground("replay '" + log + "' --emulate --speed fast --no-log");
-  EXPECT_THAT(r.err, HasSubstr("--speed: 'fast' is not a speed: give a factor in (0, 100] (1 = as recorded) or 'max'"));
+  EXPECT_THAT(
+      r.err,
+      HasSubstr(
+          "--speed: 'fast' is not a speed: give a factor in (0, 100] (1 = as recorded) or 'max'"));
   r = ground("replay '" + log + "' --emulate --speed 1000 --no-log");
   EXPECT_THAT(r.err, HasSubstr("--speed: 1000 is out of range: the factor must be in (0, 100]"));
   r = ground("replay '" + log + "' --to tcp://127.0.0.1:9 --speed max --no-log");
   EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr("--speed max runs the in-process emulator as fast as it goes: it needs --emulate"));
+  EXPECT_THAT(
+      r.err,
+      HasSubstr("--speed max runs the in-process emulator as fast as it goes: it needs --emulate"));
   r = ground("replay '" + log + "' --speed 2");
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("--speed applies to re-streaming"));
@@ -508,7 +545,8 @@ TEST_F(ReplayCli, BadInputGetsNamedErrorsAndExit2) {
   spit(file("half.glog"), bytes.substr(0, bytes.size() / 2));
   r = ground("replay '" + file("half.glog") + "' --emulate --speed max --no-log");
   EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr("cannot re-stream: the recorded reference was not streamed to its end"));
+  EXPECT_THAT(r.err,
+              HasSubstr("cannot re-stream: the recorded reference was not streamed to its end"));
   r = ground("replay");
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("no log: give LOG"));
