@@ -318,5 +318,84 @@ TEST(TxEmulateFaults, LossyLinkAcceptsNoWrongFrame) {
               sent.size(), from_log.size(), log.rx_decoder.crc_errors, log.rx_decoder.cobs_errors);
 }
 
+// ---- 7. --resume after the link dropped and came back -------------------------------------------
+
+// Rare long downlink outages (1.5 s, longer than the 1 s link timeout): the ground declares the
+// link lost, the in-process link "reopens" 0.2 s later, and the handshake runs again. With this
+// seed the outage comes once, about 12 s into the run (checked below, so a change of the
+// outage draw cannot make the test pass vacuously).
+const char* kOutageScenario = R"({
+  "description": "one long downlink outage",
+  "seed": 4,
+  "downlink": { "latency_ms": 5, "outage_rate_hz": 0.08, "outage_ms": 1500 }
+})";
+
+TEST(TxEmulateResume, WithoutResumeTheRunStopsWithExit3) {
+  const std::string dir = test_dir();
+  write_file(dir + "/outage.json", kOutageScenario);
+  const TxRun r = tx_emulate(dir, {"--traj", "circle", "--scenario", dir + "/outage.json", "--no-log"});
+  EXPECT_EQ(r.out.status.code, 3) << r.out.err;
+  EXPECT_THAT(r.out.err, HasSubstr("link lost: no frames from the robot for 1.0 s"));
+  ASSERT_TRUE(r.summary.is_object());
+  EXPECT_EQ(r.summary.at("outcome"), "link lost");
+  EXPECT_EQ(r.summary.at("outcome_text"), "link was lost; the robot is stopped (use --resume to continue)");
+  // The robot was stopped (by the HELLO that found it running) short of the end.
+  EXPECT_EQ(r.summary.at("robot").at("traj_done"), false);
+}
+
+TEST(TxEmulateResume, ResumeContinuesTheReference) {
+  const std::string dir = test_dir();
+  write_file(dir + "/outage.json", kOutageScenario);
+  const TxRun r = tx_emulate(dir, {"--traj", "circle", "--scenario", dir + "/outage.json", "--resume", "--no-log"});
+  EXPECT_EQ(r.out.status.code, 0) << r.out.err;
+  EXPECT_THAT(r.out.err, HasSubstr("link lost: no frames from the robot for 1.0 s"));
+  EXPECT_THAT(r.out.err, HasSubstr("link reopened: handshake again"));
+  EXPECT_THAT(r.out.err, HasSubstr("resuming at t="));
+  ASSERT_TRUE(r.summary.is_object());
+  EXPECT_EQ(r.summary.at("outcome"), "completed");
+  EXPECT_EQ(r.summary.at("segments"), 2);
+  EXPECT_EQ(r.summary.at("robot").at("traj_done"), true);
+  EXPECT_LE(r.summary.at("tracking").at("rms_err_m").get<double>(), 0.5e-3);
+
+  // In the world, the resumed reference continues the same circle. It was anchored at the
+  // robot's controlled point C = A + L (cos, sin) = (L, 0) heading +x (start pose 0, 0, 0), so
+  // counter-clockwise its centre is (L, 0.5) and C stays 0.5 m from it, before the outage,
+  // through the watchdog stop (along the path), and after the re-anchored restart. 10 mm
+  // covers the tracking error; a resumed reference placed or turned wrongly leaves the circle
+  // by decimetres.
+  TrajectorySpec spec;
+  TapRun tap(dir + "/outage.json", "outage", spec, /*resume=*/true);
+  tap.run();
+  ASSERT_TRUE(tap.session->done());
+  EXPECT_EQ(tap.session->outcome(), Outcome::kCompleted) << tap.session->outcome_text();
+  EXPECT_EQ(tap.session->link().link_losses, 1u);
+  const double L = tap.robot.lookahead_m;
+  double worst = 0, worst_t = 0, arc = 0;
+  std::optional<Eigen::Vector2d> prev;
+  for (std::size_t i = 0; i < tap.world.size(); ++i) {
+    const PlantState& s = tap.world[i];
+    const Eigen::Vector2d c(s.x_m + L * std::cos(s.theta_rad), s.y_m + L * std::sin(s.theta_rad));
+    const double off = std::abs((c - Eigen::Vector2d(L, 0.5)).norm() - 0.5);
+    if (off > worst) {
+      worst = off;
+      worst_t = static_cast<double>(i) * 0.01;
+    }
+    if (prev) arc += (c - *prev).norm();
+    prev = c;
+  }
+  EXPECT_LT(worst, 0.010) << "C left the circle by " << worst * 1e3 << " mm at t = " << worst_t << " s";
+  // It went round once and ended where the reference ends, at rest at its start (L, 0): the
+  // stop and the restart happen along the path, so nothing is driven twice or skipped. The
+  // uninterrupted run travels 2 pi 0.5 = 3.142 m; 3 cm allows for the stop and the re-ramp.
+  ASSERT_FALSE(tap.world.empty());
+  const PlantState& end = tap.world.back();
+  const Eigen::Vector2d c_end(end.x_m + L * std::cos(end.theta_rad), end.y_m + L * std::sin(end.theta_rad));
+  EXPECT_LT((c_end - Eigen::Vector2d(L, 0.0)).norm(), 0.01)
+      << "the run ended at (" << c_end.x() << ", " << c_end.y() << "), not at the end of the circle (" << L << ", 0)";
+  EXPECT_NEAR(arc, 2 * M_PI * 0.5, 0.03);
+  std::printf("[ figures  ] resumed run: C within %.2f mm of the circle, arc %.3f m, ends %.1f mm from the end\n",
+              worst * 1e3, arc, (c_end - Eigen::Vector2d(L, 0.0)).norm() * 1e3);
+}
+
 }  // namespace
 }  // namespace ground::itest
