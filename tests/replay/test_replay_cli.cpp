@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -43,15 +44,23 @@ void spit(const std::string& path, const std::string& bytes) {
   out << bytes;
 }
 
+// Scratch file names of this process: ctest runs the tests of this executable in parallel
+// processes in one directory.
+std::string scratch(const std::string& name) {
+  return std::to_string(::getpid()) + "-" + name;
+}
+
 // Runs `ground <args>` through the shell (args quoted by the caller where needed).
 Result ground(const std::string& args) {
-  const std::string cmd =
-      std::string("'") + GROUND_BINARY + "' " + args + " >replay_out.txt 2>replay_err.txt";
+  const std::string cmd = std::string("'") + GROUND_BINARY + "' " + args + " >" +
+                          scratch("out.txt") + " 2>" + scratch("err.txt");
   const int status = std::system(cmd.c_str());
   Result r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp("replay_out.txt");
-  r.err = slurp("replay_err.txt");
+  r.out = slurp(scratch("out.txt"));
+  r.err = slurp(scratch("err.txt"));
+  std::remove(scratch("out.txt").c_str());
+  std::remove(scratch("err.txt").c_str());
   return r;
 }
 
@@ -269,11 +278,15 @@ json svg_facts(const std::string& svg) {
        "print(json.dumps({'root': root.tag, 'width': root.get('width'), 'texts': texts, 'strokes': "
        "strokes,\n"
        "                  'ids': ids, 'nested': len(root.findall(ns + 'svg'))}))\n");
-  const std::string cmd = "python3 '" + script + "' '" + svg + "' > svg_facts.txt 2> svg_err.txt";
+  const std::string cmd = "python3 '" + script + "' '" + svg + "' > " + scratch("svg_facts.txt") +
+                          " 2> " + scratch("svg_err.txt");
   const int status = std::system(cmd.c_str());
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
-      << "not well-formed XML: " << slurp("svg_err.txt");
-  return json::parse(slurp("svg_facts.txt"), nullptr, false);
+      << "not well-formed XML: " << slurp(scratch("svg_err.txt"));
+  json facts = json::parse(slurp(scratch("svg_facts.txt")), nullptr, false);
+  std::remove(scratch("svg_facts.txt").c_str());
+  std::remove(scratch("svg_err.txt").c_str());
+  return facts;
 }
 
 bool has_text(const json& facts, const std::string& text) {
@@ -423,6 +436,42 @@ TEST_F(ReplayCli, RestreamingToTheEmulatorReproducesTheRun) {
   const Result to = ground("replay '" + a + "' --to emulate --speed max --json -q --no-log");
   ASSERT_EQ(to.code, 0) << to.err;
   EXPECT_EQ(parse_json(to)["tracking"]["rms_err_m"], again["tracking"]["rms_err_m"]);
+}
+
+TEST_F(ReplayCli, RestreamingToARealPortReachesTheEmulatorProcess) {
+  // `ground emu --pty` as a separate process (stops by itself after 20 s), the recorded run
+  // re-streamed to its pseudo-terminal in real time through the kernel's tty layer: the same
+  // setpoints, the run completes, and the error is the recorded one within 0.05 mm + 30 %
+  // (real-time scheduling on a loaded machine moves the sampling phase; measured 0.11 vs 0.12 mm).
+  const std::string a = file("line.glog"), b = file("pty.glog"), out = file("emu.txt"),
+                    pid = file("emu.pid");
+  const json orig = record(a, "--traj line --length 0.2");
+  const std::string start = std::string("'") + GROUND_BINARY + "' emu --pty --duration 20 -q > '" +
+                            out + "' 2>&1 & echo $! > '" + pid + "'";
+  ASSERT_EQ(std::system(start.c_str()), 0);
+  std::string port;
+  for (int i = 0; i < 100 && port.empty(); ++i) {
+    const std::string text = slurp(out);
+    const std::size_t at = text.find("/dev/");
+    if (at != std::string::npos && text.find('\n', at) != std::string::npos) {
+      port = text.substr(at, text.find('\n', at) - at);
+    } else {
+      std::system("sleep 0.05");
+    }
+  }
+  ASSERT_FALSE(port.empty()) << "ground emu --pty printed no path: " << slurp(out);
+  const Result r = ground("replay '" + a + "' --to '" + port + "' --json -q --log '" + b + "'");
+  std::system(("kill $(cat '" + pid + "') 2>/dev/null").c_str());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json again = parse_json(r);
+  EXPECT_EQ(again["outcome"], "completed");
+  EXPECT_EQ(again["setpoint_samples"], orig["setpoint_samples"]);
+  const double rms0 = orig["tracking"]["rms_err_m"].get<double>();
+  EXPECT_NEAR(again["tracking"]["rms_err_m"].get<double>(), rms0, 5e-5 + 0.3 * rms0);
+  const json jb = parse_json(ground("replay '" + b + "' --json"));
+  EXPECT_EQ(jb["run"]["port"], port);
+  EXPECT_EQ(jb["run"]["replay_of"]["speed"], "1");
+  EXPECT_EQ(jb["matches_recorded"], true);
 }
 
 TEST_F(ReplayCli, RestreamingAtASpeedFactorScalesTheReference) {
