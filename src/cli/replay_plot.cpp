@@ -161,10 +161,14 @@ std::string short_name(const std::string& path) {
 
 std::string key_numbers(const LoadedLog& log) {
   const RunSummary& s = log.analysis.summary;
+  const bool ran = std::any_of(log.analysis.points.begin(), log.analysis.points.end(),
+                               [](const TelemetryPoint& p) { return p.has_ref; });
   std::string t = s.err_samples
                       ? fmt::format("rms {}, max {} after {:g} s", format_length(s.rms_err_m),
                                     format_length(s.max_err_m), log.options.settle_s)
-                      : std::string("no tracking error (never running)");
+                  : ran ? fmt::format("no error statistics: the run ended before t = {:g} s",
+                                      log.options.settle_s)
+                        : std::string("never running: no tracking error");
   if (s.h2_cost) t += fmt::format(" · J = {:.3g}", *s.h2_cost);
   t += fmt::format(" · {} telemetry frames over {:.1f} s", s.telemetry, s.duration_s);
   if (s.rx_decoder.crc_errors || s.rx_seq_gaps) {
@@ -274,8 +278,60 @@ std::string render_figure(const std::vector<const LoadedLog*>& logs) {
   const std::string path_doc = path.render(), err_doc = err.render();
   const auto [pw, ph] = doc_size(path_doc);
   const auto [ew, eh] = doc_size(err_doc);
-  const double header_h = compare ? 78 : 60;
   const double total_w = std::max({pw, ew, width});
+  // Header lines, wrapped at their " · " separators to the page width (12 px Helvetica averages
+  // about 6.6 px a character; the 17 px bold title about 10).
+  struct Line {
+    std::string text, color;
+    bool title;
+  };
+  std::vector<Line> lines;
+  auto add_wrapped = [&](const std::string& text, const std::string& color,
+                         const std::string& indent) {
+    const auto max_chars = static_cast<std::size_t>((total_w - 48) / 6.6);
+    std::string line;
+    std::size_t from = 0;
+    while (from <= text.size()) {
+      std::size_t to = text.find(" · ", from);
+      const std::string piece =
+          text.substr(from, to == std::string::npos ? std::string::npos : to - from);
+      if (!line.empty() && line.size() + 3 + piece.size() > max_chars) {
+        lines.push_back({line, color, false});
+        line = indent + piece;
+      } else {
+        line += (line.empty() ? "" : " · ") + piece;
+      }
+      if (to == std::string::npos) break;
+      from = to + std::string(" · ").size();
+    }
+    if (!line.empty()) lines.push_back({line, color, false});
+  };
+  if (compare) {
+    lines.push_back({"A vs B: " + short_name(logs[0]->path) + " and " + short_name(logs[1]->path),
+                     "#000", true});
+    for (std::size_t i = 0; i < 2; ++i) {
+      lines.push_back({fmt::format("{}: {}", i == 0 ? "A" : "B", run_title(*logs[i])),
+                       kComparePalettes[i].actual, false});
+      add_wrapped(key_numbers(*logs[i]), "#555", "");
+    }
+  } else {
+    lines.push_back({run_title(*logs[0]), "#000", true});
+    add_wrapped(short_name(logs[0]->path) + " · " + key_numbers(*logs[0]), "#555", "");
+  }
+  std::string head;
+  double y = 8;
+  for (const Line& l : lines) {
+    y += l.title ? 20 : 17;
+    head +=
+        l.title
+            ? fmt::format(
+                  "<text x=\"24\" y=\"{:.0f}\" font-size=\"17\" font-weight=\"bold\">{}</text>\n",
+                  y, svg::escape(l.text))
+            : fmt::format("<text x=\"24\" y=\"{:.0f}\" fill=\"{}\">{}</text>\n", y, l.color,
+                          svg::escape(l.text));
+    if (l.title) y += 4;
+  }
+  const double header_h = y + 12;
   const double total_h = header_h + ph + eh;
   std::string out = fmt::format(
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0:.0f}\" height=\"{1:.0f}\" viewBox=\"0 "
@@ -283,22 +339,7 @@ std::string render_figure(const std::vector<const LoadedLog*>& logs) {
       "font-family=\"Helvetica, Arial, sans-serif\" font-size=\"12\">\n"
       "<rect width=\"{0:.0f}\" height=\"{1:.0f}\" fill=\"#fff\"/>\n",
       total_w, total_h);
-  if (compare) {
-    out += fmt::format(
-        "<text x=\"24\" y=\"26\" font-size=\"17\" font-weight=\"bold\">{}</text>\n",
-        svg::escape("A vs B: " + short_name(logs[0]->path) + " and " + short_name(logs[1]->path)));
-    for (std::size_t i = 0; i < 2; ++i) {
-      out += fmt::format("<text x=\"24\" y=\"{}\" fill=\"{}\">{}</text>\n", i == 0 ? 48 : 66,
-                         kComparePalettes[i].actual,
-                         svg::escape(fmt::format("{}: {} — {}", i == 0 ? "A" : "B",
-                                                 run_title(*logs[i]), key_numbers(*logs[i]))));
-    }
-  } else {
-    out += fmt::format("<text x=\"24\" y=\"26\" font-size=\"17\" font-weight=\"bold\">{}</text>\n",
-                       svg::escape(run_title(*logs[0])));
-    out += fmt::format("<text x=\"24\" y=\"46\" fill=\"#555\">{}</text>\n",
-                       svg::escape(short_name(logs[0]->path) + " — " + key_numbers(*logs[0])));
-  }
+  out += head;
   out += nested(path_doc, 0, header_h);
   out += nested(err_doc, 0, header_h + ph);
   out += "</svg>\n";
