@@ -38,3 +38,11 @@ if(TARGET bench_emulator)
   target_compile_definitions(bench_emulator PRIVATE GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 ground_add_bench(NAME bench_replay SOURCES bench_replay.cpp LIBS ground_core robotlink PLAIN)
+# Real-time figures over a pty against `ground emu --pty`: setpoint send-schedule jitter and
+# ground-side processing latency per telemetry frame (run by hand: build/tests/bench/bench_realtime).
+ground_add_bench(NAME bench_realtime SOURCES bench_realtime.cpp LIBS ground_io ground_core PLAIN)
+if(TARGET bench_realtime)
+  target_compile_definitions(bench_realtime PRIVATE GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                    GROUND_BINARY="$<TARGET_FILE:ground>")
+  add_dependencies(bench_realtime ground)
+endif()
