@@ -153,6 +153,7 @@ void EmuRobot::hal_set_motor_volts(void* ctx, float left, float right) {
 std::size_t EmuRobot::hal_uart_read(void* ctx, std::uint8_t* buf, std::size_t max) {
   auto* self = static_cast<EmuRobot*>(ctx);
   const std::size_t n = std::min(max, self->rx_.size() - self->rx_pos_);
+  if (n == 0) return 0;  // rx_ may be empty: memcpy from its null data() is undefined
   std::memcpy(buf, self->rx_.data() + self->rx_pos_, n);
   self->rx_pos_ += n;
   return n;
