@@ -1,7 +1,7 @@
 // Real-time figures of the ground station over a real pty (DESIGN.md section 7: setpoint send
 // jitter p99 < 2 ms, ground-side added latency < 1 ms).
 //
-//   build/tests/bench/bench_realtime [--laps N] [--no-log] [--ground PATH]
+//   build/tests/bench/bench_realtime [--laps N] [--baseline SECONDS] [--no-log] [--ground PATH]
 //
 // Set-up: `ground emu --pty` (the real emulator process, bytes paced at 115200 baud) on one
 // side of a kernel pseudo-terminal; on the other, in this process, the ground as `ground tx`
@@ -26,6 +26,8 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
+#include <termios.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -33,6 +35,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <atomic>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -64,6 +67,14 @@ double us_since(Clock::time_point epoch, Clock::time_point t) {
   return std::chrono::duration<double, std::micro>(t - epoch).count();
 }
 
+// Involuntary context switches of this thread so far: an operation during which this changed
+// was preempted by another runnable thread (host load), whatever its code costs.
+long preemptions() {
+  rusage ru{};
+  ::getrusage(RUSAGE_THREAD, &ru);
+  return ru.ru_nivcsw;
+}
+
 // The timing decorator. Times are microseconds since `epoch` (the SessionDriver's epoch, so
 // they compare with the session's next_wakeup()).
 class TimingLink final : public ground::io::Link {
@@ -74,11 +85,13 @@ class TimingLink final : public ground::io::Link {
     double t_read;                 // [µs] that read's completion, if in_read
     bool read_telemetry;           // that read completed a TELEMETRY frame (credit)
     bool setpoints = false;        // contains a SETPOINTS frame
+    bool preempted = false;        // preempted between the read's completion (or the call) and t_handed
   };
   struct Read {
     double t_done, t_after;        // [µs] read completed; the driver's handler returned
     int telemetry = 0;             // TELEMETRY frames completed by this chunk
     bool wrote = false;            // the handler wrote a reply
+    bool preempted = false;        // preempted between t_done and t_after
   };
 
   TimingLink(std::unique_ptr<ground::io::Link> inner, Clock::time_point epoch) : inner_(std::move(inner)), epoch_(epoch) {}
@@ -87,6 +100,8 @@ class TimingLink final : public ground::io::Link {
     inner_->async_read_some(buf, [this, buf, h = std::move(h)](std::error_code ec, std::size_t n) {
       Read r;
       r.t_done = now();
+      const long pre = preemptions();
+      read_preempt_ = pre;
       if (!ec) {
         rx_dec_.feed(std::span<const std::uint8_t>(buf.data(), n),
                      [&](const ground::wire::Frame& f) { r.telemetry += f.type == RL_MSG_TELEMETRY ? 1 : 0; });
@@ -99,6 +114,7 @@ class TimingLink final : public ground::io::Link {
       in_read_ = false;
       r.t_after = now();
       r.wrote = wrote_in_read_;
+      r.preempted = preemptions() != pre;
       if (!ec) reads.push_back(r);
     });
   }
@@ -106,12 +122,14 @@ class TimingLink final : public ground::io::Link {
   void async_write(std::span<const std::uint8_t> data, Handler h) override {
     Write w;
     w.t_call = now();
+    const long pre = in_read_ ? read_preempt_ : preemptions();
     w.in_read = in_read_;
     w.t_read = t_read_;
     w.read_telemetry = in_read_ && read_telemetry_;
     tx_dec_.feed(data, [&](const ground::wire::Frame& f) { w.setpoints |= f.type == RL_MSG_SETPOINTS; });
     inner_->async_write(data, std::move(h));
     w.t_handed = now();
+    w.preempted = preemptions() != pre;
     wrote_in_read_ |= in_read_;
     writes.push_back(w);
   }
@@ -130,6 +148,7 @@ class TimingLink final : public ground::io::Link {
   ground::wire::Decoder rx_dec_, tx_dec_;
   bool in_read_ = false, wrote_in_read_ = false, read_telemetry_ = false;
   double t_read_ = 0;
+  long read_preempt_ = 0;
 };
 
 struct Row {
@@ -202,6 +221,60 @@ bool start_emulator(const std::string& ground, Emulator& e) {
   return true;
 }
 
+// The platform's floor, without any ground code: a thread sleeping to an absolute 20 ms
+// schedule (clock_nanosleep) and writing a 96-byte frame (a SETPOINTS frame of 5 samples) to a
+// raw pty slave whose master another thread reads. Returns wake-up lateness and write(2) times.
+struct Baseline {
+  std::vector<double> late_us, write_us;
+};
+Baseline pty_baseline(double seconds) {
+  Baseline b;
+  const int master = ::posix_openpt(O_RDWR | O_NOCTTY);
+  if (master < 0 || ::grantpt(master) != 0 || ::unlockpt(master) != 0) return b;
+  const int slave = ::open(::ptsname(master), O_RDWR | O_NOCTTY | O_NONBLOCK);
+  if (slave < 0) {
+    ::close(master);
+    return b;
+  }
+  termios t{};
+  ::tcgetattr(slave, &t);
+  ::cfmakeraw(&t);
+  ::tcsetattr(slave, TCSANOW, &t);
+  std::atomic<bool> stop{false};
+  std::thread reader([&] {
+    std::uint8_t buf[512];
+    while (!stop.load()) {
+      if (::read(master, buf, sizeof buf) <= 0) break;
+    }
+  });
+  std::vector<std::uint8_t> frame(96, 0x55);
+  frame.back() = 0;
+  timespec next{};
+  ::clock_gettime(CLOCK_MONOTONIC, &next);
+  const int n = static_cast<int>(seconds / 0.02);
+  for (int i = 0; i < n; ++i) {
+    next.tv_nsec += 20'000'000;
+    if (next.tv_nsec >= 1'000'000'000) {
+      next.tv_nsec -= 1'000'000'000;
+      ++next.tv_sec;
+    }
+    ::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+    timespec a{}, c{};
+    ::clock_gettime(CLOCK_MONOTONIC, &a);
+    (void)!::write(slave, frame.data(), frame.size());
+    ::clock_gettime(CLOCK_MONOTONIC, &c);
+    auto us = [](const timespec& x) { return static_cast<double>(x.tv_sec) * 1e6 + static_cast<double>(x.tv_nsec) / 1e3; };
+    b.late_us.push_back(us(a) - us(next));
+    b.write_us.push_back(us(c) - us(a));
+  }
+  stop = true;
+  (void)!::write(slave, "x", 1);  // wake the reader
+  ::close(slave);                 // and make its next read fail
+  reader.join();
+  ::close(master);
+  return b;
+}
+
 std::string config(const std::string& rel) { return std::string(GROUND_SOURCE_DIR) + "/config/" + rel; }
 
 }  // namespace
@@ -211,19 +284,24 @@ int main(int argc, char** argv) {
   std::string ground_bin = GROUND_BINARY;
   double laps = 2;
   bool with_log = true;
+  double baseline_s = 10;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--laps" && i + 1 < argc) {
       laps = std::stod(argv[++i]);
+    } else if (a == "--baseline" && i + 1 < argc) {
+      baseline_s = std::stod(argv[++i]);
     } else if (a == "--no-log") {
       with_log = false;
     } else if (a == "--ground" && i + 1 < argc) {
       ground_bin = argv[++i];
     } else {
-      fmt::print(stderr, "usage: bench_realtime [--laps N] [--no-log] [--ground PATH]\n");
+      fmt::print(stderr, "usage: bench_realtime [--laps N] [--baseline SECONDS] [--no-log] [--ground PATH]\n");
       return 2;
     }
   }
+
+  const Baseline base = baseline_s > 0 ? pty_baseline(baseline_s) : Baseline{};
 
   Emulator emu;
   if (!start_emulator(ground_bin, emu)) {
@@ -294,7 +372,7 @@ int main(int argc, char** argv) {
 
   // One handler at a time; after each, the wake-up the session asked for (the driver arms its
   // timer to exactly that at the end of every pump).
-  std::vector<double> timer_dev, tele_dev, bytes_dev, all_dev;
+  std::vector<double> timer_dev, tele_dev, bytes_dev, all_dev, calm_dev;
   double wakeup_us = 0;
   driver.start();
   wakeup_us = static_cast<double>(session.next_wakeup());
@@ -311,6 +389,7 @@ int main(int argc, char** argv) {
       const double dev = w.t_handed - (w.in_read ? std::min(wake_in_effect, w.t_read) : wake_in_effect);
       (w.in_read ? (w.read_telemetry ? tele_dev : bytes_dev) : timer_dev).push_back(dev);
       all_dev.push_back(dev);
+      if (!w.preempted) calm_dev.push_back(dev);
     }
     if (session.next_wakeup() != std::numeric_limits<Micros>::max()) wakeup_us = static_cast<double>(session.next_wakeup());
   }
@@ -320,15 +399,21 @@ int main(int argc, char** argv) {
 
   Row proc{"read done -> processed, replies to the kernel", {}};
   Row proc_reply{"  of which with a reply written", {}};
+  Row proc_calm{"  of which not preempted", {}};
   Row write_call{"write: handed to the link -> to the kernel", {}};
+  Row write_calm{"  of which not preempted", {}};
   std::size_t tele_frames = 0;
   for (const auto& r : tl->reads) {
     if (r.telemetry == 0) continue;
     tele_frames += static_cast<std::size_t>(r.telemetry);
     proc.v.push_back(r.t_after - r.t_done);
     if (r.wrote) proc_reply.v.push_back(r.t_after - r.t_done);
+    if (!r.preempted) proc_calm.v.push_back(r.t_after - r.t_done);
   }
-  for (const auto& w : tl->writes) write_call.v.push_back(w.t_handed - w.t_call);
+  for (const auto& w : tl->writes) {
+    write_call.v.push_back(w.t_handed - w.t_call);
+    if (!w.preempted) write_calm.v.push_back(w.t_handed - w.t_call);
+  }
 
   const RunSummary s = analyzer.summary();
   double load[3] = {0, 0, 0};
@@ -347,11 +432,19 @@ int main(int argc, char** argv) {
   print_row({"on the read bringing a TELEMETRY (credit)", tele_dev}, "");
   print_row({"on the read of other bytes (top-up due)", bytes_dev}, "");
   print_row({"all SETPOINTS frames", all_dev}, "target p99 < 2 ms");
+  print_row({"  of which not preempted", calm_dev}, "");
   fmt::print("ground-side processing latency per telemetry frame ({} frames)\n", tele_frames);
   print_row(proc, "target p99 < 1 ms");
   print_row(proc_reply, "");
+  print_row(proc_calm, "");
   fmt::print("writes\n");
   print_row(write_call, "");
+  print_row(write_calm, "");
+  if (!base.late_us.empty()) {
+    fmt::print("platform floor, no ground code ({:.0f} s: sleep to a 20 ms schedule, write 96 B to a pty)\n", baseline_s);
+    print_row({"clock_nanosleep wake-up lateness", base.late_us}, "");
+    print_row({"write(2) of 96 bytes to the pty slave", base.write_us}, "");
+  }
   fmt::print(
       "\nDefinitions. Send-schedule deviation of a SETPOINTS frame: the time its bytes were handed to the\n"
       "kernel (the link's write call returned, write(2) done) minus the time the send was scheduled: the\n"
@@ -360,6 +453,11 @@ int main(int argc, char** argv) {
       "what is due), the earlier of that wake-up and the completion of the read.\n"
       "Processing latency: from the completion of the read that brought the last byte of a TELEMETRY frame\n"
       "to the return of the driver's read handler (frame decoded, session updated, replies handed to the\n"
-      "kernel, run log and analyzer fed, next read armed). steady_clock, one io_context, one thread.\n");
+      "kernel, run log and analyzer fed, next read armed). steady_clock, one io_context, one thread.\n"
+      "\"Not preempted\": no involuntary context switch of the thread (getrusage) during the interval. A\n"
+      "write that wakes the emulator may be preempted by it (cheap); on a loaded host another process\n"
+      "can take the CPU for a whole scheduler slice (about 3 ms), which is host load, not the code.\n"
+      "Run under SCHED_FIFO (chrt -f 10 bench_realtime, inherited by the emulator) to see the figures\n"
+      "without host load.\n");
   return session.outcome() == Outcome::kCompleted ? 0 : 1;
 }
