@@ -230,6 +230,9 @@ class Session {
   double resume_old_theta_ = 0;  // [rad] robot heading in the old odometry frame at the re-HELLO
   std::optional<Pose2> resume_old_pose_;  // its controlled point then, if newer than the last traj time
   double resume_old_ahead_s_ = 0;         // [s] how much newer
+  Micros lost_at_us_ = 0;                 // when the link was last lost
+  Micros lost_last_tx_us_ = 0;            // the last frame sent before that
+  Micros reopened_us_ = 0;                // when it was reopened (the first new HELLO)
   bool awaiting_anchor_ = false;
 
   wire::Decoder decoder_;

@@ -13,6 +13,7 @@ namespace {
 
 constexpr Micros kNever = std::numeric_limits<Micros>::max();
 constexpr int kResendCopies = 3;  // copies of the first SETPOINTS frame after a go-back
+constexpr double kFailsafeDecelMps2 = 1.0;  // [m/s^2] watchdog and HELLO stops (PROTOCOL.md 8.7)
 
 bool moving_state(std::uint8_t s) {
   return s == RL_ST_ARMED || s == RL_ST_RUNNING || s == RL_ST_STOPPING;
@@ -463,6 +464,26 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
             t_resume = t;
           }
         }
+      } else if (last_traj_rx_us_ <= lost_at_us_) {
+        // No news at all from the robot since before the loss (a downlink outage, say). It went
+        // on tracking until its watchdog (watchdog_ms after the last frame the session sent) or
+        // the first new HELLO stopped it, whichever came first, and then slowed down along the
+        // path at 1 m/s^2 (PROTOCOL.md 8.7): from speed v that adds v / 2 of trajectory time
+        // per m/s^2 -- unless it ran out of samples first (the credit seen last bounds what was
+        // sent), where an underrun holds the last one. Its heading turned with the path
+        // meanwhile. (Taking the last trajectory time seen, the robot drove the stretch again,
+        // shifted: 12 cm off after a 1.5 s downlink outage.)
+        const double half_rtt_us = link_.rtt_ms.empty() ? 0.0 : link_.rtt_ms.back() * 500.0;
+        const Micros stop_at =
+            std::min(lost_last_tx_us_ + Micros{cfg_.params.watchdog_ms} * 1000, reopened_us_) +
+            static_cast<Micros>(half_rtt_us);
+        const double t_seen = t_resume;
+        double t = t_seen + std::max<double>(0.0, static_cast<double>(stop_at - last_traj_rx_us_) / 1e6);
+        t = std::min(t, segment_->duration());
+        t += segment_->sample(t).speed / (2.0 * kFailsafeDecelMps2);
+        const double last_held = sent_upto_ > 0 ? (sent_upto_ - 1) * (cfg_.period_ms / 1000.0) : 0.0;
+        t_resume = std::clamp(std::min(t, last_held), t_seen, segment_->duration());
+        resume_old_theta_ += std::remainder(segment_->sample(t_resume).psi - segment_->sample(t_seen).psi, 2.0 * M_PI);
       }
       // The rest of the reference is in the old odometry frame; the new one (origin at the
       // robot's pose at the HELLO) is turned by the robot's heading then. Rotate the rest into
@@ -685,6 +706,7 @@ void Session::request_estop(Micros now) {
 void Session::link_reopened(Micros now) {
   if (phase_ != Phase::kLinkLost) return;
   note(now, SessionNote::Level::kWarn, "link reopened: handshake again");
+  reopened_us_ = now;
   last_rx_seq_.reset();
   last_rx_us_ = now;
   resuming_ = cfg_.resume;
@@ -704,6 +726,8 @@ void Session::link_failed(Micros now, const std::string& why) {
   if (phase_ == Phase::kDone || phase_ == Phase::kLinkLost || phase_ == Phase::kIdle) return;
   ++link_.link_losses;
   pending_.reset();
+  lost_at_us_ = now;
+  lost_last_tx_us_ = last_tx_us_;
   phase_ = Phase::kLinkLost;
   phase_since_us_ = now;
   note(now, SessionNote::Level::kError, "link lost: " + why);
