@@ -325,6 +325,35 @@ TEST(LinkLoss, ResumeContinuesTheRestOfTheReference) {
   EXPECT_LT((world_c(*c.robot, c.rig.robot.lookahead_m) - start_c).norm(), 0.01);
 }
 
+TEST(LinkLoss, ResumeAfterADownlinkOutageWithNoNewsOfTheRobot) {
+  // Only the downlink goes, for 1.5 s (the uplink keeps working): the session declares the link
+  // lost after 1 s and hears nothing until the new HELLO_ACK. Meanwhile the robot ran on what it
+  // had -- the credit last seen bounds it -- underran, held its last sample, and the re-HELLO
+  // reset its odometry. The rest of the reference must start at that last sample, turned by the
+  // heading the robot had there.
+  Rig rig;
+  EmuCase c("ideal");
+  c.scenario = emu::make_scenario(
+      nlohmann::json::parse(R"({"seed": 4, "downlink": {"latency_ms": 5, "outage_rate_hz": 0.08, "outage_ms": 1500}})"),
+      "downlink outage", rig.robot);
+  c.cfg.resume = true;
+  Loop& l = c.make();
+  double robot_t = -1;  // the firmware's trajectory time when it last had a reference
+  l.on_truth = [&](const emu::Truth& t) {
+    if (t.has_ref && c.session->segment_offset_s() == 0) robot_t = t.traj_time_s;
+  };
+  const Eigen::Vector2d start_c = world_c(*c.robot, rig.robot.lookahead_m);
+  l.run();
+  ASSERT_EQ(l.downlink().stats().outages, 1u) << "the seed gives one outage (at ~11.4 s)";
+  EXPECT_EQ(c.session->outcome(), Outcome::kCompleted) << c.session->outcome_text();
+  EXPECT_EQ(c.session->link().link_losses, 1u);
+  ASSERT_GT(robot_t, 0);
+  // The resume point is where the robot stopped, to a sample period.
+  EXPECT_NEAR(c.session->segment_offset_s(), robot_t, 0.02);
+  // And the circle closes where it started, in the world (4.7 mm; 12 cm before this was handled).
+  EXPECT_LT((world_c(*c.robot, rig.robot.lookahead_m) - start_c).norm(), 0.01);
+}
+
 // ---- request_stop / request_estop -----------------------------------------------------------------
 
 TEST(Interrupt, StopMidRunThenStoppedIsInterrupted) {
