@@ -99,7 +99,7 @@ TEST(Scenarios, OutagesAcrossSeeds) {
     EXPECT_EQ(r.wrong_at_ground + r.wrong_at_robot + r.credit_violations, 0) << "seed " << seed;
     completed += r.outcome == Outcome::kCompleted ? 1 : 0;
   }
-  // 57 of seeds 1..60 complete; seeds 1..10 all do.
+  // 56 of seeds 1..60 complete (32, 34, 43, 55 stack outages beyond the lead); 1..10 all do.
   EXPECT_EQ(completed, 10);
 }
 
