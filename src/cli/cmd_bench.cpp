@@ -157,8 +157,10 @@ void setup(CLI::App& app, Context& ctx) {
       ->default_val(std::vector<std::string>{"nominal", "reference"});
   cmd->add_option("--traj", a->trajs, "Trajectories")->check(CLI::IsMember({"circle", "square"}))
       ->default_val(std::vector<std::string>{"circle", "square"});
-  cmd->add_option("--settle", a->settle_s, "Errors count from this trajectory time [s]")->default_val(2.0);
-  cmd->add_option("--threshold", a->threshold_m, "Convergence threshold [m]")->default_val(0.005);
+  cmd->add_option("--settle", a->settle_s, "Errors count from this trajectory time [s]")->default_val(2.0)
+      ->check(number_check())->check(CLI::Range(0.0, 3600.0));
+  cmd->add_option("--threshold", a->threshold_m, "Convergence threshold [m]")->default_val(0.005)
+      ->check(number_check())->check(CLI::Range(1e-6, 10.0));
   cmd->add_flag("--json", a->json, "Print the rows as JSON");
   cmd->callback([a, &ctx] { run_bench(*a, ctx); });
 }

@@ -171,11 +171,11 @@ void setup(CLI::App& app, Context& ctx) {
   cmd->add_option("--robot", a->robot_file, "Robot model the plant deviates from (JSON)")->default_val("config/robot.json");
   cmd->add_option("--scenario", a->scenario, "Scenario: a name in config/scenarios/ or a JSON file")->default_val("nominal");
   cmd->add_option("--seed", a->seed, "Seed (overrides the scenario's)");
-  cmd->add_option("--baud", a->baud, "Wire rate the bytes are paced at")->default_val(115200);
+  cmd->add_option("--baud", a->baud, "Wire rate the bytes are paced at")->default_val(115200)->check(number_check());
   cmd->add_flag("--no-pace", a->no_pace, "Do not pace bytes at the baud rate");
   cmd->add_option("--truth-log", a->truth_log, "Write the true pose and error (TRUTH records) here");
   cmd->add_option("--duration", a->duration_s, "Stop after this many seconds (0: until Ctrl-C)")->default_val(0.0)
-      ->check(CLI::Range(0.0, 1e6));
+      ->check(number_check())->check(CLI::Range(0.0, 1e6));
   cmd->add_flag("--quiet,-q", a->quiet, "No messages on stderr");
   cmd->callback([a, &ctx] { run_emu(*a, ctx); });
 }

@@ -53,15 +53,6 @@ struct TxArgs {
   std::string truth_log;
 };
 
-// CLI::Range alone reports a value that is not a number as "not in range"; this check runs
-// before it and says what is wrong: "--lead: "abc" is not a number".
-const CLI::Validator kNumber(
-    [](std::string& s) {
-      double v = 0;
-      return CLI::detail::lexical_cast(s, v) ? std::string() : "\"" + s + "\" is not a number";
-    },
-    /*validator_desc=*/"", "NUMBER");
-
 // Resolves --scenario: a name in config/scenarios/ or a path.
 std::string scenario_path(const std::string& s) {
   if (s.find('/') != std::string::npos || s.ends_with(".json")) return s;
@@ -178,17 +169,17 @@ void setup(CLI::App& app, Context& ctx) {
   cmd->add_option("--anchor", a->anchor, "Where the trajectory starts: at the robot's pose, or at the origin")
       ->check(CLI::IsMember({"robot", "origin"}))->default_val("robot");
   cmd->add_option("--lead", a->lead_s, "Reference kept buffered ahead of the robot [s]")->default_val(0.5)
-      ->check(kNumber)->check(CLI::Range(0.05, 10.0));
-  cmd->add_option("--period-ms", a->period_ms, "Setpoint sample period [ms]")->default_val(20)->check(kNumber)->check(CLI::Range(5, 200));
-  cmd->add_option("--start-delay-ms", a->start_delay_ms, "START delay [ms]")->default_val(100)->check(kNumber)->check(CLI::Range(0, 5000));
+      ->check(number_check())->check(CLI::Range(0.05, 10.0));
+  cmd->add_option("--period-ms", a->period_ms, "Setpoint sample period [ms]")->default_val(20)->check(number_check())->check(CLI::Range(5, 200));
+  cmd->add_option("--start-delay-ms", a->start_delay_ms, "START delay [ms]")->default_val(100)->check(number_check())->check(CLI::Range(0, 5000));
   cmd->add_option("--stop-decel", a->stop_decel, "Deceleration of a STOP [m/s^2]")->default_val(1.0)
-      ->check(kNumber)->check(CLI::Range(0.05, 10.0));
+      ->check(number_check())->check(CLI::Range(0.05, 10.0));
   cmd->add_option("--settle", a->settle_s, "Tracking error statistics count from this trajectory time [s]")
-      ->default_val(2.0)->check(kNumber)->check(CLI::Range(0.0, 3600.0));
+      ->default_val(2.0)->check(number_check())->check(CLI::Range(0.0, 3600.0));
   cmd->add_option("--link-timeout", a->link_timeout_s, "No frame from the robot this long is a lost link [s]")
-      ->default_val(1.0)->check(kNumber)->check(CLI::Range(0.1, 60.0));
+      ->default_val(1.0)->check(number_check())->check(CLI::Range(0.1, 60.0));
   cmd->add_option("--reopen-for", a->reopen_for_s, "After a lost link, try to reopen the port this long [s]")
-      ->default_val(5.0)->check(kNumber)->check(CLI::Range(0.0, 600.0));
+      ->default_val(5.0)->check(number_check())->check(CLI::Range(0.0, 600.0));
   cmd->add_flag("--resume", a->resume, "After a reopened link, re-anchor the reference at the robot and continue");
   cmd->add_option("--log", a->log_path, "Run log file (default runs/<UTC time>-<traj>.glog; never overwritten)");
   cmd->add_option("--log-dir", a->log_dir, "Directory of default log files")->default_val("runs");

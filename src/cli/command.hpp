@@ -42,6 +42,10 @@ struct Registrar {
   }
 };
 
+// A check for numeric options, to run before CLI::Range: CLI::Range alone reports "abc" as
+// "Value abc not in range"; this says '"abc" is not a number'.
+const CLI::Validator& number_check();
+
 // Thrown by commands for an error that maps to an exit code; main prints what() once.
 struct Exit : std::runtime_error {
   Exit(int code, const std::string& message) : std::runtime_error(message), code(code) {}

@@ -15,6 +15,16 @@ std::vector<Registration>& registry() {
   static std::vector<Registration> commands;
   return commands;
 }
+
+const CLI::Validator& number_check() {
+  static const CLI::Validator v(
+      [](std::string& s) {
+        double x = 0;
+        return CLI::detail::lexical_cast(s, x) ? std::string() : "\"" + s + "\" is not a number";
+      },
+      /*validator_desc=*/"", "NUMBER");
+  return v;
+}
 }  // namespace ground::cli
 
 int main(int argc, char** argv) {

@@ -140,18 +140,20 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   RunAnalyzer analyzer(analysis);
   Display display(ui);
 
-  // The time base of the records: the host monotonic clock for a real link, virtual time for
-  // the in-process emulator.
-  std::int64_t epoch_us = target.emulate ? 0 : steady_us();
-  header["monotonic_start_us"] = epoch_us;
-
+  // The time base of the records: the host monotonic clock for a real link (set once the
+  // driver's clock starts), virtual time for the in-process emulator.
+  std::int64_t epoch_us = 0;
   std::unique_ptr<io::RunLogWriter> log;
-  if (!ui.log_path.empty()) {
+  // Opened once the port is open (a port that cannot be opened leaves no empty log behind)
+  // and before the first byte is sent.
+  auto open_log = [&] {
+    if (ui.log_path.empty()) return;
+    header["monotonic_start_us"] = epoch_us;
     std::error_code ec;
     std::string why;
     log = io::RunLogWriter::create(ui.log_path, header, ec, why);
     if (!log) throw Exit(kExitUsage, why);
-  }
+  };
 
   auto on_bytes = [&](runlog::RecordKind kind, Micros t, std::span<const std::uint8_t> bytes) {
     if (log) log->record(kind, static_cast<std::uint64_t>(epoch_us + t), bytes);
@@ -172,6 +174,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   sigemptyset(&sa.sa_mask);
 
   if (target.emulate) {
+    open_log();
     emu::EmuRobot robot(*target.scenario);
     emu::InProcessOptions opt;
     opt.realtime = target.realtime;
@@ -223,9 +226,9 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     dopt.link = target.link;
     dopt.reopen_for = target.reopen_for;
     io::SessionDriver driver(io, session, dopt);
-    // The driver's clock starts now, after the log and the port were opened: put its times on
-    // the host monotonic clock from its own start, or every record would be early by that.
+    // Record times are the driver's clock put on the host monotonic clock.
     epoch_us = steady_us() - driver.now();
+    open_log();
     driver.attach(std::move(link));
     driver.on_bytes = on_bytes;
     driver.on_note = on_note;
