@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ground/runlog.hpp"
+#include "ground/metrics.hpp"
 #include "ground/stats.hpp"
 #include "ground/wire.hpp"
 
@@ -103,7 +104,7 @@ class RunAnalyzer {
  private:
   void on_tx_frame(const wire::Frame& f, double t_s);
   void on_rx_frame(const wire::Frame& f, double t_s);
-  void add_cost(const TelemetryPoint& p);
+  std::optional<double> cost() const;
 
   AnalyzerOptions opt_;
   wire::Decoder tx_dec_, rx_dec_;
@@ -119,16 +120,10 @@ class RunAnalyzer {
   std::uint32_t hello_acks_ = 0;
   std::vector<std::pair<std::uint32_t, double>> pings_;  // id, host time sent [s]
   RunSummary s_;
-  RunningStats err_, err_robot_;
+  std::vector<TrackSample> track_;  // estimated C against the reference while RUNNING
+  RunningStats err_robot_;          // |error| as the robot reports it, after settling
   std::uint64_t running_ = 0, saturated_ = 0;
   std::uint64_t distinct_samples_ = 0;
-  double converge_candidate_ = -1;  // traj time of the last threshold crossing upwards
-  bool any_running_ = false;
-  bool last_above_ = false;
-  // Cost integration (trapezoid).
-  std::optional<std::pair<double, double>> last_cost_;  // (traj time, integrand)
-  double cost_ = 0;
-  bool cost_valid_ = false;
 };
 
 // A whole run log read back (what `ground replay` reports): the records of the file in order,

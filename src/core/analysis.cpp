@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ground/gains.hpp"
+#include "ground/metrics.hpp"
 #include "ground/reference.hpp"
 
 namespace ground {
@@ -124,45 +126,43 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
       p.ref_vx = ref->vx;
       p.ref_vy = ref->vy;
       p.err_m = std::hypot(p.cx - p.ref_x, p.cy - p.ref_y);
-      any_running_ = true;
       ++running_;
       if (tm->flags & RL_TF_SATURATED) ++saturated_;
       s_.peak_volts = std::max({s_.peak_volts, std::abs(tm->volts_left), std::abs(tm->volts_right)});
-      if (tm->traj_time_s >= opt_.settle_s) {
-        err_.add(p.err_m);
-        err_robot_.add(std::hypot(tm->err_x, tm->err_y));
-      }
-      // Convergence: the last time the error rose above the threshold.
-      last_above_ = p.err_m >= opt_.converge_threshold_m;
-      if (last_above_) converge_candidate_ = tm->traj_time_s;
-      add_cost(p);
+      if (tm->traj_time_s >= opt_.settle_s) err_robot_.add(std::hypot(tm->err_x, tm->err_y));
+      TrackSample ts;
+      ts.t_s = tm->traj_time_s;
+      ts.p = {p.cx, p.cy};
+      ts.v = {p.cvx, p.cvy};
+      ts.p_ref = {p.ref_x, p.ref_y};
+      ts.v_ref = {p.ref_vx, p.ref_vy};
+      track_.push_back(ts);
     }
   }
   if (opt_.keep_points) points_.push_back(p);
 }
 
-void RunAnalyzer::add_cost(const TelemetryPoint& p) {
-  if (!gains_ || gains_->raw.controller != RL_CTRL_H2) return;
-  // Paper eq. 3.1 with e = [pt_dot; pt], G2 = [[g211^2 I, G212], [G212^T, G222^T G222]],
-  // U2 = alpha2^2 I and u = -(1/alpha2)(g211 pt_dot + G222 pt), where g211 = eta / alpha2 and
-  // G222 = Phi / alpha2 (eq. 3.16-3.19).
-  const double a2 = gains_->raw.h2_alpha2;
-  const double g211 = gains_->raw.h2_eta / a2;
-  Eigen::Matrix2d g222;
-  g222 << gains_->raw.h2_phi11, gains_->raw.h2_phi12, gains_->raw.h2_phi12, gains_->raw.h2_phi22;
-  g222 /= a2;
-  const Eigen::Vector2d pt(p.cx - p.ref_x, p.cy - p.ref_y);
-  const Eigen::Vector2d pt_dot(p.cvx - p.ref_vx, p.cvy - p.ref_vy);
-  const double eGe = g211 * g211 * pt_dot.squaredNorm() + 2.0 * pt_dot.dot(opt_.g212 * pt) +
-                     pt.dot(g222.transpose() * g222 * pt);
-  const Eigen::Vector2d u = -(g211 * pt_dot + g222 * pt) / a2;
-  const double integrand = eGe + a2 * a2 * u.squaredNorm();
-  const double t = p.tm.traj_time_s;
-  if (last_cost_ && t > last_cost_->first && t - last_cost_->first < 1.0) {
-    cost_ += 0.5 * (integrand + last_cost_->second) * (t - last_cost_->first);
+std::optional<double> RunAnalyzer::cost() const {
+  if (!gains_ || gains_->raw.controller != RL_CTRL_H2 || track_.empty()) return std::nullopt;
+  // The weights behind the gains SET_GAINS carried (eq. 3.16-3.19): g211 = eta / alpha2,
+  // G222 = Phi / alpha2; the cross weight G212 is not on the wire (options).
+  H2Weights w;
+  w.alpha2 = gains_->raw.h2_alpha2;
+  w.g211 = gains_->raw.h2_eta / w.alpha2;
+  w.G222 << gains_->raw.h2_phi11, gains_->raw.h2_phi12, gains_->raw.h2_phi12, gains_->raw.h2_phi22;
+  w.G222 /= w.alpha2;
+  w.G212 = opt_.g212;
+  // One integral per stretch of running telemetry: a resumed segment restarts its trajectory
+  // time, and a gap of a second or more is not integrated across.
+  double J = 0;
+  std::size_t begin = 0;
+  for (std::size_t i = 1; i <= track_.size(); ++i) {
+    const bool cut = i == track_.size() || track_[i].t_s <= track_[i - 1].t_s || track_[i].t_s - track_[i - 1].t_s >= 1.0;
+    if (!cut) continue;
+    J += h2_cost(std::span(track_).subspan(begin, i - begin), w).J;
+    begin = i;
   }
-  last_cost_ = std::make_pair(t, integrand);
-  cost_valid_ = true;
+  return J;
 }
 
 RunSummary RunAnalyzer::summary() const {
@@ -170,14 +170,14 @@ RunSummary RunAnalyzer::summary() const {
   s.duration_s = t_last_s_;
   s.setpoint_samples = distinct_samples_;
   s.traj_duration_s = samples_.empty() || period_ms_ == 0 ? 0.0 : (samples_.size() - 1) * (period_ms_ / 1000.0);
-  s.rms_err_m = err_.rms();
-  s.max_err_m = err_.max();
-  s.err_samples = err_.count();
+  const TrackingMetrics m = tracking_metrics(track_, opt_.settle_s, opt_.converge_threshold_m);
+  s.rms_err_m = m.rms_m;
+  s.max_err_m = m.max_m;
+  s.err_samples = m.settled_samples;
   s.rms_err_robot_m = err_robot_.rms();
   s.max_err_robot_m = err_robot_.max();
-  // Converged: the error was below the threshold at the end and since converge_s.
-  if (any_running_ && !last_above_) s.converge_s = std::max(0.0, converge_candidate_);
-  if (cost_valid_) s.h2_cost = cost_;
+  s.converge_s = m.convergence_s;
+  s.h2_cost = cost();
   s.rx_decoder = rx_dec_.stats();
   s.rx_unpack_errors = rx_dec_.unpack_errors();
   s.saturated_pct = running_ ? 100.0 * static_cast<double>(saturated_) / static_cast<double>(running_) : 0.0;

@@ -43,9 +43,10 @@ TEST(AnalyzeLog, HandWorkedLineRun) {
   EXPECT_NEAR(s.rms_err_m, 0.005, 1e-12);
   EXPECT_NEAR(s.max_err_m, 0.005, 1e-12);
   EXPECT_NEAR(s.rms_err_robot_m, 0.005, 1e-12);
-  // Last frame at or above the 10 mm threshold: t = 0.98 s.
+  // Last frame at or above the 10 mm threshold: t = 0.98 s; convergence is the first frame
+  // after it, from which the error stays below (metrics.hpp): t = 1.00 s.
   ASSERT_TRUE(s.converge_s.has_value());
-  EXPECT_NEAR(*s.converge_s, 0.98, 1e-12);
+  EXPECT_NEAR(*s.converge_s, 1.00, 1e-12);
   // J = int (e' G2 e + u' U2 u) dt with pdot error 0 and pt = (0, e):
   //   e' G2 e = |G222 pt|^2 = 16 e^2, u' U2 u = alpha2^2 |G222 pt / alpha2|^2 = 16 e^2 -> 32 e^2.
   //   e = 20 mm: 0.0128; e = 5 mm: 0.0008. Trapezoid on the 20 ms grid:
