@@ -24,7 +24,7 @@ if(GROUND_BUILD_BENCH)
   find_package(benchmark QUIET)
 endif()
 
-foreach(dir protocol firmware core log session io emu cli replay integration bench fuzz)
+foreach(dir support protocol firmware core log session io emu cli replay integration bench fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -3,48 +3,23 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
 
+#include "support.hpp"
+
 namespace {
 
 using ::testing::HasSubstr;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using Result = ground::test::ShellResult;
+using ground::test::ground;
+using ground::test::slurp;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void write(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << text;
-}
-
-// Runs `ground <args>` through the shell (args are quoted by the caller where needed).
-// ctest runs the cases in parallel in one directory: output files are named by the test.
-Result ground(const std::string& args) {
-  const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-  const std::string out = "cli_" + name + ".out", err = "cli_" + name + ".err";
-  const std::string cmd = std::string("'") + GROUND_BINARY + "' " + args + " >" + out + " 2>" + err;
-  const int status = std::system(cmd.c_str());
-  Result r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(out);
-  r.err = slurp(err);
-  return r;
-}
+void write(const std::string& path, const std::string& text) { ground::test::write_file(path, text); }
 
 const std::string kConfig = std::string(GROUND_SOURCE_DIR) + "/config/";
 

@@ -6,7 +6,7 @@
 find_package(Python3 COMPONENTS Interpreter)
 
 add_library(itest_support STATIC process.cpp itest.cpp log_util.cpp)
-target_link_libraries(itest_support PUBLIC ground_core GTest::gtest)
+target_link_libraries(itest_support PUBLIC ground_core test_support GTest::gtest)
 target_compile_definitions(itest_support PRIVATE
   GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   GROUND_BINARY="$<TARGET_FILE:ground>")

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "support.hpp"
+
 namespace ground::itest {
 
 using namespace std::chrono_literals;
@@ -86,7 +88,7 @@ RunOutput run(const std::vector<std::string>& argv, const std::string& out_path,
 // gtest test, so tests run in parallel by ctest do not share files). Returns its path.
 std::string test_dir();
 
-std::string slurp(const std::string& path);
-void write_file(const std::string& path, const std::string& text);
+using ground::test::slurp;
+using ground::test::write_file;
 
 }  // namespace ground::itest

@@ -21,48 +21,20 @@
 
 #include <nlohmann/json.hpp>
 
+#include "support.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using json = nlohmann::json;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using Result = ground::test::ShellResult;
+using ground::test::ground;
+using ground::test::scratch;
+using ground::test::slurp;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void spit(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << bytes;
-}
-
-// Scratch file names of this process: ctest runs the tests of this executable in parallel
-// processes in one directory.
-std::string scratch(const std::string& name) {
-  return std::to_string(::getpid()) + "-" + name;
-}
-
-// Runs `ground <args>` through the shell (args quoted by the caller where needed).
-Result ground(const std::string& args) {
-  const std::string cmd = std::string("'") + GROUND_BINARY + "' " + args + " >" +
-                          scratch("out.txt") + " 2>" + scratch("err.txt");
-  const int status = std::system(cmd.c_str());
-  Result r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(scratch("out.txt"));
-  r.err = slurp(scratch("err.txt"));
-  std::remove(scratch("out.txt").c_str());
-  std::remove(scratch("err.txt").c_str());
-  return r;
-}
+void spit(const std::string& path, const std::string& bytes) { ground::test::write_file(path, bytes); }
 
 json parse_json(const Result& r) {
   json j = json::parse(r.out, nullptr, false);
