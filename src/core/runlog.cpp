@@ -141,18 +141,22 @@ bool valid_record_at(std::span<const std::uint8_t> data, std::size_t pos) {
 
 std::optional<Record> Parser::next() {
   bool resyncing = false;
+  // One byte of a corrupt record: counted once per corrupt stretch, skipped byte by byte.
+  auto skip_corrupt_byte = [&] {
+    if (!resyncing) {
+      ++stats_.corrupt_records;
+      resyncing = true;
+    }
+    ++stats_.skipped_bytes;
+    ++pos_;
+  };
   while (pos_ < data_.size()) {
     const std::size_t left = data_.size() - pos_;
     const std::uint8_t* p = &data_[pos_];
     if (p[0] != kSync) {
       // A record should start here (the previous one ended here, or we are resynchronising):
       // a damaged sync byte is a corrupt record too. Scan for the next sync byte.
-      if (!resyncing) {
-        ++stats_.corrupt_records;
-        resyncing = true;
-      }
-      ++stats_.skipped_bytes;
-      ++pos_;
+      skip_corrupt_byte();
       continue;
     }
     if (left < kRecordOverhead) {
@@ -167,31 +171,21 @@ std::optional<Record> Parser::next() {
       // Past the end of the file: a torn tail, unless a valid record follows, in which case
       // this length is damaged (a corrupt record in the middle). The scan is bounded: a torn
       // record is shorter than kRecordOverhead + kMaxRecordPayload.
-      bool later = false;
-      for (std::size_t q = pos_ + 1; !resyncing && !later && q < data_.size(); ++q) later = valid_record_at(data_, q);
-      if (later) {
-        ++stats_.corrupt_records;
-        resyncing = true;
-      }
-      if (!resyncing) {
+      bool later = resyncing;
+      for (std::size_t q = pos_ + 1; !later && q < data_.size(); ++q) later = valid_record_at(data_, q);
+      if (!later) {
         // The last record runs past the end of the file: a torn tail.
         stats_.torn_tail = true;
         stats_.torn_bytes = left;
         pos_ = data_.size();
         return std::nullopt;
       }
-      ++stats_.skipped_bytes;
-      ++pos_;
+      skip_corrupt_byte();
       continue;
     }
     const std::uint32_t crc = get_u32(p + total - 4);
     if (crc32(std::span(p, total - 4)) != crc) {
-      if (!resyncing) {
-        ++stats_.corrupt_records;
-        resyncing = true;
-      }
-      ++stats_.skipped_bytes;
-      ++pos_;
+      skip_corrupt_byte();
       continue;
     }
     const std::size_t offset = pos_;
