@@ -65,6 +65,7 @@ struct Telemetry {
   uint8_t free_slots = 0;                  // free setpoint buffer slots (credit)
   uint8_t state = 0;                       // rl_robot_state
   uint16_t flags = 0;                      // RL_TF_*
+  uint32_t held_mask = 0;                  // bit i: sample next_index + 1 + i is held (selective repeat)
   bool operator==(const Telemetry&) const = default;
 };
 

@@ -108,7 +108,7 @@ static float get_float(rl_r* r) {
 #define RL_SIZE_PING 8u
 #define RL_SIZE_PONG 16u
 #define RL_SIZE_HEARTBEAT 4u
-#define RL_SIZE_TELEMETRY 58u
+#define RL_SIZE_TELEMETRY 62u
 #define RL_SIZE_EVENT 8u
 
 /* The X-macro declarations must add up to the documented sizes. */
@@ -305,6 +305,7 @@ static void pack_telemetry(rl_w* w, const rl_telemetry* m) {
   put_uint8_t(w, m->free_slots);
   put_uint8_t(w, m->state);
   put_uint16_t(w, m->flags);
+  put_uint32_t(w, m->held_mask);
 }
 
 static void unpack_telemetry(rl_r* r, rl_telemetry* m) {
@@ -331,6 +332,7 @@ static void unpack_telemetry(rl_r* r, rl_telemetry* m) {
   m->free_slots = get_uint8_t(r);
   m->state = get_uint8_t(r);
   m->flags = get_uint16_t(r);
+  m->held_mask = get_uint32_t(r);
 }
 
 static void pack_event(rl_w* w, const rl_event* m) {

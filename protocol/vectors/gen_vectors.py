@@ -110,7 +110,7 @@ LAYOUT = {
                          ("ins_ax", I16), ("ins_ay", I16), ("volts_left", I16),
                          ("volts_right", I16), ("err_x", I16), ("err_y", I16),
                          ("next_index", U32), ("free_slots", U8), ("state", U8),
-                         ("flags", U16)]),
+                         ("flags", U16), ("held_mask", U32)]),
     "EVENT": (0x41, [("code", U8), ("arg", U8), ("detail", U16), ("robot_time_ms", U32)]),
 }
 
@@ -224,7 +224,7 @@ def main():
            omega=-1234, enc_left=100000, enc_right=-3, wheel_rate_left=833,
            wheel_rate_right=-32768, ins_yaw=31416, ins_yaw_rate=-1200, ins_ax=981, ins_ay=-5,
            volts_left=11999, volts_right=-12000, err_x=32767, err_y=-1, next_index=4660,
-           free_slots=37, state=3, flags=0x0183))
+           free_slots=37, state=3, flags=0x0183, held_mask=0x80FF0001))
     V(out, "event.txt", "EVENT PARAM_REFUSED for SET_GAINS (arg = type 0x11), field 4.",
       "EVENT", 14, dict(code=5, arg=0x11, detail=4, robot_time_ms=4294967295))
 

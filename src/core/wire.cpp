@@ -128,6 +128,7 @@ rl_telemetry to_wire(const Telemetry& t) {
   w.free_slots = t.free_slots;
   w.state = t.state;
   w.flags = t.flags;
+  w.held_mask = t.held_mask;
   return w;
 }
 
@@ -156,6 +157,7 @@ Telemetry from_wire(const rl_telemetry& w) {
   t.free_slots = w.free_slots;
   t.state = w.state;
   t.flags = w.flags;
+  t.held_mask = w.held_mask;
   return t;
 }
 
@@ -390,10 +392,10 @@ struct Describe {
   std::string operator()(const Telemetry& t) const {
     return fmt::format(
         "TELEMETRY t={:.3f}s traj={:.3f}s x={:.4f} y={:.4f} th={:.4f} v={:.4f} w={:.3f} "
-        "enc={}/{} V={:.3f}/{:.3f} err=({:.4f}, {:.4f}) next={} free={} state={} flags=0x{:04x}",
+        "enc={}/{} V={:.3f}/{:.3f} err=({:.4f}, {:.4f}) next={} free={} held=0x{:08x} state={} flags=0x{:04x}",
         t.robot_time_s, t.traj_time_s, t.x, t.y, t.theta, t.v, t.omega, t.enc_left,
         t.enc_right, t.volts_left, t.volts_right, t.err_x, t.err_y, t.next_index, t.free_slots,
-        rl_state_name(t.state), t.flags);
+        t.held_mask, rl_state_name(t.state), t.flags);
   }
   std::string operator()(const Event& e) const {
     return fmt::format("EVENT {} arg {} detail {} t={:.3f}s", rl_event_text(e.code), e.arg,

@@ -161,7 +161,7 @@ static void evaluate_reference(fw_state* fw, uint32_t now, fw_ref* ref) {
     return;
   }
   /* Underrun: the reference needs a sample not received yet. Hold the last one held. */
-  if (fw->sp.count > 0u) {
+  if (fw->sp.contig > 0u) {
     const uint32_t last = fw_sp_next_index(&fw->sp) - 1u;
     if (last < fw->run.traj_index) {
       fw->run.traj_index = last;

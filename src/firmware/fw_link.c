@@ -196,6 +196,7 @@ static void on_set_gains(fw_state* fw, const rl_frame* f, rl_msg* m) {
 static void on_setpoints(fw_state* fw, const rl_frame* f, rl_msg* m) {
   const rl_setpoints* s = &m->u.setpoints;
   uint8_t stored = 0;
+  uint32_t hole = 0;
   fw_sp_result r;
   if (fw->state == (uint8_t)RL_ST_ESTOP) {
     ++fw->stats.rx_ignored; /* the stream may still be in flight: no NACK storm */
@@ -205,14 +206,14 @@ static void on_setpoints(fw_state* fw, const rl_frame* f, rl_msg* m) {
     fw_send_nack(fw, m, f, (uint8_t)RL_NACK_BAD_STATE, 0xFFu);
     return;
   }
-  r = fw_sp_push(&fw->sp, s, &stored);
+  r = fw_sp_push(&fw->sp, s, &stored, &hole);
   if (r == FW_SP_BAD_PERIOD) {
     fw_send_nack(fw, m, f, (uint8_t)RL_NACK_BAD_PERIOD, 1u /* period_ms */);
   } else if (r == FW_SP_GAP && fw->state != (uint8_t)RL_ST_STOPPED) {
-    /* After a stop the tail of the old stream is still arriving: not worth an event. */
+    /* After a stop the tail of the old stream is still arriving: not worth an event.
+     * The detail is the new hole's first index, which the ground resends at once. */
     ++fw->stats.setpoint_gaps;
-    fw_send_event(fw, (uint8_t)RL_EV_SETPOINT_GAP, 0,
-                     (uint16_t)(fw_sp_next_index(&fw->sp) & 0xFFFFu));
+    fw_send_event(fw, (uint8_t)RL_EV_SETPOINT_GAP, 0, (uint16_t)(hole & 0xFFFFu));
   }
 }
 
@@ -439,6 +440,7 @@ void fw_send_telemetry(fw_state* fw) {
     flags = (uint16_t)(flags | RL_TF_SESSION);
   }
   t->flags = flags;
+  t->held_mask = fw_sp_held_mask(&fw->sp);
   fw_send(fw, &m, 0);
   fw->run.saturated = 0;
 }

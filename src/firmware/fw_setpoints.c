@@ -1,7 +1,9 @@
-/* Setpoint ring buffer (contiguous indices, credit) and Hermite interpolation. */
+/* Setpoint store (a window with a held bitmap: selective repeat) and Hermite interpolation. */
 #include "firmware/fw_setpoints.h"
 
 #include <stddef.h>
+
+#define FW_SP_BIT(k) ((uint32_t)1u << (k))
 
 void fw_sp_reset(fw_setpoints* sp) {
   uint8_t i;
@@ -11,28 +13,37 @@ void fw_sp_reset(fw_setpoints* sp) {
   }
   sp->base_index = 0;
   sp->end_index = 0;
+  sp->held = 0;
   sp->period_ms = 0;
   sp->head = 0;
-  sp->count = 0;
+  sp->contig = 0;
+  sp->top = 0;
   sp->end_known = 0;
-  sp->gap_open = 0;
 }
 
-uint32_t fw_sp_next_index(const fw_setpoints* sp) { return sp->base_index + (uint32_t)sp->count; }
+uint32_t fw_sp_next_index(const fw_setpoints* sp) { return sp->base_index + (uint32_t)sp->contig; }
 
 uint8_t fw_sp_free_slots(const fw_setpoints* sp) {
-  return (uint8_t)(FW_SETPOINT_CAPACITY - (unsigned)sp->count);
+  return (uint8_t)(FW_SETPOINT_CAPACITY - (unsigned)sp->contig);
+}
+
+uint32_t fw_sp_held_mask(const fw_setpoints* sp) {
+  /* Offset contig is next_index itself (not held by definition); bit i of the mask is
+   * offset contig + 1 + i. */
+  const unsigned shift = (unsigned)sp->contig + 1u;
+  return shift >= 32u ? 0u : sp->held >> shift;
 }
 
 static uint8_t slot_of(const fw_setpoints* sp, uint32_t offset) {
   return (uint8_t)(((uint32_t)sp->head + offset) % FW_SETPOINT_CAPACITY);
 }
 
-fw_sp_result fw_sp_push(fw_setpoints* sp, const rl_setpoints* msg, uint8_t* stored) {
+fw_sp_result fw_sp_push(fw_setpoints* sp, const rl_setpoints* msg, uint8_t* stored, uint32_t* hole) {
   uint8_t i;
-  uint32_t next = fw_sp_next_index(sp);
   uint32_t last;
+  int opened = 0;
   *stored = 0;
+  *hole = 0;
   if (msg->period_ms < 1u || msg->period_ms > 1000u ||
       (sp->period_ms != 0u && msg->period_ms != sp->period_ms)) {
     return FW_SP_BAD_PERIOD;
@@ -40,36 +51,48 @@ fw_sp_result fw_sp_push(fw_setpoints* sp, const rl_setpoints* msg, uint8_t* stor
   if (msg->count < 1u || msg->count > RL_SETPOINTS_MAX) {
     return FW_SP_OK; /* the codec never delivers this; nothing to store */
   }
-  if (msg->first_index > next) {
-    if (sp->gap_open) {
-      return FW_SP_GAP_AGAIN;
-    }
-    sp->gap_open = 1u;
-    return FW_SP_GAP;
-  }
   sp->period_ms = msg->period_ms;
   last = msg->first_index + (uint32_t)msg->count - 1u;
-  if (last >= next) {
-    sp->gap_open = 0; /* this frame covers next_index: the gap (if any) is being filled */
-  }
   for (i = 0; i < msg->count; ++i) {
     const uint32_t index = msg->first_index + (uint32_t)i;
-    if (index < next) {
-      continue; /* overlap: already held or already used */
+    uint32_t offset;
+    if (index < sp->base_index) {
+      continue; /* already used and released */
     }
-    if ((sp->end_known && index > sp->end_index) || sp->count >= FW_SETPOINT_CAPACITY) {
-      break;
+    if (sp->end_known && index > sp->end_index) {
+      break; /* nothing follows the END sample */
     }
-    sp->ring[slot_of(sp, sp->count)] = msg->samples[i];
-    sp->count = (uint8_t)(sp->count + 1u);
-    ++next;
+    offset = index - sp->base_index;
+    if (offset >= FW_SETPOINT_CAPACITY) {
+      break; /* beyond the window: no room (the ground keeps to the credit) */
+    }
+    if ((sp->held & FW_SP_BIT(offset)) != 0u) {
+      continue; /* a duplicate: a resend of something that did arrive */
+    }
+    if (offset > (uint32_t)sp->top && !opened) {
+      /* Stored more than one past the highest held sample: the samples in between were
+       * sent before this one and are lost (a byte stream keeps its order). Said once. */
+      opened = 1;
+      *hole = sp->base_index + (uint32_t)sp->top;
+    }
+    sp->ring[slot_of(sp, offset)] = msg->samples[i];
+    sp->held |= FW_SP_BIT(offset);
+    if (offset + 1u > (uint32_t)sp->top) {
+      sp->top = (uint8_t)(offset + 1u);
+    }
     *stored = (uint8_t)(*stored + 1u);
   }
-  if ((msg->flags & RL_SPF_END) != 0u && !sp->end_known && last < next) {
+  /* next_index moves over every sample now held without a hole (bounded: the window). */
+  while (sp->contig < FW_SETPOINT_CAPACITY && (sp->held & FW_SP_BIT(sp->contig)) != 0u) {
+    sp->contig = (uint8_t)(sp->contig + 1u);
+  }
+  /* The END is known once its sample is held, whatever holes lie before it: the reference
+   * still has to reach it through held samples (an underrun otherwise). */
+  if ((msg->flags & RL_SPF_END) != 0u && !sp->end_known && fw_sp_get(sp, last) != NULL) {
     sp->end_known = 1u;
     sp->end_index = last;
   }
-  return FW_SP_OK;
+  return opened ? FW_SP_GAP : FW_SP_OK;
 }
 
 const rl_setpoint* fw_sp_get(const fw_setpoints* sp, uint32_t index) {
@@ -78,7 +101,7 @@ const rl_setpoint* fw_sp_get(const fw_setpoints* sp, uint32_t index) {
     return NULL;
   }
   offset = index - sp->base_index;
-  if (offset >= (uint32_t)sp->count) {
+  if (offset >= FW_SETPOINT_CAPACITY || (sp->held & FW_SP_BIT(offset)) == 0u) {
     return NULL;
   }
   return &sp->ring[slot_of(sp, offset)];
@@ -90,11 +113,17 @@ void fw_sp_release_before(fw_setpoints* sp, uint32_t index) {
     return;
   }
   n = index - sp->base_index;
-  if (n > (uint32_t)sp->count) {
-    n = sp->count;
+  if (n > (uint32_t)sp->contig) {
+    n = sp->contig;
+  }
+  if (n == 0u) {
+    return;
   }
   sp->head = slot_of(sp, n);
-  sp->count = (uint8_t)((uint32_t)sp->count - n);
+  /* n <= contig <= capacity <= 32; a shift by 32 is undefined in C. */
+  sp->held = n >= 32u ? 0u : sp->held >> n;
+  sp->contig = (uint8_t)((uint32_t)sp->contig - n);
+  sp->top = (uint8_t)((uint32_t)sp->top - n); /* top >= contig >= n */
   sp->base_index += n;
 }
 

@@ -1,6 +1,7 @@
-// Setpoint ring buffer (credit, gap, overlap, END, release) and Hermite interpolation.
+// Setpoint store (credit, holes and the held mask, overlap, END, release) and Hermite interpolation.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -22,6 +23,19 @@ rl_setpoints frame(uint32_t first, uint8_t count, uint16_t period = 10, uint8_t 
   return m;
 }
 
+// fw_sp_push of frame(first, count, ...), with what it stored and the hole it reported.
+struct Push {
+  fw_sp_result result;
+  uint8_t stored;
+  uint32_t hole;
+};
+Push push(fw_setpoints& sp, uint32_t first, uint8_t count, uint16_t period = 10, uint8_t flags = 0) {
+  const rl_setpoints m = frame(first, count, period, flags);
+  Push p{};
+  p.result = fw_sp_push(&sp, &m, &p.stored, &p.hole);
+  return p;
+}
+
 }  // namespace
 
 TEST(FwSetpoints, CreditCountsHeldSamples) {
@@ -29,93 +43,205 @@ TEST(FwSetpoints, CreditCountsHeldSamples) {
   fw_sp_reset(&sp);
   EXPECT_EQ(fw_sp_next_index(&sp), 0u);
   EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY);
-  uint8_t stored = 0;
-  auto f = frame(0, 10);
-  EXPECT_EQ(fw_sp_push(&sp, &f, &stored), FW_SP_OK);
-  EXPECT_EQ(stored, 10);
-  EXPECT_EQ(fw_sp_next_index(&sp), 10u);               // next wanted: 10
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0u);
+  const Push p = push(sp, 0, 10);
+  EXPECT_EQ(p.result, FW_SP_OK);
+  EXPECT_EQ(p.stored, 10);
+  EXPECT_EQ(fw_sp_next_index(&sp), 10u);                         // next wanted: 10
   EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY - 10u);  // 32 - 10 = 22
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0u);                           // nothing beyond 10
 }
 
 TEST(FwSetpoints, OverlapIgnoresDuplicatesAndKeepsTheRest) {
   fw_setpoints sp;
   fw_sp_reset(&sp);
-  uint8_t stored = 0;
-  auto a = frame(0, 10);
-  fw_sp_push(&sp, &a, &stored);
-  auto b = frame(5, 10);  // 5..14: 5..9 duplicates, 10..14 new
-  EXPECT_EQ(fw_sp_push(&sp, &b, &stored), FW_SP_OK);
-  EXPECT_EQ(stored, 5);
+  push(sp, 0, 10);
+  const Push b = push(sp, 5, 10);  // 5..14: 5..9 duplicates, 10..14 new
+  EXPECT_EQ(b.result, FW_SP_OK);
+  EXPECT_EQ(b.stored, 5);
   EXPECT_EQ(fw_sp_next_index(&sp), 15u);
   for (uint32_t k = 0; k < 15; ++k) {
     ASSERT_NE(fw_sp_get(&sp, k), nullptr);
     EXPECT_EQ(fw_sp_get(&sp, k)->x, static_cast<int32_t>(k));
   }
-  auto dup = frame(0, 3);  // all duplicates
-  EXPECT_EQ(fw_sp_push(&sp, &dup, &stored), FW_SP_OK);
-  EXPECT_EQ(stored, 0);
+  const Push dup = push(sp, 0, 3);  // all duplicates
+  EXPECT_EQ(dup.result, FW_SP_OK);
+  EXPECT_EQ(dup.stored, 0);
 }
 
-TEST(FwSetpoints, GapDropsTheFrameAndReportsOncePerGap) {
+TEST(FwSetpoints, SamplesBeyondAHoleAreKeptAndEachNewHoleReportedOnce) {
   fw_setpoints sp;
   fw_sp_reset(&sp);
-  uint8_t stored = 0;
-  auto a = frame(0, 10);
-  fw_sp_push(&sp, &a, &stored);
-  auto g1 = frame(20, 5);
-  EXPECT_EQ(fw_sp_push(&sp, &g1, &stored), FW_SP_GAP);
-  auto g2 = frame(25, 5);
-  EXPECT_EQ(fw_sp_push(&sp, &g2, &stored), FW_SP_GAP_AGAIN);  // same gap: no second event
-  EXPECT_EQ(fw_sp_next_index(&sp), 10u);                       // nothing stored
-  auto fill = frame(10, 10);
-  EXPECT_EQ(fw_sp_push(&sp, &fill, &stored), FW_SP_OK);
-  EXPECT_EQ(fw_sp_next_index(&sp), 20u);
-  auto g3 = frame(31, 1);
-  EXPECT_EQ(fw_sp_push(&sp, &g3, &stored), FW_SP_GAP);  // a new gap is reported again
+  push(sp, 0, 10);
+  // 10..19 lost: 20..24 is stored all the same, and the hole 10..19 is reported (its start).
+  const Push g1 = push(sp, 20, 5);
+  EXPECT_EQ(g1.result, FW_SP_GAP);
+  EXPECT_EQ(g1.stored, 5);
+  EXPECT_EQ(g1.hole, 10u);
+  // The next frame follows 24: the same hole, no second report.
+  const Push g2 = push(sp, 25, 5);
+  EXPECT_EQ(g2.result, FW_SP_OK);
+  EXPECT_EQ(g2.stored, 5);
+  // next_index stays at the hole; the window end is unchanged (next + free = 10 + 22 = 32);
+  // held_mask bit i is sample 11 + i: 20..29 are bits 9..18 = 0x7FE00.
+  EXPECT_EQ(fw_sp_next_index(&sp), 10u);
+  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY - 10u);
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0x7FE00u);
+  EXPECT_EQ(fw_sp_get(&sp, 15), nullptr);
+  ASSERT_NE(fw_sp_get(&sp, 22), nullptr);
+  EXPECT_EQ(fw_sp_get(&sp, 22)->x, 22);
+  // Half the hole filled (10..14): next_index moves to 15, the mask shifts with it
+  // (bit i = sample 16 + i: 20..29 are bits 4..13 = 0x3FF0).
+  const Push f1 = push(sp, 10, 5);
+  EXPECT_EQ(f1.result, FW_SP_OK);
+  EXPECT_EQ(fw_sp_next_index(&sp), 15u);
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0x3FF0u);
+  // The rest: contiguous to 29, nothing beyond.
+  push(sp, 15, 5);
+  EXPECT_EQ(fw_sp_next_index(&sp), 30u);
+  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY - 30u);
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0u);
+  // A frame beyond the highest held sample opens a new hole (30): reported again.
+  const Push g3 = push(sp, 31, 1);
+  EXPECT_EQ(g3.result, FW_SP_GAP);
+  EXPECT_EQ(g3.hole, 30u);
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0x1u);  // bit 0 = sample 31
+  // A hole split in two by a resend inside it is not a new hole.
+  fw_setpoints sp2;
+  fw_sp_reset(&sp2);
+  push(sp2, 0, 2);
+  EXPECT_EQ(push(sp2, 10, 2).result, FW_SP_GAP);  // hole 2..9
+  EXPECT_EQ(push(sp2, 5, 2).result, FW_SP_OK);    // 5, 6 inside it
+  EXPECT_EQ(fw_sp_next_index(&sp2), 2u);
 }
 
-TEST(FwSetpoints, FullBufferStoresWhatFitsAndEndNeedsTheLastSample) {
+TEST(FwSetpoints, WindowEndBoundsStorageAndEndNeedsTheLastSample) {
   fw_setpoints sp;
   fw_sp_reset(&sp);
-  uint8_t stored = 0;
-  for (uint32_t k = 0; k < 30; k += 10) {
-    auto f = frame(k, 10);
-    fw_sp_push(&sp, &f, &stored);
-  }
+  for (uint32_t k = 0; k < 30; k += 10) push(sp, k, 10);
   // 30 held, 2 free: 30..39 flagged END stores 30, 31 only; END is not taken.
-  auto f = frame(30, 10, 10, RL_SPF_END);
-  EXPECT_EQ(fw_sp_push(&sp, &f, &stored), FW_SP_OK);
-  EXPECT_EQ(stored, 2);
+  Push p = push(sp, 30, 10, 10, RL_SPF_END);
+  EXPECT_EQ(p.result, FW_SP_OK);
+  EXPECT_EQ(p.stored, 2);
   EXPECT_EQ(fw_sp_free_slots(&sp), 0);
   EXPECT_EQ(sp.end_known, 0);
   fw_sp_release_before(&sp, 12);  // samples 0..11 released
   EXPECT_EQ(sp.base_index, 12u);
   EXPECT_EQ(fw_sp_free_slots(&sp), 12);
   EXPECT_EQ(fw_sp_get(&sp, 11), nullptr);
-  EXPECT_EQ(fw_sp_push(&sp, &f, &stored), FW_SP_OK);  // resent: 32..39 stored
-  EXPECT_EQ(stored, 8);
+  p = push(sp, 30, 10, 10, RL_SPF_END);  // resent: 32..39 stored
+  EXPECT_EQ(p.stored, 8);
   EXPECT_EQ(sp.end_known, 1);
   EXPECT_EQ(sp.end_index, 39u);
   // Past the end nothing more is stored.
-  auto after = frame(40, 2);
-  EXPECT_EQ(fw_sp_push(&sp, &after, &stored), FW_SP_OK);
-  EXPECT_EQ(stored, 0);
+  EXPECT_EQ(push(sp, 40, 2).stored, 0);
   // The ring wrapped: indices are still found by value.
   for (uint32_t k = 12; k < 40; ++k) EXPECT_EQ(fw_sp_get(&sp, k)->x, static_cast<int32_t>(k));
+  // Beyond the window (base 12 + 32 = 44) nothing is stored even with a hole before it.
+  fw_setpoints w;
+  fw_sp_reset(&w);
+  push(w, 0, 2);
+  p = push(w, 28, 6);  // 28..31 fit, 32, 33 do not
+  EXPECT_EQ(p.result, FW_SP_GAP);
+  EXPECT_EQ(p.stored, 4);
+  EXPECT_EQ(fw_sp_get(&w, 32), nullptr);
+}
+
+TEST(FwSetpoints, EndKnownBeyondAHoleButTheHoleStillMissing) {
+  fw_setpoints sp;
+  fw_sp_reset(&sp);
+  push(sp, 0, 5);
+  // The END frame 10..14 arrives before 5..9: stored, END known (index 14), next_index 5.
+  const Push e = push(sp, 10, 5, 10, RL_SPF_END);
+  EXPECT_EQ(e.result, FW_SP_GAP);
+  EXPECT_EQ(sp.end_known, 1);
+  EXPECT_EQ(sp.end_index, 14u);
+  EXPECT_EQ(fw_sp_next_index(&sp), 5u);
+  EXPECT_EQ(fw_sp_get(&sp, 7), nullptr);
+  // Nothing beyond the END is stored; the hole still is.
+  EXPECT_EQ(push(sp, 15, 1).stored, 0);
+  EXPECT_EQ(push(sp, 5, 5).stored, 5);
+  EXPECT_EQ(fw_sp_next_index(&sp), 15u);
+  // A partial END frame (its last sample outside the window) does not make the END known.
+  fw_setpoints p2;
+  fw_sp_reset(&p2);
+  push(p2, 0, 2);
+  push(p2, 30, 4, 10, RL_SPF_END);  // 30, 31 stored, 32, 33 beyond the window
+  EXPECT_EQ(p2.end_known, 0);
+}
+
+TEST(FwSetpoints, ReleaseNeverPassesAHole) {
+  fw_setpoints sp;
+  fw_sp_reset(&sp);
+  push(sp, 0, 5);
+  push(sp, 10, 5);  // hole 5..9
+  // Releasing before 12 would give up the hole the ground may still fill: stops at 5.
+  fw_sp_release_before(&sp, 12);
+  EXPECT_EQ(sp.base_index, 5u);
+  EXPECT_EQ(fw_sp_next_index(&sp), 5u);
+  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY);  // the window now ends at 5 + 32
+  // Bit i = sample 6 + i: 10..14 are bits 4..8 = 0x1F0.
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0x1F0u);
+  ASSERT_NE(fw_sp_get(&sp, 14), nullptr);
+  EXPECT_EQ(fw_sp_get(&sp, 14)->x, 14);
+  push(sp, 5, 5);
+  fw_sp_release_before(&sp, 12);
+  EXPECT_EQ(sp.base_index, 12u);
+  EXPECT_EQ(fw_sp_next_index(&sp), 15u);
+  EXPECT_EQ(fw_sp_get(&sp, 12)->x, 12);
+  // A full window released at once (a shift by 32 bits would be undefined).
+  fw_setpoints full;
+  fw_sp_reset(&full);
+  for (uint32_t k = 0; k < 32; k += 8) push(full, k, 8);
+  EXPECT_EQ(fw_sp_free_slots(&full), 0);
+  fw_sp_release_before(&full, 32);
+  EXPECT_EQ(full.base_index, 32u);
+  EXPECT_EQ(fw_sp_free_slots(&full), FW_SETPOINT_CAPACITY);
+  EXPECT_EQ(fw_sp_get(&full, 31), nullptr);
+  EXPECT_EQ(push(full, 32, 1).stored, 1);
+  EXPECT_EQ(fw_sp_get(&full, 32)->x, 32);
+}
+
+TEST(FwSetpoints, RandomArrivalOrderEndsWithEverySampleOnce) {
+  // Frames of 1..10 samples over 0..199 arrive shuffled, some twice, the reader consuming as
+  // it goes (fixed seed): every sample is read exactly once, with its own value, and no more
+  // than the window is ever held beyond the reader.
+  std::mt19937 rng(4242u);
+  fw_setpoints sp;
+  fw_sp_reset(&sp);
+  uint32_t read = 0;  // next index the "reference" reads
+  uint32_t sent = 0;  // frames cut up to here
+  std::vector<std::pair<uint32_t, uint8_t>> pending;
+  while (read < 200) {
+    const uint32_t window_end = fw_sp_next_index(&sp) + fw_sp_free_slots(&sp);
+    while (sent < 200 && sent < window_end) {
+      const auto n = static_cast<uint8_t>(std::min<uint32_t>({static_cast<uint32_t>(1u + rng() % 10u), 200u - sent, window_end - sent}));
+      pending.emplace_back(sent, n);
+      sent += n;
+    }
+    ASSERT_FALSE(pending.empty());
+    const std::size_t pick = rng() % pending.size();
+    const auto [first, n] = pending[pick];
+    push(sp, first, n);
+    if (rng() % 4u != 0u) pending.erase(pending.begin() + static_cast<std::ptrdiff_t>(pick));  // else: again later
+    while (read < fw_sp_next_index(&sp)) {
+      ASSERT_NE(fw_sp_get(&sp, read), nullptr);
+      ASSERT_EQ(fw_sp_get(&sp, read)->x, static_cast<int32_t>(read));
+      ++read;
+      fw_sp_release_before(&sp, read);
+    }
+    ASSERT_LE(fw_sp_next_index(&sp) - sp.base_index, FW_SETPOINT_CAPACITY);
+  }
+  EXPECT_EQ(fw_sp_next_index(&sp), 200u);
 }
 
 TEST(FwSetpoints, PeriodMustBeInRangeAndConstant) {
   fw_setpoints sp;
   fw_sp_reset(&sp);
-  uint8_t stored = 0;
-  auto zero = frame(0, 2, 0);
-  EXPECT_EQ(fw_sp_push(&sp, &zero, &stored), FW_SP_BAD_PERIOD);
-  auto big = frame(0, 2, 1001);
-  EXPECT_EQ(fw_sp_push(&sp, &big, &stored), FW_SP_BAD_PERIOD);
-  auto ok = frame(0, 2, 1000);
-  EXPECT_EQ(fw_sp_push(&sp, &ok, &stored), FW_SP_OK);
-  auto changed = frame(2, 2, 20);
-  EXPECT_EQ(fw_sp_push(&sp, &changed, &stored), FW_SP_BAD_PERIOD);
+  EXPECT_EQ(push(sp, 0, 2, 0).result, FW_SP_BAD_PERIOD);
+  EXPECT_EQ(push(sp, 0, 2, 1001).result, FW_SP_BAD_PERIOD);
+  EXPECT_EQ(push(sp, 0, 2, 1000).result, FW_SP_OK);
+  EXPECT_EQ(push(sp, 2, 2, 20).result, FW_SP_BAD_PERIOD);
   EXPECT_EQ(fw_sp_next_index(&sp), 2u);
 }
 

@@ -243,15 +243,16 @@ def run(ground):
                 if len(tms) == 5:
                     break
         check(len(tms) == 5, 'five TELEMETRY frames within 2 s')
-        check(all(len(p) == 58 for p in tms), 'TELEMETRY payloads are 58 bytes')
+        check(all(len(p) == 62 for p in tms), 'TELEMETRY payloads are 62 bytes')
         times = [struct.unpack_from('<I', p, 0)[0] for p in tms]
         check(all((b - a) & 0xFFFFFFFF == tel_ms for a, b in zip(times, times[1:])),
               'telemetry every %d ms of robot time: %s' % (tel_ms, times))
         last = tms[-1]
-        next_index, free_slots, state, flags = struct.unpack_from('<IBBH', last, 50)
+        next_index, free_slots, state, flags, held_mask = struct.unpack_from('<IBBHI', last, 50)
         check(state == 0, 'state IDLE (no parameters yet)')
         check(flags & 0x0100 and not flags & 0x0001, 'flag SESSION set, PARAMS_OK clear (0x%04x)' % flags)
         check(next_index == 0 and free_slots == capacity, 'next_index 0, all %d slots free' % capacity)
+        check(held_mask == 0, 'no setpoint held beyond next_index (held_mask 0)')
 
         # A PING with a broken CRC is not answered.
         bad = bytearray(frame(PING, link.seq, struct.pack('<II', 78, 1)))

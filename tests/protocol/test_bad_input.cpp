@@ -241,7 +241,7 @@ TEST(BadInput, BadVersionAndUnknownTypeAreCountedNotDelivered_ExceptHello) {
   };
   Bytes data;
   auto add = [&](const Bytes& f) { data.insert(data.end(), f.begin(), f.end()); };
-  add(frame(2, RL_MSG_TELEMETRY, Bytes(58)));  // bad version
+  add(frame(2, RL_MSG_TELEMETRY, Bytes(62)));  // bad version
   add(frame(0, RL_MSG_ACK, Bytes(3)));         // bad version
   add(frame(1, 0x7F, Bytes(3)));               // unknown type
   add(frame(1, 0x00, {}));                     // type 0 (RL_MSG_NONE) is not a message

@@ -130,7 +130,7 @@ TEST(Messages, PayloadSizes) {
       {RL_MSG_HELLO, 8},      {RL_MSG_HELLO_ACK, 20}, {RL_MSG_ACK, 3},        {RL_MSG_NACK, 5},
       {RL_MSG_SET_PARAMS, 56}, {RL_MSG_SET_GAINS, 41}, {RL_MSG_START, 3},     {RL_MSG_STOP, 2},
       {RL_MSG_ESTOP, 0},      {RL_MSG_PING, 8},       {RL_MSG_PONG, 16},     {RL_MSG_HEARTBEAT, 4},
-      {RL_MSG_TELEMETRY, 58}, {RL_MSG_EVENT, 8}};
+      {RL_MSG_TELEMETRY, 62}, {RL_MSG_EVENT, 8}};
   for (const auto& [type, size] : sizes) {
     rl_msg m{};
     m.type = type;

@@ -119,7 +119,8 @@ std::vector<Spec> specs_for(const std::string& type) {
             INT_FIELD(Telemetry, next_index, "next_index"),
             INT_FIELD(Telemetry, free_slots, "free_slots"),
             INT_FIELD(Telemetry, state, "state"),
-            INT_FIELD(Telemetry, flags, "flags")};
+            INT_FIELD(Telemetry, flags, "flags"),
+            INT_FIELD(Telemetry, held_mask, "held_mask")};
   }
   if (type == "SETPOINTS") {
     std::vector<Spec> s = {

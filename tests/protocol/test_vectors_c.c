@@ -129,6 +129,7 @@ static const field_desc fields[] = {
     FD(TELEMETRY, telemetry, free_slots, K_U8),
     FD(TELEMETRY, telemetry, state, K_U8),
     FD(TELEMETRY, telemetry, flags, K_U16),
+    FD(TELEMETRY, telemetry, held_mask, K_U32),
     FD(EVENT, event, code, K_U8),
     FD(EVENT, event, arg, K_U8),
     FD(EVENT, event, detail, K_U16),

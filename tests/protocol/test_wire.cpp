@@ -29,6 +29,7 @@ std::vector<Message> one_of_each() {
   t.x = 0.5;
   t.theta = -1.0;
   t.state = RL_ST_RUNNING;
+  t.held_mask = 0x80000005u;  // samples next + 1, next + 3 and next + 32 held
   return {Hello{1, 1, 0, 1, 0xABCD},
           HelloAck{1, 0, 3, 7, 42, 0xABCD, 0x1F, 64, 10, 100, 20},
           Ack{5, RL_MSG_SET_PARAMS},

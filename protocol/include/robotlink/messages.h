@@ -256,7 +256,7 @@ typedef struct rl_heartbeat { /* ground -> robot, 4 bytes */
   uint32_t ground_time_ms;
 } rl_heartbeat;
 
-typedef struct rl_telemetry { /* robot -> ground, 58 bytes */
+typedef struct rl_telemetry { /* robot -> ground, 62 bytes */
   uint32_t robot_time_ms;
   int32_t traj_time_ms;      /* trajectory time of this sample (negative while ARMED) */
   int32_t x, y;              /* estimated axle midpoint A, RL_POS_LSB_M */
@@ -274,6 +274,7 @@ typedef struct rl_telemetry { /* robot -> ground, 58 bytes */
   uint8_t free_slots;        /* free setpoint buffer slots */
   uint8_t state;             /* rl_robot_state */
   uint16_t flags;            /* RL_TF_* */
+  uint32_t held_mask;        /* bit i: sample next_index + 1 + i is held (i = 0..31) */
 } rl_telemetry;
 
 typedef struct rl_event { /* robot -> ground, 8 bytes */

@@ -13,7 +13,8 @@
 
 #define FW_CONTROL_PERIOD_US 10000u /* 100 Hz control */
 #define FW_CONTROL_RATE_HZ 100u     /* reported in HELLO_ACK: 1e6 / FW_CONTROL_PERIOD_US */
-#define FW_SETPOINT_CAPACITY 32u    /* samples in the ring buffer, reported in HELLO_ACK */
+#define FW_SETPOINT_CAPACITY 32u    /* samples in the window, reported in HELLO_ACK; <= 32
+                                       (the held bitmap and TELEMETRY held_mask) */
 #define FW_STATIC_RAM_BUDGET 1536u  /* bytes: sizeof(fw_state) must not exceed this */
 
 /* Link. */
@@ -21,12 +22,12 @@
 #define FW_DEFAULT_WATCHDOG_MS 500u /* no valid frame for this long while ARMED/RUNNING: stop */
 #define FW_RX_CHUNK 32u             /* bytes read from the UART per hal->uart_read call */
 #define FW_RX_MAX_CHUNKS 16u        /* at most 512 bytes handled per fw_service call */
-#define FW_TXQ_SIZE 192u            /* outgoing byte ring */
+#define FW_TXQ_SIZE 200u            /* outgoing byte ring: two telemetry frames + the reserve */
 /* Bytes of the TX ring that telemetry may not use, so that ACK/NACK/EVENT/HELLO_ACK/PONG
  * (at most 28 bytes each on the wire) always find room behind two queued telemetry frames. */
 #define FW_TXQ_CONTROL_RESERVE 60u
 #define FW_EVENT_QUEUE 8u           /* EVENTs raised within one fw_service call, sent at its end */
-#define FW_TELEMETRY_PAYLOAD 58u    /* rl_telemetry on the wire (checked by a test) */
+#define FW_TELEMETRY_PAYLOAD 62u    /* rl_telemetry on the wire (checked by a test) */
 /* Largest frame the robot sends (TELEMETRY): COBS(body) + delimiter. */
 #define FW_TX_MAX_FRAME (RL_COBS_MAX_ENCODED(RL_HEADER_SIZE + FW_TELEMETRY_PAYLOAD + RL_CRC_SIZE) + 1u)
 

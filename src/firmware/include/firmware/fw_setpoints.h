@@ -1,9 +1,14 @@
-/* Setpoint ring buffer and reference interpolation.
+/* Setpoint store (selective repeat) and reference interpolation.
  *
- * Holds up to FW_SETPOINT_CAPACITY consecutive samples of the reference of the controlled
- * point C (rl_setpoint, 16 bytes each), sample k at trajectory time k * period. The held
- * samples are always the contiguous index range [base_index, base_index + count); the
- * ground is told next_index = base_index + count and free = capacity - count (credit).
+ * Holds up to FW_SETPOINT_CAPACITY samples of the reference of the controlled point C
+ * (rl_setpoint, 16 bytes each), sample k at trajectory time k * period, anywhere in the
+ * window [base_index, base_index + FW_SETPOINT_CAPACITY): a sample beyond a hole (a lost
+ * frame) is kept, and a bitmap says which are held (PROTOCOL.md 8.5). The ground is told
+ *   next_index = the first index >= base_index not held,
+ *   free_slots = FW_SETPOINT_CAPACITY - (next_index - base_index),
+ *   held_mask  = bit i set when sample next_index + 1 + i is held (i = 0..31),
+ * so next_index + free_slots is the end of the window the ground may fill, as with a
+ * contiguous buffer, and held_mask says which samples of that window it need not resend.
  *
  * Between samples k and k+1 (h = period, u = (t - k h) / h in [0, 1)):
  *   p(u)  = p_k + (p_{k+1} - p_k) h01(u) + h (h10(u) pdot_k + h11(u) pdot_{k+1})   (cubic Hermite)
@@ -29,37 +34,47 @@
 extern "C" {
 #endif
 
+/* The held bitmap is one uint32_t: one bit per slot of the window. */
+typedef char fw_sp_capacity_check[(FW_SETPOINT_CAPACITY >= 2u && FW_SETPOINT_CAPACITY <= 32u) ? 1 : -1];
+
 typedef struct fw_setpoints {
   rl_setpoint ring[FW_SETPOINT_CAPACITY];
-  uint32_t base_index; /* sample index of the oldest held sample */
+  uint32_t base_index; /* sample index of window slot 0 (everything older is released) */
   uint32_t end_index;  /* last sample of the trajectory, valid when end_known */
+  uint32_t held;       /* bit k: sample base_index + k is held */
   uint16_t period_ms;  /* sample period of the run; 0 until the first accepted frame */
   uint8_t head;        /* ring slot of base_index */
-  uint8_t count;       /* samples held */
-  uint8_t end_known;   /* a frame flagged RL_SPF_END has been stored entirely */
-  uint8_t gap_open;    /* a gap has been reported and not yet filled */
+  uint8_t contig;      /* samples held from base_index on without a hole: next_index - base */
+  uint8_t top;         /* one past the highest held offset (0 when nothing is held) */
+  uint8_t end_known;   /* the END-flagged frame's last sample has been stored */
 } fw_setpoints;
 
 typedef enum fw_sp_result {
-  FW_SP_OK = 0,         /* stored (possibly partly: duplicates ignored, no room for the rest) */
-  FW_SP_GAP = 1,        /* first_index > next_index: frame dropped, gap newly opened */
-  FW_SP_GAP_AGAIN = 2,  /* frame dropped, gap already reported */
-  FW_SP_BAD_PERIOD = 3  /* period outside 1..1000 ms or not the run's period: dropped */
+  FW_SP_OK = 0,         /* stored (possibly partly: duplicates, samples outside the window or
+                           beyond the END sample ignored) */
+  FW_SP_GAP = 1,        /* stored, and a new hole opened before it: samples sent earlier were lost */
+  FW_SP_BAD_PERIOD = 2  /* period outside 1..1000 ms or not the run's period: dropped */
 } fw_sp_result;
 
 void fw_sp_reset(fw_setpoints* sp);
 
-/* Store the samples of one SETPOINTS message (count already validated by the codec).
- * *stored receives how many new samples were stored. */
-fw_sp_result fw_sp_push(fw_setpoints* sp, const rl_setpoints* msg, uint8_t* stored);
+/* Store the samples of one SETPOINTS message (count already validated by the codec): every
+ * sample in [base_index, base_index + FW_SETPOINT_CAPACITY) not held yet (and not beyond a
+ * known END sample). *stored receives how many new samples were stored; on FW_SP_GAP,
+ * *hole receives the first index of the newly opened hole (the old top: a hole is "new"
+ * when a sample is stored more than one past the highest one held, once per hole). */
+fw_sp_result fw_sp_push(fw_setpoints* sp, const rl_setpoints* msg, uint8_t* stored, uint32_t* hole);
 
 uint32_t fw_sp_next_index(const fw_setpoints* sp);
 uint8_t fw_sp_free_slots(const fw_setpoints* sp);
+/* Bit i: sample next_index + 1 + i is held (TELEMETRY held_mask). */
+uint32_t fw_sp_held_mask(const fw_setpoints* sp);
 
 /* The held sample of that index, or 0 (null) when it is not held. */
 const rl_setpoint* fw_sp_get(const fw_setpoints* sp, uint32_t index);
 
-/* Release every sample older than index (samples index and later stay). */
+/* Release every sample older than index (samples index and later stay), but never beyond
+ * next_index: a hole is not given up while the ground may still fill it. */
 void fw_sp_release_before(fw_setpoints* sp, uint32_t index);
 
 /* A sample in SI units. */
