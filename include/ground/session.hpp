@@ -10,15 +10,16 @@
 // `retry_interval` apart, a NACK ends the session as kRefused; pre-fill the robot's setpoint
 // buffer, confirm it from telemetry, START (ACKed); while running keep `lead` seconds of
 // reference ahead of the robot, bounded by the credit telemetry reports (next_index and
-// free_slots), going back to next_index when samples were lost (on the robot's SETPOINT_GAP
-// event; when telemetry received worst-RTT + 2 telemetry periods + 20 ms after a sample was
-// sent does not show it; blindly, every such timeout, while no telemetry comes), the first
-// frame of a go-back sent three times; PING every `ping_interval` for round trip and clock
-// offset; HEARTBEAT when nothing was sent for `heartbeat_idle`; at the end STOP and wait until
-// the robot reports STOPPED. No frame for `link_timeout` is a lost link: the driver may reopen
-// the port and call link_reopened(); with `resume`, the rest of the reference (from the point
-// nearest to where the robot came to rest) is turned into the robot's new odometry frame (it
-// restarts at every accepted HELLO) and re-anchored at the robot.
+// free_slots), resending only the samples the robot lacks (selective repeat, by telemetry's
+// held_mask: those sent before a sample shown held; on the robot's SETPOINT_GAP event; when
+// telemetry received worst-RTT + 2 telemetry periods + 20 ms after a sample was sent does not
+// show it; blindly, every such timeout, while no telemetry comes), in shorter frames and
+// several copies near their deadline when the link loses frames; PING every `ping_interval` for
+// round trip and clock offset; HEARTBEAT when nothing was sent for `heartbeat_idle`; at the end
+// STOP and wait until the robot reports STOPPED. No frame for `link_timeout` is a lost link: the
+// driver may reopen the port and call link_reopened(); with `resume`, the rest of the reference
+// (from the point nearest to where the robot came to rest) is turned into the robot's new odometry
+// frame (it restarts at every accepted HELLO) and re-anchored at the robot.
 #pragma once
 
 #include <cstdint>
@@ -46,23 +47,23 @@ struct SessionConfig {
   // When set, the reference is rebuilt just before streaming, anchored at the robot's
   // controlled point and heading from its telemetry (`trajectory` then only serves validation).
   std::function<std::shared_ptr<const Trajectory>(const Pose2& robot_c)> anchor_reference;
-  std::uint16_t period_ms = 20;          // [ms] setpoint sample period
-  double lead_s = 0.5;                   // [s] reference kept buffered ahead of the robot
-  std::uint16_t start_delay_ms = 100;    // [ms] START delay
-  double stop_decel_mps2 = 1.0;          // [m/s^2] STOP deceleration
-  unsigned samples_per_frame = 5;        // SETPOINTS batch size (<= RL_SETPOINTS_MAX)
+  std::uint16_t period_ms = 20;        // [ms] setpoint sample period
+  double lead_s = 0.5;                 // [s] reference kept buffered ahead of the robot
+  std::uint16_t start_delay_ms = 100;  // [ms] START delay
+  double stop_decel_mps2 = 1.0;        // [m/s^2] STOP deceleration
+  unsigned samples_per_frame = 5;      // SETPOINTS batch size (<= RL_SETPOINTS_MAX)
   int hello_tries = 5;
-  int ack_tries = 3;
-  Micros retry_interval_us = 300'000;    // between tries of HELLO, SET_*, START, STOP
-  Micros link_timeout_us = 1'000'000;    // no frame from the robot for this long: link lost
+  int ack_tries = 10;
+  Micros retry_interval_us = 300'000;  // between tries of HELLO, SET_*, START, STOP
+  Micros link_timeout_us = 1'000'000;  // no frame from the robot for this long: link lost
   Micros ping_interval_us = 1'000'000;
-  Micros heartbeat_idle_us = 100'000;    // send HEARTBEAT when nothing was sent for this long
-  Micros send_interval_us = 50'000;      // at most this long between setpoint top-ups
-  Micros stop_timeout_us = 5'000'000;    // wait this long for STOPPED after STOP is ACKed
-  Micros done_timeout_us = 3'000'000;    // after the reference ends, wait this long for TRAJ_DONE
-  double settle_s = 2.0;                 // [s] tracking metrics count after this trajectory time
-  bool resume = false;                   // after a reopened link, re-anchor and continue
-  double resume_ramp_s = 1.0;            // [s] speed ramp of a resumed reference
+  Micros heartbeat_idle_us = 100'000;  // send HEARTBEAT when nothing was sent for this long
+  Micros send_interval_us = 50'000;    // at most this long between setpoint top-ups
+  Micros stop_timeout_us = 5'000'000;  // wait this long for STOPPED after STOP is ACKed
+  Micros done_timeout_us = 3'000'000;  // after the reference ends, wait this long for TRAJ_DONE
+  double settle_s = 2.0;               // [s] tracking metrics count after this trajectory time
+  bool resume = false;                 // after a reopened link, re-anchor and continue
+  double resume_ramp_s = 1.0;          // [s] speed ramp of a resumed reference
   std::uint32_t session_id = 1;
   std::uint8_t tool_major = 0, tool_minor = 0;
 
@@ -104,29 +105,29 @@ struct SessionNote {
 
 // Live link statistics.
 struct LinkStats {
-  rl_decoder_stats decoder{};        // framing counters (CRC errors, COBS errors, ...)
+  rl_decoder_stats decoder{};  // framing counters (CRC errors, COBS errors, ...)
   std::uint64_t unpack_errors = 0;
   std::uint64_t rx_bytes = 0, tx_bytes = 0;
   std::uint64_t rx_frames = 0, tx_frames = 0;
   std::uint64_t rx_seq_gaps = 0;     // frames lost robot -> ground (header sequence gaps)
   std::uint64_t retries = 0;         // retransmitted HELLO/SET_*/START/STOP
   std::uint64_t samples_sent = 0;    // setpoint samples sent, retransmissions included
-  std::uint64_t samples_resent = 0;  // go-back retransmissions
+  std::uint64_t samples_resent = 0;  // selective-repeat retransmissions (copies included)
   std::uint64_t link_losses = 0;
-  std::vector<double> rtt_ms;        // every PING round trip [ms]
-  double clock_offset_ms = 0;        // robot clock minus ground clock, last estimate [ms]
+  std::vector<double> rtt_ms;  // every PING round trip [ms]
+  double clock_offset_ms = 0;  // robot clock minus ground clock, last estimate [ms]
 };
 
 // Live tracking statistics from telemetry.
 struct TrackStats {
-  std::uint64_t telemetry = 0;       // TELEMETRY frames received
+  std::uint64_t telemetry = 0;  // TELEMETRY frames received
   std::optional<wire::Telemetry> last;
   Micros last_rx_us = 0;
-  double err_robot_m = 0;            // |err| as the robot reports it, last [m]
-  double err_ground_m = 0;           // |C_est - p_r(traj_time)| recomputed here, last [m]
-  RunningStats robot_after_settle;   // |err| reported, after settle_s [m]
-  RunningStats ground_after_settle;  // recomputed, after settle_s [m]
-  RunningStats ground_all;           // recomputed, whole run [m]
+  double err_robot_m = 0;               // |err| as the robot reports it, last [m]
+  double err_ground_m = 0;              // |C_est - p_r(traj_time)| recomputed here, last [m]
+  RunningStats robot_after_settle;      // |err| reported, after settle_s [m]
+  RunningStats ground_after_settle;     // recomputed, after settle_s [m]
+  RunningStats ground_all;              // recomputed, whole run [m]
   std::uint64_t running_telemetry = 0;  // telemetry while RUNNING
   std::uint64_t saturated = 0;          // of those, with RL_TF_SATURATED
   unsigned buffer_capacity = 0;         // from HELLO_ACK
@@ -189,7 +190,10 @@ class Session {
   struct PendingAck {
     std::uint8_t type = 0;
     std::vector<std::uint16_t> seqs;  // every try's header seq
-    int tries = 0;
+    int tries = 0;                    // tries that count towards the limit
+    int heard_tries = 0;  // HELLO tries that did not count: the robot was heard meanwhile
+    int busy_tries = 0;   // HELLO tries NACKed BAD_STATE (the robot stopping an earlier run)
+    Micros last_try_us = 0;
     Micros next_try_us = 0;
     wire::Message msg;
   };
@@ -203,10 +207,27 @@ class Session {
   std::uint16_t send(const wire::Message& m, Micros now);
   void send_acked(wire::Message m, Micros now);
   void retry_pending(Micros now);
+  // Setpoint streaming with selective repeat (PROTOCOL.md 8.5).
+  struct SampleTx {
+    Micros last_us = 0;  // last sent
+    std::uint32_t first_order =
+        0;  // the SETPOINTS frame (1, 2, ... in send order) that first carried it
+    std::uint32_t last_order = 0;  // ... and the last
+    std::uint16_t sends = 0;       // frames that carried it, copies included
+    bool held = false;             // telemetry showed the robot holds it
+  };
+  SampleTx* sample_tx(std::uint32_t index);
+  void forget_before(std::uint32_t index);
   void top_up(Micros now, bool force);
-  void send_samples(std::uint32_t from, std::uint32_t to, Micros now);
-  void go_back(std::uint32_t from, Micros now, const char* why, bool say = true);
-  std::optional<Micros> sent_time(std::uint32_t index) const;
+  void send_samples(std::uint32_t from, std::uint32_t to, Micros now, int copies);
+  void resend(const std::vector<std::uint32_t>& indices, Micros now, const char* why, bool say);
+  void resend_lost(Micros now);
+  void resend_blind(Micros now);
+  double slack_s(std::uint32_t index, Micros now) const;
+  int send_copies(std::uint32_t index, Micros now) const;
+  double byte_loss() const;
+  unsigned frame_samples() const;
+  bool robot_moving() const;
   Micros setpoint_timeout() const;
   void begin_prefill(Micros now);
   void enter_stopping(Micros now, Outcome outcome, std::string why);
@@ -228,11 +249,12 @@ class Session {
   bool estop_sent_ = false;
   bool resuming_ = false;
   double resume_old_theta_ = 0;  // [rad] robot heading in the old odometry frame at the re-HELLO
-  std::optional<Pose2> resume_old_pose_;  // its controlled point then, if newer than the last traj time
-  double resume_old_ahead_s_ = 0;         // [s] how much newer
-  Micros lost_at_us_ = 0;                 // when the link was last lost
-  Micros lost_last_tx_us_ = 0;            // the last frame sent before that
-  Micros reopened_us_ = 0;                // when it was reopened (the first new HELLO)
+  std::optional<Pose2>
+      resume_old_pose_;            // its controlled point then, if newer than the last traj time
+  double resume_old_ahead_s_ = 0;  // [s] how much newer
+  Micros lost_at_us_ = 0;          // when the link was last lost
+  Micros lost_last_tx_us_ = 0;     // the last frame sent before that
+  Micros reopened_us_ = 0;         // when it was reopened (the first new HELLO)
   bool awaiting_anchor_ = false;
 
   wire::Decoder decoder_;
@@ -247,7 +269,7 @@ class Session {
   std::optional<std::uint16_t> last_rx_seq_;
   Micros wakeup_ = 0;
   Micros last_tx_us_ = 0;
-  Micros last_rx_us_ = 0;      // any valid frame
+  Micros last_rx_us_ = 0;  // any valid frame
   Micros phase_since_us_ = 0;
   Micros next_ping_us_ = 0;
   Micros next_topup_us_ = 0;
@@ -258,17 +280,16 @@ class Session {
   std::uint32_t sent_upto_ = 0;     // samples [0, sent_upto_) sent at least once
   std::uint32_t robot_next_ = 0;    // robot's next_index, last reported
   std::uint32_t robot_window_ = 0;  // robot_next_ + free_slots, last reported
-  struct Batch {
-    std::uint32_t first = 0, end = 0;  // samples [first, end) ...
-    Micros t_us = 0;                   // ... sent at this time
-  };
-  std::deque<Batch> batches_;       // SETPOINTS sends not yet confirmed by telemetry, oldest first
-  bool blind_noted_ = false;        // a blind resend was noted since the last telemetry
-  bool resend_first_ = false;       // the next SETPOINTS frame is the first after a go-back
-  double last_traj_time_s_ = 0;     // robot trajectory time at the last telemetry [s]
+  std::deque<SampleTx>
+      out_;  // samples [out_base_, out_base_ + size) sent, not yet below next_index
+  std::uint32_t out_base_ = 0;
+  std::uint32_t send_order_ = 0;  // SETPOINTS frames sent in this segment, copies included
+  double rx_loss_ = 0;            // robot -> ground frames lost, moving average over ~50 frames
+  bool blind_noted_ = false;      // a blind resend was noted since the last telemetry
+  double last_traj_time_s_ = 0;   // robot trajectory time at the last telemetry [s]
   Micros last_traj_rx_us_ = 0;
   bool traj_done_ = false;
-  Micros reference_end_us_ = 0;     // when the robot should reach the end (estimate)
+  Micros reference_end_us_ = 0;  // when the robot should reach the end (estimate)
 };
 
 }  // namespace ground

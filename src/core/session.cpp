@@ -12,13 +12,19 @@ namespace ground {
 namespace {
 
 constexpr Micros kNever = std::numeric_limits<Micros>::max();
-constexpr int kResendCopies = 3;  // copies of the first SETPOINTS frame after a go-back
+constexpr double kLossWeight = 1.0 / 50.0;  // weight of one frame in the downlink loss average
+constexpr double kMissTarget = 1e-6;        // chance a setpoint frame may miss its deadline
+constexpr int kMaxCopies = 5;               // copies of one SETPOINTS frame at most
+constexpr int kHelloBadStateTries =
+    20;  // HELLO NACKed BAD_STATE: 6 s, twice the robot's stop bound
 constexpr double kFailsafeDecelMps2 = 1.0;  // [m/s^2] watchdog and HELLO stops (PROTOCOL.md 8.7)
 
 bool moving_state(std::uint8_t s) {
   return s == RL_ST_ARMED || s == RL_ST_RUNNING || s == RL_ST_STOPPING;
 }
-bool at_rest_state(std::uint8_t s) { return s == RL_ST_READY || s == RL_ST_STOPPED || s == RL_ST_IDLE; }
+bool at_rest_state(std::uint8_t s) {
+  return s == RL_ST_READY || s == RL_ST_STOPPED || s == RL_ST_IDLE;
+}
 
 std::string nack_text(const wire::Nack& n) {
   std::string text = fmt::format("robot refused {}: {}", rl_type_name(n.acked_type),
@@ -26,7 +32,7 @@ std::string nack_text(const wire::Nack& n) {
   if (n.field != 0xFF) {
     const char* field = n.acked_type == RL_MSG_SET_PARAMS  ? rl_params_field_name(n.field)
                         : n.acked_type == RL_MSG_SET_GAINS ? rl_gains_field_name(n.field)
-                                                            : "?";
+                                                           : "?";
     text += fmt::format(" (field {} '{}')", n.field, field);
   }
   return text;
@@ -39,7 +45,9 @@ class RotatedTrajectory final : public Trajectory {
       : base_(std::move(base)), angle_(angle), c_(std::cos(angle)), s_(std::sin(angle)) {}
   double duration() const override { return base_->duration(); }
   double length() const override { return base_->length(); }
-  std::string describe() const override { return fmt::format("{} (turned by {:.4f} rad)", base_->describe(), angle_); }
+  std::string describe() const override {
+    return fmt::format("{} (turned by {:.4f} rad)", base_->describe(), angle_);
+  }
   RefSample sample(double t) const override {
     RefSample r = base_->sample(t);
     const auto turn = [this](const Eigen::Vector2d& v) {
@@ -61,29 +69,46 @@ class RotatedTrajectory final : public Trajectory {
 
 const char* phase_name(Phase p) {
   switch (p) {
-    case Phase::kIdle: return "idle";
-    case Phase::kHello: return "handshake";
-    case Phase::kParams: return "params";
-    case Phase::kGains: return "gains";
-    case Phase::kResync: return "resync";
-    case Phase::kPrefill: return "prefill";
-    case Phase::kStart: return "start";
-    case Phase::kRunning: return "running";
-    case Phase::kStopping: return "stopping";
-    case Phase::kLinkLost: return "link lost";
-    case Phase::kDone: return "done";
+    case Phase::kIdle:
+      return "idle";
+    case Phase::kHello:
+      return "handshake";
+    case Phase::kParams:
+      return "params";
+    case Phase::kGains:
+      return "gains";
+    case Phase::kResync:
+      return "resync";
+    case Phase::kPrefill:
+      return "prefill";
+    case Phase::kStart:
+      return "start";
+    case Phase::kRunning:
+      return "running";
+    case Phase::kStopping:
+      return "stopping";
+    case Phase::kLinkLost:
+      return "link lost";
+    case Phase::kDone:
+      return "done";
   }
   return "?";
 }
 
 const char* outcome_name(Outcome o) {
   switch (o) {
-    case Outcome::kPending: return "pending";
-    case Outcome::kCompleted: return "completed";
-    case Outcome::kLinkLost: return "link lost";
-    case Outcome::kRefused: return "refused";
-    case Outcome::kFaulted: return "faulted";
-    case Outcome::kInterrupted: return "interrupted";
+    case Outcome::kPending:
+      return "pending";
+    case Outcome::kCompleted:
+      return "completed";
+    case Outcome::kLinkLost:
+      return "link lost";
+    case Outcome::kRefused:
+      return "refused";
+    case Outcome::kFaulted:
+      return "faulted";
+    case Outcome::kInterrupted:
+      return "interrupted";
   }
   return "?";
 }
@@ -91,16 +116,18 @@ const char* outcome_name(Outcome o) {
 void SessionConfig::validate() const {
   auto bad = [](const std::string& what) { throw ConfigError("session: " + what); };
   if (!trajectory) bad("no trajectory");
-  if (!(trajectory->duration() > 0.0)) bad(fmt::format("trajectory duration {} s must be > 0", trajectory->duration()));
-  if (period_ms < 1 || period_ms > 1000) bad(fmt::format("period {} ms outside [1, 1000]", period_ms));
+  if (!(trajectory->duration() > 0.0))
+    bad(fmt::format("trajectory duration {} s must be > 0", trajectory->duration()));
+  if (period_ms < 1 || period_ms > 1000)
+    bad(fmt::format("period {} ms outside [1, 1000]", period_ms));
   if (!(lead_s > 0.0 && lead_s <= 10.0)) bad(fmt::format("lead {} s outside (0, 10]", lead_s));
   if (samples_per_frame < 1 || samples_per_frame > RL_SETPOINTS_MAX)
     bad(fmt::format("samples per frame {} outside [1, {}]", samples_per_frame, RL_SETPOINTS_MAX));
   if (!(stop_decel_mps2 >= 0.05 && stop_decel_mps2 <= 10.0))
     bad(fmt::format("stop deceleration {} m/s^2 outside [0.05, 10]", stop_decel_mps2));
   if (hello_tries < 1 || ack_tries < 1) bad("tries must be >= 1");
-  if (retry_interval_us <= 0 || link_timeout_us <= 0 || ping_interval_us <= 0 || heartbeat_idle_us <= 0 ||
-      send_interval_us <= 0)
+  if (retry_interval_us <= 0 || link_timeout_us <= 0 || ping_interval_us <= 0 ||
+      heartbeat_idle_us <= 0 || send_interval_us <= 0)
     bad("intervals must be > 0");
   std::uint8_t field = 0xFF;
   if (const rl_nack_reason r = rl_check_params(&params, &field); r != RL_NACK_NONE)
@@ -154,6 +181,7 @@ void Session::send_acked(wire::Message m, Micros now) {
   p.type = wire::type_of(m);
   p.seqs.push_back(send(m, now));
   p.tries = 1;
+  p.last_try_us = now;
   p.next_try_us = now + cfg_.retry_interval_us;
   p.msg = std::move(m);
   pending_ = std::move(p);
@@ -186,8 +214,12 @@ void Session::handle_frame(const wire::Frame& f, Micros now) {
   if (last_rx_seq_) {
     const auto gap = static_cast<std::uint16_t>(f.seq - *last_rx_seq_ - 1u);
     // A huge jump is a robot reset (sequence restarts), not 60000 lost frames.
-    if (gap != 0 && gap < 1000) link_.rx_seq_gaps += gap;
+    if (gap != 0 && gap < 1000) {
+      link_.rx_seq_gaps += gap;
+      rx_loss_ = 1.0 - (1.0 - rx_loss_) * std::pow(1.0 - kLossWeight, gap);
+    }
   }
+  rx_loss_ *= 1.0 - kLossWeight;
   last_rx_seq_ = f.seq;
   last_rx_us_ = now;
   if (on_frame_rx) on_frame_rx(f, now);
@@ -200,11 +232,13 @@ void Session::handle_frame(const wire::Frame& f, Micros now) {
     hello_ack_ = *ack;
     track_.buffer_capacity = ack->setpoint_capacity;
     note(now, SessionNote::Level::kInfo,
-         fmt::format("robot {:#010x} firmware {}.{}.{}, protocol v{}, buffer {} samples", ack->robot_id,
-                     ack->fw_major, ack->fw_minor, ack->fw_patch, ack->version, ack->setpoint_capacity));
+         fmt::format("robot {:#010x} firmware {}.{}.{}, protocol v{}, buffer {} samples",
+                     ack->robot_id, ack->fw_major, ack->fw_minor, ack->fw_patch, ack->version,
+                     ack->setpoint_capacity));
     if (ack->version != RL_PROTOCOL_VERSION) {
-      finish(now, Outcome::kRefused, fmt::format("robot chose protocol version {}, this tool speaks {}",
-                                                 ack->version, RL_PROTOCOL_VERSION));
+      finish(now, Outcome::kRefused,
+             fmt::format("robot chose protocol version {}, this tool speaks {}", ack->version,
+                         RL_PROTOCOL_VERSION));
       return;
     }
     const bool h2 = cfg_.gains.controller == RL_CTRL_H2;
@@ -214,8 +248,9 @@ void Session::handle_frame(const wire::Frame& f, Micros now) {
       return;
     }
     if (ack->setpoint_capacity < 2) {
-      finish(now, Outcome::kRefused, fmt::format("robot setpoint buffer of {} samples is too small",
-                                                 ack->setpoint_capacity));
+      finish(
+          now, Outcome::kRefused,
+          fmt::format("robot setpoint buffer of {} samples is too small", ack->setpoint_capacity));
       return;
     }
     if (resuming_ || (link_.link_losses > 0 && !cfg_.resume)) {
@@ -260,11 +295,14 @@ void Session::handle_frame(const wire::Frame& f, Micros now) {
       // PROTOCOL.md 7.12: the robot's own time between receiving the PING and queueing the
       // PONG is not part of the round trip (modulo 2^32, like every robot time).
       const std::uint32_t turnaround_us = pong->robot_tx_us - pong->robot_rx_us;
-      link_.rtt_ms.push_back(static_cast<double>(now - sent - static_cast<Micros>(turnaround_us)) / 1000.0);
+      link_.rtt_ms.push_back(static_cast<double>(now - sent - static_cast<Micros>(turnaround_us)) /
+                             1000.0);
       // NTP-style offset: robot midpoint minus ground midpoint, on the robot's 32-bit clock.
-      const std::uint32_t robot_mid = pong->robot_rx_us + (pong->robot_tx_us - pong->robot_rx_us) / 2u;
+      const std::uint32_t robot_mid =
+          pong->robot_rx_us + (pong->robot_tx_us - pong->robot_rx_us) / 2u;
       const auto ground_mid = static_cast<std::uint32_t>((sent + now) / 2);
-      link_.clock_offset_ms = static_cast<double>(static_cast<std::int32_t>(robot_mid - ground_mid)) / 1000.0;
+      link_.clock_offset_ms =
+          static_cast<double>(static_cast<std::int32_t>(robot_mid - ground_mid)) / 1000.0;
       pings_.erase(pings_.begin(), it + 1);
       break;
     }
@@ -285,7 +323,8 @@ void Session::handle_ack(std::uint16_t seq, std::uint8_t type, Micros now) {
       break;
     case RL_MSG_SET_GAINS: {
       note(now, SessionNote::Level::kInfo,
-           fmt::format("gains acknowledged ({})", cfg_.gains.controller == RL_CTRL_H2 ? "H2" : "Kanayama+PI"));
+           fmt::format("gains acknowledged ({})",
+                       cfg_.gains.controller == RL_CTRL_H2 ? "H2" : "Kanayama+PI"));
       begin_prefill(now);
       break;
     }
@@ -304,7 +343,8 @@ void Session::handle_ack(std::uint16_t seq, std::uint8_t type, Micros now) {
       note(now, SessionNote::Level::kWarn, "ESTOP acknowledged: motors off");
       finish(now, stop_outcome_, stop_reason_);
       break;
-    default: break;
+    default:
+      break;
   }
 }
 
@@ -323,7 +363,8 @@ void Session::begin_prefill(Micros now) {
     sample_count_ = static_cast<std::uint32_t>(n) + 1;
     track_.duration_s = segment_->duration();
     note(now, SessionNote::Level::kInfo,
-         fmt::format("reference anchored at the robot: x={:.4f} y={:.4f} theta={:.4f}", c.x, c.y, c.theta));
+         fmt::format("reference anchored at the robot: x={:.4f} y={:.4f} theta={:.4f}", c.x, c.y,
+                     c.theta));
   }
   // Pre-fill: the lead (bounded by the robot's buffer), confirmed by telemetry before START.
   phase_ = Phase::kPrefill;
@@ -331,21 +372,33 @@ void Session::begin_prefill(Micros now) {
   sent_upto_ = 0;
   robot_next_ = 0;
   robot_window_ = track_.buffer_capacity;
-  batches_.clear();
+  out_.clear();
+  out_base_ = 0;
+  send_order_ = 0;
   traj_done_ = false;
   top_up(now, true);
 }
 
 void Session::handle_nack(const wire::Nack& n, Micros now) {
   if (!pending_ || pending_->type != n.acked_type ||
-      std::find(pending_->seqs.begin(), pending_->seqs.end(), n.acked_seq) == pending_->seqs.end()) {
+      std::find(pending_->seqs.begin(), pending_->seqs.end(), n.acked_seq) ==
+          pending_->seqs.end()) {
     return;
   }
   if (n.acked_type == RL_MSG_HELLO && n.reason == RL_NACK_BAD_STATE) {
     // The robot is still running an earlier trajectory; it stops it and we HELLO again on the
-    // retry timer. This try does not count: the robot's stop is bounded (about 3 s).
-    note(now, SessionNote::Level::kWarn, "robot is stopping an earlier run; will HELLO again");
-    pending_->tries = std::max(1, pending_->tries - 1);
+    // retry timer. This try does not count: the robot's stop is bounded (about 3 s), and so is
+    // the patience for it (kHelloBadStateTries).
+    if (++pending_->busy_tries <= kHelloBadStateTries) {
+      note(now, SessionNote::Level::kWarn, "robot is stopping an earlier run; will HELLO again");
+      pending_->tries = std::max(1, pending_->tries - 1);
+      return;
+    }
+    pending_.reset();
+    finish(now, Outcome::kRefused,
+           fmt::format("robot still busy with an earlier run after {} HELLOs ({:.1f} s)",
+                       kHelloBadStateTries,
+                       static_cast<double>(kHelloBadStateTries * cfg_.retry_interval_us) / 1e6));
     return;
   }
   if (n.acked_type == RL_MSG_START && n.reason == RL_NACK_BAD_STATE && track_.last &&
@@ -369,21 +422,28 @@ void Session::handle_event(const wire::Event& e, Micros now) {
   const bool bad = e.code == RL_EV_WATCHDOG_STOP || e.code == RL_EV_UNDERRUN_STOP ||
                    e.code == RL_EV_PARAM_REFUSED || e.code == RL_EV_ESTOP || e.code == RL_EV_RESET;
   note(now, bad ? SessionNote::Level::kWarn : SessionNote::Level::kInfo,
-       fmt::format("robot event: {} (arg {}, detail {}) at robot t={:.3f} s", rl_event_text(e.code), e.arg,
-                   e.detail, e.robot_time_s));
+       fmt::format("robot event: {} (arg {}, detail {}) at robot t={:.3f} s", rl_event_text(e.code),
+                   e.arg, e.detail, e.robot_time_s));
   if (e.code == RL_EV_SETPOINT_GAP &&
       (phase_ == Phase::kPrefill || phase_ == Phase::kStart || phase_ == Phase::kRunning)) {
-    // The robot dropped a frame beyond its next_index: the frame holding next_index was lost.
-    // Go back at once rather than waiting for telemetry to show it; detail is the low 16 bits.
-    const auto delta = static_cast<std::int16_t>(static_cast<std::uint16_t>(e.detail - (robot_next_ & 0xFFFFu)));
+    // The robot stored a frame beyond a new hole that starts at sample n (detail: its low 16
+    // bits): the frame that carried n was lost. Resend what went with n in that frame at once,
+    // rather than waiting for telemetry to show it (other lost frames show in telemetry).
+    const auto delta =
+        static_cast<std::int16_t>(static_cast<std::uint16_t>(e.detail - (robot_next_ & 0xFFFFu)));
     const auto n = static_cast<std::uint32_t>(static_cast<std::int64_t>(robot_next_) + delta);
-    const std::optional<Micros> ts = sent_time(n);
+    const SampleTx* r = n >= robot_next_ ? sample_tx(n) : nullptr;
     // A gap reported less than a round trip after n was sent again may predate that resend.
     const double rtt_ms = link_.rtt_ms.empty() ? 0.0 : link_.rtt_ms.back();
-    if (n < sent_upto_ && (!ts || static_cast<double>(now - *ts) >= rtt_ms * 1000.0)) {
-      if (n > robot_next_) robot_next_ = n;
-      go_back(n, now, "gap");
-      top_up(now, true);
+    if (r && !r->held && r->sends > 0 && static_cast<double>(now - r->last_us) >= rtt_ms * 1000.0) {
+      std::vector<std::uint32_t> run;
+      const std::uint32_t order = r->last_order;
+      for (std::uint32_t k = n; k < sent_upto_; ++k) {
+        const SampleTx* q = sample_tx(k);
+        if (!q || q->held || q->last_order != order) break;
+        run.push_back(k);
+      }
+      resend(run, now, "gap", true);
     }
   }
   if (e.code == RL_EV_RESET && phase_ != Phase::kHello) {
@@ -398,15 +458,22 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
   track_.last_rx_us = now;
   robot_next_ = t.next_index;
   blind_noted_ = false;
-  // Sends the robot has confirmed are done with.
-  while (!batches_.empty() && batches_.front().end <= robot_next_) batches_.pop_front();
+  // Samples below next_index are done with; those the held mask shows need no resend.
+  forget_before(robot_next_);
+  for (std::uint32_t i = 0; i < 32; ++i) {
+    if ((t.held_mask >> i) & 1u) {
+      if (SampleTx* r = sample_tx(t.next_index + 1 + i)) r->held = true;
+    }
+  }
   robot_window_ = t.next_index + t.free_slots;
-  if (track_.buffer_capacity >= t.free_slots) track_.buffer_fill = track_.buffer_capacity - t.free_slots;
+  if (track_.buffer_capacity >= t.free_slots)
+    track_.buffer_fill = track_.buffer_capacity - t.free_slots;
   track_.err_robot_m = std::hypot(t.err_x, t.err_y);
   // TRAJ_DONE is latched until the next START (PROTOCOL.md 7.14): before our START is
   // acknowledged it is the previous run's. (Honoured in any phase, a second session on the same
   // robot stopped its run a lead before the end and called it completed.)
-  if ((t.flags & RL_TF_TRAJ_DONE) && phase_ == Phase::kRunning && t.state == RL_ST_RUNNING) traj_done_ = true;
+  if ((t.flags & RL_TF_TRAJ_DONE) && phase_ == Phase::kRunning && t.state == RL_ST_RUNNING)
+    traj_done_ = true;
 
   const bool tracking = t.state == RL_ST_RUNNING || t.state == RL_ST_STOPPING;
   if (moving_state(t.state)) {
@@ -439,11 +506,13 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
   switch (phase_) {
     case Phase::kResync: {
       if (moving_state(t.state)) {
-        if (!pending_ && t.state != RL_ST_STOPPING) send_acked(wire::Stop{cfg_.stop_decel_mps2}, now);
+        if (!pending_ && t.state != RL_ST_STOPPING)
+          send_acked(wire::Stop{cfg_.stop_decel_mps2}, now);
         return;
       }
       if (!cfg_.resume) {
-        finish(now, Outcome::kLinkLost, "link was lost; the robot is stopped (use --resume to continue)");
+        finish(now, Outcome::kLinkLost,
+               "link was lost; the robot is stopped (use --resume to continue)");
         return;
       }
       // Re-anchor the rest of the reference at the robot's pose and continue from there.
@@ -478,19 +547,23 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
             std::min(lost_last_tx_us_ + Micros{cfg_.params.watchdog_ms} * 1000, reopened_us_) +
             static_cast<Micros>(half_rtt_us);
         const double t_seen = t_resume;
-        double t = t_seen + std::max<double>(0.0, static_cast<double>(stop_at - last_traj_rx_us_) / 1e6);
+        double t =
+            t_seen + std::max<double>(0.0, static_cast<double>(stop_at - last_traj_rx_us_) / 1e6);
         t = std::min(t, segment_->duration());
         t += segment_->sample(t).speed / (2.0 * kFailsafeDecelMps2);
-        const double last_held = sent_upto_ > 0 ? (sent_upto_ - 1) * (cfg_.period_ms / 1000.0) : 0.0;
+        const double last_held =
+            sent_upto_ > 0 ? (sent_upto_ - 1) * (cfg_.period_ms / 1000.0) : 0.0;
         t_resume = std::clamp(std::min(t, last_held), t_seen, segment_->duration());
-        resume_old_theta_ += std::remainder(segment_->sample(t_resume).psi - segment_->sample(t_seen).psi, 2.0 * M_PI);
+        resume_old_theta_ += std::remainder(
+            segment_->sample(t_resume).psi - segment_->sample(t_seen).psi, 2.0 * M_PI);
       }
       // The rest of the reference is in the old odometry frame; the new one (origin at the
       // robot's pose at the HELLO) is turned by the robot's heading then. Rotate the rest into
       // it; make_resumed translates it onto the robot. (Translated only, the rest of a circle
       // resumed half way round was driven turned by pi, ending 1-2 m from where it should.)
       std::shared_ptr<const Trajectory> rest = segment_;
-      if (resume_old_theta_ != 0.0) rest = std::make_shared<RotatedTrajectory>(segment_, -resume_old_theta_);
+      if (resume_old_theta_ != 0.0)
+        rest = std::make_shared<RotatedTrajectory>(segment_, -resume_old_theta_);
       segment_ = make_resumed(rest, t_resume, cfg_.resume_ramp_s, pose);
       segment_offset_s_ += t_resume;
       const double n = std::ceil(segment_->duration() * 1000.0 / cfg_.period_ms - 1e-9);
@@ -498,8 +571,9 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
       track_.duration_s = segment_offset_s_ + segment_->duration();
       resuming_ = false;
       note(now, SessionNote::Level::kWarn,
-           fmt::format("resuming at t={:.2f} s, reference re-anchored at x={:.3f} y={:.3f} theta={:.3f}",
-                       segment_offset_s_, pose.x, pose.y, pose.theta));
+           fmt::format(
+               "resuming at t={:.2f} s, reference re-anchored at x={:.3f} y={:.3f} theta={:.3f}",
+               segment_offset_s_, pose.x, pose.y, pose.theta));
       phase_ = Phase::kParams;
       send_acked(wire::SetParams{cfg_.params}, now);
       return;
@@ -510,6 +584,7 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
         phase_ = Phase::kStart;
         send_acked(wire::Start{cfg_.start_delay_ms}, now);
       } else {
+        resend_lost(now);
         top_up(now, false);
       }
       return;
@@ -517,7 +592,8 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
     case Phase::kStart:
     case Phase::kRunning: {
       if (phase_ == Phase::kRunning &&
-          (t.state == RL_ST_STOPPING || t.state == RL_ST_STOPPED || t.state == RL_ST_ESTOP) && !pending_) {
+          (t.state == RL_ST_STOPPING || t.state == RL_ST_STOPPED || t.state == RL_ST_ESTOP) &&
+          !pending_) {
         std::string why = "robot stopped by itself";
         if (t.flags & RL_TF_UNDERRUN) why = "robot stopped: setpoint buffer underrun";
         if (t.flags & RL_TF_WATCHDOG) why = "robot stopped: link watchdog expired";
@@ -530,8 +606,11 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
         if (t.state != RL_ST_STOPPING) finish(now, Outcome::kFaulted, why);
         return;
       }
+      // Streamed while START's ACK is awaited too: a START whose ACK was lost has the robot running
+      // on the prefill for a retry interval or more.
+      resend_lost(now);
+      top_up(now, false);
       if (phase_ == Phase::kRunning) {
-        top_up(now, false);
         if (traj_done_ && sent_upto_ >= sample_count_) {
           note(now, SessionNote::Level::kInfo, "trajectory done: stopping");
           enter_stopping(now, Outcome::kCompleted, "trajectory completed");
@@ -547,7 +626,8 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
         finish(now, stop_outcome_, stop_reason_);
       }
       return;
-    default: return;
+    default:
+      return;
   }
 }
 
@@ -557,35 +637,135 @@ wire::Setpoint Session::sample_at(std::uint32_t index) const {
   return wire::Setpoint{r.p.x(), r.p.y(), r.v.x(), r.v.y(), r.a.x(), r.a.y()};
 }
 
-void Session::send_samples(std::uint32_t from, std::uint32_t to, Micros now) {
+Session::SampleTx* Session::sample_tx(std::uint32_t index) {
+  if (index < out_base_ || index - out_base_ >= out_.size()) return nullptr;
+  return &out_[index - out_base_];
+}
+
+void Session::forget_before(std::uint32_t index) {
+  while (!out_.empty() && out_base_ < index) {
+    out_.pop_front();
+    ++out_base_;
+  }
+  if (out_.empty()) out_base_ = std::max(out_base_, std::min(index, sent_upto_));
+}
+
+double Session::byte_loss() const {
+  // The robot's frames lost on the way (sequence gaps, a moving average over ~50 frames), turned
+  // into a fraction of bytes at their mean length. The downlink's losses stand for the uplink's:
+  // a Bluetooth link fades both ways.
+  if (rx_loss_ < 1e-3 || link_.rx_frames == 0) return 0.0;
+  const double frames = static_cast<double>(link_.rx_frames + link_.rx_seq_gaps);
+  const double mean_len = std::max(8.0, static_cast<double>(link_.rx_bytes) / frames);
+  return 1.0 - std::pow(1.0 - std::min(rx_loss_, 0.99), 1.0 / mean_len);
+}
+
+unsigned Session::frame_samples() const {
+  // A frame of n samples is 16 n + 16 bytes on the wire and arrives whole with (1 - e)^(16 n + 16)
+  // on a link losing a fraction e of its bytes, so a delivered sample costs
+  // (16 n + 16) / (n (1 - e)^(16 n + 16)) bytes: least at the default 5 down to e ~ 0.2 %, at 2
+  // for e = 1 % (39 bytes a sample instead of 50 with 5).
+  const unsigned most = std::clamp<unsigned>(cfg_.samples_per_frame, 1u, RL_SETPOINTS_MAX);
+  const double e = byte_loss();
+  if (e <= 0.0) return most;
+  unsigned best = most;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (unsigned n = most; n >= 1; --n) {
+    const double bytes = 16.0 * n + 16.0;
+    const double cost = bytes / (n * std::pow(1.0 - e, bytes));
+    if (cost < best_cost) {
+      best_cost = cost;
+      best = n;
+    }
+  }
+  return best;
+}
+
+void Session::send_samples(std::uint32_t from, std::uint32_t to, Micros now, int copies) {
+  const unsigned per_frame = frame_samples();
   while (from < to) {
     wire::Setpoints sp;
     sp.first_index = from;
     sp.period_ms = cfg_.period_ms;
-    const std::uint32_t end = std::min<std::uint32_t>(to, from + cfg_.samples_per_frame);
+    const std::uint32_t end = std::min<std::uint32_t>(to, from + per_frame);
     for (std::uint32_t k = from; k < end; ++k) sp.samples.push_back(sample_at(k));
     sp.end = end == sample_count_;
-    // The first frame after a go-back holds the sample the robot waits for, and every later
-    // frame is dropped (a gap) unless it arrives: send it kResendCopies times. On a link losing
-    // 0.1-0.3 % of the bytes, a lost frame lost again on its resend was what ran the buffer dry.
-    const int copies = resend_first_ ? kResendCopies : 1;
-    resend_first_ = false;
-    for (int c = 0; c < copies; ++c) send(sp, now);
-    link_.samples_sent += end - from;
-    batches_.push_back({from, end, now});
+    const std::uint32_t first_order = send_order_ + 1;
+    for (int c = 0; c < copies; ++c) {
+      send(sp, now);
+      ++send_order_;
+    }
+    if (out_.empty() && from > out_base_) out_base_ = from;
+    for (std::uint32_t k = std::max(from, out_base_); k < end; ++k) {
+      while (k - out_base_ >= out_.size()) out_.push_back(SampleTx{});
+      SampleTx& r = out_[k - out_base_];
+      if (r.sends == 0) r.first_order = first_order;
+      r.last_order = send_order_;
+      r.last_us = now;
+      r.sends = static_cast<std::uint16_t>(std::min<int>(r.sends + copies, 0xFFFF));
+    }
+    link_.samples_sent +=
+        static_cast<std::uint64_t>(end - from) * static_cast<std::uint64_t>(copies);
     from = end;
   }
-  // Bounded: what is in flight is about a round trip's worth; older records only matter for
-  // sent_time(), which treats a forgotten send as long ago.
-  while (batches_.size() > 256) batches_.pop_front();
 }
 
-std::optional<Micros> Session::sent_time(std::uint32_t index) const {
-  // The newest send that covered index (a go-back sends indices again).
-  for (auto it = batches_.rbegin(); it != batches_.rend(); ++it) {
-    if (it->first <= index && index < it->end) return it->t_us;
+void Session::resend(const std::vector<std::uint32_t>& indices, Micros now, const char* why,
+                     bool say) {
+  if (indices.empty()) return;
+  // Runs of consecutive indices go out together.
+  for (std::size_t i = 0; i < indices.size();) {
+    std::size_t j = i + 1;
+    while (j < indices.size() && indices[j] == indices[j - 1] + 1) ++j;
+    const int copies = send_copies(indices[i], now);
+    send_samples(indices[i], indices[j - 1] + 1, now, copies);
+    link_.samples_resent += static_cast<std::uint64_t>(j - i) * static_cast<std::uint64_t>(copies);
+    i = j;
   }
-  return std::nullopt;
+  if (say) {
+    note(now, SessionNote::Level::kInfo,
+         fmt::format("setpoints {}..{} ({} samples) not received ({}): resending", indices.front(),
+                     indices.back(), indices.size(), why));
+  }
+}
+
+bool Session::robot_moving() const {
+  return phase_ == Phase::kRunning ||
+         (phase_ == Phase::kStart && track_.last && moving_state(track_.last->state));
+}
+
+double Session::slack_s(std::uint32_t index, Micros now) const {
+  // Time left to get sample `index` to a moving robot: it first needs it when its trajectory time
+  // reaches index - 1 periods (it interpolates between index - 1 and index), and a frame takes
+  // about half a round trip to get there.
+  if (!robot_moving()) return std::numeric_limits<double>::infinity();
+  const double t_est = last_traj_time_s_ + static_cast<double>(now - last_traj_rx_us_) / 1e6;
+  const double half_rtt_s = link_.rtt_ms.empty() ? 0.0 : link_.rtt_ms.back() / 2000.0;
+  return (static_cast<double>(index) - 1.0) * (cfg_.period_ms / 1000.0) - t_est - half_rtt_s;
+}
+
+int Session::send_copies(std::uint32_t index, Micros now) const {
+  // How many times to send a frame holding sample `index`, so that the robot misses it with a
+  // chance of at most kMissTarget: a frame is lost with p = 1 - (1 - e)^bytes, and there are
+  // r = slack / setpoint timeout rounds left to find out and send again before the robot needs
+  // the sample (slack_s). The copies still wanted,
+  // N = log(kMissTarget) / log(p) less those already sent and lost, are spread over the rounds
+  // in proportion 1 : 2 : ... : r, this one first: few copies while feedback can still ask for
+  // more, many when there is no time left. A clean link (p = 0), or a robot not moving yet, gets
+  // one copy.
+  if (!robot_moving()) return 1;
+  const double e = byte_loss();
+  if (e <= 0.0) return 1;
+  const double bytes = 16.0 * frame_samples() + 16.0;
+  const double p = 1.0 - std::pow(1.0 - e, bytes);
+  if (p < 1e-6) return 1;
+  const double rto_s = static_cast<double>(setpoint_timeout()) / 1e6;
+  const double rounds = std::clamp(std::floor(slack_s(index, now) / rto_s), 1.0, 10.0);
+  const SampleTx* r = const_cast<Session*>(this)->sample_tx(index);
+  const double lost = r ? r->sends : 0.0;
+  const double need = std::max(1.0, std::log(kMissTarget) / std::log(p) - lost);
+  return static_cast<int>(
+      std::clamp(std::ceil(2.0 * need / (rounds * (rounds + 1.0))), 1.0, double{kMaxCopies}));
 }
 
 Micros Session::setpoint_timeout() const {
@@ -600,52 +780,65 @@ Micros Session::setpoint_timeout() const {
   return static_cast<Micros>((rtt_ms + 2.0 * period_ms + 20.0) * 1000.0);
 }
 
-void Session::go_back(std::uint32_t from, Micros now, const char* why, bool say) {
-  if (from >= sent_upto_) return;
-  link_.samples_resent += sent_upto_ - from;
-  if (say) {
-    note(now, SessionNote::Level::kWarn,
-         fmt::format("setpoints {}..{} not confirmed ({}): resending", from, sent_upto_ - 1, why));
+void Session::resend_lost(Micros now) {
+  // Selective repeat (PROTOCOL.md 8.5), on each telemetry (now = its arrival). A sample the
+  // robot does not hold was lost when
+  //  - a sample first sent after its last send is held: that later frame arrived, and the byte
+  //    stream keeps its order, so the earlier frame was lost (known at once, no timeout);
+  //  - or its last send is a setpoint timeout old: telemetry would have shown it by now;
+  //  - or, with less than two timeouts left before the robot needs it, half a timeout old:
+  //    a needless resend costs bandwidth, a late one the run.
+  std::uint32_t arrived = 0;  // the latest send order known to have arrived
+  for (std::uint32_t k = robot_next_; k < sent_upto_; ++k) {
+    const SampleTx* r = sample_tx(k);
+    if (r && r->held) arrived = std::max(arrived, r->first_order);
   }
-  sent_upto_ = from;
-  resend_first_ = true;
+  const Micros rto = setpoint_timeout();
+  std::vector<std::uint32_t> lost;
+  for (std::uint32_t k = robot_next_; k < sent_upto_; ++k) {
+    const SampleTx* r = sample_tx(k);
+    if (!r || r->held || r->sends == 0) continue;
+    const Micros age = now - r->last_us;
+    const bool urgent = slack_s(k, now) < 2.0 * static_cast<double>(rto) / 1e6;
+    if (r->last_order < arrived || age >= rto || (urgent && 2 * age >= rto)) lost.push_back(k);
+  }
+  resend(lost, now, "telemetry", true);
+}
+
+void Session::resend_blind(Micros now) {
+  // No telemetry for a setpoint timeout: resend blindly, every timeout, what the robot was not
+  // known to hold. An uplink outage often comes with a downlink one, and the robot ignores what
+  // it holds, so the cost is bandwidth (at most the credit window, 32 samples or ~600 bytes, per
+  // timeout) and only until the link timeout. Said once per silence: repeated every timeout, it
+  // would flood the status display.
+  const Micros rto = setpoint_timeout();
+  std::vector<std::uint32_t> due;
+  for (std::uint32_t k = robot_next_; k < sent_upto_; ++k) {
+    const SampleTx* r = sample_tx(k);
+    if (r && !r->held && r->sends > 0 && now - r->last_us >= rto) due.push_back(k);
+  }
+  if (due.empty()) return;
+  resend(due, now, "no telemetry", !blind_noted_);
+  blind_noted_ = true;
 }
 
 void Session::top_up(Micros now, bool force) {
-  // Go back to the robot's next wanted index (PROTOCOL.md 8.5) when the last telemetry came long
-  // enough after that sample was (last) sent that it should have shown it: the frame was lost.
-  // When no telemetry came for that long either, resend blindly, every timeout: an uplink outage
-  // often comes with a downlink one, and the robot ignores samples it holds already, so the cost
-  // is bandwidth (at most the credit window, 32 samples or ~600 bytes, per timeout, and only
-  // until the link timeout). Resending less often missed the end of 300 ms uplink outages
-  // within the lead. (The robot drops every frame after a gap: waiting for a pause in the
-  // stream, as before, let its buffer run dry while new frames kept being sent and dropped.)
-  if (robot_next_ < sent_upto_) {
-    const std::optional<Micros> ts = sent_time(robot_next_);
-    const Micros rto = setpoint_timeout();
-    if (!ts || track_.last_rx_us - *ts >= rto) {
-      go_back(robot_next_, now, "telemetry");
-      force = true;
-    } else if (now - track_.last_rx_us >= rto && now - *ts >= rto) {
-      // Said once per silence: repeated every timeout, it would flood the status display.
-      go_back(robot_next_, now, "no telemetry", !blind_noted_);
-      blind_noted_ = true;
-      force = true;
-    }
-  }
+  if (robot_next_ < sent_upto_ && now - track_.last_rx_us >= setpoint_timeout()) resend_blind(now);
   const double period_s = cfg_.period_ms / 1000.0;
   double horizon_s;  // trajectory time up to which the robot should hold samples
-  if (phase_ == Phase::kPrefill || phase_ == Phase::kStart) {
+  if (!robot_moving()) {
     horizon_s = cfg_.lead_s;
   } else {
     const double t_est = last_traj_time_s_ + static_cast<double>(now - last_traj_rx_us_) / 1e6;
-    horizon_s = t_est + cfg_.lead_s;
+    horizon_s = std::max(t_est, 0.0) + cfg_.lead_s;
   }
-  auto want = static_cast<std::uint32_t>(std::clamp(std::floor(horizon_s / period_s) + 2.0, 0.0, 4.0e9));
+  auto want =
+      static_cast<std::uint32_t>(std::clamp(std::floor(horizon_s / period_s) + 2.0, 0.0, 4.0e9));
   want = std::min({want, sample_count_, robot_window_});
   if (want <= sent_upto_) return;
-  if (force || want - sent_upto_ >= cfg_.samples_per_frame || now >= next_topup_us_ || want == sample_count_) {
-    send_samples(sent_upto_, want, now);
+  if (force || want - sent_upto_ >= frame_samples() || now >= next_topup_us_ ||
+      want == sample_count_) {
+    send_samples(sent_upto_, want, now, send_copies(sent_upto_, now));
     sent_upto_ = want;
     next_topup_us_ = now + cfg_.send_interval_us;
   }
@@ -672,7 +865,8 @@ void Session::finish(Micros now, Outcome outcome, std::string why) {
 
 void Session::request_stop(Micros now) {
   switch (phase_) {
-    case Phase::kDone: return;
+    case Phase::kDone:
+      return;
     case Phase::kStart:
     case Phase::kRunning:
       note(now, SessionNote::Level::kWarn, "interrupted: sending STOP (interrupt again for ESTOP)");
@@ -741,22 +935,41 @@ void Session::link_abandoned(Micros now) {
 void Session::retry_pending(Micros now) {
   if (!pending_ || now < pending_->next_try_us) return;
   const int max_tries = pending_->type == RL_MSG_HELLO ? cfg_.hello_tries : cfg_.ack_tries;
-  if (pending_->tries < max_tries) {
-    ++pending_->tries;
+  // A HELLO try during which a valid frame came from the robot does not count (up to
+  // hello_tries more): the robot is there, and on a lossy link its HELLO_ACK was lost.
+  const bool heard = pending_->type == RL_MSG_HELLO && last_rx_us_ > pending_->last_try_us &&
+                     pending_->heard_tries < cfg_.hello_tries;
+  if (heard) ++pending_->heard_tries;
+  if (heard || pending_->tries < max_tries) {
+    if (!heard) ++pending_->tries;
     ++link_.retries;
-    note(now, SessionNote::Level::kWarn, fmt::format("no reply to {}: try {}/{}", rl_type_name(pending_->type),
-                                                     pending_->tries, max_tries));
+    note(now, SessionNote::Level::kWarn,
+         heard ? fmt::format("no reply to {} (the robot is heard): trying again",
+                             rl_type_name(pending_->type))
+               : fmt::format("no reply to {}: try {}/{}", rl_type_name(pending_->type),
+                             pending_->tries, max_tries));
     pending_->seqs.push_back(send(pending_->msg, now));
+    pending_->last_try_us = now;
     pending_->next_try_us = now + cfg_.retry_interval_us;
     return;
   }
   const std::uint8_t type = pending_->type;
-  const double waited_s = static_cast<double>(max_tries * cfg_.retry_interval_us) / 1e6;
+  const int heard_tries = pending_->heard_tries;
+  const int all_tries = max_tries + heard_tries;
+  const double waited_s = static_cast<double>(all_tries * cfg_.retry_interval_us) / 1e6;
   pending_.reset();
-  if (type == RL_MSG_HELLO) {
+  if (type == RL_MSG_HELLO && heard_tries > 0) {
+    finish(
+        now, Outcome::kLinkLost,
+        fmt::format(
+            "no HELLO_ACK from the robot after {} tries ({:.1f} s), though frames from it arrive: "
+            "a link losing most frames, or firmware that does not speak this protocol?",
+            all_tries, waited_s));
+  } else if (type == RL_MSG_HELLO) {
     finish(now, Outcome::kLinkLost,
-           fmt::format("no HELLO_ACK from the robot after {} tries ({:.1f} s): is it powered and is this its port?",
-                       max_tries, waited_s));
+           fmt::format("no HELLO_ACK from the robot after {} tries ({:.1f} s): is it powered and "
+                       "is this its port?",
+                       all_tries, waited_s));
   } else if (type == RL_MSG_STOP) {
     note(now, SessionNote::Level::kError, "STOP not acknowledged: sending ESTOP");
     estop_sent_ = true;
@@ -766,7 +979,8 @@ void Session::retry_pending(Micros now) {
            "ESTOP not acknowledged by the robot");
   } else {
     finish(now, Outcome::kLinkLost,
-           fmt::format("no ACK for {} after {} tries ({:.1f} s)", rl_type_name(type), max_tries, waited_s));
+           fmt::format("no ACK for {} after {} tries ({:.1f} s)", rl_type_name(type), max_tries,
+                       waited_s));
   }
 }
 
@@ -780,7 +994,8 @@ void Session::on_timer(Micros now) {
                                    static_cast<double>(now - last_rx_us_) / 1e6));
       return;
     }
-    if (phase_ == Phase::kRunning || phase_ == Phase::kPrefill) top_up(now, false);
+    if (phase_ == Phase::kRunning || phase_ == Phase::kPrefill || phase_ == Phase::kStart)
+      top_up(now, false);
     if (phase_ == Phase::kRunning && !traj_done_ &&
         last_traj_time_s_ + static_cast<double>(now - last_traj_rx_us_) / 1e6 >
             segment_->duration() + static_cast<double>(cfg_.done_timeout_us) / 1e6) {
@@ -789,7 +1004,8 @@ void Session::on_timer(Micros now) {
     if (phase_ == Phase::kStopping && !pending_ && now - phase_since_us_ >= cfg_.stop_timeout_us) {
       if (!estop_sent_) {
         note(now, SessionNote::Level::kError, "robot did not stop in time: sending ESTOP");
-        stop_outcome_ = stop_outcome_ == Outcome::kInterrupted ? Outcome::kInterrupted : Outcome::kFaulted;
+        stop_outcome_ =
+            stop_outcome_ == Outcome::kInterrupted ? Outcome::kInterrupted : Outcome::kFaulted;
         stop_reason_ = "robot did not report STOPPED in time; ESTOP sent";
         estop_sent_ = true;
         send_acked(wire::Estop{}, now);
@@ -824,14 +1040,21 @@ void Session::schedule(Micros now) {
   if (pending_) w = std::min(w, pending_->next_try_us);
   if (phase_ != Phase::kHello) w = std::min(w, last_rx_us_ + cfg_.link_timeout_us);
   if (hello_ack_ && phase_ != Phase::kHello) w = std::min(w, next_ping_us_);
-  if ((phase_ == Phase::kRunning || phase_ == Phase::kPrefill) && sent_upto_ < sample_count_) {
+  const bool streaming =
+      phase_ == Phase::kRunning || phase_ == Phase::kPrefill || phase_ == Phase::kStart;
+  if (streaming && sent_upto_ < sample_count_) {
     // The horizon advances one sample per period, so nothing new is due sooner than that.
     w = std::min(w, std::max(next_topup_us_, now + Micros{cfg_.period_ms} * 1000));
   }
-  if ((phase_ == Phase::kRunning || phase_ == Phase::kPrefill) && robot_next_ < sent_upto_) {
-    // A blind go-back (top_up) is due a timeout after both the send and the last telemetry.
-    if (const std::optional<Micros> ts = sent_time(robot_next_))
-      w = std::min(w, std::max(*ts, track_.last_rx_us) + setpoint_timeout());
+  if (streaming && robot_next_ < sent_upto_) {
+    // A blind resend (top_up) is due a timeout after both a sample's last send and the last
+    // telemetry.
+    Micros oldest = kNever;
+    for (std::uint32_t k = robot_next_; k < sent_upto_; ++k) {
+      const SampleTx* r = sample_tx(k);
+      if (r && !r->held && r->sends > 0) oldest = std::min(oldest, r->last_us);
+    }
+    if (oldest != kNever) w = std::min(w, std::max(oldest, track_.last_rx_us) + setpoint_timeout());
   }
   if (phase_ == Phase::kStopping) w = std::min(w, phase_since_us_ + cfg_.stop_timeout_us);
   wakeup_ = std::max(w, now + 1);

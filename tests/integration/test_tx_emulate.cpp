@@ -157,9 +157,7 @@ TEST(TxEmulate, KanayamaPiCircleAndSquare) {
 // ---- 3a. the lossy link -----------------------------------------------------------------------
 
 // The binary: the run completes in spite of the losses, and they were seen (counted).
-// DISABLED until selective repeat lands in the session (issue 4 is not resolved without it): today
-// the lossy scenario ends in a setpoint underrun. Re-enable by removing the DISABLED_ prefix.
-TEST(TxEmulateFaults, DISABLED_LossyLinkRunCompletes) {
+TEST(TxEmulateFaults, LossyLinkRunCompletes) {
   const std::string dir = test_dir();
   const TxRun r = tx_emulate(dir, {"--traj", "circle", "--scenario", "lossy", "--no-log"});
   EXPECT_EQ(r.out.status.code, 0) << r.out.err;

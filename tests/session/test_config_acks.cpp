@@ -53,27 +53,29 @@ TEST(ConfigAcks, AckMatchedBySeqAndType) {
   EXPECT_EQ(s.link().retries, 1u);
 }
 
-TEST(ConfigAcks, ThreeTriesThreeHundredMsApartThenLinkLost) {
+TEST(ConfigAcks, TenTriesThreeHundredMsApartThenLinkLost) {
   Rig rig;
   Session s(rig.config());
   Peer p(s);
   to_params(s, p);
-  // The robot keeps talking (telemetry) but never ACKs: tries at 10, 310 and 610 ms; the third
-  // try's 300 ms run out at 910 ms.
-  p.advance(500 * kMs);
-  p.send(Peer::telemetry(RL_ST_READY, 0, 32), 500 * kMs);
-  p.advance(909 * kMs);
+  // The robot keeps talking (telemetry every 100 ms, so the link does not time out) but never
+  // ACKs: tries at 10, 310, ..., 2710 ms (ack_tries = 10, PROTOCOL.md 8.6); the tenth try's
+  // 300 ms run out at 3010 ms.
+  for (Micros t = 100 * kMs; t <= 3'000 * kMs; t += 100 * kMs) {
+    p.advance(t);
+    p.send(Peer::telemetry(RL_ST_READY, 0, 32), t);
+  }
+  p.advance(3'009 * kMs);
   EXPECT_FALSE(s.done());
-  p.advance(2 * kSec);
+  p.advance(4 * kSec);
   const std::vector<Logged> tries = p.sent_of<wire::SetParams>();
-  ASSERT_EQ(tries.size(), 3u);
-  EXPECT_EQ(tries[0].t, 10 * kMs);
-  EXPECT_EQ(tries[1].t, 310 * kMs);
-  EXPECT_EQ(tries[2].t, 610 * kMs);
+  ASSERT_EQ(tries.size(), 10u);
+  for (std::size_t i = 0; i < tries.size(); ++i)
+    EXPECT_EQ(tries[i].t, static_cast<Micros>(10 + 300 * i) * kMs);
   EXPECT_TRUE(s.done());
   EXPECT_EQ(s.outcome(), Outcome::kLinkLost);
-  EXPECT_EQ(s.outcome_text(), "no ACK for SET_PARAMS after 3 tries (0.9 s)");
-  EXPECT_EQ(s.take_notes().back().t_us, 910 * kMs);
+  EXPECT_EQ(s.outcome_text(), "no ACK for SET_PARAMS after 10 tries (3.0 s)");
+  EXPECT_EQ(s.take_notes().back().t_us, 3'010 * kMs);
   EXPECT_TRUE(p.sent_of<wire::SetGains>().empty());
 }
 
@@ -87,7 +89,8 @@ TEST(ConfigAcks, CraftedNackNamesTheField) {
     p.send(wire::Nack{seq, RL_MSG_SET_PARAMS, RL_NACK_OUT_OF_RANGE, 13}, 20 * kMs);
     EXPECT_EQ(s.outcome(), Outcome::kRefused);
     // Field 13 of SET_PARAMS (PROTOCOL.md 7.5) is telemetry_period_ms.
-    EXPECT_EQ(s.outcome_text(), "robot refused SET_PARAMS: field out of range (field 13 'telemetry_period_ms')");
+    EXPECT_EQ(s.outcome_text(),
+              "robot refused SET_PARAMS: field out of range (field 13 'telemetry_period_ms')");
     EXPECT_TRUE(p.drain(20 * kMs).empty()) << "a NACK is final: no retry";
   }
   {
@@ -99,14 +102,16 @@ TEST(ConfigAcks, CraftedNackNamesTheField) {
     const std::uint16_t seq = p.sent_of<wire::SetGains>().at(0).f.seq;
     p.send(wire::Nack{seq, RL_MSG_SET_GAINS, RL_NACK_BAD_CONTROLLER, 0}, 30 * kMs);
     EXPECT_EQ(s.outcome(), Outcome::kRefused);
-    EXPECT_EQ(s.outcome_text(), "robot refused SET_GAINS: unknown controller (field 0 'controller')");
+    EXPECT_EQ(s.outcome_text(),
+              "robot refused SET_GAINS: unknown controller (field 0 'controller')");
   }
   {
     // A NACK without a field (0xFF) names none.
     Session s(rig.config());
     Peer p(s);
     to_params(s, p);
-    p.send(wire::Nack{p.sent_of<wire::SetParams>().at(0).f.seq, RL_MSG_SET_PARAMS, RL_NACK_BAD_STATE, 0xFF},
+    p.send(wire::Nack{p.sent_of<wire::SetParams>().at(0).f.seq, RL_MSG_SET_PARAMS,
+                      RL_NACK_BAD_STATE, 0xFF},
            20 * kMs);
     EXPECT_EQ(s.outcome(), Outcome::kRefused);
     EXPECT_EQ(s.outcome_text(), "robot refused SET_PARAMS: not allowed in this state");
@@ -124,8 +129,10 @@ TEST(ConfigAcks, SessionRefusesWhatTheProtocolBoundsRefuse) {
     Session s(cfg);
     FAIL() << "a mass of 0 kg was accepted";
   } catch (const ConfigError& e) {
-    EXPECT_STREQ(e.what(), "session: robot parameter 'mass_kg' is not accepted by the protocol's safe bounds: "
-                           "field out of range");
+    EXPECT_STREQ(
+        e.what(),
+        "session: robot parameter 'mass_kg' is not accepted by the protocol's safe bounds: "
+        "field out of range");
   }
   cfg = rig.config();
   // phi12 = phi11 + phi22 > sqrt(phi11 phi22): phi11 phi22 - phi12^2 < 0, whatever gains.json says.
@@ -134,8 +141,9 @@ TEST(ConfigAcks, SessionRefusesWhatTheProtocolBoundsRefuse) {
     Session s(cfg);
     FAIL() << "an indefinite Phi was accepted";
   } catch (const ConfigError& e) {
-    EXPECT_STREQ(e.what(), "session: gain 'h2_phi12' is not accepted by the protocol's safe bounds: "
-                           "Phi not positive definite");
+    EXPECT_STREQ(e.what(),
+                 "session: gain 'h2_phi12' is not accepted by the protocol's safe bounds: "
+                 "Phi not positive definite");
   }
 }
 
@@ -153,7 +161,8 @@ TEST(ConfigAcks, FirmwareNacksOutOfRangeParamsNamingTheField) {
   };
   l.run(5 * kSec);
   EXPECT_EQ(c.session->outcome(), Outcome::kRefused);
-  EXPECT_EQ(c.session->outcome_text(), "robot refused SET_PARAMS: field out of range (field 4 'wheel_radius_m')");
+  EXPECT_EQ(c.session->outcome_text(),
+            "robot refused SET_PARAMS: field out of range (field 4 'wheel_radius_m')");
   EXPECT_EQ(l.ground_tx_of<wire::SetParams>().size(), 1u) << "no retry after a NACK";
   EXPECT_TRUE(l.ground_tx_of<wire::SetGains>().empty());
   // The firmware applied nothing and says so with EVENT PARAM_REFUSED (arg: the type, detail:
@@ -175,7 +184,8 @@ TEST(ConfigAcks, FirmwareNacksIndefinitePhiNamingTheField) {
   };
   l.run(5 * kSec);
   EXPECT_EQ(c.session->outcome(), Outcome::kRefused);
-  EXPECT_EQ(c.session->outcome_text(), "robot refused SET_GAINS: Phi not positive definite (field 4 'h2_phi12')");
+  EXPECT_EQ(c.session->outcome_text(),
+            "robot refused SET_GAINS: Phi not positive definite (field 4 'h2_phi12')");
   EXPECT_EQ(c.robot->firmware().gains_ok, 0u);
   EXPECT_EQ(c.robot->firmware().params_ok, 1u);
   EXPECT_EQ(c.robot_state(), RL_ST_IDLE);
@@ -203,7 +213,7 @@ TEST(ConfigAcks, FirmwareLostGainsAckRetriedOnce) {
   EXPECT_EQ(c.session->outcome(), Outcome::kCompleted) << c.session->outcome_text();
 }
 
-TEST(ConfigAcks, FirmwareAcksAllLostLinkLostAfterThreeTries) {
+TEST(ConfigAcks, FirmwareAcksAllLostLinkLostAfterTenTries) {
   EmuCase c("nominal");
   Loop& l = c.make();
   l.down_filter = [](wire::Frame& f, Micros) {
@@ -212,12 +222,11 @@ TEST(ConfigAcks, FirmwareAcksAllLostLinkLostAfterThreeTries) {
   };
   l.run(10 * kSec);
   const std::vector<Logged> tries = l.ground_tx_of<wire::SetParams>();
-  ASSERT_EQ(tries.size(), 3u);
-  EXPECT_EQ(tries[1].t - tries[0].t, 300 * kMs);
-  EXPECT_EQ(tries[2].t - tries[1].t, 300 * kMs);
+  ASSERT_EQ(tries.size(), 10u);
+  for (std::size_t i = 1; i < tries.size(); ++i) EXPECT_EQ(tries[i].t - tries[i - 1].t, 300 * kMs);
   EXPECT_EQ(c.session->outcome(), Outcome::kLinkLost);
-  EXPECT_EQ(c.session->outcome_text(), "no ACK for SET_PARAMS after 3 tries (0.9 s)");
-  EXPECT_EQ(l.now() - tries[0].t, 900 * kMs);
+  EXPECT_EQ(c.session->outcome_text(), "no ACK for SET_PARAMS after 10 tries (3.0 s)");
+  EXPECT_EQ(l.now() - tries[0].t, 3'000 * kMs);
   // Telemetry kept coming (no link timeout), the robot has params and no gains: IDLE, 0 V.
   EXPECT_EQ(c.robot_state(), RL_ST_IDLE);
   EXPECT_EQ(c.robot->truth().volts_left, 0.0);

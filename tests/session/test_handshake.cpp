@@ -42,11 +42,13 @@ TEST(Handshake, HelloRetriedUntilTriesRunOut) {
   EXPECT_EQ(s.link().retries, 4u);  // 5 tries = the first + 4 retries
   EXPECT_TRUE(s.done());
   EXPECT_EQ(s.outcome(), Outcome::kLinkLost);
-  EXPECT_EQ(s.outcome_text(),
-            "no HELLO_ACK from the robot after 5 tries (1.5 s): is it powered and is this its port?");
+  EXPECT_EQ(
+      s.outcome_text(),
+      "no HELLO_ACK from the robot after 5 tries (1.5 s): is it powered and is this its port?");
   const std::vector<SessionNote> notes = s.take_notes();
   ASSERT_FALSE(notes.empty());
-  EXPECT_EQ(notes.back().t_us, 1'500 * kMs) << "gives up hello_tries x retry_interval after the first HELLO";
+  EXPECT_EQ(notes.back().t_us, 1'500 * kMs)
+      << "gives up hello_tries x retry_interval after the first HELLO";
   EXPECT_EQ(s.next_wakeup(), std::numeric_limits<Micros>::max());
 }
 
@@ -65,8 +67,9 @@ TEST(Handshake, HelloTriesFollowTheConfig) {
   EXPECT_EQ(p.sent_of<wire::Hello>()[0].t, 5'000 * kMs);
   EXPECT_EQ(p.sent_of<wire::Hello>()[1].t, 5'100 * kMs);
   EXPECT_EQ(s.outcome(), Outcome::kLinkLost);
-  EXPECT_EQ(s.outcome_text(),
-            "no HELLO_ACK from the robot after 2 tries (0.2 s): is it powered and is this its port?");
+  EXPECT_EQ(
+      s.outcome_text(),
+      "no HELLO_ACK from the robot after 2 tries (0.2 s): is it powered and is this its port?");
 }
 
 TEST(Handshake, StaleHelloAckOfAnotherSessionIgnored) {
@@ -108,7 +111,8 @@ TEST(Handshake, HelloAckNotForAHelloIgnoredLaterOn) {
   p.drain(10 * kMs);
   p.send(Peer::hello_ack(cfg.session_id), 20 * kMs);
   EXPECT_EQ(s.phase(), Phase::kParams);
-  EXPECT_TRUE(p.sent_of<wire::SetParams>().size() == 1u) << "no second SET_PARAMS: " << types(p.sent());
+  EXPECT_TRUE(p.sent_of<wire::SetParams>().size() == 1u)
+      << "no second SET_PARAMS: " << types(p.sent());
 }
 
 TEST(Handshake, NackVersionRefused) {
@@ -120,7 +124,8 @@ TEST(Handshake, NackVersionRefused) {
   ASSERT_EQ(out.size(), 1u);
   const std::uint16_t hello_seq = out[0].f.seq;
   // A NACK of some other frame (wrong seq, then wrong type) is not an answer to this HELLO.
-  p.send(wire::Nack{static_cast<std::uint16_t>(hello_seq + 1), RL_MSG_HELLO, RL_NACK_VERSION, 0xFF}, 5 * kMs);
+  p.send(wire::Nack{static_cast<std::uint16_t>(hello_seq + 1), RL_MSG_HELLO, RL_NACK_VERSION, 0xFF},
+         5 * kMs);
   p.send(wire::Nack{hello_seq, RL_MSG_SET_PARAMS, RL_NACK_VERSION, 0xFF}, 6 * kMs);
   EXPECT_EQ(s.phase(), Phase::kHello);
   // The robot speaks no version in 1..1 (PROTOCOL.md 8.2): refused, the reason named.
@@ -194,6 +199,53 @@ TEST(Handshake, HelloNackBadStateRetriedNotRefused) {
   EXPECT_FALSE(s.done());
 }
 
+TEST(Handshake, HelloTriesWhileTheRobotIsHeardDoNotCount) {
+  // A lossy link: the robot's telemetry arrives (every 100 ms), its HELLO_ACKs never do. A try
+  // during which a valid frame came does not count towards hello_tries (5), up to hello_tries
+  // more: 10 HELLOs, 300 ms apart, then a named error after 3 s.
+  Rig rig;
+  SessionConfig cfg = rig.config();
+  Session s(cfg);
+  Peer p(s);
+  s.start(0);
+  p.drain(0);
+  for (Micros t = 100 * kMs; t <= 5 * kSec && !s.done(); t += 100 * kMs) {
+    p.advance(t - 1);
+    p.send(Peer::telemetry(RL_ST_IDLE, 0, 32), t - 1);
+  }
+  const std::vector<Logged> hellos = p.sent_of<wire::Hello>();
+  ASSERT_EQ(hellos.size(), 10u);
+  for (std::size_t i = 0; i < hellos.size(); ++i)
+    EXPECT_EQ(hellos[i].t, static_cast<Micros>(i) * 300 * kMs);
+  EXPECT_TRUE(s.done());
+  EXPECT_EQ(s.outcome(), Outcome::kLinkLost);
+  EXPECT_EQ(s.outcome_text(),
+            "no HELLO_ACK from the robot after 10 tries (3.0 s), though frames from it arrive: a "
+            "link losing most "
+            "frames, or firmware that does not speak this protocol?");
+}
+
+TEST(Handshake, RobotBusyForeverIsRefusedAfterTwentyBadStates) {
+  // A robot that NACKs every HELLO with BAD_STATE (still stopping, it says) is waited for 20
+  // tries (6 s, twice the robot's own 3 s stop bound), then refused: no endless handshake.
+  Rig rig;
+  SessionConfig cfg = rig.config();
+  Session s(cfg);
+  Peer p(s);
+  s.start(0);
+  p.drain(0);
+  for (int i = 0; i < 40 && !s.done(); ++i) {
+    const Logged h = p.sent_of<wire::Hello>().back();
+    p.send(wire::Nack{h.f.seq, RL_MSG_HELLO, RL_NACK_BAD_STATE, 0xFF}, h.t + 20 * kMs);
+    if (!s.done()) p.advance(h.t + 300 * kMs);
+  }
+  EXPECT_TRUE(s.done());
+  EXPECT_EQ(s.outcome(), Outcome::kRefused);
+  EXPECT_EQ(s.outcome_text(), "robot still busy with an earlier run after 20 HELLOs (6.0 s)");
+  EXPECT_EQ(p.sent_of<wire::Hello>().size(), 21u)
+      << "the first and 20 that were answered BAD_STATE, then one more";
+}
+
 // Against the firmware: a second session (another session_id) starts while the robot still runs
 // the first one's trajectory. The robot NACKs the HELLO with BAD_STATE and stops that run
 // (EVENT STOPPED, cause 3 = HELLO during a run); the session retries until the robot is at rest,
@@ -229,7 +281,8 @@ TEST(Handshake, SecondSessionWaitsForTheRobotToStopAnEarlierRun) {
   EXPECT_GE(bad_state, 1);
   EXPECT_LE(bad_state, 10);
   bool stopped_by_hello = false;
-  for (const wire::Event& e : second.track().events) stopped_by_hello |= e.code == RL_EV_STOPPED && e.arg == 3;
+  for (const wire::Event& e : second.track().events)
+    stopped_by_hello |= e.code == RL_EV_STOPPED && e.arg == 3;
   EXPECT_TRUE(stopped_by_hello);
   EXPECT_EQ(second.outcome(), Outcome::kCompleted) << second.outcome_text();
   EXPECT_EQ(fw_robot_state(&robot.firmware()), RL_ST_STOPPED);

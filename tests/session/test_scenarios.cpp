@@ -21,6 +21,7 @@ struct Result {
   int wrong_at_ground, wrong_at_robot, credit_violations;
   std::size_t underruns;
   RunningStats truth;  // true error after 2 s of trajectory time, while running
+  Micros end_us;       // virtual time at the end of the run
 };
 
 Result run(const std::string& name, std::uint64_t seed = 0) {
@@ -29,22 +30,20 @@ Result run(const std::string& name, std::uint64_t seed = 0) {
   Loop& l = c.make();
   c.watch_truth(2.0);
   l.on_truth = [&c](const emu::Truth& t) {
-    if (t.has_ref && t.traj_time_s >= 2.0 && c.session->phase() == Phase::kRunning) c.truth_error.add(t.err_m);
+    if (t.has_ref && t.traj_time_s >= 2.0 && c.session->phase() == Phase::kRunning)
+      c.truth_error.add(t.err_m);
   };
-  l.run();
-  Result r{c.session->outcome(),
-           c.session->outcome_text(),
-           c.session->link(),
-           fw_link_stats(&c.robot->firmware())->crc_errors,
-           l.wrong_at_ground(),
-           l.wrong_at_robot(),
-           l.credit_violations(),
-           c.events(RL_EV_UNDERRUN_STOP),
-           c.truth_error};
-  std::printf("%s: %s (%s), CRC errors ground %u robot %u, resent %llu, rx gaps %llu, truth rms %.2f mm\n",
-              name.c_str(), outcome_name(r.outcome), r.text.c_str(), r.link.decoder.crc_errors, r.robot_crc_errors,
-              static_cast<unsigned long long>(r.link.samples_resent),
-              static_cast<unsigned long long>(r.link.rx_seq_gaps), r.truth.rms() * 1e3);
+  const Micros end = l.run();
+  Result r{c.session->outcome(),  c.session->outcome_text(),
+           c.session->link(),     fw_link_stats(&c.robot->firmware())->crc_errors,
+           l.wrong_at_ground(),   l.wrong_at_robot(),
+           l.credit_violations(), c.events(RL_EV_UNDERRUN_STOP),
+           c.truth_error,         end};
+  std::printf(
+      "%s: %s (%s), CRC errors ground %u robot %u, resent %llu, rx gaps %llu, truth rms %.2f mm\n",
+      name.c_str(), outcome_name(r.outcome), r.text.c_str(), r.link.decoder.crc_errors,
+      r.robot_crc_errors, static_cast<unsigned long long>(r.link.samples_resent),
+      static_cast<unsigned long long>(r.link.rx_seq_gaps), r.truth.rms() * 1e3);
   return r;
 }
 
@@ -81,7 +80,7 @@ TEST(Scenarios, ReferenceCompletesWithoutResends) {
 
 TEST(Scenarios, OutagesRiddenOut) {
   // 300 ms outages, ~one every 10 s each way: bytes lost mid-frame (framing errors), frames
-  // lost, go-backs; the 0.5 s lead rides them out. (With the scenario's seed; a few seeds in 60
+  // lost, resends; the 0.5 s lead rides them out. (With the scenario's seed; a few seeds in 60
   // stack an uplink outage right after a downlink one, which no lead of 0.5 s survives: while
   // the downlink is silent the session may not send beyond the last credit it saw.)
   const Result r = run("outages");
@@ -99,12 +98,15 @@ TEST(Scenarios, OutagesAcrossSeeds) {
     EXPECT_EQ(r.wrong_at_ground + r.wrong_at_robot + r.credit_violations, 0) << "seed " << seed;
     completed += r.outcome == Outcome::kCompleted ? 1 : 0;
   }
-  // 56 of seeds 1..60 complete (32, 34, 43, 55 stack outages beyond the lead); 1..10 all do.
+  // 58 of seeds 1..60 complete with `ground tx --emulate` (40 and 52 stack an uplink outage on a
+  // downlink one beyond the lead); 1..10 all do here.
   EXPECT_EQ(completed, 10);
 }
 
-TEST(Scenarios, LossyNeverAcceptsAWrongFrame) {
-  // 1 % of the bytes dropped and 0.1 % flipped, both ways, 20 +- 20 ms latency at 115200 baud.
+TEST(Scenarios, LossyNeverAcceptsAWrongFrameAndCompletes) {
+  // 1 % of the bytes dropped and 0.1 % flipped, both ways, 20 +- 20 ms latency at 115200 baud:
+  // a frame of n bytes arrives whole with (0.99 x 0.999)^n, SETPOINTS of 5 samples (96 bytes)
+  // 35 %, of 2 (48 bytes) 60 %, telemetry (70 bytes) 46 %.
   const Result r = run("lossy");
   EXPECT_GT(r.link.decoder.crc_errors, 0u);
   EXPECT_GT(r.robot_crc_errors, 0u);
@@ -113,20 +115,34 @@ TEST(Scenarios, LossyNeverAcceptsAWrongFrame) {
   EXPECT_EQ(r.wrong_at_ground, 0);
   EXPECT_EQ(r.wrong_at_robot, 0);
   EXPECT_EQ(r.credit_violations, 0);
-  // FINDING, not a goal met: the run does not complete. A frame of n bytes survives with
-  // (0.99 x 0.999)^n: SETPOINTS of 5 samples (96 bytes) 35 %, telemetry (66) 48 %, SET_PARAMS
-  // (64) 49 %, ACK (11) 89 %. So the handshake alone fails in about a quarter of the seeds
-  // (SET_PARAMS: (1 - 0.49 x 0.89)^3 = 18 % after 3 tries), and the stream cannot keep up:
-  // the robot drops every frame after a gap (go-back-N, PROTOCOL.md 8.5), and with a third of
-  // the frames arriving the session delivers ~3 samples per round trip (~60-80 ms) while the
-  // robot uses 3-4: an underrun within 0.5-2.2 s of trajectory time in 20 seeds of 20. What
-  // does complete: the same corruption with 0.1 % drops (20/20 seeds), 0.3 % (18/20); see
-  // LossyWithFewerDropsCompletes. Either the scenario (byte drops rather than frame drops) or the
-  // protocol (a robot buffering beyond a gap) would have to change.
-  EXPECT_TRUE(r.outcome == Outcome::kCompleted ||
-              (r.outcome == Outcome::kFaulted && r.text == "robot stopped: setpoint buffer underrun") ||
-              (r.outcome == Outcome::kLinkLost && r.text.rfind("no ACK for SET_", 0) == 0))
-      << outcome_name(r.outcome) << ": " << r.text;
+  // Selective repeat (PROTOCOL.md 8.5): the robot keeps what arrives beyond a lost frame, the
+  // session resends only what the held mask shows missing, in 2-sample frames and in copies as
+  // the deadline nears; the handshake's commands are tried 10 times.
+  EXPECT_EQ(r.outcome, Outcome::kCompleted) << r.text;
+  EXPECT_EQ(r.underruns, 0u);
+  EXPECT_GT(r.link.samples_resent, 0u);
+  EXPECT_LT(r.truth.rms(), 0.002) << "the losses cost bandwidth, not tracking";
+  // What it costs the uplink: 51 % of 115200 baud (11 520 bytes/s) here, ~41 % for the
+  // circle of `ground tx --emulate` (seeds 1..60), against ~9 % on a clean one (the reference
+  // scenario). Bounded well short of the line rate, where queueing would add latency and lose more
+  // deadlines.
+  const double tx_rate =
+      static_cast<double>(r.link.tx_bytes) / (static_cast<double>(r.end_us) / 1e6);
+  EXPECT_LT(tx_rate, 0.6 * 11'520.0);
+}
+
+TEST(Scenarios, LossyAcrossSeeds) {
+  // Seeds 1..20 of the lossy scenario all complete. (Seeds 1..60 with `ground tx --emulate`: 58;
+  // 33 and 34 end in an underrun stop, each after a downlink blackout of ~15 telemetry frames in
+  // a row, during which the session cannot see what arrived nor send beyond the credit it saw.)
+  int completed = 0;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const Result r = run("lossy", seed);
+    EXPECT_EQ(r.wrong_at_ground + r.wrong_at_robot + r.credit_violations, 0) << "seed " << seed;
+    EXPECT_TRUE(r.outcome == Outcome::kCompleted) << "seed " << seed << ": " << r.text;
+    completed += r.outcome == Outcome::kCompleted ? 1 : 0;
+  }
+  EXPECT_EQ(completed, 20);
 }
 
 TEST(Scenarios, LossyWithFewerDropsCompletes) {
@@ -138,7 +154,8 @@ TEST(Scenarios, LossyWithFewerDropsCompletes) {
     c.scenario.uplink.drop_rate = c.scenario.downlink.drop_rate = 0.001;
     Loop& l = c.make();
     l.run();
-    EXPECT_EQ(c.session->outcome(), Outcome::kCompleted) << "seed " << seed << ": " << c.session->outcome_text();
+    EXPECT_EQ(c.session->outcome(), Outcome::kCompleted)
+        << "seed " << seed << ": " << c.session->outcome_text();
     EXPECT_GT(c.session->link().decoder.crc_errors, 0u);
     EXPECT_GT(c.session->link().samples_resent, 0u);
     EXPECT_EQ(c.events(RL_EV_UNDERRUN_STOP), 0u);

@@ -1,5 +1,6 @@
 // Streaming (PROTOCOL.md 8.1 steps 4-5, 8.5, 7.11-7.13): prefill confirmed before START, a lost
-// START ACK, credit, lead, go-back after lost SETPOINTS, the END flag, PING/PONG and HEARTBEAT.
+// START ACK, credit, lead, selective repeat of lost SETPOINTS, the END flag, PING/PONG and
+// HEARTBEAT.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -32,7 +33,9 @@ std::uint32_t last_index(const wire::Setpoints& sp) {
 
 // Samples in a segment: indices 0..n with n = ceil(duration / period).
 std::uint32_t sample_count(const Session& s) {
-  return static_cast<std::uint32_t>(std::ceil(s.segment().duration() * 1000.0 / s.config().period_ms - 1e-9)) + 1u;
+  return static_cast<std::uint32_t>(
+             std::ceil(s.segment().duration() * 1000.0 / s.config().period_ms - 1e-9)) +
+         1u;
 }
 
 }  // namespace
@@ -179,7 +182,8 @@ TEST(Prefill, StartNackBadStateWithRobotAtRestIsRefused) {
   ASSERT_EQ(p.sent_of<wire::Start>().size(), 1u);
   // The robot went to ESTOP meanwhile (a button on the robot) and refuses the START: not an ACK.
   p.send(Peer::telemetry(RL_ST_ESTOP, 0, 32), 45 * kMs);
-  p.send(wire::Nack{p.sent_of<wire::Start>()[0].f.seq, RL_MSG_START, RL_NACK_BAD_STATE, 0xFF}, 50 * kMs);
+  p.send(wire::Nack{p.sent_of<wire::Start>()[0].f.seq, RL_MSG_START, RL_NACK_BAD_STATE, 0xFF},
+         50 * kMs);
   EXPECT_EQ(s.outcome(), Outcome::kRefused);
   EXPECT_EQ(s.outcome_text(), "robot refused START: not allowed in this state");
 }
@@ -258,7 +262,8 @@ TEST(Lead, BufferHoldsLeadOverPeriodSamples) {
   }
 }
 
-// ---- go-back after lost SETPOINTS ----------------------------------------------------------------
+// ---- selective repeat of lost SETPOINTS
+// ------------------------------------------------------------
 
 namespace {
 
@@ -287,7 +292,37 @@ Micros resent_at(const Loop& l, std::uint32_t index, Micros after) {
 
 }  // namespace
 
-TEST(GoBack, OneLostFrameResentOnTheGapEvent) {
+TEST(SelectiveRepeat, HeldMaskShowsALaterFrameArrived) {
+  // A hand-made robot got the prefill but its second frame (samples 5..9): next_index 5, and
+  // held_mask (bit i: sample 6 + i) shows 10..26 held. The stream keeps its order, so the frame
+  // of 5..9 was lost: resent at once, on this telemetry (no timeout), alone.
+  Rig rig;
+  Session s(rig.config(R"({"kind": "circle"})", /*anchored=*/false));
+  Peer p(s);
+  const std::vector<Logged> prefill = handshake(s, p);
+  ASSERT_FALSE(prefill.empty());
+  ASSERT_EQ(as<wire::Setpoints>(prefill.back())->first_index +
+                as<wire::Setpoints>(prefill.back())->samples.size(),
+            27u);
+  const std::size_t before = p.sent_of<wire::Setpoints>().size();
+  wire::Telemetry t = Peer::telemetry(RL_ST_READY, 5, 27);
+  for (std::uint32_t k = 10; k <= 26; ++k) t.held_mask |= 1u << (k - 6);
+  p.send(t, 40 * kMs);
+  p.drain(40 * kMs);
+  const std::vector<Logged> after = p.sent_of<wire::Setpoints>();
+  ASSERT_EQ(after.size(), before + 1);
+  EXPECT_EQ(after.back().t, 40 * kMs);
+  EXPECT_EQ(as<wire::Setpoints>(after.back())->first_index, 5u);
+  EXPECT_EQ(as<wire::Setpoints>(after.back())->samples.size(), 5u);
+  EXPECT_EQ(s.link().samples_resent, 5u);
+  // The same news again 20 ms later is not a second loss (the resend is younger than a timeout
+  // and nothing sent after it is held yet): nothing more.
+  p.send(t, 60 * kMs);
+  p.drain(60 * kMs);
+  EXPECT_EQ(p.sent_of<wire::Setpoints>().size(), before + 1);
+}
+
+TEST(SelectiveRepeat, OneLostFrameResentOnTheGapEvent) {
   EmuCase c("nominal");
   Loop& l = c.make();
   auto drop = std::make_shared<DropOne>(DropOne{300});
@@ -305,12 +340,13 @@ TEST(GoBack, OneLostFrameResentOnTheGapEvent) {
   EXPECT_EQ(c.events(RL_EV_SETPOINT_GAP), 1u);
   EXPECT_EQ(l.note_times("(gap): resending").size(), 1u);
   EXPECT_GT(c.session->link().samples_resent, 0u);
-  EXPECT_LE(c.session->link().samples_resent, 10u) << "the lost frame and the one dropped after it";
+  // Selective repeat: the robot kept the frame after the hole; only the lost frame goes again.
+  EXPECT_LE(c.session->link().samples_resent, 5u) << "the lost frame alone";
   EXPECT_EQ(c.events(RL_EV_UNDERRUN_STOP), 0u);
   EXPECT_EQ(c.session->outcome(), Outcome::kCompleted) << c.session->outcome_text();
 }
 
-TEST(GoBack, LostGapEventRecoveredFromTelemetry) {
+TEST(SelectiveRepeat, LostGapEventRecoveredFromTelemetry) {
   EmuCase c("nominal");
   Loop& l = c.make();
   auto drop = std::make_shared<DropOne>(DropOne{300});
@@ -334,14 +370,15 @@ TEST(GoBack, LostGapEventRecoveredFromTelemetry) {
   EXPECT_EQ(c.session->outcome(), Outcome::kCompleted) << c.session->outcome_text();
 }
 
-TEST(GoBack, BlindResendWhileTheDownlinkIsSilentToo) {
+TEST(SelectiveRepeat, BlindResendWhileTheDownlinkIsSilentToo) {
   EmuCase c("nominal");
   Loop& l = c.make();
   auto drop = std::make_shared<DropOne>(DropOne{300});
   l.up_filter = [drop](wire::Frame& f, Micros t) { return (*drop)(f, t); };
   // The downlink goes silent for 200 ms from the loss (shorter than the 1 s link timeout).
   l.down_filter = [drop](wire::Frame&, Micros t) {
-    return drop->at >= 0 && t >= drop->at && t < drop->at + 200 * kMs ? Loop::Fate::drop : Loop::Fate::keep;
+    return drop->at >= 0 && t >= drop->at && t < drop->at + 200 * kMs ? Loop::Fate::drop
+                                                                      : Loop::Fate::keep;
   };
   l.run();
   ASSERT_GE(drop->at, 0);
@@ -357,7 +394,7 @@ TEST(GoBack, BlindResendWhileTheDownlinkIsSilentToo) {
   EXPECT_EQ(c.session->outcome(), Outcome::kCompleted) << c.session->outcome_text();
 }
 
-TEST(GoBack, LossyUplinkNeverUnderruns) {
+TEST(SelectiveRepeat, LossyUplinkNeverUnderruns) {
   // 0.2 % of the uplink bytes dropped and 0.1 % flipped: a 5-sample SETPOINTS frame (96 bytes)
   // survives with 0.997^96 = 75 %, so tens of frames of the run are lost.
   Rig rig;
@@ -385,7 +422,8 @@ TEST(GoBack, LossyUplinkNeverUnderruns) {
   EXPECT_EQ(l.credit_violations(), 0);
 }
 
-// ---- END -------------------------------------------------------------------------------------------
+// ---- END
+// -------------------------------------------------------------------------------------------
 
 TEST(End, FlagOnTheLastFrameOnly) {
   EmuCase c("nominal", R"({"kind": "line", "length_m": 0.5})");
@@ -397,7 +435,8 @@ TEST(End, FlagOnTheLastFrameOnly) {
   for (const Logged& x : l.ground_tx_of<wire::Setpoints>()) {
     const auto* sp = as<wire::Setpoints>(x);
     // END iff the frame holds the last sample, index n - 1, as its last one.
-    EXPECT_EQ(sp->end, last_index(*sp) == n - 1) << "frame " << sp->first_index << "+" << sp->samples.size();
+    EXPECT_EQ(sp->end, last_index(*sp) == n - 1)
+        << "frame " << sp->first_index << "+" << sp->samples.size();
     EXPECT_LE(last_index(*sp), n - 1);
     ends += sp->end ? 1 : 0;
   }
@@ -412,7 +451,8 @@ TEST(End, FlagOnTheLastFrameOnly) {
   EXPECT_EQ(e.vy, 0.0);
 }
 
-// ---- PING / PONG ---------------------------------------------------------------------------------
+// ---- PING / PONG
+// ---------------------------------------------------------------------------------
 
 TEST(Ping, RoundTripAndOffsetFromAHandMadePong) {
   Rig rig;
@@ -476,8 +516,10 @@ TEST(Ping, RoundTripOverAKnownLatency) {
     // The same at 115200 baud (86.8 us a byte): the PING's 16 bytes end 1.39 ms after it is sent,
     // so it is complete at the robot at t + 21.39 -> the robot's 1 ms step at t + 22; the PONG's
     // 24 bytes take 2.08 ms, complete at the ground at t + 44.08 -> step t + 45. A path free of
-    // other frames gives 45 ms; a telemetry frame (66 bytes, 5.73 ms) ahead of the PONG, or
-    // SETPOINTS (96 bytes, 8.33 ms) ahead of the PING, add at most 5.73 + 8.33 + 1 ms: <= 60 ms.
+    // other frames gives 45 ms, the floor; a telemetry frame (70 bytes, 6.08 ms) ahead of the
+    // PONG, or SETPOINTS (96 bytes, 8.33 ms) ahead of the PING, add at most 6.08 + 8.33 + 1 ms:
+    // <= 61 ms. (Which pings find a free path depends on how the 1 s pings fall against the 20 ms
+    // telemetry: with 70-byte telemetry none of this run's do, and the least is 46 ms.)
     emu::LinkImpairments li;
     li.latency_ms = 20;
     li.baud = 115200;
@@ -488,14 +530,16 @@ TEST(Ping, RoundTripOverAKnownLatency) {
     ASSERT_EQ(c.session->outcome(), Outcome::kCompleted) << c.session->outcome_text();
     const std::vector<double>& rtt = c.session->link().rtt_ms;
     ASSERT_GE(rtt.size(), 15u);
-    EXPECT_DOUBLE_EQ(*std::min_element(rtt.begin(), rtt.end()), 45.0);
-    EXPECT_LE(*std::max_element(rtt.begin(), rtt.end()), 60.0);
-    // The clocks agree; the estimate is off by half the path's asymmetry, under (60 - 45) / 2.
-    EXPECT_LE(std::fabs(c.session->link().clock_offset_ms), 7.5);
+    EXPECT_GE(*std::min_element(rtt.begin(), rtt.end()), 45.0);
+    EXPECT_LE(*std::min_element(rtt.begin(), rtt.end()), 45.0 + 6.08 + 1.0);
+    EXPECT_LE(*std::max_element(rtt.begin(), rtt.end()), 61.0);
+    // The clocks agree; the estimate is off by half the path's asymmetry, under (61 - 45) / 2.
+    EXPECT_LE(std::fabs(c.session->link().clock_offset_ms), 8.0);
   }
 }
 
-// ---- HEARTBEAT ---------------------------------------------------------------------------------------
+// ---- HEARTBEAT
+// ---------------------------------------------------------------------------------------
 
 namespace {
 
@@ -515,7 +559,8 @@ Micros longest_silence(const Loop& l, Micros from, Micros to) {
 std::pair<Micros, Micros> streaming_window(const Loop& l) {
   Micros from = -1, to = -1;
   for (const Logged& r : l.ground_rx())
-    if (const auto* e = as<wire::Event>(r); e && e->code == RL_EV_STARTED && from < 0) from = r.t + 50 * kMs;
+    if (const auto* e = as<wire::Event>(r); e && e->code == RL_EV_STARTED && from < 0)
+      from = r.t + 50 * kMs;
   for (const Logged& x : l.ground_tx_of<wire::Setpoints>())
     if (as<wire::Setpoints>(x)->end && to < 0) to = x.t;
   return {from, to};
@@ -530,9 +575,11 @@ TEST(Heartbeat, WhileWaitingForThePrefillConfirmation) {
   // is sent and then nothing is due until its confirmation.
   Micros gains_acked = -1;
   l.down_filter = [&](wire::Frame& f, Micros t) {
-    if (const auto* a = std::get_if<wire::Ack>(&f.msg); a && a->acked_type == RL_MSG_SET_GAINS) gains_acked = t;
+    if (const auto* a = std::get_if<wire::Ack>(&f.msg); a && a->acked_type == RL_MSG_SET_GAINS)
+      gains_acked = t;
     const bool held = gains_acked >= 0 && t > gains_acked && t < gains_acked + 450 * kMs;
-    return held && std::holds_alternative<wire::Telemetry>(f.msg) ? Loop::Fate::drop : Loop::Fate::keep;
+    return held && std::holds_alternative<wire::Telemetry>(f.msg) ? Loop::Fate::drop
+                                                                  : Loop::Fate::keep;
   };
   l.run();
   ASSERT_GE(gains_acked, 0);
