@@ -419,8 +419,11 @@ void Session::handle_nack(const wire::Nack& n, Micros now) {
 
 void Session::handle_event(const wire::Event& e, Micros now) {
   track_.events.push_back(e);
+  // A RESET before the HELLO_ACK is the robot booting (or the port opening resets it): news,
+  // not a fault. Later it is one (below).
   const bool bad = e.code == RL_EV_WATCHDOG_STOP || e.code == RL_EV_UNDERRUN_STOP ||
-                   e.code == RL_EV_PARAM_REFUSED || e.code == RL_EV_ESTOP || e.code == RL_EV_RESET;
+                   e.code == RL_EV_PARAM_REFUSED || e.code == RL_EV_ESTOP ||
+                   (e.code == RL_EV_RESET && phase_ != Phase::kHello);
   note(now, bad ? SessionNote::Level::kWarn : SessionNote::Level::kInfo,
        fmt::format("robot event: {} (arg {}, detail {}) at robot t={:.3f} s", rl_event_text(e.code),
                    e.arg, e.detail, e.robot_time_s));

@@ -199,6 +199,34 @@ TEST(Handshake, HelloNackBadStateRetriedNotRefused) {
   EXPECT_FALSE(s.done());
 }
 
+TEST(Handshake, BootResetIsNewsLaterItIsAFault) {
+  // The robot's EVENT RESET at power-up (or when opening the port resets it) arrives during the
+  // handshake: an info note. After the HELLO_ACK a RESET means the robot lost the session: the
+  // run ends as faulted.
+  Rig rig;
+  SessionConfig cfg = rig.config();
+  Session s(cfg);
+  Peer p(s);
+  s.start(0);
+  p.drain(0);
+  (void)s.take_notes();
+  p.send(wire::Event{RL_EV_RESET, 0, 0, 0.0}, 5 * kMs);
+  std::vector<SessionNote> notes = s.take_notes();
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_EQ(notes[0].level, SessionNote::Level::kInfo) << notes[0].text;
+  EXPECT_FALSE(s.done());
+  p.send(Peer::hello_ack(cfg.session_id), 10 * kMs);
+  EXPECT_EQ(s.phase(), Phase::kParams);
+  (void)s.take_notes();
+  p.send(wire::Event{RL_EV_RESET, 0, 0, 0.0}, 20 * kMs);
+  notes = s.take_notes();
+  ASSERT_FALSE(notes.empty());
+  EXPECT_EQ(notes[0].level, SessionNote::Level::kWarn) << notes[0].text;
+  EXPECT_TRUE(s.done());
+  EXPECT_EQ(s.outcome(), Outcome::kFaulted);
+  EXPECT_EQ(s.outcome_text(), "robot reset during the run");
+}
+
 TEST(Handshake, HelloTriesWhileTheRobotIsHeardDoNotCount) {
   // A lossy link: the robot's telemetry arrives (every 100 ms), its HELLO_ACKs never do. A try
   // during which a valid frame came does not count towards hello_tries (5), up to hello_tries
