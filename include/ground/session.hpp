@@ -216,7 +216,8 @@ class Session {
     std::uint16_t sends = 0;       // frames that carried it, copies included
     bool held = false;             // telemetry showed the robot holds it
   };
-  SampleTx* sample_tx(std::uint32_t index);
+  SampleTx* sample_tx(std::uint32_t index);  // null outside [out_base_, out_base_ + size)
+  const SampleTx* sample_tx(std::uint32_t index) const;
   void forget_before(std::uint32_t index);
   void top_up(Micros now, bool force);
   void send_samples(std::uint32_t from, std::uint32_t to, Micros now, int copies);

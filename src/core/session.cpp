@@ -645,6 +645,10 @@ Session::SampleTx* Session::sample_tx(std::uint32_t index) {
   return &out_[index - out_base_];
 }
 
+const Session::SampleTx* Session::sample_tx(std::uint32_t index) const {
+  return const_cast<Session*>(this)->sample_tx(index);
+}
+
 void Session::forget_before(std::uint32_t index) {
   while (!out_.empty() && out_base_ < index) {
     out_.pop_front();
@@ -764,7 +768,7 @@ int Session::send_copies(std::uint32_t index, Micros now) const {
   if (p < 1e-6) return 1;
   const double rto_s = static_cast<double>(setpoint_timeout()) / 1e6;
   const double rounds = std::clamp(std::floor(slack_s(index, now) / rto_s), 1.0, 10.0);
-  const SampleTx* r = const_cast<Session*>(this)->sample_tx(index);
+  const SampleTx* r = sample_tx(index);
   const double lost = r ? r->sends : 0.0;
   const double need = std::max(1.0, std::log(kMissTarget) / std::log(p) - lost);
   return static_cast<int>(

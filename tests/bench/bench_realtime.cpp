@@ -24,18 +24,19 @@
 //   decoded, the session updated, its replies (if any) handed to the kernel, the log and the
 //   analyzer fed and the next read armed.
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/resource.h>
-#include <termios.h>
 #include <sys/wait.h>
+#include <termios.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <atomic>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -80,21 +81,22 @@ long preemptions() {
 class TimingLink final : public ground::io::Link {
  public:
   struct Write {
-    double t_call, t_handed;       // [µs] write requested; the link's call returned (write(2) done)
-    bool in_read;                  // inside a read handler
-    double t_read;                 // [µs] that read's completion, if in_read
-    bool read_telemetry;           // that read completed a TELEMETRY frame (credit)
-    bool setpoints = false;        // contains a SETPOINTS frame
-    bool preempted = false;        // preempted between the read's completion (or the call) and t_handed
+    double t_call, t_handed;  // [µs] write requested; the link's call returned (write(2) done)
+    bool in_read;             // inside a read handler
+    double t_read;            // [µs] that read's completion, if in_read
+    bool read_telemetry;      // that read completed a TELEMETRY frame (credit)
+    bool setpoints = false;   // contains a SETPOINTS frame
+    bool preempted = false;   // preempted between the read's completion (or the call) and t_handed
   };
   struct Read {
-    double t_done, t_after;        // [µs] read completed; the driver's handler returned
-    int telemetry = 0;             // TELEMETRY frames completed by this chunk
-    bool wrote = false;            // the handler wrote a reply
-    bool preempted = false;        // preempted between t_done and t_after
+    double t_done, t_after;  // [µs] read completed; the driver's handler returned
+    int telemetry = 0;       // TELEMETRY frames completed by this chunk
+    bool wrote = false;      // the handler wrote a reply
+    bool preempted = false;  // preempted between t_done and t_after
   };
 
-  TimingLink(std::unique_ptr<ground::io::Link> inner, Clock::time_point epoch) : inner_(std::move(inner)), epoch_(epoch) {}
+  TimingLink(std::unique_ptr<ground::io::Link> inner, Clock::time_point epoch)
+      : inner_(std::move(inner)), epoch_(epoch) {}
 
   void async_read_some(std::span<std::uint8_t> buf, Handler h) override {
     inner_->async_read_some(buf, [this, buf, h = std::move(h)](std::error_code ec, std::size_t n) {
@@ -104,7 +106,9 @@ class TimingLink final : public ground::io::Link {
       read_preempt_ = pre;
       if (!ec) {
         rx_dec_.feed(std::span<const std::uint8_t>(buf.data(), n),
-                     [&](const ground::wire::Frame& f) { r.telemetry += f.type == RL_MSG_TELEMETRY ? 1 : 0; });
+                     [&](const ground::wire::Frame& f) {
+                       r.telemetry += f.type == RL_MSG_TELEMETRY ? 1 : 0;
+                     });
       }
       in_read_ = true;
       t_read_ = r.t_done;
@@ -126,7 +130,8 @@ class TimingLink final : public ground::io::Link {
     w.in_read = in_read_;
     w.t_read = t_read_;
     w.read_telemetry = in_read_ && read_telemetry_;
-    tx_dec_.feed(data, [&](const ground::wire::Frame& f) { w.setpoints |= f.type == RL_MSG_SETPOINTS; });
+    tx_dec_.feed(data,
+                 [&](const ground::wire::Frame& f) { w.setpoints |= f.type == RL_MSG_SETPOINTS; });
     inner_->async_write(data, std::move(h));
     w.t_handed = now();
     w.preempted = preemptions() != pre;
@@ -164,8 +169,8 @@ void print_row(const Row& r, const char* target) {
   double mx = 0;
   for (double x : r.v) mx = std::max(mx, x);
   fmt::print("  {:<46} {:>6} {:>8.3f} {:>8.3f} {:>8.3f} {:>8.3f}  {}\n", r.name, r.v.size(),
-             ground::percentile(r.v, 50) / 1e3, ground::percentile(r.v, 99) / 1e3, ground::percentile(r.v, 99.9) / 1e3,
-             mx / 1e3, target);
+             ground::percentile(r.v, 50) / 1e3, ground::percentile(r.v, 99) / 1e3,
+             ground::percentile(r.v, 99.9) / 1e3, mx / 1e3, target);
 }
 
 struct Emulator {
@@ -175,7 +180,8 @@ struct Emulator {
     if (pid > 0) {
       ::kill(pid, SIGINT);
       int st = 0;
-      for (int i = 0; i < 500 && ::waitpid(pid, &st, WNOHANG) == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      for (int i = 0; i < 500 && ::waitpid(pid, &st, WNOHANG) == 0; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
       if (::waitpid(pid, &st, WNOHANG) == 0) {
         ::kill(pid, SIGKILL);
         ::waitpid(pid, &st, 0);
@@ -212,8 +218,10 @@ bool start_emulator(const std::string& ground, Emulator& e) {
   while (Clock::now() < end && line.find('\n') == std::string::npos) {
     char c[256];
     const ssize_t n = ::read(fds[0], c, sizeof c);
-    if (n > 0) line.append(c, static_cast<std::size_t>(n));
-    else std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    if (n > 0)
+      line.append(c, static_cast<std::size_t>(n));
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   ::close(fds[0]);
   if (line.find('\n') == std::string::npos) return false;
@@ -263,7 +271,9 @@ Baseline pty_baseline(double seconds) {
     ::clock_gettime(CLOCK_MONOTONIC, &a);
     (void)!::write(slave, frame.data(), frame.size());
     ::clock_gettime(CLOCK_MONOTONIC, &c);
-    auto us = [](const timespec& x) { return static_cast<double>(x.tv_sec) * 1e6 + static_cast<double>(x.tv_nsec) / 1e3; };
+    auto us = [](const timespec& x) {
+      return static_cast<double>(x.tv_sec) * 1e6 + static_cast<double>(x.tv_nsec) / 1e3;
+    };
     b.late_us.push_back(us(a) - us(next));
     b.write_us.push_back(us(c) - us(a));
   }
@@ -275,7 +285,9 @@ Baseline pty_baseline(double seconds) {
   return b;
 }
 
-std::string config(const std::string& rel) { return std::string(GROUND_SOURCE_DIR) + "/config/" + rel; }
+std::string config(const std::string& rel) {
+  return std::string(GROUND_SOURCE_DIR) + "/config/" + rel;
+}
 
 }  // namespace
 
@@ -284,6 +296,7 @@ int main(int argc, char** argv) {
   std::string ground_bin = GROUND_BINARY;
   double laps = 2;
   bool with_log = true;
+  bool pin = false;
   double baseline_s = 10;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -293,21 +306,39 @@ int main(int argc, char** argv) {
       baseline_s = std::stod(argv[++i]);
     } else if (a == "--no-log") {
       with_log = false;
+    } else if (a == "--pin") {
+      pin = true;
     } else if (a == "--ground" && i + 1 < argc) {
       ground_bin = argv[++i];
     } else {
-      fmt::print(stderr, "usage: bench_realtime [--laps N] [--baseline SECONDS] [--no-log] [--ground PATH]\n");
+      fmt::print(stderr,
+                 "usage: bench_realtime [--laps N] [--baseline SECONDS] [--no-log] [--pin] "
+                 "[--ground PATH]\n");
       return 2;
     }
   }
 
   const Baseline base = baseline_s > 0 ? pty_baseline(baseline_s) : Baseline{};
 
+  // --pin: the emulator on CPU 1, this process (session, driver, log) on CPU 0. A robot is not a
+  // process sharing the ground station's CPU: unpinned, a write that wakes the emulator can hand
+  // it the writer's CPU for a scheduler slice.
+  const auto set_cpu = [](int cpu) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    return ::sched_setaffinity(0, sizeof set, &set) == 0;
+  };
+  if (pin && (std::thread::hardware_concurrency() < 2 || !set_cpu(1))) {
+    fmt::print(stderr, "bench_realtime: --pin needs two CPUs\n");
+    return 2;
+  }
   Emulator emu;
   if (!start_emulator(ground_bin, emu)) {
     fmt::print(stderr, "bench_realtime: cannot start {} emu --pty\n", ground_bin);
     return 1;
   }
+  if (pin) set_cpu(0);
 
   // The session exactly as `ground tx --traj circle --laps N --port PTY` configures it.
   const RobotConfig robot = RobotConfig::load(config("robot.json"));
@@ -321,7 +352,9 @@ int main(int argc, char** argv) {
   cfg.gains = to_wire(gains);
   cfg.trajectory = make_trajectory(spec, &origin);
   check_limits(*cfg.trajectory, robot);
-  cfg.anchor_reference = [spec](const Pose2& c) -> std::shared_ptr<const Trajectory> { return make_trajectory(spec, &c); };
+  cfg.anchor_reference = [spec](const Pose2& c) -> std::shared_ptr<const Trajectory> {
+    return make_trajectory(spec, &c);
+  };
   cfg.tool_major = static_cast<std::uint8_t>(kVersionMajor);
   cfg.tool_minor = static_cast<std::uint8_t>(kVersionMinor);
   cfg.session_id = 0xBE4C0001u;
@@ -386,12 +419,14 @@ int main(int argc, char** argv) {
       const TimingLink::Write& w = tl->writes[i];
       if (!w.setpoints) continue;
       // Scheduled: the first moment the session asked for (its wake-up) or got (a read) control.
-      const double dev = w.t_handed - (w.in_read ? std::min(wake_in_effect, w.t_read) : wake_in_effect);
+      const double dev =
+          w.t_handed - (w.in_read ? std::min(wake_in_effect, w.t_read) : wake_in_effect);
       (w.in_read ? (w.read_telemetry ? tele_dev : bytes_dev) : timer_dev).push_back(dev);
       all_dev.push_back(dev);
       if (!w.preempted) calm_dev.push_back(dev);
     }
-    if (session.next_wakeup() != std::numeric_limits<Micros>::max()) wakeup_us = static_cast<double>(session.next_wakeup());
+    if (session.next_wakeup() != std::numeric_limits<Micros>::max())
+      wakeup_us = static_cast<double>(session.next_wakeup());
   }
   io.run_for(std::chrono::milliseconds(100));
   if (log) log->close();
@@ -418,14 +453,18 @@ int main(int argc, char** argv) {
   const RunSummary s = analyzer.summary();
   double load[3] = {0, 0, 0};
   (void)::getloadavg(load, 3);
-  fmt::print("ground real-time benchmark: ground emu --pty (paced 115200 baud) <-> Session + SessionDriver\n");
-  fmt::print("over {} ({} log), circle r 0.5 m at 0.2 m/s, {} lap(s), {:.1f} s reference\n", emu.pty,
-             with_log ? "with" : "without", laps, cfg.trajectory->duration());
-  fmt::print("run: {} ({}), {} telemetry frames, crc errors {}, lost frames {}, rtt p50 {:.1f} ms\n",
-             outcome_name(session.outcome()), session.outcome_text(), s.telemetry, s.rx_decoder.crc_errors,
-             s.rx_seq_gaps, s.rtt_p50_ms);
-  fmt::print("host: {} cpus, load average {:.2f} {:.2f} {:.2f}\n\n", std::thread::hardware_concurrency(), load[0],
-             load[1], load[2]);
+  fmt::print(
+      "ground real-time benchmark: ground emu --pty (paced 115200 baud) <-> Session + "
+      "SessionDriver\n");
+  fmt::print("over {} ({} log), circle r 0.5 m at 0.2 m/s, {} lap(s), {:.1f} s reference\n",
+             emu.pty, with_log ? "with" : "without", laps, cfg.trajectory->duration());
+  fmt::print(
+      "run: {} ({}), {} telemetry frames, crc errors {}, lost frames {}, rtt p50 {:.1f} ms\n",
+      outcome_name(session.outcome()), session.outcome_text(), s.telemetry, s.rx_decoder.crc_errors,
+      s.rx_seq_gaps, s.rtt_p50_ms);
+  fmt::print("host: {} cpus, load average {:.2f} {:.2f} {:.2f}; {}\n\n",
+             std::thread::hardware_concurrency(), load[0], load[1], load[2],
+             pin ? "emulator pinned to CPU 1, session to CPU 0" : "not pinned (--pin to pin)");
   fmt::print("  {:<46} {:>6} {:>8} {:>8} {:>8} {:>8}\n", "[ms]", "n", "p50", "p99", "p99.9", "max");
   fmt::print("SETPOINTS send-schedule deviation (t_kernel - t_scheduled)\n");
   print_row({"from the session's timer", timer_dev}, "");
@@ -441,23 +480,37 @@ int main(int argc, char** argv) {
   print_row(write_call, "");
   print_row(write_calm, "");
   if (!base.late_us.empty()) {
-    fmt::print("platform floor, no ground code ({:.0f} s: sleep to a 20 ms schedule, write 96 B to a pty)\n", baseline_s);
+    fmt::print(
+        "platform floor, no ground code ({:.0f} s: sleep to a 20 ms schedule, write 96 B to a "
+        "pty)\n",
+        baseline_s);
     print_row({"clock_nanosleep wake-up lateness", base.late_us}, "");
     print_row({"write(2) of 96 bytes to the pty slave", base.write_us}, "");
   }
   fmt::print(
-      "\nDefinitions. Send-schedule deviation of a SETPOINTS frame: the time its bytes were handed to the\n"
-      "kernel (the link's write call returned, write(2) done) minus the time the send was scheduled: the\n"
-      "session's next_wakeup() in effect (the time it asked to be woken to top up) for a frame produced\n"
-      "by the timer; for a frame produced while processing received bytes (Session::on_bytes also runs\n"
+      "\nDefinitions. Send-schedule deviation of a SETPOINTS frame: the time its bytes were handed "
+      "to the\n"
+      "kernel (the link's write call returned, write(2) done) minus the time the send was "
+      "scheduled: the\n"
+      "session's next_wakeup() in effect (the time it asked to be woken to top up) for a frame "
+      "produced\n"
+      "by the timer; for a frame produced while processing received bytes (Session::on_bytes also "
+      "runs\n"
       "what is due), the earlier of that wake-up and the completion of the read.\n"
-      "Processing latency: from the completion of the read that brought the last byte of a TELEMETRY frame\n"
-      "to the return of the driver's read handler (frame decoded, session updated, replies handed to the\n"
-      "kernel, run log and analyzer fed, next read armed). steady_clock, one io_context, one thread.\n"
-      "\"Not preempted\": no involuntary context switch of the thread (getrusage) during the interval. A\n"
-      "write that wakes the emulator may be preempted by it (cheap); on a loaded host another process\n"
-      "can take the CPU for a whole scheduler slice (about 3 ms), which is host load, not the code.\n"
-      "Run under SCHED_FIFO (chrt -f 10 bench_realtime, inherited by the emulator) to see the figures\n"
+      "Processing latency: from the completion of the read that brought the last byte of a "
+      "TELEMETRY frame\n"
+      "to the return of the driver's read handler (frame decoded, session updated, replies handed "
+      "to the\n"
+      "kernel, run log and analyzer fed, next read armed). steady_clock, one io_context, one "
+      "thread.\n"
+      "\"Not preempted\": no involuntary context switch of the thread (getrusage) during the "
+      "interval. A\n"
+      "write that wakes the emulator may be preempted by it (cheap); on a loaded host another "
+      "process\n"
+      "can take the CPU for a whole scheduler slice (about 3 ms), which is host load, not the "
+      "code.\n"
+      "Run under SCHED_FIFO (chrt -f 10 bench_realtime, inherited by the emulator) to see the "
+      "figures\n"
       "without host load.\n");
   return session.outcome() == Outcome::kCompleted ? 0 : 1;
 }
