@@ -132,9 +132,11 @@ TEST(Scenarios, LossyNeverAcceptsAWrongFrameAndCompletes) {
 }
 
 TEST(Scenarios, LossyAcrossSeeds) {
-  // Seeds 1..20 of the lossy scenario all complete. (Seeds 1..60 with `ground tx --emulate`: 58;
-  // 33 and 34 end in an underrun stop, each after a downlink blackout of ~15 telemetry frames in
-  // a row, during which the session cannot see what arrived nor send beyond the credit it saw.)
+  // Seeds 1..20 of the lossy scenario all complete. (With `ground tx --emulate`: 60 of seeds
+  // 1..60 for the circle, 30 of 30 for the square. Other copy constants than the session's gave
+  // 52-58 of 60: the seeds lost then end in an underrun stop after a downlink blackout of ~15
+  // telemetry frames in a row, during which the session cannot see what arrived nor send beyond
+  // the credit it saw.)
   int completed = 0;
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
     const Result r = run("lossy", seed);
