@@ -230,6 +230,7 @@ class Session {
   unsigned frame_samples() const;
   bool robot_moving() const;
   Micros setpoint_timeout() const;
+  void begin_hello(Micros now);  // phase kHello, a flushing 0x00 and the first HELLO
   void begin_prefill(Micros now);
   void enter_stopping(Micros now, Outcome outcome, std::string why);
   void finish(Micros now, Outcome outcome, std::string why);

@@ -189,6 +189,12 @@ void Session::send_acked(wire::Message m, Micros now) {
 
 void Session::start(Micros now) {
   if (phase_ != Phase::kIdle) return;
+  begin_hello(now);
+  note(now, SessionNote::Level::kInfo, "handshake: HELLO sent");
+  schedule(now);
+}
+
+void Session::begin_hello(Micros now) {
   last_rx_us_ = now;
   phase_since_us_ = now;
   phase_ = Phase::kHello;
@@ -199,8 +205,6 @@ void Session::start(Micros now) {
   hello.tool_major = cfg_.tool_major;
   hello.tool_minor = cfg_.tool_minor;
   send_acked(hello, now);
-  note(now, SessionNote::Level::kInfo, "handshake: HELLO sent");
-  schedule(now);
 }
 
 void Session::on_bytes(std::span<const std::uint8_t> bytes, Micros now) {
@@ -909,17 +913,8 @@ void Session::link_reopened(Micros now) {
   note(now, SessionNote::Level::kWarn, "link reopened: handshake again");
   reopened_us_ = now;
   last_rx_seq_.reset();
-  last_rx_us_ = now;
   resuming_ = cfg_.resume;
-  phase_ = Phase::kHello;
-  phase_since_us_ = now;
-  tx_.push_back(0x00);
-  ++link_.tx_bytes;
-  wire::Hello hello;
-  hello.session_id = cfg_.session_id;
-  hello.tool_major = cfg_.tool_major;
-  hello.tool_minor = cfg_.tool_minor;
-  send_acked(hello, now);
+  begin_hello(now);
   schedule(now);
 }
 
