@@ -229,6 +229,7 @@ class Session {
   double byte_loss() const;
   unsigned frame_samples() const;
   bool robot_moving() const;
+  double traj_time_estimate(Micros now) const;  // [s]
   Micros setpoint_timeout() const;
   void begin_hello(Micros now);  // phase kHello, a flushing 0x00 and the first HELLO
   void begin_prefill(Micros now);

@@ -15,9 +15,14 @@ constexpr Micros kNever = std::numeric_limits<Micros>::max();
 constexpr double kLossWeight = 1.0 / 50.0;  // weight of one frame in the downlink loss average
 constexpr double kMissTarget = 1e-6;        // chance a setpoint frame may miss its deadline
 constexpr int kMaxCopies = 5;               // copies of one SETPOINTS frame at most
-constexpr int kHelloBadStateTries =
-    20;  // HELLO NACKed BAD_STATE: 6 s, twice the robot's stop bound
+// HELLOs NACKed BAD_STATE waited for: 6 s, twice the robot's stop bound.
+constexpr int kHelloBadStateTries = 20;
 constexpr double kFailsafeDecelMps2 = 1.0;  // [m/s^2] watchdog and HELLO stops (PROTOCOL.md 8.7)
+
+// SETPOINTS of n samples on the wire: payload 8 + 16 n, plus header, CRC, COBS and delimiter 8.
+constexpr double setpoints_frame_bytes(unsigned n) {
+  return 16.0 * n + 16.0;
+}
 
 bool moving_state(std::uint8_t s) {
   return s == RL_ST_ARMED || s == RL_ST_RUNNING || s == RL_ST_STOPPING;
@@ -682,7 +687,7 @@ unsigned Session::frame_samples() const {
   unsigned best = most;
   double best_cost = std::numeric_limits<double>::infinity();
   for (unsigned n = most; n >= 1; --n) {
-    const double bytes = 16.0 * n + 16.0;
+    const double bytes = setpoints_frame_bytes(n);
     const double cost = bytes / (n * std::pow(1.0 - e, bytes));
     if (cost < best_cost) {
       best_cost = cost;
@@ -740,6 +745,11 @@ void Session::resend(const std::vector<std::uint32_t>& indices, Micros now, cons
   }
 }
 
+double Session::traj_time_estimate(Micros now) const {
+  // The robot's trajectory time now: the last reported one, advanced at real time since.
+  return last_traj_time_s_ + static_cast<double>(now - last_traj_rx_us_) / 1e6;
+}
+
 bool Session::robot_moving() const {
   return phase_ == Phase::kRunning ||
          (phase_ == Phase::kStart && track_.last && moving_state(track_.last->state));
@@ -750,7 +760,7 @@ double Session::slack_s(std::uint32_t index, Micros now) const {
   // reaches index - 1 periods (it interpolates between index - 1 and index), and a frame takes
   // about half a round trip to get there.
   if (!robot_moving()) return std::numeric_limits<double>::infinity();
-  const double t_est = last_traj_time_s_ + static_cast<double>(now - last_traj_rx_us_) / 1e6;
+  const double t_est = traj_time_estimate(now);
   const double half_rtt_s = link_.rtt_ms.empty() ? 0.0 : link_.rtt_ms.back() / 2000.0;
   return (static_cast<double>(index) - 1.0) * (cfg_.period_ms / 1000.0) - t_est - half_rtt_s;
 }
@@ -767,7 +777,7 @@ int Session::send_copies(std::uint32_t index, Micros now) const {
   if (!robot_moving()) return 1;
   const double e = byte_loss();
   if (e <= 0.0) return 1;
-  const double bytes = 16.0 * frame_samples() + 16.0;
+  const double bytes = setpoints_frame_bytes(frame_samples());
   const double p = 1.0 - std::pow(1.0 - e, bytes);
   if (p < 1e-6) return 1;
   const double rto_s = static_cast<double>(setpoint_timeout()) / 1e6;
@@ -840,7 +850,7 @@ void Session::top_up(Micros now, bool force) {
   if (!robot_moving()) {
     horizon_s = cfg_.lead_s;
   } else {
-    const double t_est = last_traj_time_s_ + static_cast<double>(now - last_traj_rx_us_) / 1e6;
+    const double t_est = traj_time_estimate(now);
     horizon_s = std::max(t_est, 0.0) + cfg_.lead_s;
   }
   auto want =
@@ -999,7 +1009,7 @@ void Session::on_timer(Micros now) {
     if (phase_ == Phase::kRunning || phase_ == Phase::kPrefill || phase_ == Phase::kStart)
       top_up(now, false);
     if (phase_ == Phase::kRunning && !traj_done_ &&
-        last_traj_time_s_ + static_cast<double>(now - last_traj_rx_us_) / 1e6 >
+        traj_time_estimate(now) >
             segment_->duration() + static_cast<double>(cfg_.done_timeout_us) / 1e6) {
       enter_stopping(now, Outcome::kFaulted, "robot did not report the end of the trajectory");
     }

@@ -412,4 +412,23 @@ struct EmuCase {
   }
 };
 
+// A hand-made robot answering the handshake at once. to_params: HELLO answered at 10 ms, the
+// session in kParams with one SET_PARAMS sent. to_prefill: then SET_PARAMS and SET_GAINS ACKed at
+// 20 and 30 ms; returns the SETPOINTS the session sent for the prefill.
+inline void to_params(Session& s, Peer& p) {
+  s.start(0);
+  p.drain(0);
+  p.send(Peer::hello_ack(s.config().session_id), 10 * kMs);
+  p.drain(10 * kMs);
+}
+
+inline std::vector<Logged> to_prefill(Session& s, Peer& p) {
+  to_params(s, p);
+  p.send(wire::Ack{p.sent_of<wire::SetParams>().at(0).f.seq, RL_MSG_SET_PARAMS}, 20 * kMs);
+  p.drain(20 * kMs);
+  p.send(wire::Ack{p.sent_of<wire::SetGains>().at(0).f.seq, RL_MSG_SET_GAINS}, 30 * kMs);
+  p.drain(30 * kMs);
+  return p.sent_of<wire::Setpoints>();
+}
+
 }  // namespace ground::test

@@ -8,18 +8,6 @@
 using namespace ground;
 using namespace ground::test;
 
-namespace {
-
-// HELLO answered at 10 ms: the session is in kParams with one SET_PARAMS sent.
-void to_params(Session& s, Peer& p) {
-  s.start(0);
-  p.drain(0);
-  p.send(Peer::hello_ack(s.config().session_id), 10 * kMs);
-  p.drain(10 * kMs);
-}
-
-}  // namespace
-
 TEST(ConfigAcks, AckMatchedBySeqAndType) {
   Rig rig;
   Session s(rig.config());

@@ -236,13 +236,7 @@ TEST(LinkLoss, ResyncStopsARobotStillMovingBeforeGivingUp) {
   Rig rig;
   Session s(rig.config(R"({"kind": "circle"})", false));
   Peer p(s);
-  s.start(0);
-  p.drain(0);
-  p.send(Peer::hello_ack(s.config().session_id), 10 * kMs);
-  p.drain(10 * kMs);
-  p.send(wire::Ack{p.sent_of<wire::SetParams>().at(0).f.seq, RL_MSG_SET_PARAMS}, 20 * kMs);
-  p.drain(20 * kMs);
-  p.send(wire::Ack{p.sent_of<wire::SetGains>().at(0).f.seq, RL_MSG_SET_GAINS}, 30 * kMs);
+  to_prefill(s, p);
   p.send(Peer::telemetry(RL_ST_READY, 27, 5), 40 * kMs);
   p.drain(40 * kMs);
   p.send(wire::Ack{p.sent_of<wire::Start>().at(0).f.seq, RL_MSG_START}, 50 * kMs);

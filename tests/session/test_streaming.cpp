@@ -13,20 +13,6 @@ using namespace ground::test;
 
 namespace {
 
-// Drives a hand-made robot through HELLO, SET_PARAMS, SET_GAINS (all ACKed at once) at 10, 20
-// and 30 ms; returns the SETPOINTS the session sent for the prefill.
-std::vector<Logged> handshake(Session& s, Peer& p) {
-  s.start(0);
-  p.drain(0);
-  p.send(Peer::hello_ack(s.config().session_id), 10 * kMs);
-  p.drain(10 * kMs);
-  p.send(wire::Ack{p.sent_of<wire::SetParams>().at(0).f.seq, RL_MSG_SET_PARAMS}, 20 * kMs);
-  p.drain(20 * kMs);
-  p.send(wire::Ack{p.sent_of<wire::SetGains>().at(0).f.seq, RL_MSG_SET_GAINS}, 30 * kMs);
-  p.drain(30 * kMs);
-  return p.sent_of<wire::Setpoints>();
-}
-
 std::uint32_t last_index(const wire::Setpoints& sp) {
   return sp.first_index + static_cast<std::uint32_t>(sp.samples.size()) - 1u;
 }
@@ -47,7 +33,7 @@ TEST(Prefill, StartOnlyAfterTelemetryConfirmsThePrefill) {
   SessionConfig cfg = rig.config(R"({"kind": "circle"})", /*anchored=*/false);
   Session s(cfg);
   Peer p(s);
-  const std::vector<Logged> pre = handshake(s, p);
+  const std::vector<Logged> pre = to_prefill(s, p);
   EXPECT_EQ(s.phase(), Phase::kPrefill);
   // Prefill = the lead: floor(lead / period) + 2 = floor(0.5 / 0.02) + 2 = 27 samples (the +2
   // cover the sample being interpolated towards and the rounding), in frames of 5: 5 5 5 5 5 2.
@@ -88,7 +74,7 @@ TEST(Prefill, AnchoredAtTheRobotFromItsFirstTelemetry) {
   SessionConfig cfg = rig.config(R"({"kind": "circle"})", /*anchored=*/true);
   Session s(cfg);
   Peer p(s);
-  EXPECT_TRUE(handshake(s, p).empty()) << "nothing to stream before the robot's pose is known";
+  EXPECT_TRUE(to_prefill(s, p).empty()) << "nothing to stream before the robot's pose is known";
   // The robot's axle midpoint at (1, 2) heading +y: its controlled point C = A + L (cos, sin)
   // = (1, 2 + 0.08). The circle's own frame starts at its origin heading +x, so sample 0 is C.
   wire::Telemetry t = Peer::telemetry(RL_ST_READY, 0, 32);
@@ -176,7 +162,7 @@ TEST(Prefill, StartNackBadStateWithRobotAtRestIsRefused) {
   Rig rig;
   Session s(rig.config(R"({"kind": "circle"})", false));
   Peer p(s);
-  handshake(s, p);
+  to_prefill(s, p);
   p.send(Peer::telemetry(RL_ST_READY, 27, 5), 40 * kMs);
   p.drain(40 * kMs);
   ASSERT_EQ(p.sent_of<wire::Start>().size(), 1u);
@@ -194,7 +180,7 @@ TEST(Credit, NeverBeyondNextIndexPlusFreeSlots) {
   Rig rig;
   Session s(rig.config(R"({"kind": "circle"})", false));
   Peer p(s);
-  handshake(s, p);
+  to_prefill(s, p);
   p.send(Peer::telemetry(RL_ST_READY, 27, 5), 40 * kMs);
   p.drain(40 * kMs);
   p.send(wire::Ack{p.sent_of<wire::Start>()[0].f.seq, RL_MSG_START}, 50 * kMs);
@@ -299,7 +285,7 @@ TEST(SelectiveRepeat, HeldMaskShowsALaterFrameArrived) {
   Rig rig;
   Session s(rig.config(R"({"kind": "circle"})", /*anchored=*/false));
   Peer p(s);
-  const std::vector<Logged> prefill = handshake(s, p);
+  const std::vector<Logged> prefill = to_prefill(s, p);
   ASSERT_FALSE(prefill.empty());
   ASSERT_EQ(as<wire::Setpoints>(prefill.back())->first_index +
                 as<wire::Setpoints>(prefill.back())->samples.size(),
@@ -329,11 +315,11 @@ TEST(SelectiveRepeat, OneLostFrameResentOnTheGapEvent) {
   l.up_filter = [drop](wire::Frame& f, Micros t) { return (*drop)(f, t); };
   l.run();
   ASSERT_GE(drop->at, 0);
-  // The next top-up reaches the robot beyond its next_index: it drops it and raises EVENT
-  // SETPOINT_GAP, which (ideal link) the session gets in the same step and answers by going
-  // back. Top-ups come at the first wake-up (every period, 20 ms) at least send_interval (50 ms)
-  // after the last one, <= 70 ms; the robot reads it one 1 ms step later: <= 71 ms after the
-  // loss, well within the 0.5 s lead.
+  // The next top-up reaches the robot beyond its next_index: it keeps it and raises EVENT
+  // SETPOINT_GAP for the new hole, which (ideal link) the session gets in the same step and
+  // answers by resending the lost frame. Top-ups come at the first wake-up (every period, 20 ms) at
+  // least send_interval (50 ms) after the last one, <= 70 ms; the robot reads it one 1 ms step
+  // later: <= 71 ms after the loss, well within the 0.5 s lead.
   const Micros again = resent_at(l, 300, drop->at);
   ASSERT_GT(again, 0);
   EXPECT_LE(again - drop->at, 71 * kMs);
@@ -357,10 +343,11 @@ TEST(SelectiveRepeat, LostGapEventRecoveredFromTelemetry) {
   };
   l.run();
   ASSERT_GE(drop->at, 0);
-  // Without the event, telemetry shows next_index stuck at the lost sample. The session goes
-  // back at the first telemetry received a timeout after that sample was sent: timeout = worst
-  // RTT (1 ms: PING and PONG each wait one 1 ms step) + 2 x 20 ms + 20 ms = 61 ms, and telemetry
-  // comes every 20 ms: between 61 and 81 ms after the loss.
+  // Without the event, telemetry shows next_index stuck at the lost sample. The session resends
+  // it at the first telemetry that shows a later frame held (the next top-up, sent 50-70 ms after
+  // the loss) or that comes a timeout after that sample was sent, whichever is first (80 ms in
+  // this run). Timeout = worst RTT (1 ms: PING and PONG each wait one 1 ms step) + 2 x 20 ms +
+  // 20 ms = 61 ms, and telemetry comes every 20 ms: by 81 ms after the loss.
   const Micros again = resent_at(l, 300, drop->at);
   ASSERT_GT(again, 0);
   EXPECT_GE(again - drop->at, 61 * kMs);
@@ -458,11 +445,8 @@ TEST(Ping, RoundTripAndOffsetFromAHandMadePong) {
   Rig rig;
   Session s(rig.config());
   Peer p(s);
-  s.start(0);
-  p.drain(0);
-  p.send(Peer::hello_ack(s.config().session_id), 10 * kMs);
   // The first PING goes right after the HELLO_ACK, then one every ping_interval (1 s).
-  p.drain(10 * kMs);
+  to_params(s, p);
   std::vector<Logged> all = p.sent_of<wire::Ping>();
   ASSERT_EQ(all.size(), 1u);
   const wire::Ping ping = *as<wire::Ping>(all[0]);
