@@ -7,6 +7,7 @@
 #include <cmath>
 #include <csignal>
 #include <ctime>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -32,8 +33,15 @@ namespace {
 volatile std::sig_atomic_t g_interrupts = 0;
 extern "C" void on_sigint(int) { g_interrupts = g_interrupts + 1; }
 
+// Now, or SOURCE_DATE_EPOCH when set (reproducible runs: two runs with the same arguments
+// write byte-identical logs; see protocol/LOGFORMAT.md).
 std::string iso_utc_now() {
-  const std::time_t now = std::time(nullptr);
+  std::time_t now = std::time(nullptr);
+  if (const char* epoch = std::getenv("SOURCE_DATE_EPOCH")) {
+    char* end = nullptr;
+    const long long v = std::strtoll(epoch, &end, 10);
+    if (end != epoch && *end == '\0' && v >= 0) now = static_cast<std::time_t>(v);
+  }
   std::tm tm{};
   gmtime_r(&now, &tm);
   char buf[32];

@@ -38,3 +38,9 @@ ground_add_test(NAME test_integration_emulate SOURCES test_tx_emulate.cpp
   LIBS itest_support ground_emu LABELS integration TIMEOUT 60)
 ground_cxx_target(test_integration_emulate)
 add_dependencies(test_integration_emulate ground)
+
+# Golden runs: fixed-seed emulated runs whose logs must stay byte-identical (refactors).
+ground_add_test(NAME test_integration_golden SOURCES test_golden_run.cpp
+  LIBS itest_support LABELS integration TIMEOUT 120)
+ground_cxx_target(test_integration_golden)
+add_dependencies(test_integration_golden ground)

@@ -25,7 +25,7 @@ std::string ExitStatus::str() const {
 }
 
 Process Process::spawn(const std::vector<std::string>& argv, const std::string& out_path,
-                       const std::string& err_path) {
+                       const std::string& err_path, const SpawnOptions& options) {
   Process p;
   p.out_path_ = out_path;
   p.err_path_ = err_path;
@@ -38,6 +38,7 @@ Process Process::spawn(const std::vector<std::string>& argv, const std::string& 
   posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (!options.cwd.empty()) posix_spawn_file_actions_addchdir_np(&fa, options.cwd.c_str());
   // The child starts with default signal dispositions and an empty mask, whatever the test
   // runner set (a SIGINT ignored by the parent must still reach ground's handler).
   posix_spawnattr_t attr;
@@ -50,7 +51,7 @@ Process Process::spawn(const std::vector<std::string>& argv, const std::string& 
   posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
 
   pid_t pid = -1;
-  const int rc = ::posix_spawn(&pid, cargv[0], &fa, &attr, cargv.data(), environ);
+  const int rc = ::posix_spawn(&pid, options.exe.empty() ? cargv[0] : options.exe.c_str(), &fa, &attr, cargv.data(), environ);
   posix_spawn_file_actions_destroy(&fa);
   posix_spawnattr_destroy(&attr);
   if (rc != 0) {
@@ -147,8 +148,8 @@ bool Process::wait_for_err(const std::function<bool(const std::string&)>& pred, 
 }
 
 RunOutput run(const std::vector<std::string>& argv, const std::string& out_path, const std::string& err_path,
-              std::chrono::milliseconds timeout) {
-  Process p = Process::spawn(argv, out_path, err_path);
+              std::chrono::milliseconds timeout, const SpawnOptions& options) {
+  Process p = Process::spawn(argv, out_path, err_path, options);
   RunOutput r;
   if (const auto st = p.wait_for(timeout)) {
     r.status = *st;

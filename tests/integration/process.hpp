@@ -27,13 +27,21 @@ struct ExitStatus {
   std::string str() const;  // "exit 3", "signal 9"
 };
 
+// How to start a child beyond its argv: the file to execute when it is not argv[0] (so a
+// test can give the child the argv[0] a user's shell would, "ground"), and the directory it
+// starts in ("" = the test's).
+struct SpawnOptions {
+  std::string exe;
+  std::string cwd;
+};
+
 class Process {
  public:
   // Spawns argv[0] (a path) with argv; stdout and stderr go to out_path and err_path
   // (truncated). Fails the calling test (ADD_FAILURE) and returns a process that is not
   // running when the spawn fails.
   static Process spawn(const std::vector<std::string>& argv, const std::string& out_path,
-                       const std::string& err_path);
+                       const std::string& err_path, const SpawnOptions& options = {});
 
   Process() = default;
   Process(Process&& o) noexcept;
@@ -82,7 +90,7 @@ struct RunOutput {
   std::string out, err;
 };
 RunOutput run(const std::vector<std::string>& argv, const std::string& out_path, const std::string& err_path,
-              std::chrono::milliseconds timeout);
+              std::chrono::milliseconds timeout, const SpawnOptions& options = {});
 
 // A fresh, empty directory for one test (under the current directory, named after the running
 // gtest test, so tests run in parallel by ctest do not share files). Returns its path.
