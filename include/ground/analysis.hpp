@@ -3,7 +3,7 @@
 //
 // Everything is recovered from the frames themselves: the robot parameters (L) from SET_PARAMS,
 // the gains from SET_GAINS, the reference from the SETPOINTS samples (interpolated exactly as
-// the firmware does, see reference.hpp), round trips from PING/PONG pairs, events and
+// the firmware does, see derived_trajectory.hpp), round trips from PING/PONG pairs, events and
 // telemetry from the robot. Nothing is taken from the tool's own idea of what it sent.
 #pragma once
 

@@ -15,7 +15,7 @@
 #include "ground/gains.hpp"
 #include "ground/metrics.hpp"
 #include "ground/session.hpp"
-#include "ground/trajectory.hpp"
+#include "ground/trajectory_spec.hpp"
 #include "run.hpp"
 
 namespace ground::cli {

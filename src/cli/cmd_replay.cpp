@@ -20,7 +20,7 @@
 #include "ground/error.hpp"
 #include "ground/io/link.hpp"
 #include "ground/io/runlog_writer.hpp"
-#include "ground/reference.hpp"
+#include "ground/derived_trajectory.hpp"
 #include "ground/session.hpp"
 #include "ground/version.hpp"
 #include "replay_plot.hpp"

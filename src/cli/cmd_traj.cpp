@@ -13,7 +13,8 @@
 #include "command.hpp"
 #include "ground/config.hpp"
 #include "ground/svg.hpp"
-#include "ground/trajectory.hpp"
+#include "ground/trajectory_checks.hpp"
+#include "ground/trajectory_spec.hpp"
 #include "traj_options.hpp"
 
 namespace ground::cli {

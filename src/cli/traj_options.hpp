@@ -13,7 +13,7 @@
 #include <string>
 
 #include "ground/jsonconf.hpp"
-#include "ground/trajectory.hpp"
+#include "ground/trajectory_spec.hpp"
 
 namespace ground::cli {
 

@@ -5,7 +5,7 @@
 
 #include "ground/gains.hpp"
 #include "ground/metrics.hpp"
-#include "ground/reference.hpp"
+#include "ground/derived_trajectory.hpp"
 
 namespace ground {
 

@@ -6,6 +6,7 @@
 
 #include <fmt/core.h>
 
+#include "ground/derived_trajectory.hpp"
 #include "ground/error.hpp"
 
 namespace ground {
@@ -42,33 +43,6 @@ std::string nack_text(const wire::Nack& n) {
   }
   return text;
 }
-
-// A trajectory turned by `angle` about the origin: p' = R p, pdot' = R pdot, pddot' = R pddot.
-class RotatedTrajectory final : public Trajectory {
- public:
-  RotatedTrajectory(std::shared_ptr<const Trajectory> base, double angle)
-      : base_(std::move(base)), angle_(angle), c_(std::cos(angle)), s_(std::sin(angle)) {}
-  double duration() const override { return base_->duration(); }
-  double length() const override { return base_->length(); }
-  std::string describe() const override {
-    return fmt::format("{} (turned by {:.4f} rad)", base_->describe(), angle_);
-  }
-  RefSample sample(double t) const override {
-    RefSample r = base_->sample(t);
-    const auto turn = [this](const Eigen::Vector2d& v) {
-      return Eigen::Vector2d(c_ * v.x() - s_ * v.y(), s_ * v.x() + c_ * v.y());
-    };
-    r.p = turn(r.p);
-    r.v = turn(r.v);
-    r.a = turn(r.a);
-    r.psi = std::remainder(r.psi + angle_, 2.0 * M_PI);
-    return r;
-  }
-
- private:
-  std::shared_ptr<const Trajectory> base_;
-  double angle_, c_, s_;  // [rad], cos, sin
-};
 
 }  // namespace
 
@@ -575,7 +549,7 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
       // resumed half way round was driven turned by pi, ending 1-2 m from where it should.)
       std::shared_ptr<const Trajectory> rest = segment_;
       if (resume_old_theta_ != 0.0)
-        rest = std::make_shared<RotatedTrajectory>(segment_, -resume_old_theta_);
+        rest = make_rotated(segment_, -resume_old_theta_);
       segment_ = make_resumed(rest, t_resume, cfg_.resume_ramp_s, pose);
       segment_offset_s_ += t_resume;
       const double n = std::ceil(segment_->duration() * 1000.0 / cfg_.period_ms - 1e-9);

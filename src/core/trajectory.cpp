@@ -1,6 +1,7 @@
 // Reference trajectories: arc-length paths (lines, arcs, a lemniscate) travelled with a
 // smoothstep speed profile, placed in the world by a rigid transform.
-#include "ground/trajectory.hpp"
+#include "ground/trajectory_checks.hpp"
+#include "ground/trajectory_spec.hpp"
 
 #include <fmt/format.h>
 
@@ -314,64 +315,6 @@ class PathTrajectory final : public Trajectory {
   double total_ = 0;
   SpeedProfile profile_;
   std::string description_;
-};
-
-class ResumedTrajectory final : public Trajectory {
- public:
-  ResumedTrajectory(std::shared_ptr<const Trajectory> base, double t0, double ramp,
-                    const Pose2& pose)
-      : base_(std::move(base)), t0_(t0), ramp_(std::max(0.0, ramp)) {
-    offset_ = Eigen::Vector2d(pose.x, pose.y) - base_->sample(t0_).p;
-    duration_ = std::max(0.0, base_->duration() - t0_) + 0.5 * ramp_;
-    // The distance left, by Simpson's rule on the base's speed (the warp only re-times it).
-    const double span = std::max(0.0, base_->duration() - t0_);
-    const int n = std::max(2, 2 * static_cast<int>(std::ceil(span / 0.002)));
-    const double h = span / n;
-    double sum = 0;
-    for (int i = 0; i <= n; ++i) {
-      const double c = (i == 0 || i == n) ? 1 : (i % 2 ? 4 : 2);
-      sum += c * base_->sample(t0_ + i * h).speed;
-    }
-    length_ = sum * h / 3.0;
-  }
-
-  double duration() const override { return duration_; }
-  double length() const override { return length_; }
-  std::string describe() const override {
-    return fmt::format("resumed at t = {:.3f} s (ramp {:.3g} s) of {}", t0_, ramp_, base_->describe());
-  }
-
-  RefSample sample(double tau) const override {
-    double w = 0, wd = 0, wdd = 0;
-    if (tau <= 0) {
-      w = wd = wdd = 0;
-    } else if (ramp_ > 0 && tau < ramp_) {
-      const double x = tau / ramp_;
-      w = ramp_ * (x * x * x - 0.5 * x * x * x * x);
-      wd = x * x * (3.0 - 2.0 * x);
-      wdd = 6.0 * x * (1.0 - x) / ramp_;
-    } else {
-      w = 0.5 * ramp_ + (tau - ramp_);
-      wd = 1;
-      wdd = 0;
-    }
-    const RefSample b = base_->sample(t0_ + w);
-    RefSample r = b;
-    r.p = b.p + offset_;
-    r.v = b.v * wd;
-    r.a = b.a * (wd * wd) + b.v * wdd;
-    r.speed = b.speed * wd;
-    r.omega = b.omega * wd;
-    return r;
-  }
-
- private:
-  std::shared_ptr<const Trajectory> base_;
-  double t0_;
-  double ramp_;
-  Eigen::Vector2d offset_;
-  double duration_ = 0;
-  double length_ = 0;
 };
 
 // ---- polylines ----------------------------------------------------------------------------
@@ -761,11 +704,6 @@ void check_limits(const Trajectory& traj, const RobotConfig& robot, const std::s
         "a radius of curvature above L)",
         robot.lookahead_m, src, st.peak_curvature_1pm, st.peak_curvature_t_s, kl));
   }
-}
-
-std::shared_ptr<const Trajectory> make_resumed(std::shared_ptr<const Trajectory> base,
-                                               double t_resume, double ramp_s, const Pose2& pose) {
-  return std::make_shared<ResumedTrajectory>(std::move(base), t_resume, ramp_s, pose);
 }
 
 }  // namespace ground

@@ -15,7 +15,7 @@
 #include "ground/emu/inprocess.hpp"
 #include "ground/emu/scenario.hpp"
 #include "ground/session.hpp"
-#include "ground/trajectory.hpp"
+#include "ground/trajectory_spec.hpp"
 
 using namespace ground;
 

@@ -5,7 +5,7 @@
 
 #include "ground/plant.hpp"
 #include "ground/sensors.hpp"
-#include "ground/trajectory.hpp"
+#include "ground/trajectory_spec.hpp"
 
 namespace {
 

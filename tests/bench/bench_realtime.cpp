@@ -54,7 +54,8 @@
 #include "ground/io/runlog_writer.hpp"
 #include "ground/session.hpp"
 #include "ground/stats.hpp"
-#include "ground/trajectory.hpp"
+#include "ground/trajectory_checks.hpp"
+#include "ground/trajectory_spec.hpp"
 #include "ground/version.hpp"
 #include "ground/wire.hpp"
 

@@ -1,6 +1,8 @@
 // Trajectories: analytic p, pdot, pddot against finite differences for every kind, rest at
 // both ends, geometry worked by hand, anchoring, limits and the error texts.
-#include "ground/trajectory.hpp"
+#include "ground/derived_trajectory.hpp"
+#include "ground/trajectory_checks.hpp"
+#include "ground/trajectory_spec.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

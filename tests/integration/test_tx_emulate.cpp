@@ -17,7 +17,7 @@
 #include "ground/emu/robot.hpp"
 #include "ground/emu/scenario.hpp"
 #include "ground/session.hpp"
-#include "ground/trajectory.hpp"
+#include "ground/trajectory_spec.hpp"
 #include "ground/version.hpp"
 #include "itest.hpp"
 #include "log_util.hpp"

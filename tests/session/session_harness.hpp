@@ -29,7 +29,7 @@
 #include "ground/emu/robot.hpp"
 #include "ground/emu/scenario.hpp"
 #include "ground/session.hpp"
-#include "ground/trajectory.hpp"
+#include "ground/trajectory_spec.hpp"
 #include "ground/wire.hpp"
 
 namespace ground::test {

@@ -1,4 +1,4 @@
-#include "ground/reference.hpp"
+#include "ground/derived_trajectory.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -20,6 +20,90 @@ RefSample to_ref(const wire::Setpoint& s) {
   if (r.speed > 1e-9) r.omega = (s.vx * s.ay - s.vy * s.ax) / (r.speed * r.speed);
   return r;
 }
+
+class ResumedTrajectory final : public Trajectory {
+ public:
+  ResumedTrajectory(std::shared_ptr<const Trajectory> base, double t0, double ramp,
+                    const Pose2& pose)
+      : base_(std::move(base)), t0_(t0), ramp_(std::max(0.0, ramp)) {
+    offset_ = Eigen::Vector2d(pose.x, pose.y) - base_->sample(t0_).p;
+    duration_ = std::max(0.0, base_->duration() - t0_) + 0.5 * ramp_;
+    // The distance left, by Simpson's rule on the base's speed (the warp only re-times it).
+    const double span = std::max(0.0, base_->duration() - t0_);
+    const int n = std::max(2, 2 * static_cast<int>(std::ceil(span / 0.002)));
+    const double h = span / n;
+    double sum = 0;
+    for (int i = 0; i <= n; ++i) {
+      const double c = (i == 0 || i == n) ? 1 : (i % 2 ? 4 : 2);
+      sum += c * base_->sample(t0_ + i * h).speed;
+    }
+    length_ = sum * h / 3.0;
+  }
+
+  double duration() const override { return duration_; }
+  double length() const override { return length_; }
+  std::string describe() const override {
+    return fmt::format("resumed at t = {:.3f} s (ramp {:.3g} s) of {}", t0_, ramp_, base_->describe());
+  }
+
+  RefSample sample(double tau) const override {
+    double w = 0, wd = 0, wdd = 0;
+    if (tau <= 0) {
+      w = wd = wdd = 0;
+    } else if (ramp_ > 0 && tau < ramp_) {
+      const double x = tau / ramp_;
+      w = ramp_ * (x * x * x - 0.5 * x * x * x * x);
+      wd = x * x * (3.0 - 2.0 * x);
+      wdd = 6.0 * x * (1.0 - x) / ramp_;
+    } else {
+      w = 0.5 * ramp_ + (tau - ramp_);
+      wd = 1;
+      wdd = 0;
+    }
+    const RefSample b = base_->sample(t0_ + w);
+    RefSample r = b;
+    r.p = b.p + offset_;
+    r.v = b.v * wd;
+    r.a = b.a * (wd * wd) + b.v * wdd;
+    r.speed = b.speed * wd;
+    r.omega = b.omega * wd;
+    return r;
+  }
+
+ private:
+  std::shared_ptr<const Trajectory> base_;
+  double t0_;
+  double ramp_;
+  Eigen::Vector2d offset_;
+  double duration_ = 0;
+  double length_ = 0;
+};
+
+class RotatedTrajectory final : public Trajectory {
+ public:
+  RotatedTrajectory(std::shared_ptr<const Trajectory> base, double angle)
+      : base_(std::move(base)), angle_(angle), c_(std::cos(angle)), s_(std::sin(angle)) {}
+  double duration() const override { return base_->duration(); }
+  double length() const override { return base_->length(); }
+  std::string describe() const override {
+    return fmt::format("{} (turned by {:.4f} rad)", base_->describe(), angle_);
+  }
+  RefSample sample(double t) const override {
+    RefSample r = base_->sample(t);
+    const auto turn = [this](const Eigen::Vector2d& v) {
+      return Eigen::Vector2d(c_ * v.x() - s_ * v.y(), s_ * v.x() + c_ * v.y());
+    };
+    r.p = turn(r.p);
+    r.v = turn(r.v);
+    r.a = turn(r.a);
+    r.psi = std::remainder(r.psi + angle_, 2.0 * M_PI);
+    return r;
+  }
+
+ private:
+  std::shared_ptr<const Trajectory> base_;
+  double angle_, c_, s_;  // [rad], cos, sin
+};
 
 class TimeScaled final : public Trajectory {
  public:
@@ -86,6 +170,15 @@ wire::Setpoint interpolate(const wire::Setpoint& a, const wire::Setpoint& b, dou
   r.ax = (1 - u) * a.ax + u * b.ax;
   r.ay = (1 - u) * a.ay + u * b.ay;
   return r;
+}
+
+std::shared_ptr<const Trajectory> make_resumed(std::shared_ptr<const Trajectory> base,
+                                               double t_resume, double ramp_s, const Pose2& pose) {
+  return std::make_shared<ResumedTrajectory>(std::move(base), t_resume, ramp_s, pose);
+}
+
+std::shared_ptr<const Trajectory> make_rotated(std::shared_ptr<const Trajectory> base, double angle) {
+  return std::make_shared<RotatedTrajectory>(std::move(base), angle);
 }
 
 std::shared_ptr<const Trajectory> make_time_scaled(std::shared_ptr<const Trajectory> base, double speed) {

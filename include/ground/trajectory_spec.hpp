@@ -1,0 +1,88 @@
+// Reference trajectories of the controlled point C (DESIGN.md section 4).
+//
+// Every trajectory is a path parametrised by arc length s, travelled with a speed profile:
+//   p_r = P(s(t)),  pdot_r = T(s) sdot,  pddot_r = T(s) sddot + kappa(s) N(s) sdot^2
+// (T the unit tangent, N = T rotated +90 deg, kappa the signed curvature), all evaluated in
+// closed form, so p_r, pdot_r and pddot_r agree exactly (to rounding) at any t.
+//
+// Speed profile: from rest, the speed rises along a smoothstep, sdot = V (3x^2 - 2x^3) with
+// x = t / T_r, over T_r = 1.5 V / a (a: the ramp's peak tangential acceleration, reached at
+// x = 1/2; jerk bounded by 6 V / T_r^2), cruises at V, and falls back to rest the same way,
+// so pdot_r(0) = 0 and pdot_r(end) = 0. A path shorter than V T_r is run with a lower peak
+// speed sqrt(S a / 1.5) and no cruise. Before t = 0 the reference rests at its start, after
+// duration() at its end.
+//
+// Kinds (TrajectorySpec): circle, square (corner radius >= 0; 0 is the paper's sharp square:
+// pdot_r turns through 90 deg at once at a corner and pddot_r is 0 there, the path's second
+// derivative along each side), figure-eight (Gerono lemniscate travelled at constant speed by
+// numerical inversion of its arc length), line, waypoints (a polyline from a CSV or JSON file
+// or inline, corners optionally rounded).
+//
+// Frames: each kind is defined in its own frame, starting at the origin heading +x (square:
+// counter-clockwise by default, first side along +x; circle: centre at (0, +radius) for ccw).
+// make_trajectory() maps that frame onto the anchor pose (x, y, theta of the controlled point):
+// world = Rot(theta) own + (x, y). With `absolute` (or a circle with a given centre) the own
+// frame is the world frame and the anchor is ignored. Waypoints are taken relative to their
+// first point and first segment (translated to the origin, rotated onto +x) unless absolute.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ground/jsonconf.hpp"
+#include "ground/trajectory.hpp"
+
+namespace ground {
+
+enum class TrajectoryKind { circle, square, figure8, line, waypoints };
+const char* kind_name(TrajectoryKind k);  // "circle", "square", "figure8", "line", "waypoints"
+
+// What to generate: the kind and its parameters. Absent optionals take the defaults below
+// when the trajectory is made; a parameter that does not apply to the kind is an error.
+// Declared once in table() (JSON keys as below; command-line options in brackets).
+struct TrajectorySpec {
+  TrajectoryKind kind = TrajectoryKind::circle;   // "kind"
+  std::optional<double> radius_m;                 // [m] circle radius (0.5) [--radius]
+  std::optional<Eigen::Vector2d> centre_m;        // [m] circle centre, absolute coordinates [--centre]
+  std::optional<double> period_s;                 // [s] circle lap time, instead of speed [--period]
+  std::optional<double> speed_mps;                // [m/s] cruise speed V (0.2) [--speed]
+  std::optional<double> accel_mps2;               // [m/s^2] peak acceleration of the ramps (0.25) [--accel]
+  std::optional<std::string> direction;           // "ccw" | "cw" (ccw) [--direction]
+  std::optional<double> laps;                     // circle, square, figure8 (1) [--laps]
+  std::optional<double> side_m;                   // [m] square side (1.0) [--side]
+  std::optional<double> corner_radius_m;          // [m] square, waypoints (0: sharp) [--corner-radius]
+  std::optional<double> size_m;                   // [m] figure-eight length tip to tip (1.6) [--size]
+  std::optional<double> length_m;                 // [m] line length (1.0) [--length]
+  std::optional<std::string> file;                // waypoints: CSV (x_m,y_m per line) or JSON [--file]
+  std::vector<Eigen::Vector2d> points_m;          // [m] waypoints given inline (JSON only)
+  bool absolute = false;                          // own frame = world frame [--absolute]
+
+  // The declared fields; cli names as above. Kind-independent ranges are checked on read; what
+  // depends on the kind is checked by make_trajectory().
+  static const jsonconf::Table<TrajectorySpec>& table();
+  // A relative `file` is resolved against the directory of the spec file.
+  // @throws ConfigError naming the file and field.
+  static TrajectorySpec load(const std::string& path);
+  static TrajectorySpec from_json(const jsonconf::json& j, const std::string& source);
+  jsonconf::json to_json() const;
+};
+
+// Builds the trajectory; anchor (may be null) places its own frame in the world (see above).
+// Errors name `source` ("command line" names --options): a parameter that does not apply to
+// the kind, both period and speed, a corner radius that does not fit, a waypoint file that
+// cannot be read or parsed (file:line), fewer than two distinct waypoints, a turn sharper
+// than 170 deg at a waypoint.
+// @throws ConfigError
+std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Pose2* anchor,
+                                            const jsonconf::Source& source = {"trajectory"});
+
+// Reads waypoints: CSV with one "x,y" pair [m] per line (an optional header line, blank lines
+// and lines starting with # are skipped) or JSON ([[x, y], ...] or {"points_m": [[x, y], ...]}),
+// chosen by the .json extension. @throws ConfigError "<path>:<line>: ..."
+std::vector<Eigen::Vector2d> load_waypoints(const std::string& path);
+
+}  // namespace ground
