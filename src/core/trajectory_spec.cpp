@@ -1,0 +1,370 @@
+// The trajectory specification: its declared fields, JSON and waypoint files, and
+// make_trajectory(), which picks the path (path.hpp) and travels it (path_trajectory.hpp).
+// The only trajectory file that knows JSON.
+#include "ground/trajectory_spec.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include "path.hpp"
+#include "path_trajectory.hpp"
+#include "robotlink/messages.h"  // RL_VEL_LSB_MPS, RL_ACC_LSB_MPS2: the setpoint's fixed point
+
+namespace ground {
+
+namespace {
+
+using detail::kPi;
+using detail::Segment;
+using detail::SegmentPath;
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
+bool parse_double(const std::string& text, double& out) {
+  const std::string t = trim(text);
+  if (t.empty()) return false;
+  const char* first = t.data();
+  if (*first == '+') ++first;
+  const auto [ptr, ec] = std::from_chars(first, t.data() + t.size(), out);
+  return ec == std::errc() && ptr == t.data() + t.size() && std::isfinite(out);
+}
+
+constexpr double kDefaultRadius = 0.5;  // [m]
+constexpr double kDefaultSpeed = 0.2;   // [m/s]
+constexpr double kDefaultAccel = 0.25;  // [m/s^2]
+constexpr double kDefaultSide = 1.0;    // [m]
+constexpr double kDefaultSize = 2.0;    // [m]
+constexpr double kDefaultLength = 1.0;  // [m]
+
+// detail::polyline() with its errors about `w`.
+std::vector<Segment> polyline(const std::vector<Eigen::Vector2d>& pts, bool closed, double radius,
+                              const jsonconf::Where& w) {
+  try {
+    return detail::polyline(pts, closed, radius);
+  } catch (const std::invalid_argument& e) {
+    w.fail(e.what());
+  }
+}
+
+}  // namespace
+
+const char* kind_name(TrajectoryKind k) {
+  switch (k) {
+    case TrajectoryKind::circle:
+      return "circle";
+    case TrajectoryKind::square:
+      return "square";
+    case TrajectoryKind::figure8:
+      return "figure8";
+    case TrajectoryKind::line:
+      return "line";
+    case TrajectoryKind::waypoints:
+      return "waypoints";
+  }
+  return "?";
+}
+
+const jsonconf::Table<TrajectorySpec>& TrajectorySpec::table() {
+  static const jsonconf::Table<TrajectorySpec> t = [] {
+    using S = TrajectorySpec;
+    jsonconf::Table<S> r;
+    r.choice("kind", &S::kind,
+             {{"circle", TrajectoryKind::circle},
+              {"square", TrajectoryKind::square},
+              {"figure8", TrajectoryKind::figure8},
+              {"line", TrajectoryKind::line},
+              {"waypoints", TrajectoryKind::waypoints}})
+        .doc("what to draw");
+    r.field("radius_m", &S::radius_m)
+        .unit("m")
+        .range(0.01, 1000)
+        .cli("radius")
+        .doc("circle: radius (default 0.5)");
+    r.field("centre_m", &S::centre_m)
+        .unit("m")
+        .range(-1.0e4, 1.0e4)
+        .cli("centre")
+        .doc("circle: centre in absolute coordinates x,y (then the anchor is not used)");
+    r.field("period_s", &S::period_s)
+        .unit("s")
+        .positive()
+        .max(1.0e5)
+        .cli("period")
+        .doc("circle: time per lap at cruise speed, instead of --speed");
+    r.field("speed_mps", &S::speed_mps)
+        .unit("m/s")
+        .positive()
+        .max(32767 * RL_VEL_LSB_MPS)
+        .cli("speed")
+        .doc("cruise speed (default 0.2)");
+    r.field("accel_mps2", &S::accel_mps2)
+        .unit("m/s^2")
+        .positive()
+        .max(32767 * RL_ACC_LSB_MPS2)
+        .cli("accel")
+        .doc("peak acceleration of the start and stop ramps (default 0.25)");
+    r.field("direction", &S::direction)
+        .choices({"ccw", "cw"})
+        .cli("direction")
+        .doc("circle, square, figure8: turning direction (of the first lobe); default ccw");
+    r.field("laps", &S::laps)
+        .unit("1")
+        .positive()
+        .max(1000)
+        .cli("laps")
+        .doc("circle, square, figure8: number of laps, may be fractional (default 1)");
+    r.field("side_m", &S::side_m)
+        .unit("m")
+        .range(0.01, 1000)
+        .cli("side")
+        .doc("square: side length (default 1)");
+    r.field("corner_radius_m", &S::corner_radius_m)
+        .unit("m")
+        .range(0, 500)
+        .cli("corner-radius")
+        .doc("square, waypoints: corner rounding radius; 0 = sharp corners (default 0)");
+    r.field("size_m", &S::size_m)
+        .unit("m")
+        .range(0.05, 1000)
+        .cli("size")
+        .doc("figure8: length tip to tip (default 2; width is half of it)");
+    r.field("length_m", &S::length_m)
+        .unit("m")
+        .positive()
+        .max(1.0e4)
+        .cli("length")
+        .doc("line: length (default 1)");
+    r.field("file", &S::file)
+        .cli("file")
+        .doc("waypoints: CSV file of x_m,y_m lines or JSON [[x, y], ...]");
+    r.field("points_m", &S::points_m)
+        .unit("m")
+        .range(-1.0e4, 1.0e4)
+        .optional()
+        .doc("waypoints: [[x, y], ...] given inline");
+    r.field("absolute", &S::absolute)
+        .def(false)
+        .cli("absolute")
+        .doc("use the coordinates as world coordinates instead of anchoring at the robot");
+    return r;
+  }();
+  return t;
+}
+
+TrajectorySpec TrajectorySpec::from_json(const jsonconf::json& j, const std::string& source) {
+  return table().read(j, jsonconf::Source{source});
+}
+
+TrajectorySpec TrajectorySpec::load(const std::string& path) {
+  TrajectorySpec spec = table().load(path);
+  if (spec.file && std::filesystem::path(*spec.file).is_relative()) {
+    spec.file =
+        (std::filesystem::path(path).parent_path() / *spec.file).lexically_normal().string();
+  }
+  return spec;
+}
+
+jsonconf::json TrajectorySpec::to_json() const {
+  jsonconf::json j = table().to_json(*this);
+  if (points_m.empty()) j.erase("points_m");
+  if (!absolute) j.erase("absolute");
+  return j;
+}
+
+std::vector<Eigen::Vector2d> load_waypoints(const std::string& path) {
+  if (std::filesystem::path(path).extension() == ".json") {
+    const jsonconf::json j = jsonconf::load_file(path);
+    const jsonconf::Source src{path};
+    jsonconf::FieldInfo info;
+    info.name = "points_m";
+    info.unit = "m";
+    info.range = jsonconf::Range{-1.0e4, 1.0e4};
+    jsonconf::Codec<std::vector<Eigen::Vector2d>>::configure(info);
+    if (j.is_object()) {
+      struct File {
+        std::vector<Eigen::Vector2d> points_m;
+      };
+      jsonconf::Table<File> t;
+      t.field("points_m", &File::points_m)
+          .unit("m")
+          .range(-1.0e4, 1.0e4)
+          .doc("waypoints [[x, y], ...]");
+      return t.read(j, src).points_m;
+    }
+    return jsonconf::Codec<std::vector<Eigen::Vector2d>>::read(j, info, jsonconf::Where(src));
+  }
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
+  std::vector<Eigen::Vector2d> pts;
+  std::string line;
+  int number = 0;
+  bool header_seen = false;
+  while (std::getline(in, line)) {
+    ++number;
+    const std::string t = trim(line);
+    if (t.empty() || t[0] == '#') continue;
+    const auto comma = t.find(',');
+    double x = 0, y = 0;
+    const bool two = comma != std::string::npos && t.find(',', comma + 1) == std::string::npos;
+    if (two && parse_double(t.substr(0, comma), x) && parse_double(t.substr(comma + 1), y)) {
+      if (std::fabs(x) > 1.0e4 || std::fabs(y) > 1.0e4) {
+        throw ConfigError(
+            fmt::format("{}:{}: waypoint ({}, {}) is outside +-10000 m", path, number, x, y));
+      }
+      pts.emplace_back(x, y);
+      continue;
+    }
+    if (pts.empty() && !header_seen) {  // one header line ("x_m,y_m") before the data
+      header_seen = true;
+      continue;
+    }
+    throw ConfigError(
+        fmt::format("{}:{}: expected two numbers x_m,y_m, got \"{}\"", path, number, t));
+  }
+  return pts;
+}
+
+std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Pose2* anchor,
+                                            const jsonconf::Source& source) {
+  using K = TrajectoryKind;
+  const auto& table = TrajectorySpec::table();
+  const jsonconf::Where top(source);
+  auto where = [&](const char* name) { return top.child(table.find(name)->info()); };
+
+  struct Applies {
+    const char* name;
+    bool given;
+    std::vector<K> kinds;
+  };
+  const std::vector<Applies> applies = {
+      {"radius_m", spec.radius_m.has_value(), {K::circle}},
+      {"centre_m", spec.centre_m.has_value(), {K::circle}},
+      {"period_s", spec.period_s.has_value(), {K::circle}},
+      {"direction", spec.direction.has_value(), {K::circle, K::square, K::figure8}},
+      {"laps", spec.laps.has_value(), {K::circle, K::square, K::figure8}},
+      {"side_m", spec.side_m.has_value(), {K::square}},
+      {"corner_radius_m", spec.corner_radius_m.has_value(), {K::square, K::waypoints}},
+      {"size_m", spec.size_m.has_value(), {K::figure8}},
+      {"length_m", spec.length_m.has_value(), {K::line}},
+      {"file", spec.file.has_value(), {K::waypoints}},
+      {"points_m", !spec.points_m.empty(), {K::waypoints}},
+  };
+  for (const auto& a : applies) {
+    if (!a.given || std::find(a.kinds.begin(), a.kinds.end(), spec.kind) != a.kinds.end()) continue;
+    std::vector<std::string> names;
+    for (K k : a.kinds) names.emplace_back(kind_name(k));
+    where(a.name).fail(fmt::format("does not apply to kind {} (only to: {})", kind_name(spec.kind),
+                                   jsonconf::detail::join(names, ", ")));
+  }
+
+  double speed = spec.speed_mps.value_or(kDefaultSpeed);
+  const double accel = spec.accel_mps2.value_or(kDefaultAccel);
+  const double laps = spec.laps.value_or(1.0);
+  const double sigma = spec.direction.value_or("ccw") == "cw" ? -1.0 : 1.0;
+  const char* dir_text = sigma > 0 ? "ccw" : "cw";
+  Pose2 frame{};
+  if (anchor && !spec.absolute) frame = *anchor;
+
+  std::shared_ptr<const detail::Path> path;
+  bool periodic = true;
+  std::string what;
+  switch (spec.kind) {
+    case K::circle: {
+      const double radius = spec.radius_m.value_or(kDefaultRadius);
+      if (spec.period_s && spec.speed_mps) {
+        where("period_s").fail("give either the lap time (period) or the speed, not both");
+      }
+      if (spec.period_s) speed = 2.0 * kPi * radius / *spec.period_s;
+      // Centre at (0, sigma r): the circle starts at the origin heading +x.
+      path = std::make_shared<SegmentPath>(std::vector<Segment>{Segment::arc(
+          Eigen::Vector2d(0, sigma * radius), radius, -sigma * kPi / 2, sigma, 2.0 * kPi)});
+      if (spec.centre_m) {
+        frame = Pose2{spec.centre_m->x(), spec.centre_m->y() - sigma * radius, 0.0};
+      }
+      what = fmt::format("circle: radius {:.4g} m, {}, {:.4g} lap{}", radius, dir_text, laps,
+                         laps == 1 ? "" : "s");
+      if (spec.centre_m)
+        what += fmt::format(", centre ({:.4g}, {:.4g}) m", spec.centre_m->x(), spec.centre_m->y());
+      break;
+    }
+    case K::square: {
+      const double side = spec.side_m.value_or(kDefaultSide);
+      const double rc = spec.corner_radius_m.value_or(0.0);
+      if (rc > 0.5 * side) {
+        where("corner_radius_m")
+            .fail(fmt::format("{} m is more than half the side ({} m)", rc, 0.5 * side));
+      }
+      // The lap starts at the origin, just after the (rounded) corner at (-rc, 0).
+      const std::vector<Eigen::Vector2d> pts = {
+          {-rc, 0}, {side - rc, 0}, {side - rc, sigma * side}, {-rc, sigma * side}};
+      path = std::make_shared<SegmentPath>(polyline(pts, true, rc, top));
+      what = fmt::format("square: side {:.4g} m, corner radius {:.4g} m{}, {}, {:.4g} lap{}", side,
+                         rc, rc == 0 ? " (sharp)" : "", dir_text, laps, laps == 1 ? "" : "s");
+      break;
+    }
+    case K::figure8: {
+      const double size = spec.size_m.value_or(kDefaultSize);
+      // sigma = +1 (ccw first lobe) is the lemniscate mirrored: m = -1.
+      path = std::make_shared<detail::LemniscatePath>(0.5 * size, -sigma);
+      what = fmt::format("figure8: size {:.4g} m, first lobe {}, {:.4g} lap{}", size, dir_text,
+                         laps, laps == 1 ? "" : "s");
+      break;
+    }
+    case K::line: {
+      const double length = spec.length_m.value_or(kDefaultLength);
+      path = std::make_shared<SegmentPath>(
+          std::vector<Segment>{Segment::line(Eigen::Vector2d(0, 0), Eigen::Vector2d(length, 0))});
+      periodic = false;
+      what = fmt::format("line: length {:.4g} m", length);
+      break;
+    }
+    case K::waypoints: {
+      if (spec.file && !spec.points_m.empty()) {
+        where("file").fail("give either a waypoint file or inline points_m, not both");
+      }
+      if (!spec.file && spec.points_m.empty()) {
+        where("file").fail("the waypoints kind needs a file (or points_m in a JSON spec)");
+      }
+      std::vector<Eigen::Vector2d> pts = spec.file ? load_waypoints(*spec.file) : spec.points_m;
+      const jsonconf::Where wp =
+          spec.file ? jsonconf::Where(source, *spec.file) : where("points_m");
+      if (pts.size() < 2) wp.fail(fmt::format("needs at least 2 waypoints, got {}", pts.size()));
+      if (!spec.absolute) {
+        // Relative: the first point at the origin, the first segment along +x.
+        const Eigen::Vector2d p0 = pts[0];
+        const Eigen::Vector2d d = pts[1] - p0;
+        const Eigen::Matrix2d r = detail::rotation(-std::atan2(d.y(), d.x()));
+        for (auto& p : pts) p = r * (p - p0);
+      }
+      const double rc = spec.corner_radius_m.value_or(0.0);
+      path = std::make_shared<SegmentPath>(polyline(pts, false, rc, wp));
+      periodic = false;
+      what = fmt::format("waypoints: {} points{}, corner radius {:.4g} m", pts.size(),
+                         spec.file ? " from " + *spec.file : std::string(), rc);
+      break;
+    }
+  }
+  what += fmt::format(", speed {:.4g} m/s, ramp accel {:.4g} m/s^2", speed, accel);
+  if (spec.absolute || spec.centre_m) {
+    what += ", absolute";
+  } else if (anchor) {
+    what += fmt::format(", anchored at ({:.4g}, {:.4g}, {:.4g} rad)", anchor->x, anchor->y,
+                        anchor->theta);
+  }
+  return std::make_unique<detail::PathTrajectory>(path, laps, periodic, speed, accel, frame, what);
+}
+
+}  // namespace ground
