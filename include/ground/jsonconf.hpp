@@ -4,7 +4,7 @@
 // name, unit, description, type, allowed range and default (or "required"). The same
 // declaration reads and validates JSON, writes T back to JSON (run-log headers), parses
 // command-line text for the field (the CLI builds its options from it) and documents the
-// field (reference()).
+// field (reference(), FieldInfo::doc_text() for help).
 //
 //   struct Motor { double resistance_ohm; double gear_ratio; };
 //   Table<Motor> t;
@@ -13,6 +13,11 @@
 //   t.field("gear_ratio", &Motor::gear_ratio).unit("1").min(1).def(30.0)
 //       .doc("gear ratio N");
 //   Motor m = t.load("config/motor.json");
+//
+// Defaults, written once: .def(v) (absent -> v), .def() (absent -> the member's initializer in
+// T, for structs built in code as well as from JSON), or, for a std::optional member whose
+// absence the consumer must see, .fallback(v) (absent stays std::nullopt; the consumer takes
+// Table::fallback<V>(name) instead, and help and errors show "(default v)").
 //
 // Reading an object validates every field and throws ConfigError with a message that names
 // the source, the field path, the value and what is allowed:
@@ -95,9 +100,13 @@ struct FieldInfo {
   std::size_t rows = 0, cols = 0;     // vector: rows (cols = 1); matrix: rows x cols
   bool required = true;               // absent -> error (unless default_value is set)
   std::optional<json> default_value;  // absent -> this value, validated like any other
+  std::optional<json> fallback;       // absent -> stays absent; what the consumer takes instead
 
   // "a number in [0.01, 200] ohm", "one of: h2, kanayama_pi", "an array of 2 numbers in ..."
   std::string describe_value() const;
+  // The doc as help and error messages print it: with " (default <v>)" after it when the field
+  // has a fallback (strings unquoted): "circle: radius (default 0.5)".
+  std::string doc_text() const;
 };
 
 // A position inside a source: what errors are about.
@@ -156,6 +165,17 @@ class Table {
     // Value used when the field is absent (validated like a given value); makes it optional.
     template <class V>
     Field& def(const V& v);
+    // As def(v) with the value the member has in a default-constructed T: its initializer is
+    // then the one place that default is written. Not for std::optional members.
+    // @throws ConfigError for a std::optional member.
+    Field& def();
+    // std::optional members only: absent stays std::nullopt (so that the consumer can tell
+    // "not given", e.g. a parameter that does not apply), and v is what the consumer takes
+    // instead (Table::fallback()). Shown in help and errors through FieldInfo::doc_text() and
+    // by reference() as "(default v)".
+    // @throws ConfigError for a member that is not a std::optional.
+    template <class V>
+    Field& fallback(const V& v);
     // Absent: the member keeps the value it already has.
     Field& optional();
 
@@ -170,6 +190,7 @@ class Table {
    private:
     friend class Table;
     FieldInfo info_;
+    bool nullable_ = false;  // a std::optional member
     std::function<void(const FieldInfo&, const json&, T&, const Where&)> read_;
     std::function<json(const T&)> write_;
     std::function<std::string(const std::string&)> reference_;  // nested objects
@@ -212,6 +233,12 @@ class Table {
   const std::vector<std::shared_ptr<Field>>& fields() const { return fields_; }
   const Field* find(std::string_view name) const;
   const Field* find_cli(std::string_view cli) const;
+
+  // The declared fallback of field `name` (see Field::fallback()) as a V, the member's value
+  // type, checked against the field's range.
+  // @throws ConfigError for a field without a fallback or a fallback outside the range.
+  template <class V>
+  V fallback(std::string_view name) const;
 
   // Documentation: one line per field, nested objects expanded:
   //   "prefix.name: <value description> - <doc> (default <value>)".

@@ -35,6 +35,11 @@ json from_text(std::string_view text, const FieldInfo& info, const Where& w);
 template <class>
 inline constexpr bool kDependentFalse = false;
 
+template <class M>
+inline constexpr bool kIsOptional = false;
+template <class E>
+inline constexpr bool kIsOptional<std::optional<E>> = true;
+
 }  // namespace detail
 
 // ---- codecs ------------------------------------------------------------------------------
@@ -235,6 +240,27 @@ typename Table<T>::Field& Table<T>::Field::def(const V& v) {
 }
 
 template <class T>
+typename Table<T>::Field& Table<T>::Field::def() {
+  if (nullable_) {
+    throw ConfigError("jsonconf: field " + info_.name +
+                      ": def() takes the member's initializer, which a std::optional member "
+                      "does not have; use fallback()");
+  }
+  return def(write_(T{}));
+}
+
+template <class T>
+template <class V>
+typename Table<T>::Field& Table<T>::Field::fallback(const V& v) {
+  if (!nullable_) {
+    throw ConfigError("jsonconf: field " + info_.name +
+                      ": fallback() is for std::optional members; use def()");
+  }
+  info_.fallback = json(v);
+  return *this;
+}
+
+template <class T>
 typename Table<T>::Field& Table<T>::Field::optional() {
   info_.required = false;
   return *this;
@@ -252,6 +278,7 @@ template <class M>
 typename Table<T>::Field& Table<T>::field(std::string name, M T::*member) {
   Field& f = add(std::move(name));
   Codec<M>::configure(f.info_);
+  f.nullable_ = detail::kIsOptional<M>;
   f.read_ = [member](const FieldInfo& info, const json& j, T& out, const Where& w) {
     M v = Codec<M>::read(j, info, w);
     if constexpr (std::is_same_v<M, std::string>) {
@@ -381,6 +408,17 @@ const typename Table<T>::Field* Table<T>::find_cli(std::string_view cli) const {
 }
 
 template <class T>
+template <class V>
+V Table<T>::fallback(std::string_view name) const {
+  const Field* f = find(name);
+  if (f == nullptr || !f->info_.fallback) {
+    throw ConfigError("jsonconf: field " + std::string(name) + " has no fallback");
+  }
+  static const Source declared{"jsonconf: declared fallback"};
+  return Codec<V>::read(*f->info_.fallback, f->info_, Where(declared).child(f->info_));
+}
+
+template <class T>
 std::string Table<T>::reference(const std::string& prefix) const {
   std::string out;
   for (const auto& f : fields_) {
@@ -396,6 +434,8 @@ std::string Table<T>::reference(const std::string& prefix) const {
     if (!i.doc.empty()) out += " - " + i.doc;
     if (i.default_value) {
       out += " (default " + detail::show(*i.default_value) + ")";
+    } else if (i.fallback) {
+      out += " (default " + detail::show(*i.fallback) + ")";
     } else if (!i.required) {
       out += " (optional)";
     }
@@ -436,7 +476,8 @@ std::string Table<T>::unknown_message(const Where& w, const std::string& near,
 template <class T>
 std::string Table<T>::missing_message(const Where& w, const FieldInfo& info) {
   std::string m = w.source().name + ": missing required field " + w.path() + " (";
-  if (!info.doc.empty()) m += info.doc + "; ";
+  const std::string doc = info.doc_text();
+  if (!doc.empty()) m += doc + "; ";
   return m + info.describe_value() + ")";
 }
 

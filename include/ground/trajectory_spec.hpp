@@ -19,7 +19,7 @@
 // or inline, corners optionally rounded).
 //
 // Frames: each kind is defined in its own frame, starting at the origin heading +x (square:
-// counter-clockwise by default, first side along +x; circle: centre at (0, +radius) for ccw).
+// first side along +x, then turning left for ccw; circle: centre at (0, +radius) for ccw).
 // make_trajectory() maps that frame onto the anchor pose (x, y, theta of the controlled point):
 // world = Rot(theta) own + (x, y). With `absolute` (or a circle with a given centre) the own
 // frame is the world frame and the anchor is ignored. Waypoints are taken relative to their
@@ -41,28 +41,30 @@ namespace ground {
 enum class TrajectoryKind { circle, square, figure8, line, waypoints };
 const char* kind_name(TrajectoryKind k);  // "circle", "square", "figure8", "line", "waypoints"
 
-// What to generate: the kind and its parameters. Absent optionals take the defaults below
-// when the trajectory is made; a parameter that does not apply to the kind is an error.
-// Declared once in table() (JSON keys as below; command-line options in brackets).
+// What to generate: the kind and its parameters. An absent optional takes its default when the
+// trajectory is made; a parameter that does not apply to the kind is an error. Each field is
+// declared once in table(), with its unit, range and default (`ground traj --help` and
+// table().reference() print them); JSON keys as below, command-line options in brackets.
 struct TrajectorySpec {
-  TrajectoryKind kind = TrajectoryKind::circle;   // "kind"
-  std::optional<double> radius_m;                 // [m] circle radius (0.5) [--radius]
-  std::optional<Eigen::Vector2d> centre_m;        // [m] circle centre, absolute coordinates [--centre]
-  std::optional<double> period_s;                 // [s] circle lap time, instead of speed [--period]
-  std::optional<double> speed_mps;                // [m/s] cruise speed V (0.2) [--speed]
-  std::optional<double> accel_mps2;               // [m/s^2] peak acceleration of the ramps (0.25) [--accel]
-  std::optional<std::string> direction;           // "ccw" | "cw" (ccw) [--direction]
-  std::optional<double> laps;                     // circle, square, figure8 (1) [--laps]
-  std::optional<double> side_m;                   // [m] square side (1.0) [--side]
-  std::optional<double> corner_radius_m;          // [m] square, waypoints (0: sharp) [--corner-radius]
-  std::optional<double> size_m;                   // [m] figure-eight length tip to tip (1.6) [--size]
-  std::optional<double> length_m;                 // [m] line length (1.0) [--length]
-  std::optional<std::string> file;                // waypoints: CSV (x_m,y_m per line) or JSON [--file]
-  std::vector<Eigen::Vector2d> points_m;          // [m] waypoints given inline (JSON only)
-  bool absolute = false;                          // own frame = world frame [--absolute]
+  TrajectoryKind kind = TrajectoryKind::circle;  // "kind"
+  std::optional<double> radius_m;                // [m] circle radius [--radius]
+  std::optional<Eigen::Vector2d> centre_m;       // [m] circle centre (absolute) [--centre]
+  std::optional<double> period_s;                // [s] circle lap time (or speed) [--period]
+  std::optional<double> speed_mps;               // [m/s] cruise speed V [--speed]
+  std::optional<double> accel_mps2;              // [m/s^2] peak ramp acceleration [--accel]
+  std::optional<std::string> direction;          // "ccw" | "cw" [--direction]
+  std::optional<double> laps;                    // circle, square, figure8 [--laps]
+  std::optional<double> side_m;                  // [m] square side [--side]
+  std::optional<double> corner_radius_m;         // [m] square, waypoints [--corner-radius]
+  std::optional<double> size_m;                  // [m] figure-eight length tip to tip [--size]
+  std::optional<double> length_m;                // [m] line length [--length]
+  std::optional<std::string> file;               // waypoints: a CSV or JSON file [--file]
+  std::vector<Eigen::Vector2d> points_m;         // [m] waypoints given inline (JSON only)
+  bool absolute = false;                         // own frame = world frame [--absolute]
 
   // The declared fields; cli names as above. Kind-independent ranges are checked on read; what
-  // depends on the kind is checked by make_trajectory().
+  // depends on the kind is checked by make_trajectory(). The defaults are fallbacks
+  // (jsonconf.hpp): an absent field stays absent here and in to_json().
   static const jsonconf::Table<TrajectorySpec>& table();
   // A relative `file` is resolved against the directory of the spec file.
   // @throws ConfigError naming the file and field.

@@ -35,8 +35,9 @@ std::string type_name(const jsonconf::FieldInfo& info) {
   }
 }
 
+// "[unit] doc (default X); range": everything from the field's one declaration.
 std::string help_text(const jsonconf::FieldInfo& info) {
-  std::string h = info.doc;
+  std::string h = info.doc_text();
   if (!info.unit.empty() && info.unit != "1") h = "[" + info.unit + "] " + h;
   if (info.range && info.kind != jsonconf::Kind::string && info.kind != jsonconf::Kind::boolean) {
     h += "; " + info.range->text();
@@ -46,7 +47,8 @@ std::string help_text(const jsonconf::FieldInfo& info) {
 
 }  // namespace
 
-CLI::Option* add_trajectory_options(CLI::App& app, TrajectorySpec& spec, const std::string& kind_name) {
+CLI::Option* add_trajectory_options(CLI::App& app, TrajectorySpec& spec,
+                                    const std::string& kind_name) {
   const auto& table = TrajectorySpec::table();
   const auto* kind_field = table.find("kind");
   const std::string shown = kind_name;  // how errors name the kind: "kind" or "--traj"
@@ -57,7 +59,8 @@ CLI::Option* add_trajectory_options(CLI::App& app, TrajectorySpec& spec, const s
           spec = TrajectorySpec::load(value);
           return;
         }
-        kind_field->read(jsonconf::json(value), spec, jsonconf::Where(command_line_source(), shown));
+        kind_field->read(jsonconf::json(value), spec,
+                         jsonconf::Where(command_line_source(), shown));
       },
       "trajectory kind (" + jsonconf::detail::join(kind_field->info().choices, ", ") +
           ") or a JSON spec file");

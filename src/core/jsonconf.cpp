@@ -110,12 +110,20 @@ std::string FieldInfo::describe_value() const {
     case Kind::matrix:
       return fmt::format("a {}x{} matrix [[...], ...] of numbers", rows, cols) + range_unit(*this);
     case Kind::list:
-      if (rows > 0) return fmt::format("an array of arrays of {} numbers", rows) + range_unit(*this);
+      if (rows > 0)
+        return fmt::format("an array of arrays of {} numbers", rows) + range_unit(*this);
       return "an array of numbers" + range_unit(*this);
     case Kind::object:
       return "an object";
   }
   return "a value";
+}
+
+std::string FieldInfo::doc_text() const {
+  if (!fallback) return doc;
+  const std::string value =
+      fallback->is_string() ? fallback->get<std::string>() : detail::show(*fallback);
+  return doc.empty() ? "default " + value : doc + " (default " + value + ")";
 }
 
 Where Where::child(const FieldInfo& info) const {
@@ -199,7 +207,7 @@ double checked_number(const json& j, const FieldInfo& info, const Where& w, bool
   if (info.range && !info.range->contains(v)) {
     std::string m = "is out of range " + info.range->text();
     if (!info.unit.empty() && info.unit != "1") m += " " + info.unit;
-    if (!info.doc.empty()) m += " (" + info.doc + ")";
+    if (const std::string doc = info.doc_text(); !doc.empty()) m += " (" + doc + ")";
     w.fail_value(j, m);
   }
   return v;
@@ -247,9 +255,8 @@ json number_from_text(std::string_view text, const FieldInfo& info, const Where&
   if (!t.empty() && *first == '+') ++first;
   const auto [ptr, ec] = std::from_chars(first, last, v);
   if (t.empty() || ec == std::errc::invalid_argument || ptr != last) {
-    w.fail_value(json(std::string(text)),
-                 "is not a number; expected " +
-                     number_description(info, info.kind == Kind::integer));
+    w.fail_value(json(std::string(text)), "is not a number; expected " +
+                                              number_description(info, info.kind == Kind::integer));
   }
   if (ec == std::errc::result_out_of_range) {
     w.fail_value(json(std::string(text)), "is out of the range of a double");
@@ -266,7 +273,8 @@ std::vector<std::string_view> split(std::string_view s, char sep) {
   std::size_t start = 0;
   while (true) {
     const std::size_t p = s.find(sep, start);
-    parts.push_back(s.substr(start, p == std::string_view::npos ? std::string_view::npos : p - start));
+    parts.push_back(
+        s.substr(start, p == std::string_view::npos ? std::string_view::npos : p - start));
     if (p == std::string_view::npos) break;
     start = p + 1;
   }

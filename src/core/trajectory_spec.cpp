@@ -1,6 +1,6 @@
-// The trajectory specification: its declared fields, JSON and waypoint files, and
-// make_trajectory(), which picks the path (path.hpp) and travels it (path_trajectory.hpp).
-// The only trajectory file that knows JSON.
+// The trajectory specification: its declared fields (the one place their ranges and defaults
+// are written), JSON and waypoint files, and make_trajectory(), which picks the path (path.hpp)
+// and travels it (path_trajectory.hpp). The only trajectory file that knows JSON.
 #include "ground/trajectory_spec.hpp"
 
 #include <fmt/format.h>
@@ -42,12 +42,11 @@ bool parse_double(const std::string& text, double& out) {
   return ec == std::errc() && ptr == t.data() + t.size() && std::isfinite(out);
 }
 
-constexpr double kDefaultRadius = 0.5;  // [m]
-constexpr double kDefaultSpeed = 0.2;   // [m/s]
-constexpr double kDefaultAccel = 0.25;  // [m/s^2]
-constexpr double kDefaultSide = 1.0;    // [m]
-constexpr double kDefaultSize = 2.0;    // [m]
-constexpr double kDefaultLength = 1.0;  // [m]
+// The given value, else the default declared in the table.
+template <class V>
+V given_or_default(const std::optional<V>& given, std::string_view name) {
+  return given ? *given : TrajectorySpec::table().fallback<V>(name);
+}
 
 // detail::polyline() with its errors about `w`.
 std::vector<Segment> polyline(const std::vector<Eigen::Vector2d>& pts, bool closed, double radius,
@@ -91,8 +90,9 @@ const jsonconf::Table<TrajectorySpec>& TrajectorySpec::table() {
     r.field("radius_m", &S::radius_m)
         .unit("m")
         .range(0.01, 1000)
+        .fallback(0.5)
         .cli("radius")
-        .doc("circle: radius (default 0.5)");
+        .doc("circle: radius");
     r.field("centre_m", &S::centre_m)
         .unit("m")
         .range(-1.0e4, 1.0e4)
@@ -108,45 +108,53 @@ const jsonconf::Table<TrajectorySpec>& TrajectorySpec::table() {
         .unit("m/s")
         .positive()
         .max(32767 * RL_VEL_LSB_MPS)
+        .fallback(0.2)
         .cli("speed")
-        .doc("cruise speed (default 0.2)");
+        .doc("cruise speed");
     r.field("accel_mps2", &S::accel_mps2)
         .unit("m/s^2")
         .positive()
         .max(32767 * RL_ACC_LSB_MPS2)
+        .fallback(0.25)
         .cli("accel")
-        .doc("peak acceleration of the start and stop ramps (default 0.25)");
+        .doc("peak acceleration of the start and stop ramps");
     r.field("direction", &S::direction)
         .choices({"ccw", "cw"})
+        .fallback("ccw")
         .cli("direction")
-        .doc("circle, square, figure8: turning direction (of the first lobe); default ccw");
+        .doc("circle, square, figure8: turning direction, for figure8 that of the first lobe");
     r.field("laps", &S::laps)
         .unit("1")
         .positive()
         .max(1000)
+        .fallback(1.0)
         .cli("laps")
-        .doc("circle, square, figure8: number of laps, may be fractional (default 1)");
+        .doc("circle, square, figure8: number of laps, may be fractional");
     r.field("side_m", &S::side_m)
         .unit("m")
         .range(0.01, 1000)
+        .fallback(1.0)
         .cli("side")
-        .doc("square: side length (default 1)");
+        .doc("square: side length");
     r.field("corner_radius_m", &S::corner_radius_m)
         .unit("m")
         .range(0, 500)
+        .fallback(0.0)
         .cli("corner-radius")
-        .doc("square, waypoints: corner rounding radius; 0 = sharp corners (default 0)");
+        .doc("square, waypoints: corner rounding radius; 0 = sharp corners");
     r.field("size_m", &S::size_m)
         .unit("m")
         .range(0.05, 1000)
+        .fallback(2.0)
         .cli("size")
-        .doc("figure8: length tip to tip (default 2; width is half of it)");
+        .doc("figure8: length tip to tip, the width is half of it");
     r.field("length_m", &S::length_m)
         .unit("m")
         .positive()
         .max(1.0e4)
+        .fallback(1.0)
         .cli("length")
-        .doc("line: length (default 1)");
+        .doc("line: length");
     r.field("file", &S::file)
         .cli("file")
         .doc("waypoints: CSV file of x_m,y_m lines or JSON [[x, y], ...]");
@@ -270,10 +278,10 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
                                    jsonconf::detail::join(names, ", ")));
   }
 
-  double speed = spec.speed_mps.value_or(kDefaultSpeed);
-  const double accel = spec.accel_mps2.value_or(kDefaultAccel);
-  const double laps = spec.laps.value_or(1.0);
-  const double sigma = spec.direction.value_or("ccw") == "cw" ? -1.0 : 1.0;
+  double speed = given_or_default(spec.speed_mps, "speed_mps");
+  const double accel = given_or_default(spec.accel_mps2, "accel_mps2");
+  const double laps = given_or_default(spec.laps, "laps");
+  const double sigma = given_or_default(spec.direction, "direction") == "cw" ? -1.0 : 1.0;
   const char* dir_text = sigma > 0 ? "ccw" : "cw";
   Pose2 frame{};
   if (anchor && !spec.absolute) frame = *anchor;
@@ -283,7 +291,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
   std::string what;
   switch (spec.kind) {
     case K::circle: {
-      const double radius = spec.radius_m.value_or(kDefaultRadius);
+      const double radius = given_or_default(spec.radius_m, "radius_m");
       if (spec.period_s && spec.speed_mps) {
         where("period_s").fail("give either the lap time (period) or the speed, not both");
       }
@@ -301,8 +309,8 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
       break;
     }
     case K::square: {
-      const double side = spec.side_m.value_or(kDefaultSide);
-      const double rc = spec.corner_radius_m.value_or(0.0);
+      const double side = given_or_default(spec.side_m, "side_m");
+      const double rc = given_or_default(spec.corner_radius_m, "corner_radius_m");
       if (rc > 0.5 * side) {
         where("corner_radius_m")
             .fail(fmt::format("{} m is more than half the side ({} m)", rc, 0.5 * side));
@@ -316,7 +324,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
       break;
     }
     case K::figure8: {
-      const double size = spec.size_m.value_or(kDefaultSize);
+      const double size = given_or_default(spec.size_m, "size_m");
       // sigma = +1 (ccw first lobe) is the lemniscate mirrored: m = -1.
       path = std::make_shared<detail::LemniscatePath>(0.5 * size, -sigma);
       what = fmt::format("figure8: size {:.4g} m, first lobe {}, {:.4g} lap{}", size, dir_text,
@@ -324,7 +332,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
       break;
     }
     case K::line: {
-      const double length = spec.length_m.value_or(kDefaultLength);
+      const double length = given_or_default(spec.length_m, "length_m");
       path = std::make_shared<SegmentPath>(
           std::vector<Segment>{Segment::line(Eigen::Vector2d(0, 0), Eigen::Vector2d(length, 0))});
       periodic = false;
@@ -349,7 +357,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
         const Eigen::Matrix2d r = detail::rotation(-std::atan2(d.y(), d.x()));
         for (auto& p : pts) p = r * (p - p0);
       }
-      const double rc = spec.corner_radius_m.value_or(0.0);
+      const double rc = given_or_default(spec.corner_radius_m, "corner_radius_m");
       path = std::make_shared<SegmentPath>(polyline(pts, false, rc, wp));
       periodic = false;
       what = fmt::format("waypoints: {} points{}, corner radius {:.4g} m", pts.size(),

@@ -130,6 +130,17 @@ TEST(TrajCli, BadInputNamesTheProblem) {
   EXPECT_THAT(none.err, HasSubstr("kind is required"));
 }
 
+TEST(TrajCli, HelpShowsTheDeclaredDefaults) {
+  // Rendered from the TrajectorySpec table: "[unit] doc (default X); range".
+  const Result r = ground("traj --help");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("[m] circle: radius (default 0.5); [0.01, 1000]\n"));
+  EXPECT_THAT(r.out,
+              HasSubstr("[m] figure8: length tip to tip, the width is half of it (default 2); "
+                        "[0.05, 1000]\n"));
+  EXPECT_THAT(r.out, HasSubstr("that of the first lobe (default ccw)\n"));
+}
+
 TEST(GainsCli, ShippedGainsPass) {
   const Result r = ground("gains " + kConfig + "gains.json --robot " + kConfig + "robot.json");
   EXPECT_EQ(r.code, 0) << r.err;

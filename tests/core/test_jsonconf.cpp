@@ -36,7 +36,9 @@ struct Robot {
 
 Table<Motor> motor_table() {
   Table<Motor> t;
-  t.field("resistance_ohm", &Motor::resistance_ohm).unit("ohm").range(0.01, 200)
+  t.field("resistance_ohm", &Motor::resistance_ohm)
+      .unit("ohm")
+      .range(0.01, 200)
       .doc("armature resistance R_a");
   t.field("gear_ratio", &Motor::gear_ratio).unit("1").min(1).def(30.0).doc("gear ratio N");
   return t;
@@ -45,12 +47,17 @@ Table<Motor> motor_table() {
 const Table<Robot>& robot_table() {
   static const Table<Robot> t = [] {
     Table<Robot> r;
-    r.field("mass_kg", &Robot::mass_kg).unit("kg").positive().max(200).doc("robot mass m")
+    r.field("mass_kg", &Robot::mass_kg)
+        .unit("kg")
+        .positive()
+        .max(200)
+        .doc("robot mass m")
         .cli("mass");
     r.field("period_ms", &Robot::period_ms).unit("ms").range(10, 1000).def(20).cli("period");
     r.field("verbose", &Robot::verbose).def(false).cli("verbose");
     r.field("name", &Robot::name).choices({"alpha", "beta"}).def("alpha");
-    r.choice("mode", &Robot::mode, {{"fast", Mode::fast}, {"safe", Mode::safe}}).def("fast")
+    r.choice("mode", &Robot::mode, {{"fast", Mode::fast}, {"safe", Mode::safe}})
+        .def("fast")
         .cli("mode");
     r.field("centre", &Robot::centre).unit("m").range(-10, 10).optional().cli("centre");
     r.field("gain", &Robot::gain).range(-5, 5).optional().cli("gain");
@@ -87,13 +94,15 @@ TEST(JsonConf, ReadsAllTypesAndAppliesDefaults) {
       "points": [[0, 0], [1, 0.5]],
       "mode": "safe",
       "motor": {"resistance_ohm": 5}
-    })", "t"), kSrc);
+    })",
+                                           "t"),
+                                     kSrc);
   EXPECT_EQ(r.mass_kg, 1.5);
-  EXPECT_EQ(r.period_ms, 20);       // default
-  EXPECT_EQ(r.name, "alpha");       // default
+  EXPECT_EQ(r.period_ms, 20);  // default
+  EXPECT_EQ(r.name, "alpha");  // default
   EXPECT_EQ(r.mode, Mode::safe);
   EXPECT_EQ(r.centre, Eigen::Vector2d(1, -2));
-  EXPECT_EQ(r.gain(0, 1), 2);       // row-major in JSON: [[g00, g01], [g10, g11]]
+  EXPECT_EQ(r.gain(0, 1), 2);  // row-major in JSON: [[g00, g01], [g10, g11]]
   EXPECT_EQ(r.gain(1, 0), 3);
   ASSERT_EQ(r.points.size(), 2u);
   EXPECT_EQ(r.points[1], Eigen::Vector2d(1, 0.5));
@@ -139,8 +148,9 @@ TEST(JsonConf, OutOfRangeNamesFilePathValueRangeUnitAndDoc) {
             "robot.json: centre[1] = 11 is out of range [-10, 10] m");
   EXPECT_EQ(error_of(R"({"mass_kg": 1, "gain": [[0, 0], [0, 6]], "motor": {"resistance_ohm": 1}})"),
             "robot.json: gain[1][1] = 6 is out of range [-5, 5]");
-  EXPECT_EQ(error_of(R"({"mass_kg": 1, "points": [[0, 0], [0, "x"]], "motor": {"resistance_ohm": 1}})"),
-            "robot.json: points[1][1]: expected a number m, got \"x\"");
+  EXPECT_EQ(
+      error_of(R"({"mass_kg": 1, "points": [[0, 0], [0, "x"]], "motor": {"resistance_ohm": 1}})"),
+      "robot.json: points[1][1]: expected a number m, got \"x\"");
 }
 
 TEST(JsonConf, WrongTypesAreErrors) {
@@ -175,8 +185,9 @@ TEST(JsonConf, NanAndInfinityAreRejected) {
     robot_table().read(j, kSrc);
     FAIL() << "no error";
   } catch (const ConfigError& e) {
-    EXPECT_STREQ(e.what(),
-                 "robot.json: mass_kg = nan is not a finite number; expected a number in (0, 200] kg");
+    EXPECT_STREQ(
+        e.what(),
+        "robot.json: mass_kg = nan is not a finite number; expected a number in (0, 200] kg");
   }
   j["mass_kg"] = std::numeric_limits<double>::infinity();
   EXPECT_THROW(robot_table().read(j, kSrc), ConfigError);
@@ -188,8 +199,7 @@ TEST(JsonConf, MissingRequiredFieldIsNamedWithWhatItShouldBe) {
   EXPECT_EQ(error_of(R"({"mass_kg": 1, "motor": {}})"),
             "robot.json: missing required field motor.resistance_ohm (armature resistance R_a; "
             "a number in [0.01, 200] ohm)");
-  EXPECT_EQ(error_of(R"({"mass_kg": 1})"),
-            "robot.json: missing required field motor (an object)");
+  EXPECT_EQ(error_of(R"({"mass_kg": 1})"), "robot.json: missing required field motor (an object)");
 }
 
 TEST(JsonConf, UnknownFieldsAreErrorsWithSuggestions) {
@@ -274,7 +284,8 @@ TEST(JsonConf, CommandLineTextIsParsedAndNamedByOption) {
             "command line: --mass = \"1.5x\" is not a number; expected a number in (0, 200] kg");
   EXPECT_EQ(err("mass", "nan"),
             "command line: --mass = nan is not a finite number; expected a number in (0, 200] kg");
-  EXPECT_EQ(err("mass", "300"), "command line: --mass = 300 is out of range (0, 200] kg (robot mass m)");
+  EXPECT_EQ(err("mass", "300"),
+            "command line: --mass = 300 is out of range (0, 200] kg (robot mass m)");
   EXPECT_EQ(err("centre", "1"), "command line: --centre: expected 2 elements, got 1: [1.0]");
   EXPECT_EQ(err("mode", "slow"), "command line: --mode = \"slow\" is not one of: fast, safe");
   EXPECT_EQ(err("verbose", "maybe"),
@@ -295,8 +306,81 @@ TEST(JsonConf, ReferenceDocumentsEveryField) {
   EXPECT_THAT(ref, HasSubstr("period_ms: an integer in [10, 1000] ms (default 20)\n"));
   EXPECT_THAT(ref, HasSubstr("mode: one of: fast, safe (default \"fast\")\n"));
   EXPECT_THAT(ref, HasSubstr("motor: object\nmotor.resistance_ohm: a number in [0.01, 200] ohm"));
-  EXPECT_THAT(motor_table().reference("motor"),
-              HasSubstr("motor.resistance_ohm: a number in [0.01, 200] ohm - armature resistance R_a\n"));
+  EXPECT_THAT(
+      motor_table().reference("motor"),
+      HasSubstr("motor.resistance_ohm: a number in [0.01, 200] ohm - armature resistance R_a\n"));
+}
+
+// Defaults written once: a fallback for an optional member, def() from the initializer.
+struct Spec {
+  std::optional<double> radius_m;
+  std::optional<std::string> turn;
+  double scale = 1.5;
+  std::optional<double> plain;
+};
+
+Table<Spec> spec_table() {
+  Table<Spec> t;
+  t.field("radius_m", &Spec::radius_m)
+      .unit("m")
+      .range(0.01, 10)
+      .fallback(0.5)
+      .cli("radius")
+      .doc("circle radius");
+  t.field("turn", &Spec::turn).choices({"ccw", "cw"}).fallback("ccw").doc("direction");
+  t.field("scale", &Spec::scale).unit("1").range(0, 10).def().doc("scale");
+  t.field("plain", &Spec::plain).range(0, 1);
+  return t;
+}
+
+TEST(JsonConf, FallbackLeavesTheFieldAbsentAndIsShownAsItsDefault) {
+  const Table<Spec> t = spec_table();
+  const Spec s = t.read(parse("{}", "s.json"), Source{"s.json"});
+  // Absent stays absent (the consumer can tell "not given") and is not written back.
+  EXPECT_FALSE(s.radius_m);
+  EXPECT_FALSE(s.turn);
+  EXPECT_FALSE(t.to_json(s).contains("radius_m"));
+  // What the consumer takes instead.
+  EXPECT_EQ(t.fallback<double>("radius_m"), 0.5);
+  EXPECT_EQ(t.fallback<std::string>("turn"), "ccw");
+  // Help and error texts: the doc with the default after it (strings unquoted); without a
+  // fallback the doc alone (a def() default is applied on read; reference() shows it).
+  EXPECT_EQ(t.find("radius_m")->info().doc_text(), "circle radius (default 0.5)");
+  EXPECT_EQ(t.find("turn")->info().doc_text(), "direction (default ccw)");
+  EXPECT_EQ(t.find("scale")->info().doc_text(), "scale");
+  try {
+    t.read(parse(R"({"radius_m": 20})", "s.json"), Source{"s.json"});
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(
+        e.what(),
+        "s.json: radius_m = 20 is out of range [0.01, 10] m (circle radius (default 0.5))");
+  }
+  const std::string ref = t.reference();
+  EXPECT_THAT(ref, HasSubstr("radius_m: a number in [0.01, 10] m - circle radius (default 0.5)\n"));
+  EXPECT_THAT(ref, HasSubstr("turn: one of: ccw, cw - direction (default \"ccw\")\n"));
+  EXPECT_THAT(ref, HasSubstr("plain: a number in [0, 1] (optional)\n"));
+}
+
+TEST(JsonConf, DefWithoutAValueTakesTheMembersInitializer) {
+  const Table<Spec> t = spec_table();
+  Spec init;
+  init.scale = 7;
+  // Absent: the initializer's 1.5, as def(1.5) would give, whatever init held.
+  EXPECT_EQ(t.read(parse("{}", "s.json"), Source{"s.json"}, init).scale, 1.5);
+  EXPECT_EQ(t.read(parse(R"({"scale": 2})", "s.json"), Source{"s.json"}).scale, 2);
+  EXPECT_THAT(t.reference(), HasSubstr("scale: a number in [0, 10] - scale (default 1.5)\n"));
+}
+
+TEST(JsonConf, MisusedDefaultsAreProgrammingErrors) {
+  Table<Spec> t;
+  // A fallback needs a std::optional member, def() an initializer.
+  EXPECT_THROW(t.field("scale", &Spec::scale).fallback(1.0), ConfigError);
+  EXPECT_THROW(t.field("plain", &Spec::plain).def(), ConfigError);
+  // No fallback declared, or one outside the field's range.
+  EXPECT_THROW(t.fallback<double>("plain"), ConfigError);
+  t.field("radius_m", &Spec::radius_m).range(0, 1).fallback(2.0);
+  EXPECT_THROW(t.fallback<double>("radius_m"), ConfigError);
 }
 
 TEST(JsonConf, DuplicateDeclarationIsAProgrammingError) {

@@ -135,12 +135,13 @@ TEST(Trajectory, CircleWorkedByHand) {
 
 TEST(Trajectory, CirclePeriodAndAbsoluteCentre) {
   // period 10 s at r = 0.5 m: V = 2 pi 0.5 / 10 = 0.314159 m/s
-  const auto c = make(R"({"kind": "circle", "period_s": 10, "centre_m": [2, 3], "direction": "cw"})");
+  const auto c =
+      make(R"({"kind": "circle", "period_s": 10, "centre_m": [2, 3], "direction": "cw"})");
   EXPECT_NEAR(c->sample(5.0).speed, kPi / 10, 1e-12);
   // Absolute: the centre is where it was given, whatever the anchor; cw starts at the top.
   const Pose2 anchor{-5, -5, 1};
-  const auto ca = make(R"({"kind": "circle", "period_s": 10, "centre_m": [2, 3], "direction": "cw"})",
-                       &anchor);
+  const auto ca =
+      make(R"({"kind": "circle", "period_s": 10, "centre_m": [2, 3], "direction": "cw"})", &anchor);
   EXPECT_LT((ca->sample(0).p - Eigen::Vector2d(2, 3.5)).norm(), 1e-12);
   for (double t = 0; t < ca->duration(); t += 0.5) {
     EXPECT_NEAR((ca->sample(t).p - Eigen::Vector2d(2, 3)).norm(), 0.5, 1e-12);
@@ -195,7 +196,8 @@ TEST(Trajectory, FigureEightClosesAtConstantSpeed) {
   EXPECT_NEAR(f8->length(), 6.0972234701, 1e-8);
   EXPECT_LT(f8->sample(f8->duration()).p.norm(), 1e-12);
   // Cruise at exactly V (arc-length parametrisation).
-  for (double t = 2.0; t < f8->duration() - 2.0; t += 0.37) EXPECT_NEAR(f8->sample(t).speed, 0.2, 1e-12);
+  for (double t = 2.0; t < f8->duration() - 2.0; t += 0.37)
+    EXPECT_NEAR(f8->sample(t).speed, 0.2, 1e-12);
   // Half way (s = length / 2, reached at mid-duration by the profile's symmetry) it is back at
   // the origin, crossing its start at 90 deg: |psi| = pi / 2.
   const RefSample mid = f8->sample(0.5 * f8->duration());
@@ -229,8 +231,8 @@ TEST(Trajectory, AnchoringIsARigidTransform) {
     EXPECT_NEAR(w.omega, o.omega, 1e-12);
   }
   // absolute: the anchor is ignored.
-  const auto abs = make(R"({"kind": "square", "side_m": 0.5, "corner_radius_m": 0.1, "absolute": true})",
-                        &anchor);
+  const auto abs = make(
+      R"({"kind": "square", "side_m": 0.5, "corner_radius_m": 0.1, "absolute": true})", &anchor);
   EXPECT_LT((abs->sample(3).p - own->sample(3).p).norm(), 1e-12);
 }
 
@@ -240,7 +242,8 @@ TEST(Trajectory, WaypointsAreRelativeToTheFirstSegmentUnlessAbsolute) {
   const auto rel = make(R"({"kind": "waypoints", "points_m": [[2, 1], [2, 2], [1, 2]]})");
   EXPECT_NEAR(rel->length(), 2.0, 1e-12);
   EXPECT_LT((rel->sample(rel->duration()).p - Eigen::Vector2d(1, 1)).norm(), 1e-12);
-  const auto abs = make(R"({"kind": "waypoints", "points_m": [[2, 1], [2, 2], [1, 2]], "absolute": true})");
+  const auto abs =
+      make(R"({"kind": "waypoints", "points_m": [[2, 1], [2, 2], [1, 2]], "absolute": true})");
   EXPECT_LT((abs->sample(0).p - Eigen::Vector2d(2, 1)).norm(), 1e-12);
   EXPECT_LT((abs->sample(abs->duration()).p - Eigen::Vector2d(1, 2)).norm(), 1e-12);
 }
@@ -318,14 +321,48 @@ TEST(Trajectory, CommandLineSourceNamesOptions) {
     make_trajectory(spec, nullptr, jsonconf::Source{"command line", true});
     FAIL();
   } catch (const ConfigError& e) {
-    EXPECT_STREQ(e.what(),
-                 "command line: --corner-radius: does not apply to kind line (only to: square, waypoints)");
+    EXPECT_STREQ(
+        e.what(),
+        "command line: --corner-radius: does not apply to kind line (only to: square, waypoints)");
   }
+}
+
+TEST(Trajectory, DefaultsAreDeclaredOnceInTheTable) {
+  const auto& table = TrajectorySpec::table();
+  const jsonconf::Source src{"declared default"};
+  int defaults = 0;
+  for (const auto& f : table.fields()) {
+    const jsonconf::FieldInfo& info = f->info();
+    if (!info.fallback) continue;
+    ++defaults;
+    // Each default is a value the field accepts (range, choices).
+    TrajectorySpec spec;
+    EXPECT_NO_THROW(f->read(*info.fallback, spec, jsonconf::Where(src).child(info))) << info.name;
+    // The doc does not repeat it: help and errors append it.
+    EXPECT_EQ(info.doc.find("default"), std::string::npos) << info.doc;
+  }
+  // radius, speed, accel, direction, laps, side, corner radius, size, length.
+  EXPECT_EQ(defaults, 9);
+  // The figure-eight is 2 m tip to tip by default (as the code always made it; a comment once
+  // said 1.6): a = size / 2 = 1, one lap 6.097223 a long (FigureEightClosesAtConstantSpeed).
+  const auto f8 = make(R"({"kind": "figure8"})");
+  EXPECT_EQ(table.fallback<double>("size_m"), 2.0);
+  EXPECT_THAT(f8->describe(), HasSubstr("figure8: size 2 m, first lobe ccw, 1 lap"));
+  EXPECT_NEAR(f8->length(), 6.0972234701, 1e-8);
+  // An absent field stays absent in the spec and its JSON (run-log headers unchanged).
+  const TrajectorySpec circle =
+      TrajectorySpec::from_json(jsonconf::parse(R"({"kind": "circle"})", "t"), "t");
+  EXPECT_FALSE(circle.radius_m);
+  EXPECT_EQ(circle.to_json().dump(), R"({"kind":"circle"})");
+  EXPECT_THAT(make_trajectory(circle, nullptr)->describe(),
+              HasSubstr("circle: radius 0.5 m, ccw, 1 lap, speed 0.2 m/s, ramp accel 0.25 m/s^2"));
 }
 
 TEST(Trajectory, SpecRoundTripsThroughJson) {
   const TrajectorySpec s = TrajectorySpec::from_json(
-      jsonconf::parse(R"({"kind": "square", "side_m": 0.7, "corner_radius_m": 0.1, "laps": 2})", "t"), "t");
+      jsonconf::parse(R"({"kind": "square", "side_m": 0.7, "corner_radius_m": 0.1, "laps": 2})",
+                      "t"),
+      "t");
   const jsonconf::json j = s.to_json();
   EXPECT_EQ(j.dump(), R"({"corner_radius_m":0.1,"kind":"square","laps":2.0,"side_m":0.7})");
   const TrajectorySpec back = TrajectorySpec::from_json(j, "rt");
@@ -355,13 +392,15 @@ TEST(Trajectory, LimitsNameTheLimitThePeakAndTheTime) {
                   "trajectory exceeds limits.max_speed_mps: peak speed 0.9 m/s at t = 5.40. s "
                   "\\(limit 0.8 m/s in robot.json\\)")));
   // Centripetal V^2 / r = 0.7^2 / 0.3 = 1.633 > 1.5 m/s^2.
-  const auto tight = make(R"({"kind": "circle", "radius_m": 0.3, "speed_mps": 0.7, "accel_mps2": 1})");
+  const auto tight =
+      make(R"({"kind": "circle", "radius_m": 0.3, "speed_mps": 0.7, "accel_mps2": 1})");
   EXPECT_THAT([&] { check_limits(*tight, robot, "robot.json"); },
               ::testing::ThrowsMessage<ConfigError>(HasSubstr(
                   "trajectory exceeds limits.max_accel_mps2: peak acceleration 1.633 m/s^2")));
   // V / r = 0.5 / 0.1 = 5 > 4 rad/s (accel 2.5 m/s^2 allowed for this check).
   robot.limits.max_accel_mps2 = 3;
-  const auto spin = make(R"({"kind": "circle", "radius_m": 0.1, "speed_mps": 0.5, "accel_mps2": 1})");
+  const auto spin =
+      make(R"({"kind": "circle", "radius_m": 0.1, "speed_mps": 0.5, "accel_mps2": 1})");
   EXPECT_THAT([&] { check_limits(*spin, robot, "robot.json"); },
               ::testing::ThrowsMessage<ConfigError>(HasSubstr(
                   "trajectory exceeds limits.max_yaw_rate_radps: peak yaw rate 5 rad/s")));
