@@ -10,8 +10,8 @@
 namespace ground {
 
 double PlantParams::effective_mass_kg() const {
-  return mass_kg + 2.0 * gear_ratio * gear_ratio * rotor_inertia_kgm2 /
-                       (wheel_radius_m * wheel_radius_m);
+  return mass_kg +
+         2.0 * gear_ratio * gear_ratio * rotor_inertia_kgm2 / (wheel_radius_m * wheel_radius_m);
 }
 
 double PlantParams::effective_inertia_kgm2() const {
@@ -25,33 +25,74 @@ const jsonconf::Table<PlantParams>& PlantParams::table() {
     using P = PlantParams;
     jsonconf::Table<P> r;
     r.field("mass_kg", &P::mass_kg).unit("kg").positive().max(1000).doc("body mass m");
-    r.field("inertia_kgm2", &P::inertia_kgm2).unit("kg m^2").positive().max(100)
+    r.field("inertia_kgm2", &P::inertia_kgm2)
+        .unit("kg m^2")
+        .positive()
+        .max(100)
         .doc("yaw inertia I_c about the centre of mass");
-    r.field("com_offset_m", &P::com_offset_m).unit("m").range(-1, 1)
+    r.field("com_offset_m", &P::com_offset_m)
+        .unit("m")
+        .range(-1, 1)
         .doc("centre of mass ahead of the axle midpoint, d");
     r.field("wheel_radius_m", &P::wheel_radius_m).unit("m").positive().max(1).doc("wheel radius r");
-    r.field("half_track_m", &P::half_track_m).unit("m").positive().max(2).doc("half the wheel separation R");
-    r.field("rotor_inertia_kgm2", &P::rotor_inertia_kgm2).unit("kg m^2").range(0, 0.1)
+    r.field("half_track_m", &P::half_track_m)
+        .unit("m")
+        .positive()
+        .max(2)
+        .doc("half the wheel separation R");
+    r.field("rotor_inertia_kgm2", &P::rotor_inertia_kgm2)
+        .unit("kg m^2")
+        .range(0, 0.1)
         .doc("rotor inertia J_m of each motor");
     r.field("gear_ratio", &P::gear_ratio).unit("1").range(1, 10000).doc("gear ratio N");
-    r.field("motor_resistance_ohm", &P::motor_resistance_ohm).unit("ohm").positive().max(1000)
+    r.field("motor_resistance_ohm", &P::motor_resistance_ohm)
+        .unit("ohm")
+        .positive()
+        .max(1000)
         .doc("armature resistance R_a");
-    r.field("torque_constant_nm_a", &P::torque_constant_nm_a).unit("N m/A").positive().max(100)
+    r.field("torque_constant_nm_a", &P::torque_constant_nm_a)
+        .unit("N m/A")
+        .positive()
+        .max(100)
         .doc("torque constant K_T");
-    r.field("backemf_constant_vs_rad", &P::backemf_constant_vs_rad).unit("V s/rad").positive()
-        .max(100).doc("back-emf constant K_b");
-    r.field("supply_voltage_v", &P::supply_voltage_v).unit("V").positive().max(1000)
+    r.field("backemf_constant_vs_rad", &P::backemf_constant_vs_rad)
+        .unit("V s/rad")
+        .positive()
+        .max(100)
+        .doc("back-emf constant K_b");
+    r.field("supply_voltage_v", &P::supply_voltage_v)
+        .unit("V")
+        .positive()
+        .max(1000)
         .doc("motor supply voltage (saturation)");
-    r.field("left_motor_scale", &P::left_motor_scale).unit("1").positive().max(10).def(1.0)
+    r.field("left_motor_scale", &P::left_motor_scale)
+        .unit("1")
+        .positive()
+        .max(10)
+        .def()
         .doc("scale of the left motor's K_T and K_b");
-    r.field("right_motor_scale", &P::right_motor_scale).unit("1").positive().max(10).def(1.0)
+    r.field("right_motor_scale", &P::right_motor_scale)
+        .unit("1")
+        .positive()
+        .max(10)
+        .def()
         .doc("scale of the right motor's K_T and K_b");
-    r.field("coulomb_friction_nm", &P::coulomb_friction_nm).unit("N m").range(0, 100).def(0.0)
+    r.field("coulomb_friction_nm", &P::coulomb_friction_nm)
+        .unit("N m")
+        .range(0, 100)
+        .def()
         .doc("Coulomb friction torque per wheel");
-    r.field("viscous_friction_nms", &P::viscous_friction_nms).unit("N m s/rad").range(0, 100)
-        .def(0.0).doc("viscous friction per wheel");
-    r.field("coulomb_smoothing_radps", &P::coulomb_smoothing_radps).unit("rad/s").positive()
-        .max(100).def(0.05).doc("tanh width of the Coulomb friction");
+    r.field("viscous_friction_nms", &P::viscous_friction_nms)
+        .unit("N m s/rad")
+        .range(0, 100)
+        .def()
+        .doc("viscous friction per wheel");
+    r.field("coulomb_smoothing_radps", &P::coulomb_smoothing_radps)
+        .unit("rad/s")
+        .positive()
+        .max(100)
+        .def()
+        .doc("tanh width of the Coulomb friction");
     return r;
   }();
   return t;
@@ -83,26 +124,44 @@ const jsonconf::Table<PlantDeviations>& PlantDeviations::table() {
     using D = PlantDeviations;
     jsonconf::Table<D> r;
     auto scale = [&](const char* name, double D::*m, const char* doc) {
-      r.field(name, m).unit("1").range(0.1, 10).def(1.0).doc(doc);
+      r.field(name, m).unit("1").range(0.1, 10).def().doc(doc);
     };
     scale("mass_scale", &D::mass_scale, "plant mass / model mass");
     scale("inertia_scale", &D::inertia_scale, "plant I_c / model I_c");
-    r.field("com_offset_delta_m", &D::com_offset_delta_m).unit("m").range(-0.5, 0.5).def(0.0)
+    r.field("com_offset_delta_m", &D::com_offset_delta_m)
+        .unit("m")
+        .range(-0.5, 0.5)
+        .def()
         .doc("added to the model's centre-of-mass offset d");
     scale("wheel_radius_scale", &D::wheel_radius_scale, "plant wheel radius / model wheel radius");
     scale("half_track_scale", &D::half_track_scale, "plant half track / model half track");
-    r.field("rotor_inertia_scale", &D::rotor_inertia_scale).unit("1").range(0, 10).def(1.0)
+    r.field("rotor_inertia_scale", &D::rotor_inertia_scale)
+        .unit("1")
+        .range(0, 10)
+        .def()
         .doc("plant J_m / model J_m");
     scale("motor_resistance_scale", &D::motor_resistance_scale, "plant R_a / model R_a");
-    scale("torque_constant_scale", &D::torque_constant_scale, "plant K_T, K_b / model (both motors)");
+    scale("torque_constant_scale", &D::torque_constant_scale,
+          "plant K_T, K_b / model (both motors)");
     scale("left_motor_scale", &D::left_motor_scale, "extra scale of the left motor's K_T and K_b");
-    scale("right_motor_scale", &D::right_motor_scale, "extra scale of the right motor's K_T and K_b");
-    r.field("coulomb_friction_nm", &D::coulomb_friction_nm).unit("N m").range(0, 100).def(0.0)
+    scale("right_motor_scale", &D::right_motor_scale,
+          "extra scale of the right motor's K_T and K_b");
+    r.field("coulomb_friction_nm", &D::coulomb_friction_nm)
+        .unit("N m")
+        .range(0, 100)
+        .def()
         .doc("Coulomb friction torque per wheel");
-    r.field("viscous_friction_nms", &D::viscous_friction_nms).unit("N m s/rad").range(0, 100)
-        .def(0.0).doc("viscous friction per wheel");
-    r.field("coulomb_smoothing_radps", &D::coulomb_smoothing_radps).unit("rad/s").positive()
-        .max(100).def(0.05).doc("tanh width of the Coulomb friction");
+    r.field("viscous_friction_nms", &D::viscous_friction_nms)
+        .unit("N m s/rad")
+        .range(0, 100)
+        .def()
+        .doc("viscous friction per wheel");
+    r.field("coulomb_smoothing_radps", &D::coulomb_smoothing_radps)
+        .unit("rad/s")
+        .positive()
+        .max(100)
+        .def()
+        .doc("tanh width of the Coulomb friction");
     return r;
   }();
   return t;

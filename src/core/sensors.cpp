@@ -34,7 +34,8 @@ QuadratureEncoder::QuadratureEncoder(std::uint32_t cpr, double phase) : cpr_(cpr
 }
 
 std::int32_t QuadratureEncoder::counts(double angle) const {
-  const double c = std::floor(angle * static_cast<double>(cpr_) / (2.0 * std::numbers::pi) + phase_);
+  const double c =
+      std::floor(angle * static_cast<double>(cpr_) / (2.0 * std::numbers::pi) + phase_);
   // A 32-bit hardware counter wraps: reduce modulo 2^32 (well-defined through uint32_t).
   const auto wide = static_cast<std::int64_t>(std::fmod(c, 4294967296.0));
   return static_cast<std::int32_t>(static_cast<std::uint32_t>(wide));
@@ -53,19 +54,40 @@ const jsonconf::Table<InsParams>& InsParams::table() {
   static const jsonconf::Table<InsParams> t = [] {
     using P = InsParams;
     jsonconf::Table<P> r;
-    r.field("yaw_noise_std_rad", &P::yaw_noise_std_rad).unit("rad").range(0, 1).def(0.0)
+    r.field("yaw_noise_std_rad", &P::yaw_noise_std_rad)
+        .unit("rad")
+        .range(0, 1)
+        .def()
         .doc("white noise on the yaw reading (standard deviation)");
-    r.field("yaw_offset_rad", &P::yaw_offset_rad).unit("rad").range(-4, 4).def(0.0)
+    r.field("yaw_offset_rad", &P::yaw_offset_rad)
+        .unit("rad")
+        .range(-4, 4)
+        .def()
         .doc("constant yaw error");
-    r.field("yaw_drift_radps", &P::yaw_drift_radps).unit("rad/s").range(-1, 1).def(0.0)
+    r.field("yaw_drift_radps", &P::yaw_drift_radps)
+        .unit("rad/s")
+        .range(-1, 1)
+        .def()
         .doc("yaw error growing with time");
-    r.field("yaw_rate_noise_std_radps", &P::yaw_rate_noise_std_radps).unit("rad/s").range(0, 10)
-        .def(0.0).doc("white noise on the yaw rate (standard deviation)");
-    r.field("yaw_rate_bias_radps", &P::yaw_rate_bias_radps).unit("rad/s").range(-1, 1).def(0.0)
+    r.field("yaw_rate_noise_std_radps", &P::yaw_rate_noise_std_radps)
+        .unit("rad/s")
+        .range(0, 10)
+        .def()
+        .doc("white noise on the yaw rate (standard deviation)");
+    r.field("yaw_rate_bias_radps", &P::yaw_rate_bias_radps)
+        .unit("rad/s")
+        .range(-1, 1)
+        .def()
         .doc("gyro bias");
-    r.field("accel_noise_std_mps2", &P::accel_noise_std_mps2).unit("m/s^2").range(0, 100).def(0.0)
+    r.field("accel_noise_std_mps2", &P::accel_noise_std_mps2)
+        .unit("m/s^2")
+        .range(0, 100)
+        .def()
         .doc("white noise on each accelerometer axis (standard deviation)");
-    r.field("sensor_offset_m", &P::sensor_offset_m).unit("m").range(-1, 1).def(0.0)
+    r.field("sensor_offset_m", &P::sensor_offset_m)
+        .unit("m")
+        .range(-1, 1)
+        .def()
         .doc("INS position ahead of the axle midpoint");
     return r;
   }();
@@ -82,7 +104,8 @@ InsReading Ins::read(const Plant& plant) {
   const double n_ay = rng_.gaussian(0.0, p.accel_noise_std_mps2);
   const Eigen::Vector2d acc = plant.body_accel_mps2(p.sensor_offset_m);
   InsReading r;
-  r.yaw_rad = static_cast<float>(s.theta_rad + p.yaw_offset_rad + p.yaw_drift_radps * plant.time_s() + n_yaw);
+  r.yaw_rad = static_cast<float>(s.theta_rad + p.yaw_offset_rad +
+                                 p.yaw_drift_radps * plant.time_s() + n_yaw);
   r.yaw_rate_radps = static_cast<float>(s.omega_radps + p.yaw_rate_bias_radps + n_rate);
   r.ax_mps2 = static_cast<float>(acc.x() + n_ax);
   r.ay_mps2 = static_cast<float>(acc.y() + n_ay);

@@ -164,7 +164,7 @@ const jsonconf::Table<TrajectorySpec>& TrajectorySpec::table() {
         .optional()
         .doc("waypoints: [[x, y], ...] given inline");
     r.field("absolute", &S::absolute)
-        .def(false)
+        .def()
         .cli("absolute")
         .doc("use the coordinates as world coordinates instead of anchoring at the robot");
     return r;

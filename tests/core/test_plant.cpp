@@ -234,6 +234,11 @@ TEST(Plant, FromRobotPlusDeviations) {
   EXPECT_EQ(back.coulomb_friction_nm, 0.0);
   EXPECT_EQ(back.coulomb_smoothing_radps, 0.05);
   EXPECT_EQ(back.gear_ratio, 30);
+  // The defaults are the members' initializers (declared once): an empty object reads back as
+  // a default-constructed struct.
+  const auto& dt = PlantDeviations::table();
+  EXPECT_EQ(dt.to_json(dt.read(jsonconf::json::object(), jsonconf::Source{"d"})),
+            dt.to_json(PlantDeviations{}));
 }
 
 }  // namespace
