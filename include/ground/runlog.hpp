@@ -3,7 +3,8 @@
 // Format (normative description: protocol/LOGFORMAT.md), all integers little-endian:
 //   file   = magic[8] "GLOG\r\n\x1a\n" | version:u16 | flags:u16 | json_len:u32 | json[json_len]
 //            | crc32:u32 (over version..json) | record*
-//   record = sync:u8 0xA5 | kind:u8 | len:u16 | t_us:u64 | payload[len] | crc32:u32 (over sync..payload)
+//   record = sync:u8 0xA5 | kind:u8 | len:u16 | t_us:u64 | payload[len] | crc32:u32 (over
+//   sync..payload)
 // CRC-32 is CRC-32/ISO-HDLC (zlib's): poly 0x04C11DB7 reflected, init and xorout 0xFFFFFFFF,
 // check 0xCBF43926. t_us is the host monotonic clock in microseconds (virtual time for the
 // in-process emulator). A record whose CRC fails is skipped and counted; the reader resyncs at
@@ -37,8 +38,8 @@ enum class RecordKind : std::uint8_t {
 
 const char* kind_name(RecordKind kind);
 
-// CRC-32/ISO-HDLC; crc32("123456789") == 0xCBF43926.
-std::uint32_t crc32(std::span<const std::uint8_t> data, std::uint32_t crc = 0);
+// CRC-32/ISO-HDLC (boost::crc_32_type) of data; crc32("123456789") == 0xCBF43926.
+std::uint32_t crc32(std::span<const std::uint8_t> data);
 
 // Append the file header (magic, version, JSON, CRC) to out.
 void append_header(std::vector<std::uint8_t>& out, const nlohmann::json& header);
@@ -50,9 +51,9 @@ void append_record(std::vector<std::uint8_t>& out, RecordKind kind, std::uint64_
 
 struct Record {
   RecordKind kind;
-  std::uint64_t t_us;                   // [µs]
+  std::uint64_t t_us;                     // [µs]
   std::span<const std::uint8_t> payload;  // points into the parsed buffer
-  std::size_t offset;                   // byte offset of the record in the file
+  std::size_t offset;                     // byte offset of the record in the file
 };
 
 // What the parser found wrong with a file, beyond the records it delivered.

@@ -8,24 +8,15 @@
 #include <memory>
 
 #include <fmt/core.h>
+#include <boost/crc.hpp>
 
 #include "ground/error.hpp"
 
 namespace ground::runlog {
 namespace {
 
-constexpr std::array<std::uint8_t, kMagicSize> kMagic = {'G', 'L', 'O', 'G', '\r', '\n', 0x1A, '\n'};
-
-constexpr std::array<std::uint32_t, 256> make_crc_table() {
-  std::array<std::uint32_t, 256> table{};
-  for (std::uint32_t i = 0; i < 256; ++i) {
-    std::uint32_t c = i;
-    for (int k = 0; k < 8; ++k) c = (c & 1u) ? (0xEDB88320u ^ (c >> 1)) : (c >> 1);
-    table[i] = c;
-  }
-  return table;
-}
-constexpr auto kCrcTable = make_crc_table();
+constexpr std::array<std::uint8_t, kMagicSize> kMagic = {'G',  'L',  'O',  'G',
+                                                         '\r', '\n', 0x1A, '\n'};
 
 void put_u16(std::vector<std::uint8_t>& out, std::uint16_t v) {
   out.push_back(static_cast<std::uint8_t>(v));
@@ -45,27 +36,35 @@ std::uint32_t get_u32(const std::uint8_t* p) {
          (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
 }
 std::uint64_t get_u64(const std::uint8_t* p) {
-  return static_cast<std::uint64_t>(get_u32(p)) | (static_cast<std::uint64_t>(get_u32(p + 4)) << 32);
+  return static_cast<std::uint64_t>(get_u32(p)) |
+         (static_cast<std::uint64_t>(get_u32(p + 4)) << 32);
 }
 
-bool known_kind(std::uint8_t k) { return k >= 1 && k <= 4; }
+bool known_kind(std::uint8_t k) {
+  return k >= 1 && k <= 4;
+}
 
 }  // namespace
 
 const char* kind_name(RecordKind kind) {
   switch (kind) {
-    case RecordKind::kTx: return "tx";
-    case RecordKind::kRx: return "rx";
-    case RecordKind::kNote: return "note";
-    case RecordKind::kTruth: return "truth";
+    case RecordKind::kTx:
+      return "tx";
+    case RecordKind::kRx:
+      return "rx";
+    case RecordKind::kNote:
+      return "note";
+    case RecordKind::kTruth:
+      return "truth";
   }
   return "?";
 }
 
-std::uint32_t crc32(std::span<const std::uint8_t> data, std::uint32_t crc) {
-  crc = ~crc;
-  for (std::uint8_t b : data) crc = kCrcTable[(crc ^ b) & 0xFFu] ^ (crc >> 8);
-  return ~crc;
+std::uint32_t crc32(std::span<const std::uint8_t> data) {
+  // CRC-32/ISO-HDLC: poly 0x04C11DB7 reflected, init and xorout 0xFFFFFFFF.
+  boost::crc_32_type crc;
+  crc.process_bytes(data.data(), data.size());
+  return crc.checksum();
 }
 
 void append_header(std::vector<std::uint8_t>& out, const nlohmann::json& header) {
@@ -101,7 +100,8 @@ Parser::Parser(std::span<const std::uint8_t> data, std::string name)
   }
   constexpr std::size_t fixed = kMagicSize + 2 + 2 + 4;
   if (data_.size() < fixed + 4) {
-    throw ConfigError(fmt::format("{}: run log header is truncated ({} bytes)", name_, data_.size()));
+    throw ConfigError(
+        fmt::format("{}: run log header is truncated ({} bytes)", name_, data_.size()));
   }
   version_ = get_u16(&data_[kMagicSize]);
   if (version_ > kFormatVersion) {
@@ -109,7 +109,8 @@ Parser::Parser(std::span<const std::uint8_t> data, std::string name)
         "{}: run log format version {} is newer than this tool reads (up to {}); upgrade ground",
         name_, version_, kFormatVersion));
   }
-  if (version_ == 0) throw ConfigError(fmt::format("{}: run log format version 0 is invalid", name_));
+  if (version_ == 0)
+    throw ConfigError(fmt::format("{}: run log format version 0 is invalid", name_));
   const std::uint32_t json_len = get_u32(&data_[kMagicSize + 4]);
   if (json_len > data_.size() - fixed - 4) {
     throw ConfigError(fmt::format("{}: run log header is truncated (JSON of {} bytes announced)",
@@ -172,7 +173,8 @@ std::optional<Record> Parser::next() {
       // this length is damaged (a corrupt record in the middle). The scan is bounded: a torn
       // record is shorter than kRecordOverhead + kMaxRecordPayload.
       bool later = resyncing;
-      for (std::size_t q = pos_ + 1; !later && q < data_.size(); ++q) later = valid_record_at(data_, q);
+      for (std::size_t q = pos_ + 1; !later && q < data_.size(); ++q)
+        later = valid_record_at(data_, q);
       if (!later) {
         // The last record runs past the end of the file: a torn tail.
         stats_.torn_tail = true;
@@ -221,7 +223,8 @@ std::vector<std::uint8_t> read_file(const std::string& path) {
     if (used == data.size()) data.resize(data.size() * 2);
   }
   data.resize(used);
-  if (std::ferror(f.get())) throw ConfigError(fmt::format("{}: read error: {}", path, std::strerror(errno)));
+  if (std::ferror(f.get()))
+    throw ConfigError(fmt::format("{}: read error: {}", path, std::strerror(errno)));
   return data;
 }
 

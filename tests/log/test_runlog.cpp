@@ -36,6 +36,8 @@ TEST(RunLog, Crc32CheckValue) {
   // CRC-32/ISO-HDLC check value from the CRC catalogue.
   EXPECT_EQ(gl::crc32(bytes("123456789")), 0xCBF43926u);
   EXPECT_EQ(gl::crc32({}), 0u);
+  // zlib's crc32() of the pangram (the same CRC under its other name).
+  EXPECT_EQ(gl::crc32(bytes("The quick brown fox jumps over the lazy dog")), 0x414FA339u);
 }
 
 TEST(RunLog, RoundTrip) {
