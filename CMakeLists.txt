@@ -38,7 +38,6 @@ find_package(Threads REQUIRED)
 find_package(Boost 1.74 REQUIRED)                 # Boost::headers (Asio)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)       # Eigen3::Eigen
 find_package(fmt REQUIRED)                        # fmt::fmt
-find_package(spdlog REQUIRED)                     # spdlog::spdlog
 find_package(CLI11 REQUIRED)                      # CLI11::CLI11
 find_package(nlohmann_json 3.10 REQUIRED)         # nlohmann_json::nlohmann_json
 
@@ -54,33 +53,40 @@ function(ground_cxx_target target)
   target_compile_features(${target} PUBLIC cxx_std_20)
 endfunction()
 
-# ground_library(name SOURCES ... DEPS ...): a static C++ library with public headers in
-# include/; an INTERFACE library while a part has no sources yet.
+# ground_library(name ALIAS ns::name SOURCES ... DEPS ...): a static C++ library with public
+# headers in include/, linked by everything as its namespaced ALIAS (ground::core, ...).
 function(ground_library name)
-  cmake_parse_arguments(L "" "" "SOURCES;DEPS" ${ARGN})
-  if(L_SOURCES)
-    add_library(${name} STATIC ${L_SOURCES})
-    target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
-    target_link_libraries(${name} PUBLIC ${L_DEPS})
-    ground_cxx_target(${name})
-  else()
-    add_library(${name} INTERFACE)
-    target_include_directories(${name} INTERFACE ${PROJECT_SOURCE_DIR}/include)
-    target_link_libraries(${name} INTERFACE ${L_DEPS})
+  cmake_parse_arguments(L "" "ALIAS" "SOURCES;DEPS" ${ARGN})
+  if(NOT L_ALIAS OR NOT L_SOURCES)
+    message(FATAL_ERROR "ground_library(${name}): ALIAS and SOURCES are required")
   endif()
+  add_library(${name} STATIC ${L_SOURCES})
+  add_library(${L_ALIAS} ALIAS ${name})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_link_libraries(${name} PUBLIC ${L_DEPS})
+  ground_cxx_target(${name})
 endfunction()
 
 # ground/version.hpp, generated from the project version.
 configure_file(${PROJECT_SOURCE_DIR}/include/ground/version.hpp.in
                ${PROJECT_BINARY_DIR}/generated/ground/version.hpp @ONLY)
 add_library(ground_version INTERFACE)
+add_library(ground::version ALIAS ground_version)
 target_include_directories(ground_version INTERFACE ${PROJECT_BINARY_DIR}/generated)
 
-add_subdirectory(protocol)        # robotlink: C99 wire codec
-add_subdirectory(src/firmware)    # ground_firmware: C99 robot program
-add_subdirectory(src/core)        # ground_core: pure C++
-add_subdirectory(src/emu)         # ground_emu: plant + firmware + link impairments
-add_subdirectory(src/io)          # ground_io: Asio transports, real-time driver, log writer
+# The library graph (each arrow: "links"; no cycles):
+#   ground::robotlink (C99 codec)  <-  ground::firmware (C99)
+#   ground::core (pure C++)        ->  ground::robotlink
+#   ground::emu  (plant, firmware on its HAL, in-process run)  ->  ground::core, ground::firmware
+#   ground::io   (Asio transports, executor, session driver, log writer)  ->  ground::core
+#   ground::emu_rt (the emulator served in real time on a link)  ->  ground::emu, ground::io
+#   ground (the CLI)  ->  ground::io, ground::emu_rt, ground::emu, ground::core
+add_subdirectory(protocol)        # ground::robotlink: C99 wire codec
+add_subdirectory(src/firmware)    # ground::firmware: C99 robot program
+add_subdirectory(src/core)        # ground::core: pure C++
+add_subdirectory(src/emu)         # ground::emu: plant + firmware + link impairments
+add_subdirectory(src/io)          # ground::io: Asio transports, executor, driver, log writer
+add_subdirectory(src/emu_rt)      # ground::emu_rt: the real-time emulator server
 add_subdirectory(src/cli)         # the ground executable
 
 if(GROUND_BUILD_TESTS)

@@ -1,18 +1,29 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# ground_add_test(NAME name SOURCES a.cpp ... [LIBS lib ...] [LABELS l ...])
-# One GoogleTest executable, registered with CTest test by test.
+# ground_add_test(NAME name SOURCES a.cpp ... [LIBS lib ...] [LABELS l ...] [TIMEOUT s])
+#   A GoogleTest executable, registered with CTest test by test.
+# ground_add_test(NAME name COMMAND program arg ... [LABELS l ...] [TIMEOUT s])
+#   A test that is one command (a plain C program built beside it, a script).
+# The one way a test is added. TIMEOUT defaults to 120 s.
 function(ground_add_test)
-  cmake_parse_arguments(T "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "NAME;TIMEOUT" "SOURCES;COMMAND;LIBS;LABELS" ${ARGN})
+  if(NOT T_NAME OR (NOT T_SOURCES AND NOT T_COMMAND) OR (T_SOURCES AND T_COMMAND))
+    message(FATAL_ERROR "ground_add_test: NAME and either SOURCES or COMMAND are required")
+  endif()
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 120)
+  endif()
+  if(T_COMMAND)
+    add_test(NAME ${T_NAME} COMMAND ${T_COMMAND})
+    set_tests_properties(${T_NAME} PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+    return()
+  endif()
   add_executable(${T_NAME} ${T_SOURCES})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${T_NAME} PRIVATE
     GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     GROUND_BINARY="$<TARGET_FILE:ground>")
-  if(NOT T_TIMEOUT)
-    set(T_TIMEOUT 120)
-  endif()
   gtest_discover_tests(${T_NAME}
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
     PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}"
@@ -24,8 +35,16 @@ if(GROUND_BUILD_BENCH)
   find_package(benchmark QUIET)
 endif()
 
-foreach(dir support protocol firmware core log session io emu cli replay integration bench fuzz)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
-endforeach()
+add_subdirectory(support)
+add_subdirectory(protocol)
+add_subdirectory(firmware)
+add_subdirectory(core)
+add_subdirectory(log)
+add_subdirectory(session)
+add_subdirectory(io)
+add_subdirectory(emu)
+add_subdirectory(cli)
+add_subdirectory(replay)
+add_subdirectory(integration)
+add_subdirectory(bench)
+add_subdirectory(fuzz)

@@ -16,19 +16,19 @@
 #include "ground/metrics.hpp"
 #include "ground/session.hpp"
 #include "ground/trajectory_spec.hpp"
-#include "run.hpp"
+#include "options.hpp"
+#include "resolve.hpp"
 
 namespace ground::cli {
 namespace {
 
 struct BenchArgs {
-  std::string robot_file = "config/robot.json";
-  std::string gains_file = "config/gains.json";
-  std::vector<std::string> scenarios{"nominal", "reference"};
+  RobotArgs robot;
+  EmulatorArgs emu;  // emu.scenarios
+  OutputArgs out;
   std::vector<std::string> trajs{"circle", "square"};
   double settle_s = 2.0;
   double threshold_m = 0.005;
-  bool json = false;
 };
 
 struct Row {
@@ -81,18 +81,13 @@ Row run_one(const RobotConfig& robot, GainsConfig gains, Controller c, const emu
 }
 
 void run_bench(const BenchArgs& a, Context& ctx) {
-  const std::string robot_path = find_config(a.robot_file);
-  const std::string gains_path = find_config(a.gains_file);
-  const RobotConfig robot = RobotConfig::load(robot_path);
-  const GainsConfig gains = GainsConfig::load(gains_path);
-  require_valid(design_gains(gains, &robot), gains_path);
+  const RobotSetup rs = load_robot_setup(a.robot);
+  const std::string& robot_path = rs.robot_path;
+  const std::string& gains_path = rs.gains_path;
+  const RobotConfig& robot = rs.robot;
+  const GainsConfig& gains = rs.gains;
   std::vector<emu::Scenario> scenarios;
-  for (const auto& s : a.scenarios) {
-    const std::string p = s.find('/') != std::string::npos || s.ends_with(".json")
-                              ? s
-                              : find_config("config/scenarios/" + s + ".json");
-    scenarios.push_back(emu::load_scenario(p, s, robot));
-  }
+  for (const auto& s : a.emu.scenarios) scenarios.push_back(resolve_scenario(s, robot));
   std::vector<Row> rows;
   double total_virtual = 0, total_wall = 0;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -108,60 +103,80 @@ void run_bench(const BenchArgs& a, Context& ctx) {
 
   bool h2_ok = true;
   nlohmann::json out = nlohmann::json::array();
-  if (!a.json) {
-    fmt::print("ground bench: {} and {}, settle {:g} s, convergence below {:g} mm; true error of the controlled point\n",
-               robot_path, gains_path, a.settle_s, a.threshold_m * 1e3);
-    fmt::print("{:<10} {:<7} {:<12} {:>9} {:>9} {:>8} {:>7} {:>6} {:>8}  {}\n", "scenario", "traj", "controller",
-               "rms [mm]", "max [mm]", "conv [s]", "peak V", "sat %", "speed x", "outcome");
+  if (!a.out.json) {
+    fmt::print(
+        "ground bench: {} and {}, settle {:g} s, convergence below {:g} mm; true error of the "
+        "controlled point\n",
+        robot_path, gains_path, a.settle_s, a.threshold_m * 1e3);
+    fmt::print("{:<10} {:<7} {:<12} {:>9} {:>9} {:>8} {:>7} {:>6} {:>8}  {}\n", "scenario", "traj",
+               "controller", "rms [mm]", "max [mm]", "conv [s]", "peak V", "sat %", "speed x",
+               "outcome");
   }
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
-    if (!a.json) {
-      fmt::print("{:<10} {:<7} {:<12} {:>9.3f} {:>9.3f} {:>8} {:>7.2f} {:>6.1f} {:>8.0f}  {}\n", r.scenario, r.traj,
-                 r.controller, r.m.rms_m * 1e3, r.m.max_m * 1e3,
-                 r.m.convergence_s ? fmt::format("{:.2f}", *r.m.convergence_s) : std::string("never"), r.peak_v,
-                 r.sat_pct, r.speedup, outcome_name(r.outcome));
+    if (!a.out.json) {
+      fmt::print(
+          "{:<10} {:<7} {:<12} {:>9.3f} {:>9.3f} {:>8} {:>7.2f} {:>6.1f} {:>8.0f}  {}\n",
+          r.scenario, r.traj, r.controller, r.m.rms_m * 1e3, r.m.max_m * 1e3,
+          r.m.convergence_s ? fmt::format("{:.2f}", *r.m.convergence_s) : std::string("never"),
+          r.peak_v, r.sat_pct, r.speedup, outcome_name(r.outcome));
     }
-    out.push_back({{"scenario", r.scenario}, {"traj", r.traj}, {"controller", r.controller},
-                   {"rms_m", r.m.rms_m}, {"max_m", r.m.max_m},
-                   {"convergence_s", r.m.convergence_s ? nlohmann::json(*r.m.convergence_s) : nlohmann::json(nullptr)},
-                   {"peak_volts", r.peak_v}, {"saturated_pct", r.sat_pct}, {"speedup", r.speedup},
+    out.push_back({{"scenario", r.scenario},
+                   {"traj", r.traj},
+                   {"controller", r.controller},
+                   {"rms_m", r.m.rms_m},
+                   {"max_m", r.m.max_m},
+                   {"convergence_s", r.m.convergence_s ? nlohmann::json(*r.m.convergence_s)
+                                                       : nlohmann::json(nullptr)},
+                   {"peak_volts", r.peak_v},
+                   {"saturated_pct", r.sat_pct},
+                   {"speedup", r.speedup},
                    {"outcome", outcome_name(r.outcome)}});
     if (r.outcome != Outcome::kCompleted) h2_ok = false;
     // Rows come in pairs: H2 then Kanayama+PI on the same scenario and trajectory.
     if (i % 2 == 1 && rows[i - 1].m.rms_m > r.m.rms_m) {
-      if (!a.json)
-        fmt::print("  -> H2 is worse than the baseline here by {:.3f} mm RMS\n", (rows[i - 1].m.rms_m - r.m.rms_m) * 1e3);
+      if (!a.out.json)
+        fmt::print("  -> H2 is worse than the baseline here by {:.3f} mm RMS\n",
+                   (rows[i - 1].m.rms_m - r.m.rms_m) * 1e3);
       if (r.scenario == "reference") h2_ok = false;
     }
   }
-  if (a.json) {
-    fmt::print("{}\n", nlohmann::json{{"rows", out}, {"virtual_s", total_virtual}, {"wall_s", total_wall}}.dump(2));
+  if (a.out.json) {
+    fmt::print(
+        "{}\n",
+        nlohmann::json{{"rows", out}, {"virtual_s", total_virtual}, {"wall_s", total_wall}}.dump(
+            2));
   } else {
-    fmt::print("emulator speed: {:.1f} s of virtual time in {:.3f} s of wall time = {:.0f}x real time (1 kHz plant, "
-               "100 Hz control)\n",
-               total_virtual, total_wall, total_virtual / total_wall);
-    fmt::print("{}\n", h2_ok ? "H2 with these gains is no worse than Kanayama+PI in the reference scenario."
-                             : "H2 with these gains is WORSE than Kanayama+PI in the reference scenario (or a run failed).");
+    fmt::print(
+        "emulator speed: {:.1f} s of virtual time in {:.3f} s of wall time = {:.0f}x real time (1 "
+        "kHz plant, "
+        "100 Hz control)\n",
+        total_virtual, total_wall, total_virtual / total_wall);
+    fmt::print("{}\n",
+               h2_ok ? "H2 with these gains is no worse than Kanayama+PI in the reference scenario."
+                     : "H2 with these gains is WORSE than Kanayama+PI in the reference scenario "
+                       "(or a run failed).");
   }
   ctx.exit_code = h2_ok ? kExitOk : kExitFailure;
 }
 
 void setup(CLI::App& app, Context& ctx) {
   auto a = std::make_shared<BenchArgs>();
-  CLI::App* cmd = app.add_subcommand("bench", "H2 vs Kanayama+PI on circle and square, nominal and reference scenarios (emulated)");
-  cmd->add_option("--robot", a->robot_file, "Robot model (JSON)")->default_val("config/robot.json");
-  cmd->add_option("--gains", a->gains_file, "Gains to compare (JSON; both controllers' gains are used)")
-      ->default_val("config/gains.json");
-  cmd->add_option("--scenario", a->scenarios, "Scenarios (names in config/scenarios/ or files)")
-      ->default_val(std::vector<std::string>{"nominal", "reference"});
-  cmd->add_option("--traj", a->trajs, "Trajectories")->check(CLI::IsMember({"circle", "square"}))
+  CLI::App* cmd = app.add_subcommand(
+      "bench",
+      "H2 vs Kanayama+PI on circle and square, nominal and reference scenarios (emulated)");
+  add_robot_options(*cmd, a->robot, {.gains = true});
+  add_emulator_options(*cmd, a->emu, {.several = true, .seed = false, .truth_log = false});
+  CLI::App& runs = section(*cmd, "Runs");
+  runs.add_option("--traj", a->trajs, "Trajectories")
+      ->check(CLI::IsMember({"circle", "square"}))
       ->default_val(std::vector<std::string>{"circle", "square"});
-  cmd->add_option("--settle", a->settle_s, "Errors count from this trajectory time [s]")->default_val(2.0)
-      ->check(number_check())->check(CLI::Range(0.0, 3600.0));
-  cmd->add_option("--threshold", a->threshold_m, "Convergence threshold [m]")->default_val(0.005)
-      ->check(number_check())->check(CLI::Range(1e-6, 10.0));
-  cmd->add_flag("--json", a->json, "Print the rows as JSON");
+  add_settle_option(runs, a->settle_s);
+  runs.add_option("--threshold", a->threshold_m, "Convergence threshold [m]")
+      ->default_val(0.005)
+      ->check(number_check())
+      ->check(CLI::Range(1e-6, 10.0));
+  add_output_options(*cmd, a->out, {.quiet = false});
   cmd->callback([a, &ctx] { run_bench(*a, ctx); });
 }
 

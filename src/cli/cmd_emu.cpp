@@ -13,57 +13,48 @@
 #include "command.hpp"
 #include "ground/config.hpp"
 #include "ground/emu/scenario.hpp"
+#include "ground/emu_rt/emu_server.hpp"
 #include "ground/io/asio.hpp"
-#include "ground/io/emu_server.hpp"
 #include "ground/io/paced.hpp"
 #include "ground/io/pty.hpp"
 #include "ground/io/runlog_writer.hpp"
 #include "ground/io/serial.hpp"
 #include "ground/io/tcp.hpp"
 #include "ground/stats.hpp"
+#include "options.hpp"
+#include "resolve.hpp"
 #include "run.hpp"
 
 namespace ground::cli {
 namespace {
 
 struct EmuArgs {
-  bool pty = false;
-  std::string port;
-  std::string listen;
-  bool allow_remote = false;
-  std::string robot_file = "config/robot.json";
-  std::string scenario = "nominal";
-  std::optional<std::uint64_t> seed;
-  unsigned baud = 115200;
-  bool no_pace = false;
-  std::string truth_log;
+  RobotArgs robot;
+  LinkArgs link;
+  EmulatorArgs emu;
+  OutputArgs out;
   double duration_s = 0;
-  bool quiet = false;
 };
 
 void run_emu(const EmuArgs& a, Context& ctx) {
-  const int modes = (a.pty ? 1 : 0) + (a.port.empty() ? 0 : 1) + (a.listen.empty() ? 0 : 1);
-  if (modes != 1) throw Exit(kExitUsage, "give exactly one of --pty, --port PATH, --listen tcp://HOST:PORT");
-  if (!io::is_standard_baud(a.baud)) throw Exit(kExitUsage, io::baud_error_text(a.baud));
-  const std::string robot_path = find_config(a.robot_file);
+  const int modes =
+      (a.link.pty ? 1 : 0) + (a.link.port.empty() ? 0 : 1) + (a.link.listen.empty() ? 0 : 1);
+  if (modes != 1)
+    throw Exit(kExitUsage, "give exactly one of --pty, --port PATH, --listen tcp://HOST:PORT");
+  if (!io::is_standard_baud(a.link.baud)) throw Exit(kExitUsage, io::baud_error_text(a.link.baud));
+  const std::string robot_path = find_config(a.robot.robot_file);
   const RobotConfig robot = RobotConfig::load(robot_path);
-  const std::string spath = a.scenario.find('/') != std::string::npos || a.scenario.ends_with(".json")
-                                ? a.scenario
-                                : find_config("config/scenarios/" + a.scenario + ".json");
-  emu::Scenario scenario = emu::load_scenario(spath, a.scenario, robot);
-  if (a.seed) scenario.seed = *a.seed;
-  if (!a.truth_log.empty() && std::filesystem::exists(a.truth_log)) {
-    throw Exit(kExitUsage, fmt::format("truth log {} already exists; it is never overwritten", a.truth_log));
-  }
+  emu::Scenario scenario = resolve_scenario(a.emu.scenario, robot, a.emu.seed);
+  check_truth_log(a.emu.truth_log);
   io::ListenOptions lopt;
-  lopt.allow_non_loopback = a.allow_remote;
-  if (!a.listen.empty()) (void)io::parse_listen_spec(a.listen, lopt);  // ConfigError -> exit 2
+  lopt.allow_non_loopback = a.link.allow_remote;
+  if (!a.link.listen.empty())
+    (void)io::parse_listen_spec(a.link.listen, lopt);  // ConfigError -> exit 2
 
   io::asio::io_context io;
-  io::EmuServer server(io, scenario);
-
+  emu_rt::EmuServer server(io, scenario);
   std::unique_ptr<io::RunLogWriter> truth;
-  if (!a.truth_log.empty()) {
+  if (!a.emu.truth_log.empty()) {
     RunTarget t;
     t.emulate = true;
     t.scenario = scenario;
@@ -72,49 +63,53 @@ void run_emu(const EmuArgs& a, Context& ctx) {
     header["robot"] = robot.to_json();
     std::error_code ec;
     std::string why;
-    truth = io::RunLogWriter::create(a.truth_log, header, ec, why);
+    truth = io::RunLogWriter::create(a.emu.truth_log, header, ec, why);
     if (!truth) throw Exit(kExitUsage, why);
   }
   RunningStats err;
   server.on_truth = [&](const emu::Truth& t) {
-    if (truth) truth->record(runlog::RecordKind::kTruth, static_cast<std::uint64_t>(t.t_s * 1e6), emu::encode_truth(t));
+    if (truth)
+      truth->record(runlog::RecordKind::kTruth, static_cast<std::uint64_t>(t.t_s * 1e6),
+                    emu::encode_truth(t));
     if (t.has_ref) err.add(t.err_m);
   };
 
   auto wrap = [&](std::unique_ptr<io::Link> link) -> std::unique_ptr<io::Link> {
-    if (a.no_pace) return link;
-    return std::make_unique<io::PacedLink>(io, std::move(link), a.baud);
+    if (a.link.no_pace) return link;
+    return std::make_unique<io::PacedLink>(io, std::move(link), a.link.baud);
   };
   auto say = [&](const std::string& s) {
-    if (!a.quiet) fmt::print(stderr, "ground emu: {}\n", s);
+    if (!a.out.quiet) fmt::print(stderr, "ground emu: {}\n", s);
   };
 
   std::unique_ptr<io::TcpAcceptor> acceptor;
   std::function<void()> accept_next;
   std::error_code ec;
   std::string why;
-  if (a.pty) {
-    io::PtyPair pair = io::open_pty_pair(ec, a.baud);
+  if (a.link.pty) {
+    io::PtyPair pair = io::open_pty_pair(ec, a.link.baud);
     if (ec) throw Exit(kExitLink, fmt::format("cannot create a pseudo-terminal: {}", ec.message()));
     const std::string path = pair.slave_path;
     server.serve(wrap(std::make_unique<io::PtyLink>(io, std::move(pair))));
     fmt::print("{}\n", path);
     std::fflush(stdout);
-    say(fmt::format("serving on {} (scenario {}, {} baud{}); Ctrl-C stops", path, scenario.name, a.baud,
-                    a.no_pace ? ", unpaced" : ""));
-  } else if (!a.port.empty()) {
+    say(fmt::format("serving on {} (scenario {}, {} baud{}); Ctrl-C stops", path, scenario.name,
+                    a.link.baud, a.link.no_pace ? ", unpaced" : ""));
+  } else if (!a.link.port.empty()) {
     io::LinkOptions lo;
-    lo.baud = a.baud;
-    auto link = io::open_serial(io, a.port, lo, ec, why);
+    lo.baud = a.link.baud;
+    auto link = io::open_serial(io, a.link.port, lo, ec, why);
     if (!link) throw Exit(kExitLink, why);
     server.serve(wrap(std::move(link)));
-    fmt::print("{}\n", a.port);
+    fmt::print("{}\n", a.link.port);
     std::fflush(stdout);
-    say(fmt::format("serving on {} (scenario {}, {} baud)", a.port, scenario.name, a.baud));
+    say(fmt::format("serving on {} (scenario {}, {} baud)", a.link.port, scenario.name,
+                    a.link.baud));
   } else {
-    acceptor = io::TcpAcceptor::open(io, a.listen, lopt, ec, why);
+    acceptor = io::TcpAcceptor::open(io, a.link.listen, lopt, ec, why);
     if (!acceptor) throw Exit(kExitLink, why);
-    const std::string where = fmt::format("tcp://{}:{}", io::parse_listen_spec(a.listen, lopt).host, acceptor->port());
+    const std::string where = fmt::format(
+        "tcp://{}:{}", io::parse_listen_spec(a.link.listen, lopt).host, acceptor->port());
     accept_next = [&] {
       acceptor->async_accept([&](std::error_code aec, std::unique_ptr<io::Link> link) {
         if (aec) return;
@@ -128,7 +123,9 @@ void run_emu(const EmuArgs& a, Context& ctx) {
     std::fflush(stdout);
     say(fmt::format("listening on {} (scenario {})", where, scenario.name));
   }
-  server.on_client_gone = [&](std::error_code gone) { say(fmt::format("client gone ({})", gone.message())); };
+  server.on_client_gone = [&](std::error_code gone) {
+    say(fmt::format("client gone ({})", gone.message()));
+  };
 
   io::asio::signal_set signals(io, SIGINT, SIGTERM);
   int signal_number = 0;
@@ -153,30 +150,28 @@ void run_emu(const EmuArgs& a, Context& ctx) {
   io.run();
   if (truth) truth->close();
   const auto& st = server.stats();
-  say(fmt::format("stopped{}: {:.1f} s emulated, {} client(s), rx {} B, tx {} B, late ticks {}, true error rms {:.2f} mm "
+  say(
+      fmt::format("stopped{}: {:.1f} s emulated, {} client(s), rx {} B, tx {} B, late ticks {}, "
+                  "true error rms {:.2f} mm "
                   "max {:.2f} mm while a reference was active",
                   signal_number ? fmt::format(" by signal {}", signal_number) : std::string(),
-                  static_cast<double>(st.steps) / 1000.0, st.clients, st.rx_bytes, st.tx_bytes, st.late_ticks,
-                  err.rms() * 1e3, err.max() * 1e3));
+                  static_cast<double>(st.steps) / 1000.0, st.clients, st.rx_bytes, st.tx_bytes,
+                  st.late_ticks, err.rms() * 1e3, err.max() * 1e3));
   ctx.exit_code = kExitOk;
 }
 
 void setup(CLI::App& app, Context& ctx) {
   auto a = std::make_shared<EmuArgs>();
-  CLI::App* cmd = app.add_subcommand("emu", "Run the emulated robot (real firmware, simulated plant) in real time on a link");
-  cmd->add_flag("--pty", a->pty, "Create a pseudo-terminal pair; print the path to open");
-  cmd->add_option("--port", a->port, "Serve on an existing tty");
-  cmd->add_option("--listen", a->listen, "Serve on tcp://HOST:PORT (loopback unless --allow-remote)");
-  cmd->add_flag("--allow-remote", a->allow_remote, "Allow --listen on a non-loopback address");
-  cmd->add_option("--robot", a->robot_file, "Robot model the plant deviates from (JSON)")->default_val("config/robot.json");
-  cmd->add_option("--scenario", a->scenario, "Scenario: a name in config/scenarios/ or a JSON file")->default_val("nominal");
-  cmd->add_option("--seed", a->seed, "Seed (overrides the scenario's)");
-  cmd->add_option("--baud", a->baud, "Wire rate the bytes are paced at")->default_val(115200)->check(number_check());
-  cmd->add_flag("--no-pace", a->no_pace, "Do not pace bytes at the baud rate");
-  cmd->add_option("--truth-log", a->truth_log, "Write the true pose and error (TRUTH records) here");
-  cmd->add_option("--duration", a->duration_s, "Stop after this many seconds (0: until Ctrl-C)")->default_val(0.0)
-      ->check(number_check())->check(CLI::Range(0.0, 1e6));
-  cmd->add_flag("--quiet,-q", a->quiet, "No messages on stderr");
+  CLI::App* cmd = app.add_subcommand(
+      "emu", "Run the emulated robot (real firmware, simulated plant) in real time on a link");
+  add_link_options(*cmd, a->link, LinkUse::kServe);
+  add_robot_options(*cmd, a->robot, {});
+  CLI::App& emu = add_emulator_options(*cmd, a->emu, {});
+  emu.add_option("--duration", a->duration_s, "Stop after this many seconds (0: until Ctrl-C)")
+      ->default_val(0.0)
+      ->check(number_check())
+      ->check(CLI::Range(0.0, 1e6));
+  add_output_options(*cmd, a->out, {.json = false});
   cmd->callback([a, &ctx] { run_emu(*a, ctx); });
 }
 

@@ -10,13 +10,14 @@
 #include "command.hpp"
 #include "ground/config.hpp"
 #include "ground/gains.hpp"
+#include "options.hpp"
+#include "resolve.hpp"
 
 namespace ground::cli {
 namespace {
 
 struct GainsArgs {
-  std::string file = "config/gains.json";
-  std::string robot;
+  RobotArgs robot;  // robot.gains_file: the FILE argument; robot.robot_file: --robot ("": none)
 };
 
 std::string mat(const Eigen::Matrix2d& m) {
@@ -36,12 +37,14 @@ const char* status_text(GainCheck::Status s) {
 }
 
 void run(const GainsArgs& a, Context& ctx) {
-  const GainsConfig g = GainsConfig::load(a.file);  // unreadable/invalid: ConfigError, exit 2
+  const std::string file = find_config(a.robot.gains_file);
+  const std::string robot_file = a.robot.robot_file.empty() ? "" : find_config(a.robot.robot_file);
+  const GainsConfig g = GainsConfig::load(file);  // unreadable/invalid: ConfigError, exit 2
   std::optional<RobotConfig> robot;
-  if (!a.robot.empty()) robot = RobotConfig::load(a.robot);
+  if (!robot_file.empty()) robot = RobotConfig::load(robot_file);
   const GainReport r = design_gains(g, robot ? &*robot : nullptr);
 
-  fmt::print("gains: {}\n", a.file);
+  fmt::print("gains: {}\n", file);
   fmt::print("controller: {}\n", controller_name(g.controller));
   const H2Gains& h = g.h2;
   if (g.h2_weights) {
@@ -60,28 +63,32 @@ void run(const GainsArgs& a, Context& ctx) {
   }
   fmt::print("checks:\n");
   for (const auto& c : r.checks) {
-    fmt::print("  [{}] {}{}\n", status_text(c.status), c.name, c.detail.empty() ? "" : ": " + c.detail);
+    fmt::print("  [{}] {}{}\n", status_text(c.status), c.name,
+               c.detail.empty() ? "" : ": " + c.detail);
   }
   fmt::print("error dynamics (once s = eta pt_dot + Phi pt is 0: pt_dot = -(Phi / eta) pt):\n");
-  fmt::print("  eigenvalues of Phi: {:.6g}, {:.6g} 1/s\n", r.phi_eigenvalues(0), r.phi_eigenvalues(1));
+  fmt::print("  eigenvalues of Phi: {:.6g}, {:.6g} 1/s\n", r.phi_eigenvalues(0),
+             r.phi_eigenvalues(1));
   auto tau = [&](int i) {
     return std::isfinite(r.time_constants_s(i)) ? fmt::format("{:.4g} s", r.time_constants_s(i))
                                                 : std::string("none (lambda <= 0: no decay)");
   };
   fmt::print("  time constants eta / lambda: {}, {}\n", tau(0), tau(1));
-  fmt::print("  position stiffness Phi / (alpha2^2 eta): {:.4g} N/m, {:.4g} N/m\n", r.stiffness_npm(0),
-             r.stiffness_npm(1));
+  fmt::print("  position stiffness Phi / (alpha2^2 eta): {:.4g} N/m, {:.4g} N/m\n",
+             r.stiffness_npm(0), r.stiffness_npm(1));
   if (r.stiffness_npm(0) > 0) {
-    fmt::print("  (steady error per newton of disturbance: up to {:.3g} mm/N)\n", 1000.0 / r.stiffness_npm(0));
+    fmt::print("  (steady error per newton of disturbance: up to {:.3g} mm/N)\n",
+               1000.0 / r.stiffness_npm(0));
   }
   fmt::print("  damping 1 / alpha2^2: {:.4g} N s/m\n", r.damping_nspm);
   if (r.s_time_constants_s) {
     fmt::print("  s-loop time constants alpha2^2 {{m_eff, I_eff / L^2}} ({}): {:.4g} s, {:.4g} s\n",
-               a.robot, (*r.s_time_constants_s)(0), (*r.s_time_constants_s)(1));
+               robot_file, (*r.s_time_constants_s)(0), (*r.s_time_constants_s)(1));
   }
-  fmt::print("Kanayama: kx = {:.6g} 1/s, ky = {:.6g} 1/m^2, ktheta = {:.6g} 1/m; PI: kp = {:.6g} V s/rad, "
-             "ki = {:.6g} V/rad\n",
-             g.kanayama.kx, g.kanayama.ky, g.kanayama.ktheta, g.pi.kp, g.pi.ki);
+  fmt::print(
+      "Kanayama: kx = {:.6g} 1/s, ky = {:.6g} 1/m^2, ktheta = {:.6g} 1/m; PI: kp = {:.6g} V s/rad, "
+      "ki = {:.6g} V/rad\n",
+      g.kanayama.kx, g.kanayama.ky, g.kanayama.ktheta, g.pi.kp, g.pi.ki);
   if (r.ok()) {
     fmt::print("result: all checks pass\n");
     ctx.exit_code = kExitOk;
@@ -97,10 +104,11 @@ void setup(CLI::App& app, Context& ctx) {
   auto args = std::make_shared<GainsArgs>();
   CLI::App* sub = app.add_subcommand(
       "gains", "Check H2 weights, print the derived gains, time constants and stiffness");
-  sub->add_option("file", args->file, "gains file (default config/gains.json)")->type_name("FILE");
-  sub->add_option("--robot", args->robot,
-                  "robot config: also print the s-loop time constants of its model")
-      ->type_name("FILE");
+  sub->add_option("file", args->robot.gains_file, "Controller gains (JSON)")
+      ->type_name("FILE")
+      ->default_val("config/gains.json");
+  add_robot_options(*sub, args->robot,
+                    {.optional_robot_use = "also print the s-loop time constants of its model"});
   sub->callback([args, &ctx] { run(*args, ctx); });
 }
 

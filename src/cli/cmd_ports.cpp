@@ -10,13 +10,10 @@
 
 #include "command.hpp"
 #include "ground/io/ports.hpp"
+#include "options.hpp"
 
 namespace ground::cli {
 namespace {
-
-struct PortsOptions {
-  bool json = false;
-};
 
 const char* busy_word(io::PortBusy b) {
   switch (b) {
@@ -115,12 +112,12 @@ void print_text(const std::vector<io::PortInfo>& ports) {
 }
 
 void setup(CLI::App& app, Context& ctx) {
-  auto opts = std::make_shared<PortsOptions>();
+  auto opts = std::make_shared<OutputArgs>();
   auto* cmd = app.add_subcommand(
       "ports",
       "List candidate serial devices (/dev/serial/by-id, ttyUSB, ttyACM, rfcomm) with their "
       "driver, USB ids and names, and whether a process holds them; opens none of them");
-  cmd->add_flag("--json", opts->json, "Print the list as JSON on stdout");
+  add_output_options(*cmd, *opts, {.quiet = false});
   cmd->callback([opts, &ctx] {
     const auto ports = io::list_ports();
     if (opts->json) {

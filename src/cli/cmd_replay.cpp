@@ -16,16 +16,18 @@
 
 #include "command.hpp"
 #include "ground/config.hpp"
+#include "ground/derived_trajectory.hpp"
 #include "ground/emu/scenario.hpp"
 #include "ground/error.hpp"
 #include "ground/io/link.hpp"
 #include "ground/io/runlog_writer.hpp"
-#include "ground/derived_trajectory.hpp"
 #include "ground/session.hpp"
 #include "ground/version.hpp"
+#include "options.hpp"
 #include "replay_plot.hpp"
 #include "replay_report.hpp"
 #include "replay_stream.hpp"
+#include "resolve.hpp"
 #include "run.hpp"
 
 namespace ground::cli {
@@ -34,23 +36,15 @@ namespace {
 struct ReplayArgs {
   std::string log;
   std::vector<std::string> compare;
-  bool json = false;
+  OutputArgs out;
   std::string csv;
   std::string plot;
   std::optional<double> settle_s;
   // Re-streaming.
-  std::string to;
-  bool emulate = false;
+  LinkArgs to;       // to.port: --to
+  EmulatorArgs emu;  // emu.scenario "" = the recorded run's
   std::string speed = "1";
-  unsigned baud = 115200;
-  std::string scenario;  // "" = the recorded run's
-  std::optional<std::uint64_t> seed;
-  std::string log_path;
-  std::string log_dir = "runs";
-  bool no_log = false;
-  bool quiet = false;
-  std::string truth_log;
-  double reopen_for_s = 5.0;
+  LogArgs new_log;
 };
 
 void write_text_file(const std::string& path, const std::string& text, const char* what) {
@@ -80,7 +74,7 @@ void write_plot(const std::string& path, const std::vector<const replay::LoadedL
 
 // ---- summary, CSV, plot of one log -------------------------------------------------------
 void run_summary(const ReplayArgs& a) {
-  if (a.json && a.csv == "-")
+  if (a.out.json && a.csv == "-")
     throw Exit(kExitUsage, "--json and --csv - both write to stdout: give --csv a file");
   check_writable(a.csv, "--csv");
   check_writable(a.plot, "--plot");
@@ -88,7 +82,7 @@ void run_summary(const ReplayArgs& a) {
       replay::load_log(a.log, a.settle_s, !a.csv.empty() || !a.plot.empty());
   // With the CSV on stdout the human summary goes to stderr.
   std::FILE* text = a.csv == "-" ? stderr : stdout;
-  if (a.json) {
+  if (a.out.json) {
     fmt::print("{}\n", replay::summary_json(log).dump(2));
   } else {
     fmt::print(text, "{}", replay::summary_report(log).str());
@@ -104,13 +98,13 @@ void run_summary(const ReplayArgs& a) {
       rows = replay::write_csv(out, log.analysis);
       out.close();
       if (!out) throw Exit(kExitFailure, fmt::format("--csv {}: write failed", a.csv));
-      if (!a.json)
+      if (!a.out.json)
         fmt::print(text, "  {:<10} {} ({} rows, one per telemetry frame)\n", "csv", a.csv, rows);
     }
   }
   if (!a.plot.empty()) {
     write_text_file(a.plot, replay::render_figure({&log}), "--plot");
-    if (!a.json) fmt::print(text, "  {:<10} {}\n", "plot", a.plot);
+    if (!a.out.json) fmt::print(text, "  {:<10} {}\n", "plot", a.plot);
   }
 }
 
@@ -120,21 +114,15 @@ void run_compare(const ReplayArgs& a) {
   check_writable(a.plot, "--plot");
   const replay::LoadedLog la = replay::load_log(a.compare[0], a.settle_s, !a.plot.empty());
   const replay::LoadedLog lb = replay::load_log(a.compare[1], a.settle_s, !a.plot.empty());
-  if (a.json) {
+  if (a.out.json) {
     fmt::print("{}\n", replay::compare_json(la, lb).dump(2));
   } else {
     fmt::print("{}", replay::compare_table(la, lb));
   }
   if (!a.plot.empty()) {
     write_text_file(a.plot, replay::render_figure({&la, &lb}), "--plot");
-    if (!a.json) fmt::print("\n  {:<10} {}\n", "plot", a.plot);
+    if (!a.out.json) fmt::print("\n  {:<10} {}\n", "plot", a.plot);
   }
-}
-
-// Resolves --scenario: a name in config/scenarios/ or a path.
-std::string scenario_path(const std::string& s) {
-  if (s.find('/') != std::string::npos || s.ends_with(".json")) return s;
-  return find_config("config/scenarios/" + s + ".json");
 }
 
 template <class T>
@@ -153,8 +141,8 @@ T header_value(const nlohmann::json& h, const char* section, const char* key, T 
 // ---- re-streaming --------------------------------------------------------------------------
 void run_restream(const ReplayArgs& a, Context& ctx) {
   // ---- validate everything first: nothing is opened or sent before this block ends ----
-  const bool emulate = a.emulate || a.to == "emulate";
-  if (a.emulate && !a.to.empty() && a.to != "emulate") {
+  const bool emulate = a.emu.emulate || a.to.port == "emulate";
+  if (a.emu.emulate && !a.to.port.empty() && a.to.port != "emulate") {
     throw Exit(kExitUsage, "give either --to PORT or --emulate, not both");
   }
   if (!a.csv.empty())
@@ -188,17 +176,17 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
 
   RunTarget target;
   target.emulate = emulate;
-  target.link.baud = a.baud;
-  target.reopen_for = std::chrono::milliseconds(static_cast<long>(a.reopen_for_s * 1000));
-  target.truth_log = a.truth_log;
+  target.link.baud = a.to.baud;
+  target.reopen_for = a.to.reopen_for();
+  target.truth_log = a.emu.truth_log;
   target.realtime = emulate && speed.has_value();  // a factor is relative to the wall clock
   if (!emulate) {
-    target.port = a.to;
-    io::validate_link_spec(a.to, target.link);
-    if (!a.truth_log.empty())
+    target.port = a.to.port;
+    io::validate_link_spec(a.to.port, target.link);
+    if (!a.emu.truth_log.empty())
       throw Exit(kExitUsage, "--truth-log needs the emulator (--emulate or --to emulate)");
-  } else if (!a.scenario.empty()) {
-    target.scenario = emu::load_scenario(scenario_path(a.scenario), a.scenario, robot);
+  } else if (!a.emu.scenario.empty()) {
+    target.scenario = resolve_scenario(a.emu.scenario, robot);
   } else if (const auto s = oh.find("scenario"); s != oh.end() && s->is_object()) {
     // The recorded run's scenario, exactly as its header holds it (the name is not a field).
     nlohmann::json file = *s;
@@ -206,37 +194,26 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
     file.erase("name");
     target.scenario = emu::make_scenario(file, name, robot);
   } else {
-    target.scenario = emu::load_scenario(scenario_path("nominal"), "nominal", robot);
+    target.scenario = resolve_scenario("nominal", robot);
   }
-  if (target.scenario && a.seed) target.scenario->seed = *a.seed;
+  if (target.scenario && a.emu.seed) target.scenario->seed = *a.emu.seed;
 
   RunUi ui;
-  ui.quiet = a.quiet;
-  ui.json = a.json;
+  ui.quiet = a.out.quiet;
+  ui.json = a.out.json;
   const std::string kind = oh.contains("trajectory") && oh["trajectory"].is_object()
                                ? oh["trajectory"].value("kind", std::string("run"))
                                : std::string("run");
-  if (!a.no_log) {
-    ui.log_path =
-        a.log_path.empty() ? io::default_log_path(a.log_dir, "replay-" + kind) : a.log_path;
-    if (std::filesystem::exists(ui.log_path)) {
-      throw Exit(
-          kExitUsage,
-          fmt::format("log file {} already exists; it is never overwritten (choose another --log)",
-                      ui.log_path));
-    }
-  } else if (!a.plot.empty()) {
+  ui.log_path = run_log_path(a.new_log, "replay-" + kind);
+  if (a.new_log.none && !a.plot.empty()) {
     throw Exit(kExitUsage, "--plot with --to plots the new run from its log: drop --no-log");
   }
-  if (!a.truth_log.empty() && std::filesystem::exists(a.truth_log)) {
-    throw Exit(kExitUsage,
-               fmt::format("truth log {} already exists; it is never overwritten", a.truth_log));
-  }
+  check_truth_log(a.emu.truth_log);
   const std::string speed_text = speed ? fmt::format("{:g}", *speed) : std::string("max");
   ui.title = fmt::format(
       "replay of {} at speed {}, {}, {}", std::filesystem::path(a.log).filename().string(),
       speed_text, replay::controller_title(original.analysis.summary.controller),
-      emulate ? fmt::format("emulator (scenario {})", target.scenario->name) : a.to);
+      emulate ? fmt::format("emulator (scenario {})", target.scenario->name) : a.to.port);
 
   SessionConfig cfg;
   cfg.params = rec.params->raw;
@@ -284,18 +261,18 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
   ctx.exit_code = r.exit_code;
 
   const RunSummary& o = original.analysis.summary;
-  if (!a.json) {
+  if (!a.out.json) {
     fmt::print("  {:<26} rms {}, max {} ({})\n", "original run", format_length(o.rms_err_m),
                format_length(o.max_err_m), a.log);
   }
   if (!a.plot.empty()) {
     const replay::LoadedLog fresh = replay::load_log(ui.log_path, a.settle_s);
-    write_plot(a.plot, {&original, &fresh}, a.json);
+    write_plot(a.plot, {&original, &fresh}, a.out.json);
   }
 }
 
 void run_replay(const ReplayArgs& a, Context& ctx) {
-  const bool restream = !a.to.empty() || a.emulate;
+  const bool restream = !a.to.port.empty() || a.emu.emulate;
   if (!a.compare.empty()) {
     if (!a.log.empty()) throw Exit(kExitUsage, "give either LOG or --compare A B, not both");
     if (restream) throw Exit(kExitUsage, "--compare does not re-stream: drop --to/--emulate");
@@ -319,42 +296,25 @@ void setup(CLI::App& app, Context& ctx) {
                                      "Summarise, export, plot, compare or re-stream recorded runs "
                                      "(.glog files written by ground tx)");
   cmd->add_option("log", a->log, "Run log (.glog)");
-  cmd->add_option("--compare", a->compare,
-                  "Two run logs side by side (metrics table; overlaid --plot)")
+  CLI::App& in = section(*cmd, "Recorded runs");
+  in.add_option("--compare", a->compare,
+                "Two run logs side by side (metrics table; overlaid --plot)")
       ->expected(2);
-  cmd->add_flag("--json", a->json, "Print the summary (or the comparison) as JSON on stdout");
-  cmd->add_option("--csv", a->csv,
-                  "Write one CSV row per telemetry frame to FILE ('-' for stdout)");
-  cmd->add_option("--plot", a->plot,
-                  "Write an SVG: path against reference (equal axes) and error over time");
-  cmd->add_option("--settle", a->settle_s,
-                  "Error statistics count from this trajectory time [s] (default: the run's)")
-      ->check(CLI::Range(0.0, 3600.0));
-  cmd->add_option("--to", a->to,
-                  "Re-stream the recorded run to a port (tty path, tcp://HOST:PORT, rfcomm://MAC) "
-                  "or 'emulate'");
-  cmd->add_flag("--emulate", a->emulate,
-                "Re-stream to the in-process emulator (same as --to emulate)");
-  cmd->add_option("--speed", a->speed,
-                  "Re-streaming speed: the reference played X times faster, X in (0, 100]; 'max': "
-                  "the in-process "
-                  "emulator as fast as it computes")
+  add_settle_option(in, a->settle_s);
+  CLI::App& out = add_output_options(*cmd, a->out, {});
+  out.add_option("--csv", a->csv, "Write one CSV row per telemetry frame to FILE ('-' for stdout)");
+  out.add_option("--plot", a->plot,
+                 "Write an SVG: path against reference (equal axes) and error over time");
+
+  CLI::App& restream = add_link_options(*cmd, a->to, LinkUse::kRestream);
+  restream
+      .add_option("--speed", a->speed,
+                  "Re-streaming speed: the reference played X times faster, X in (0, 100]; "
+                  "'max': the in-process emulator as fast as it computes")
       ->default_val("1");
-  cmd->add_option("--baud", a->baud, "Serial baud rate (standard rates)")->default_val(115200);
-  cmd->add_option("--scenario", a->scenario,
-                  "Emulator scenario (default: the recorded run's, else nominal)");
-  cmd->add_option("--seed", a->seed, "Emulator seed (overrides the scenario's)");
-  cmd->add_option(
-      "--log", a->log_path,
-      "Log of the new run (default runs/<UTC time>-replay-<traj>.glog; never overwritten)");
-  cmd->add_option("--log-dir", a->log_dir, "Directory of default log files")->default_val("runs");
-  cmd->add_flag("--no-log", a->no_log, "Do not log the new run");
-  cmd->add_flag("--quiet,-q", a->quiet, "Only warnings, errors and the summary");
-  cmd->add_option("--truth-log", a->truth_log, "With the emulator: write its truth log here");
-  cmd->add_option("--reopen-for", a->reopen_for_s,
-                  "After a lost link, try to reopen the port this long [s]")
-      ->default_val(5.0)
-      ->check(CLI::Range(0.0, 600.0));
+  add_emulator_options(*cmd, a->emu,
+                       {.emulate = true, .scenario_default = "the recorded run's, else nominal"});
+  add_log_options(*cmd, a->new_log);
   cmd->footer(
       "Examples:\n"
       "  ground replay runs/run.glog                      summary\n"

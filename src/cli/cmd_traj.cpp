@@ -15,6 +15,8 @@
 #include "ground/svg.hpp"
 #include "ground/trajectory_checks.hpp"
 #include "ground/trajectory_spec.hpp"
+#include "options.hpp"
+#include "resolve.hpp"
 #include "traj_options.hpp"
 
 namespace ground::cli {
@@ -22,7 +24,8 @@ namespace {
 
 struct TrajArgs {
   TrajectorySpec spec;
-  std::string csv, svg, robot;
+  RobotArgs robot;  // robot.robot_file: --robot ("": none)
+  std::string csv, svg;
   double dt_s = 0.01;
   std::optional<Pose2> anchor;
 };
@@ -114,13 +117,14 @@ void run(TrajArgs& a, Context& ctx) {
     write_file(a.svg, svg_text(*traj, a.spec, s));
     fmt::print("svg            {}\n", a.svg);
   }
-  if (!a.robot.empty()) {
-    const RobotConfig robot = RobotConfig::load(a.robot);  // invalid file: ConfigError, exit 2
+  if (!a.robot.robot_file.empty()) {
+    const std::string robot_file = find_config(a.robot.robot_file);
+    const RobotConfig robot = RobotConfig::load(robot_file);  // invalid file: ConfigError, exit 2
     try {
-      check_limits(*traj, robot, a.robot);
-      fmt::print("limits         pass ({})\n", a.robot);
+      check_limits(*traj, robot, robot_file);
+      fmt::print("limits         pass ({})\n", robot_file);
     } catch (const ConfigError& e) {
-      fmt::print("limits         FAIL ({})\n", a.robot);
+      fmt::print("limits         FAIL ({})\n", robot_file);
       throw Exit(kExitFailure, e.what());
     }
   }
@@ -131,11 +135,15 @@ void setup(CLI::App& app, Context& ctx) {
   auto args = std::make_shared<TrajArgs>();
   CLI::App* sub = app.add_subcommand(
       "traj", "Generate a reference trajectory: print its duration, length and peaks; write CSV/SVG");
+  // The trajectory options are this subcommand's own: they stay in its "Options" (and the kind
+  // in its usage line).
   add_trajectory_options(*sub, args->spec, "kind")->required();
-  sub->add_option("--csv", args->csv, "write the samples (t_s,x_m,y_m,vx_mps,...) to this CSV file")
+  CLI::App& out = section(*sub, "Output");
+  out.add_option("--csv", args->csv, "write the samples (t_s,x_m,y_m,vx_mps,...) to this CSV file")
       ->type_name("FILE");
-  sub->add_option("--svg", args->svg, "write an SVG preview of the path to this file")->type_name("FILE");
-  sub->add_option_function<std::string>(
+  out.add_option("--svg", args->svg, "write an SVG preview of the path to this file")
+      ->type_name("FILE");
+  out.add_option_function<std::string>(
          "--dt",
          [args](const std::string& text) {
            jsonconf::FieldInfo info;
@@ -148,9 +156,9 @@ void setup(CLI::App& app, Context& ctx) {
          },
          "[s] sample period of the CSV and SVG output (default 0.01); [0.0001, 10]")
       ->type_name("FLOAT");
-  sub->add_option("--robot", args->robot,
-                  "check the reference against this robot config's limits (exit 1 when exceeded)")
-      ->type_name("FILE");
+  add_robot_options(*sub, args->robot,
+                    {.optional_robot_use = "check the reference against its limits (exit 1 when "
+                                           "exceeded)"});
   sub->add_option_function<std::string>(
          "--anchor",
          [args](const std::string& text) {

@@ -13,11 +13,11 @@ namespace ground::cli {
 // Process exit codes, documented in the README and `ground --help`.
 enum ExitCode : int {
   kExitOk = 0,
-  kExitFailure = 1,      // a check the command performs failed (e.g. `ground gains` on bad weights)
-  kExitUsage = 2,        // command line or configuration invalid; nothing was opened or sent
-  kExitLink = 3,         // the link could not be opened or was lost
-  kExitRobot = 4,        // the robot refused (NACK) or faulted
-  kExitInterrupted = 130 // SIGINT
+  kExitFailure = 1,  // a check the command performs failed (e.g. `ground gains` on bad weights)
+  kExitUsage = 2,    // command line or configuration invalid; nothing was opened or sent
+  kExitLink = 3,     // the link could not be opened or was lost
+  kExitRobot = 4,    // the robot refused (NACK) or faulted
+  kExitInterrupted = 130  // SIGINT
 };
 
 // Shared between main and the subcommand callbacks.
@@ -42,10 +42,6 @@ struct Registrar {
   }
 };
 
-// A check for numeric options, to run before CLI::Range: CLI::Range alone reports "abc" as
-// "Value abc not in range"; this says '"abc" is not a number'.
-const CLI::Validator& number_check();
-
 // Thrown by commands for an error that maps to an exit code; main prints what() once.
 struct Exit : std::runtime_error {
   Exit(int code, const std::string& message) : std::runtime_error(message), code(code) {}
@@ -56,5 +52,7 @@ struct Exit : std::runtime_error {
 
 #define GROUND_CLI_CONCAT2(a, b) a##b
 #define GROUND_CLI_CONCAT(a, b) GROUND_CLI_CONCAT2(a, b)
-#define GROUND_COMMAND(name, setup) \
-  static const ::ground::cli::Registrar GROUND_CLI_CONCAT(ground_cmd_, __LINE__){name, setup}
+#define GROUND_COMMAND(name, setup)                                                \
+  static const ::ground::cli::Registrar GROUND_CLI_CONCAT(ground_cmd_, __LINE__) { \
+    name, setup                                                                    \
+  }

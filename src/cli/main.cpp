@@ -9,21 +9,12 @@
 #include "command.hpp"
 #include "ground/error.hpp"
 #include "ground/version.hpp"
+#include "options.hpp"
 
 namespace ground::cli {
 std::vector<Registration>& registry() {
   static std::vector<Registration> commands;
   return commands;
-}
-
-const CLI::Validator& number_check() {
-  static const CLI::Validator v(
-      [](std::string& s) {
-        double x = 0;
-        return CLI::detail::lexical_cast(s, x) ? std::string() : "\"" + s + "\" is not a number";
-      },
-      /*validator_desc=*/"", "NUMBER");
-  return v;
 }
 }  // namespace ground::cli
 
@@ -32,8 +23,10 @@ int main(int argc, char** argv) {
   Context ctx;
   ctx.argv.assign(argv, argv + argc);
 
-  CLI::App app{"ground: PC ground station for a two-wheeled robot with a nonlinear H2 tracking law"};
+  CLI::App app{
+      "ground: PC ground station for a two-wheeled robot with a nonlinear H2 tracking law"};
   app.set_version_flag("--version", std::string("ground ") + ground::kVersion);
+  app.formatter(section_formatter());
   app.require_subcommand(1);
   app.footer(
       "Exit codes: 0 done, 1 a check failed, 2 usage or configuration error (nothing opened or "

@@ -2,14 +2,11 @@
 
 #include <unistd.h>
 
-#include <atomic>
 #include <chrono>
-#include <cmath>
 #include <csignal>
-#include <ctime>
 #include <cstdlib>
-#include <cstring>
-#include <filesystem>
+#include <ctime>
+#include <functional>
 
 #include <fmt/core.h>
 
@@ -18,20 +15,14 @@
 #include "ground/emu/robot.hpp"
 #include "ground/io/asio.hpp"
 #include "ground/io/driver.hpp"
+#include "ground/io/executor.hpp"
 #include "ground/io/runlog_writer.hpp"
 #include "ground/runlog.hpp"
 #include "ground/version.hpp"
 #include "report.hpp"
 
-#ifndef GROUND_CONFIG_DIR
-#define GROUND_CONFIG_DIR "config"
-#endif
-
 namespace ground::cli {
 namespace {
-
-volatile std::sig_atomic_t g_interrupts = 0;
-extern "C" void on_sigint(int) { g_interrupts = g_interrupts + 1; }
 
 // Now, or SOURCE_DATE_EPOCH when set (reproducible runs: two runs with the same arguments
 // write byte-identical logs; see protocol/LOGFORMAT.md).
@@ -100,18 +91,30 @@ const char* level_name(SessionNote::Level l) {
   return "?";
 }
 
-}  // namespace
+// Ctrl-C (SIGINT) and SIGTERM, on the io_context that runs the session: the first asks for a
+// controlled STOP, every later one for an ESTOP.
+class Interrupts {
+ public:
+  Interrupts(io::asio::io_context& io, std::function<void()> stop, std::function<void()> estop)
+      : signals_(io, SIGINT, SIGTERM), stop_(std::move(stop)), estop_(std::move(estop)) {
+    arm();
+  }
+  void cancel() { signals_.cancel(); }
 
-std::string find_config(const std::string& path) {
-  if (std::filesystem::exists(path)) return path;
-  const std::filesystem::path p(path);
-  // "config/robot.json" -> <source>/config/robot.json; "gains.json" -> <source>/config/gains.json
-  std::filesystem::path rel = p;
-  if (!p.empty() && p.begin()->string() == "config") rel = p.lexically_relative("config");
-  const std::filesystem::path alt = std::filesystem::path(GROUND_CONFIG_DIR) / rel;
-  if (p.is_relative() && std::filesystem::exists(alt)) return alt.string();
-  return path;  // let the loader name the missing file
-}
+ private:
+  void arm() {
+    signals_.async_wait([this](const boost::system::error_code& ec, int) {
+      if (ec) return;
+      (++count_ == 1 ? stop_ : estop_)();
+      arm();
+    });
+  }
+  io::asio::signal_set signals_;
+  std::function<void()> stop_, estop_;
+  int count_ = 0;
+};
+
+}  // namespace
 
 int exit_code_for(Outcome o) {
   switch (o) {
@@ -176,17 +179,11 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     if (log) log->note(static_cast<std::uint64_t>(epoch_us + n.t_us), {{"level", level_name(n.level)}, {"text", n.text}});
   };
 
-  g_interrupts = 0;
-  struct sigaction sa {}, old_int{}, old_term{};
-  sa.sa_handler = on_sigint;
-  sigemptyset(&sa.sa_mask);
-
+  io::asio::io_context io;
   if (target.emulate) {
     open_log();
     emu::EmuRobot robot(*target.scenario);
-    emu::InProcessOptions opt;
-    opt.realtime = target.realtime;
-    emu::InProcessRun run(session, robot, *target.scenario, opt);
+    emu::InProcessRun run(session, robot, *target.scenario);
     run.on_bytes = on_bytes;
     run.on_note = on_note;
     RunningStats truth_stats;
@@ -213,18 +210,20 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
         last_status_s = tr.t_s;
       }
     };
-    sigaction(SIGINT, &sa, &old_int);
-    sigaction(SIGTERM, &sa, &old_term);
-    run.run(&g_interrupts);  // polls the counter the handler increments
-    sigaction(SIGINT, &old_int, nullptr);
-    sigaction(SIGTERM, &old_term, nullptr);
+    // Virtual time on the io_context, so that a signal's handler runs between steps.
+    io::Executor exec(io, run, io::Executor::Time::kVirtual);
+    exec.set_target_realtime_rate(target.realtime ? 1.0 : 0.0);
+    Interrupts interrupts(
+        io, [&] { run.request_stop(); }, [&] { run.request_estop(); });
+    exec.on_done = [&] { interrupts.cancel(); };
+    exec.start();
+    io.run();
     if (truth_stats.count() > 0) {
       result.true_rms_m = truth_stats.rms();
       result.true_max_m = truth_stats.max();
     }
     if (truth_log) truth_log->close();
   } else {
-    io::asio::io_context io;
     std::error_code ec;
     std::string why;
     std::unique_ptr<io::Link> link = io::open_link(io, target.port, target.link, ec, why);
@@ -244,15 +243,8 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
       display.status(session, static_cast<double>(t) / 1e6);
       if (log) log->flush_if_due();
     };
-    io::asio::signal_set signals(io, SIGINT, SIGTERM);
-    std::function<void()> arm = [&] {
-      signals.async_wait([&](const boost::system::error_code& sec, int) {
-        if (sec) return;
-        driver.interrupt();
-        arm();
-      });
-    };
-    arm();
+    Interrupts interrupts(
+        io, [&] { driver.request_stop(); }, [&] { driver.request_estop(); });
     io::asio::steady_timer guard(io);
     driver.on_done = [&] {
       // The last bytes are out: give the kernel a moment, then stop.
@@ -268,7 +260,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
         break;
       }
     }
-    signals.cancel();
+    interrupts.cancel();
   }
   display.clear();
 

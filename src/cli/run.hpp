@@ -3,7 +3,6 @@
 // emulator), drives the one Session until it is done, and reports.
 #pragma once
 
-#include <csignal>
 #include <memory>
 #include <optional>
 #include <string>
@@ -52,9 +51,5 @@ int exit_code_for(Outcome o);
 // opened (exit 2 and 3).
 RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui, nlohmann::json header,
                       const AnalyzerOptions& analysis);
-
-// Where a config file named on the command line (or its default) is: as given if it exists,
-// else under the source tree's config/ (so the tool works from any directory).
-std::string find_config(const std::string& path);
 
 }  // namespace ground::cli

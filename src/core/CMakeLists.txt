@@ -1,4 +1,18 @@
-# ground_core: pure C++ (no Asio, no clock). Public headers in include/ground/.
-file(GLOB CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-ground_library(ground_core SOURCES ${CORE_SOURCES}
-  DEPS ground_version robotlink Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json)
+# ground::core: pure C++ (no Asio, no clock). Public headers in include/ground/.
+ground_library(ground_core ALIAS ground::core
+  SOURCES
+    analysis.cpp
+    config.cpp
+    derived_trajectory.cpp
+    gains.cpp
+    jsonconf.cpp
+    metrics.cpp
+    plant.cpp
+    runlog.cpp
+    sensors.cpp
+    session.cpp
+    stats.cpp
+    svg.cpp
+    trajectory.cpp
+    wire.cpp
+  DEPS ground::version ground::robotlink Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json)

@@ -1,4 +1,11 @@
-# ground_emu: the software-in-the-loop robot: plant and sensors from ground_core, the
-# firmware of src/firmware through its HAL, and link impairments.
-file(GLOB EMU_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-ground_library(ground_emu SOURCES ${EMU_SOURCES} DEPS ground_core ground_firmware)
+# ground::emu: the software-in-the-loop robot: plant and sensors from ground_core, the
+# firmware of src/firmware through its HAL, link impairments, and the in-process run. No I/O:
+# the real-time server on a link is src/emu_rt/.
+ground_library(ground_emu ALIAS ground::emu
+  SOURCES
+    channel.cpp
+    inprocess.cpp
+    linked_robot.cpp
+    robot.cpp
+    scenario.cpp
+  DEPS ground::core ground::firmware)

@@ -1,4 +1,15 @@
-# ground_io: Boost.Asio transports, the real-time session driver and the run-log writer.
-file(GLOB IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-ground_library(ground_io SOURCES ${IO_SOURCES}
-  DEPS ground_core ground_emu Boost::headers Threads::Threads spdlog::spdlog fmt::fmt)
+# ground::io: Boost.Asio transports, the executor (virtual and wall-clock time), the real-time
+# session driver and the run-log writer. Moves bytes; knows nothing of the emulator.
+ground_library(ground_io ALIAS ground::io
+  SOURCES
+    driver.cpp
+    executor.cpp
+    link.cpp
+    paced.cpp
+    ports.cpp
+    pty.cpp
+    rfcomm.cpp
+    runlog_writer.cpp
+    serial.cpp
+    tcp.cpp
+  DEPS ground::core Boost::headers Threads::Threads fmt::fmt)

@@ -10,24 +10,18 @@ SessionDriver::SessionDriver(asio::io_context& io, Session& session, DriverOptio
     : io_(io),
       session_(session),
       opt_(std::move(options)),
-      timer_(io),
+      exec_(io, *this, Executor::Time::kWall),
       status_timer_(io),
       reopen_timer_(io),
-      epoch_(std::chrono::steady_clock::now()),
       rx_buf_(4096),
       alive_(std::make_shared<bool>(true)) {}
 
 SessionDriver::~SessionDriver() {
   *alive_ = false;
-  timer_.cancel();
+  exec_.stop();
   status_timer_.cancel();
   reopen_timer_.cancel();
   if (link_) link_->close();
-}
-
-Micros SessionDriver::now() const {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - epoch_)
-      .count();
 }
 
 void SessionDriver::attach(std::unique_ptr<Link> link) {
@@ -36,6 +30,7 @@ void SessionDriver::attach(std::unique_ptr<Link> link) {
 }
 
 void SessionDriver::start() {
+  exec_.start();
   session_.start(now());
   read_loop();
   pump();
@@ -51,14 +46,15 @@ void SessionDriver::status_tick() {
   });
 }
 
-void SessionDriver::interrupt() {
+void SessionDriver::request_stop() {
   if (finished_) return;
-  ++interrupts_;
-  if (interrupts_ == 1) {
-    session_.request_stop(now());
-  } else {
-    session_.request_estop(now());
-  }
+  session_.request_stop(now());
+  pump();
+}
+
+void SessionDriver::request_estop() {
+  if (finished_) return;
+  session_.request_estop(now());
   pump();
 }
 
@@ -70,7 +66,8 @@ void SessionDriver::read_loop() {
     const Micros t = now();
     if (ec) {
       if (ec == std::errc::operation_canceled) return;
-      lost(is_disconnect(ec) ? fmt::format("{} (port closed or device gone)", ec.message()) : ec.message());
+      lost(is_disconnect(ec) ? fmt::format("{} (port closed or device gone)", ec.message())
+                             : ec.message());
       return;
     }
     const std::span<const std::uint8_t> data(rx_buf_.data(), n);
@@ -120,18 +117,24 @@ void SessionDriver::pump() {
   arm_timer();
 }
 
+Micros SessionDriver::next_wakeup() const {
+  return timer_armed_ ? session_.next_wakeup() : kNever;
+}
+
+void SessionDriver::advance_to(Micros t) {
+  if (finished_) return;
+  session_.on_timer(t);
+  pump();
+}
+
 void SessionDriver::arm_timer() {
-  const Micros wake = session_.next_wakeup();
-  if (wake == std::numeric_limits<Micros>::max()) {
-    timer_.cancel();
-    return;
-  }
-  timer_.expires_at(epoch_ + std::chrono::microseconds(wake));
-  timer_.async_wait([this, alive = alive_](const boost::system::error_code& ec) {
-    if (!*alive || ec || finished_) return;
-    session_.on_timer(now());
-    pump();
-  });
+  timer_armed_ = true;
+  exec_.reschedule();
+}
+
+void SessionDriver::disarm_timer() {
+  timer_armed_ = false;
+  exec_.reschedule();
 }
 
 void SessionDriver::lost(const std::string& why) {
@@ -145,9 +148,10 @@ void SessionDriver::lost(const std::string& why) {
   ++link_generation_;
   writes_in_flight_ = 0;
   reopening_ = true;
-  reopen_deadline_ = now() + std::chrono::duration_cast<std::chrono::microseconds>(opt_.reopen_for).count();
+  reopen_deadline_ =
+      now() + std::chrono::duration_cast<std::chrono::microseconds>(opt_.reopen_for).count();
   backoff_ = std::chrono::milliseconds(100);
-  timer_.cancel();
+  disarm_timer();
   try_reopen();
 }
 
@@ -163,31 +167,32 @@ void SessionDriver::try_reopen() {
   reopen_timer_.async_wait([this, alive = alive_](const boost::system::error_code& ec) {
     if (!*alive || ec || finished_) return;
     ++reopen_attempts_;
-    async_open_link(io_, opt_.spec, opt_.link,
-                    [this, alive](std::error_code oec, std::string why, std::unique_ptr<Link> link) {
-                      if (!*alive || finished_) return;
-                      if (oec || !link) {
-                        if (on_note) {
-                          on_note(SessionNote{now(), SessionNote::Level::kWarn,
-                                              fmt::format("reopen {} failed: {}", opt_.spec, why)});
-                        }
-                        backoff_ = std::min(backoff_ * 2, std::chrono::milliseconds(2000));
-                        try_reopen();
-                        return;
-                      }
-                      attach(std::move(link));
-                      reopening_ = false;
-                      session_.link_reopened(now());
-                      read_loop();
-                      pump();
-                    });
+    async_open_link(
+        io_, opt_.spec, opt_.link,
+        [this, alive](std::error_code oec, std::string why, std::unique_ptr<Link> link) {
+          if (!*alive || finished_) return;
+          if (oec || !link) {
+            if (on_note) {
+              on_note(SessionNote{now(), SessionNote::Level::kWarn,
+                                  fmt::format("reopen {} failed: {}", opt_.spec, why)});
+            }
+            backoff_ = std::min(backoff_ * 2, std::chrono::milliseconds(2000));
+            try_reopen();
+            return;
+          }
+          attach(std::move(link));
+          reopening_ = false;
+          session_.link_reopened(now());
+          read_loop();
+          pump();
+        });
   });
 }
 
 void SessionDriver::finish() {
   if (finished_) return;
   finished_ = true;
-  timer_.cancel();
+  exec_.stop();
   status_timer_.cancel();
   reopen_timer_.cancel();
   if (writes_in_flight_ == 0 && on_done) {

@@ -31,16 +31,16 @@ function(ground_add_bench)
   add_dependencies(benchmarks ${B_NAME})
 endfunction()
 
-ground_add_bench(NAME bench_codec SOURCES bench_codec.cpp LIBS ground_core robotlink)
-ground_add_bench(NAME bench_plant SOURCES bench_plant.cpp LIBS ground_core)
-ground_add_bench(NAME bench_emulator SOURCES bench_emulator.cpp LIBS ground_emu ground_core PLAIN)
+ground_add_bench(NAME bench_codec SOURCES bench_codec.cpp LIBS ground::core ground::robotlink)
+ground_add_bench(NAME bench_plant SOURCES bench_plant.cpp LIBS ground::core)
+ground_add_bench(NAME bench_emulator SOURCES bench_emulator.cpp LIBS ground::emu ground::core PLAIN)
 if(TARGET bench_emulator)
   target_compile_definitions(bench_emulator PRIVATE GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
-ground_add_bench(NAME bench_replay SOURCES bench_replay.cpp LIBS ground_core robotlink PLAIN)
+ground_add_bench(NAME bench_replay SOURCES bench_replay.cpp LIBS ground::core ground::robotlink PLAIN)
 # Real-time figures over a pty against `ground emu --pty`: setpoint send-schedule jitter and
 # ground-side processing latency per telemetry frame (run by hand: build/tests/bench/bench_realtime).
-ground_add_bench(NAME bench_realtime SOURCES bench_realtime.cpp LIBS ground_io ground_core PLAIN)
+ground_add_bench(NAME bench_realtime SOURCES bench_realtime.cpp LIBS ground::io ground::core PLAIN)
 if(TARGET bench_realtime)
   target_compile_definitions(bench_realtime PRIVATE GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                     GROUND_BINARY="$<TARGET_FILE:ground>")

@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -187,6 +188,56 @@ TEST(GainsCli, InvalidFilesExitTwo) {
   const Result missing = ground("gains no_such_file.json");
   EXPECT_EQ(missing.code, 2);
   EXPECT_EQ(missing.err, "ground: error: no_such_file.json: cannot read: No such file or directory\n");
+}
+
+// Runs the test's commands from a fresh directory with no config/ in it, then goes back.
+class Elsewhere {
+ public:
+  Elsewhere() : back_(std::filesystem::current_path()) {
+    const std::filesystem::path dir =
+        std::filesystem::temp_directory_path() / ground::test::scratch("elsewhere");
+    std::filesystem::create_directories(dir);
+    std::filesystem::current_path(dir);
+  }
+  ~Elsewhere() { std::filesystem::current_path(back_); }
+
+ private:
+  std::filesystem::path back_;
+};
+
+TEST(GainsCli, DefaultFilesAreFoundFromAnyDirectory) {
+  // No config/ here: the default config/gains.json and --robot config/robot.json are found in
+  // the source tree, as by every subcommand (the same gains as ShippedGainsPass).
+  Elsewhere here;
+  ASSERT_FALSE(std::filesystem::exists("config/gains.json"));
+  const Result r = ground("gains --robot config/robot.json");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("gains: " + kConfig + "gains.json\n"));
+  EXPECT_THAT(r.out, HasSubstr("s-loop time constants alpha2^2 {m_eff, I_eff / L^2} (" + kConfig +
+                               "robot.json)"));
+  EXPECT_THAT(r.out, HasSubstr("result: all checks pass\n"));
+  // `ground traj --robot` resolves the same way.
+  const Result t = ground("traj circle --robot robot.json");
+  EXPECT_EQ(t.code, 0) << t.err;
+  EXPECT_THAT(t.out, HasSubstr("limits         pass (" + kConfig + "robot.json)\n"));
+}
+
+TEST(Cli, HelpReadsInSectionsWithEachOptionOnce) {
+  const Result r = ground("tx --help");
+  EXPECT_EQ(r.code, 0) << r.err;
+  std::size_t at = 0;
+  for (const char* s : {"\nTrajectory:\n", "\nRobot:\n", "\nRun:\n", "\nLink:\n", "\nEmulator:\n",
+                        "\nLog:\n", "\nOutput:\n"}) {
+    const std::size_t found = r.out.find(s, at);
+    EXPECT_NE(found, std::string::npos) << s << " in order in\n" << r.out;
+    if (found != std::string::npos) at = found;
+  }
+  for (const char* opt : {"--robot", "--baud", "--scenario", "--log-dir", "--quiet"}) {
+    const std::string o = std::string(opt) + " ";
+    const std::size_t first = r.out.find(o);
+    EXPECT_NE(first, std::string::npos) << opt;
+    EXPECT_EQ(r.out.find(o, first + 1), std::string::npos) << opt << " listed twice";
+  }
 }
 
 }  // namespace

@@ -3,15 +3,13 @@ ground_add_test(NAME test_firmware
   SOURCES fw_harness.cpp test_fw_math.cpp test_fw_setpoints.cpp test_fw_h2.cpp
           test_fw_kanayama.cpp test_fw_estimator.cpp test_fw_link.cpp
           test_fw_closed_loop.cpp
-  LIBS ground_firmware robotlink
+  LIBS ground::firmware ground::robotlink
   LABELS firmware)
 ground_cxx_target(test_firmware)
 
 # The firmware against the ground side's C++ codec wrapper (ground::wire in ground_core).
-if(TARGET ground_core)
-  ground_add_test(NAME test_firmware_wire
-    SOURCES fw_harness.cpp test_fw_wire.cpp
-    LIBS ground_firmware ground_core
-    LABELS firmware)
-  ground_cxx_target(test_firmware_wire)
-endif()
+ground_add_test(NAME test_firmware_wire
+  SOURCES fw_harness.cpp test_fw_wire.cpp
+  LIBS ground::firmware ground::core
+  LABELS firmware)
+ground_cxx_target(test_firmware_wire)

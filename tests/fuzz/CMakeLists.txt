@@ -11,8 +11,7 @@ if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
   return()
 endif()
 
-file(GLOB FUZZ_ROBOTLINK_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/protocol/src/*.c)
-add_executable(fuzz_decoder fuzz_decoder.c ${FUZZ_ROBOTLINK_SOURCES})
+add_executable(fuzz_decoder fuzz_decoder.c ${GROUND_ROBOTLINK_SOURCES})
 target_include_directories(fuzz_decoder PRIVATE ${PROJECT_SOURCE_DIR}/protocol/include)
 target_compile_options(fuzz_decoder PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
                        -fno-sanitize-recover=undefined)
@@ -22,10 +21,9 @@ ground_c_target(fuzz_decoder)
 # Seed corpus from the golden vector frames: `cmake --build <dir> --target fuzz_corpus`
 # writes <dir>/tests/fuzz/corpus (COBS and the CRC are hard to find from scratch).
 add_executable(fuzz_make_corpus make_corpus.c)
-file(GLOB FUZZ_VECTORS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/protocol/vectors/*.txt)
 set(FUZZ_CORPUS ${CMAKE_CURRENT_BINARY_DIR}/corpus)
 add_custom_target(fuzz_corpus
   COMMAND ${CMAKE_COMMAND} -E make_directory ${FUZZ_CORPUS}
-  COMMAND fuzz_make_corpus ${FUZZ_CORPUS} ${FUZZ_VECTORS}
+  COMMAND fuzz_make_corpus ${FUZZ_CORPUS} ${GROUND_PROTOCOL_VECTORS}
   DEPENDS fuzz_make_corpus fuzz_decoder
   COMMENT "fuzz seed corpus in ${FUZZ_CORPUS}")

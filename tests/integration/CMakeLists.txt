@@ -6,7 +6,7 @@
 find_package(Python3 COMPONENTS Interpreter)
 
 add_library(itest_support STATIC process.cpp itest.cpp log_util.cpp)
-target_link_libraries(itest_support PUBLIC ground_core test_support GTest::gtest)
+target_link_libraries(itest_support PUBLIC ground::core test_support GTest::gtest)
 target_compile_definitions(itest_support PRIVATE
   GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   GROUND_BINARY="$<TARGET_FILE:ground>")
@@ -19,23 +19,23 @@ add_dependencies(test_integration_bad_input ground)
 
 # Two processes over a real pty, in real time (about 35 s of runs in all).
 ground_add_test(NAME test_integration_pty SOURCES test_tx_pty.cpp
-  LIBS itest_support ground_emu LABELS integration TIMEOUT 90)
+  LIBS itest_support ground::emu LABELS integration TIMEOUT 90)
 ground_cxx_target(test_integration_pty)
 add_dependencies(test_integration_pty ground)
 
 # The independent peer (issue 3): Python 3, standard library only, from PROTOCOL.md alone,
 # against `ground emu --pty` through the kernel.
 if(Python3_Interpreter_FOUND)
-  add_test(NAME integration_python_peer
-    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/peer.py --ground $<TARGET_FILE:ground>)
-  set_tests_properties(integration_python_peer PROPERTIES LABELS integration TIMEOUT 60)
+  ground_add_test(NAME integration_python_peer
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/peer.py --ground $<TARGET_FILE:ground>
+    LABELS integration TIMEOUT 60)
 else()
   message(WARNING "python3 not found: the independent-peer test integration_python_peer is not registered")
 endif()
 
 # `ground tx --emulate` runs (virtual time: fast) and the lossy-link proof of zero wrong frames.
 ground_add_test(NAME test_integration_emulate SOURCES test_tx_emulate.cpp
-  LIBS itest_support ground_emu LABELS integration TIMEOUT 60)
+  LIBS itest_support ground::emu LABELS integration TIMEOUT 60)
 ground_cxx_target(test_integration_emulate)
 add_dependencies(test_integration_emulate ground)
 

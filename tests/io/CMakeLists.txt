@@ -2,8 +2,8 @@
 # loopback, a fake sysfs tree for port discovery.
 ground_add_test(NAME test_io
   SOURCES test_link_spec.cpp test_serial_pty.cpp test_tcp_rfcomm.cpp test_paced.cpp
-          test_ports.cpp
-  LIBS ground_io
+          test_ports.cpp test_executor.cpp
+  LIBS ground::io
   LABELS io)
 
 # `ground ports` as a process.

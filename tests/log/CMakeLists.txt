@@ -1,1 +1,1 @@
-ground_add_test(NAME test_runlog SOURCES test_runlog.cpp LIBS ground_core)
+ground_add_test(NAME test_runlog SOURCES test_runlog.cpp LIBS ground::core)

@@ -1,11 +1,12 @@
 // Runs a ground::Session in real time over a Link on one io_context.
 //
-// The driver owns the clock (steady_clock, microseconds since the driver was created) and
-// the link; the session owns every protocol decision. Received bytes go to the session as
-// they arrive; the session's output is written at once; a timer wakes the session at its
-// next_wakeup(). When the session reports a lost link (or the transport reports a
-// disconnect), the driver closes the port and tries to reopen the same spec with backoff for
-// `reopen_for`; then tells the session link_reopened() or link_abandoned().
+// The driver owns the link; its executor (executor.hpp, against the wall clock: steady_clock,
+// microseconds since the driver was created) the clock and the timer; the session owns every
+// protocol decision. Received bytes go to the session as they arrive; the session's output is
+// written at once; the executor wakes the session at its next_wakeup(). When the session reports a
+// lost link (or the transport reports a disconnect), the driver closes the port and tries to reopen
+// the same spec with backoff for `reopen_for`; then tells the session link_reopened() or
+// link_abandoned().
 #pragma once
 
 #include <chrono>
@@ -16,7 +17,9 @@
 #include <string>
 #include <vector>
 
+#include "ground/clocked.hpp"
 #include "ground/io/asio.hpp"
+#include "ground/io/executor.hpp"
 #include "ground/io/link.hpp"
 #include "ground/runlog.hpp"
 #include "ground/session.hpp"
@@ -24,13 +27,13 @@
 namespace ground::io {
 
 struct DriverOptions {
-  std::string spec;                            // port spec (see link.hpp)
+  std::string spec;  // port spec (see link.hpp)
   LinkOptions link;
-  std::chrono::milliseconds reopen_for{5000};  // keep trying to reopen this long after a loss
-  std::chrono::milliseconds status_every{200}; // on_status period
+  std::chrono::milliseconds reopen_for{5000};   // keep trying to reopen this long after a loss
+  std::chrono::milliseconds status_every{200};  // on_status period
 };
 
-class SessionDriver {
+class SessionDriver : private Clocked {
  public:
   // Every byte sent (kTx) and received (kRx), with the driver's time [µs].
   using BytesHook = std::function<void(runlog::RecordKind, Micros, std::span<const std::uint8_t>)>;
@@ -38,16 +41,17 @@ class SessionDriver {
   using StatusHook = std::function<void(Micros)>;
 
   SessionDriver(asio::io_context& io, Session& session, DriverOptions options);
-  ~SessionDriver();
+  ~SessionDriver() override;
 
   // Uses an already opened link (open errors are the caller's to report).
   void attach(std::unique_ptr<Link> link);
   // Starts the session; returns immediately. Run the io_context until done().
   void start();
-  // Ctrl-C: the first call asks for STOP, the second for ESTOP.
-  void interrupt();
-  bool done() const { return finished_; }
-  Micros now() const;
+  // Ctrl-C: the session's request_stop / request_estop, now.
+  void request_stop();
+  void request_estop();
+  bool done() const override { return finished_; }
+  Micros now() const { return exec_.now(); }
 
   BytesHook on_bytes;
   NoteHook on_note;
@@ -57,9 +61,14 @@ class SessionDriver {
   std::uint64_t reopen_attempts() const { return reopen_attempts_; }
 
  private:
+  // Clocked: the session's timers, while the driver wants them.
+  Micros next_wakeup() const override;
+  void advance_to(Micros t) override;
+
   void read_loop();
   void pump();  // session output -> link, notes -> hook, timer -> next wake-up
   void arm_timer();
+  void disarm_timer();
   void status_tick();
   void lost(const std::string& why);
   void try_reopen();
@@ -69,14 +78,13 @@ class SessionDriver {
   Session& session_;
   DriverOptions opt_;
   std::unique_ptr<Link> link_;
-  asio::steady_timer timer_;
+  Executor exec_;
+  bool timer_armed_ = false;  // the session's next_wakeup() is waited for
   asio::steady_timer status_timer_;
   asio::steady_timer reopen_timer_;
-  std::chrono::steady_clock::time_point epoch_;
   std::vector<std::uint8_t> rx_buf_;
   std::shared_ptr<bool> alive_;
   std::uint64_t link_generation_ = 0;  // bumps on every (re)open; stale handlers ignore themselves
-  int interrupts_ = 0;
   bool finished_ = false;
   bool reopening_ = false;
   std::size_t writes_in_flight_ = 0;

@@ -1,14 +1,11 @@
-#include "ground/io/emu_server.hpp"
+#include "ground/emu_rt/emu_server.hpp"
 
-namespace ground::io {
+namespace ground::emu_rt {
 
-EmuServer::EmuServer(asio::io_context& io, const emu::Scenario& scenario)
-    : io_(io),
-      robot_(scenario),
-      up_(scenario.uplink, scenario.seed * 2654435761u + 1),
-      down_(scenario.downlink, scenario.seed * 2654435761u + 2),
-      timer_(io),
-      epoch_(std::chrono::steady_clock::now()),
+EmuServer::EmuServer(io::asio::io_context& io, const emu::Scenario& scenario)
+    : robot_(scenario),
+      linked_(robot_, scenario),
+      exec_(io, *this, io::Executor::Time::kWall),
       rx_buf_(1024),
       alive_(std::make_shared<bool>(true)) {}
 
@@ -17,26 +14,24 @@ EmuServer::~EmuServer() {
   stop();
 }
 
-emu::Micros EmuServer::now_us() const {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - epoch_).count();
-}
-
 void EmuServer::start() {
   if (running_) return;
   running_ = true;
-  epoch_ = std::chrono::steady_clock::now();
-  next_tick_ = epoch_;
-  tick();
+  // The plant's clock starts now (the executor's ran since construction): the first step is
+  // at the current millisecond, not a catch-up from 0.
+  const Micros now = exec_.now();
+  virtual_us_ = now - now % emu::EmuRobot::kPlantPeriodUs;
+  exec_.start();
 }
 
 void EmuServer::stop() {
   running_ = false;
-  timer_.cancel();
+  exec_.stop();
   if (link_) link_->close();
   link_.reset();
 }
 
-void EmuServer::serve(std::unique_ptr<Link> link) {
+void EmuServer::serve(std::unique_ptr<io::Link> link) {
   if (link_) link_->close();
   link_ = std::move(link);
   ++generation_;
@@ -57,14 +52,12 @@ void EmuServer::read_loop() {
       return;
     }
     stats_.rx_bytes += n;
-    up_.send(std::span<const std::uint8_t>(rx_buf_.data(), n), now_us());
+    linked_.send(std::span<const std::uint8_t>(rx_buf_.data(), n), exec_.now());
     read_loop();
   });
 }
 
-void EmuServer::tick() {
-  if (!running_) return;
-  const emu::Micros now = now_us();
+void EmuServer::advance_to(Micros now) {
   if (now - virtual_us_ > 2'000'000) {
     // The process was stopped for long (Ctrl-Z, swapped): do not replay it all. Shorter
     // stalls (a loaded host deschedules us for tens or hundreds of ms) are replayed below:
@@ -78,21 +71,14 @@ void EmuServer::tick() {
   } else if (now - virtual_us_ > 5'000) {
     ++stats_.late_ticks;
   }
-  std::vector<std::uint8_t> buf;
   while (virtual_us_ <= now) {
-    buf.clear();
-    if (up_.receive(virtual_us_, buf) > 0) robot_.deliver(buf);
-    robot_.step(virtual_us_);
-    if (robot_.has_tx()) down_.send(robot_.take_tx(), virtual_us_);
-    if (on_truth && virtual_us_ >= next_truth_us_) {
-      on_truth(robot_.truth());
-      next_truth_us_ = virtual_us_ + 10'000;
-    }
+    linked_.step(virtual_us_);
+    linked_.sample_truth(virtual_us_, on_truth);
     ++stats_.steps;
     virtual_us_ += emu::EmuRobot::kPlantPeriodUs;
   }
-  buf.clear();
-  down_.receive(now, buf);
+  std::vector<std::uint8_t> buf;
+  linked_.receive(now, buf);
   if (!buf.empty() && link_) {
     stats_.tx_bytes += buf.size();
     const std::uint64_t gen = generation_;
@@ -103,14 +89,6 @@ void EmuServer::tick() {
       if (on_client_gone) on_client_gone(ec);
     });
   }
-  next_tick_ += std::chrono::milliseconds(1);
-  const auto wall = std::chrono::steady_clock::now();
-  if (next_tick_ < wall - std::chrono::milliseconds(100)) next_tick_ = wall;
-  timer_.expires_at(next_tick_);
-  timer_.async_wait([this, alive = alive_](const boost::system::error_code& ec) {
-    if (!*alive || ec) return;
-    tick();
-  });
 }
 
-}  // namespace ground::io
+}  // namespace ground::emu_rt

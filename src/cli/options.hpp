@@ -1,0 +1,113 @@
+// The options several subcommands share, each defined once (name, type, default, check and
+// help), added in sections (CLI11 option groups) so that a subcommand's --help reads in parts:
+// Robot, Link, Log, Emulator, Output. Each builder returns its section, where the subcommand
+// may add options of its own.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ground::cli {
+
+// The section `name` of app's --help (an option group), made on first use.
+CLI::App& section(CLI::App& app, const std::string& name);
+// Prints each section as "Name:" and its options, as CLI11 prints its own "Options:" (CLI11
+// alone prints "[Option Group: Name]" and indents). Set on the top app before the subcommands.
+std::shared_ptr<CLI::Formatter> section_formatter();
+
+// A check for numeric options, to run before CLI::Range: CLI::Range alone reports "abc" as
+// "Value abc not in range"; this says '"abc" is not a number'.
+const CLI::Validator& number_check();
+
+// ---- Robot: --robot FILE, --gains FILE, --controller ----------------------------------------
+struct RobotArgs {
+  std::string robot_file = "config/robot.json";  // "" when optional and not given
+  std::string gains_file = "config/gains.json";
+  std::string controller;  // "" = the gains file's
+};
+struct RobotOptions {
+  bool gains = false;       // --gains FILE
+  bool controller = false;  // --controller h2|kanayama_pi
+  // Set: --robot has no default, and this says what the subcommand does with one.
+  const char* optional_robot_use = nullptr;
+};
+CLI::App& add_robot_options(CLI::App& app, RobotArgs& args, const RobotOptions& which);
+
+// ---- Link -----------------------------------------------------------------------------------
+struct LinkArgs {
+  std::string port;  // drive: --port SPEC; restream: --to SPEC|emulate; serve: --port PATH
+  unsigned baud = 115200;
+  double reopen_for_s = 5.0;  // drive, restream
+  bool pty = false;           // serve: --pty
+  std::string listen;         // serve: --listen tcp://HOST:PORT
+  bool allow_remote = false;  // serve
+  bool no_pace = false;       // serve
+
+  std::chrono::milliseconds reopen_for() const {
+    return std::chrono::milliseconds(static_cast<long>(reopen_for_s * 1000));
+  }
+};
+enum class LinkUse {
+  kDrive,     // ground tx: --port,-p SPEC, --baud, --reopen-for
+  kRestream,  // ground replay: --to SPEC|emulate, --baud, --reopen-for
+  kServe,     // ground emu: --pty, --port PATH, --listen, --allow-remote, --baud, --no-pace
+};
+CLI::App& add_link_options(CLI::App& app, LinkArgs& args, LinkUse use);
+
+// ---- Log: --log FILE, --log-dir DIR, --no-log -----------------------------------------------
+struct LogArgs {
+  std::string path;
+  std::string dir = "runs";
+  bool none = false;
+};
+CLI::App& add_log_options(CLI::App& app, LogArgs& args);
+// The run log to write: "" with --no-log, --log, else a new name in --log-dir for `what`.
+// @throws Exit (usage) when that file exists: a log is never overwritten.
+std::string run_log_path(const LogArgs& args, const std::string& what);
+
+// ---- Emulator: --emulate, --scenario, --seed, --realtime, --truth-log -----------------------
+struct EmulatorArgs {
+  bool emulate = false;
+  std::string scenario = "nominal";  // "" (no default): the subcommand's choice
+  std::vector<std::string> scenarios{"nominal", "reference"};  // with `several`
+  std::optional<std::uint64_t> seed;
+  bool realtime = false;
+  std::string truth_log;
+};
+struct EmulatorOptions {
+  bool emulate = false;   // --emulate
+  bool several = false;   // --scenario takes several (into `scenarios`)
+  bool seed = true;       // --seed
+  bool realtime = false;  // --realtime
+  bool truth_log = true;  // --truth-log
+  // Set: what an empty --scenario (its default) means.
+  const char* scenario_default = nullptr;
+};
+CLI::App& add_emulator_options(CLI::App& app, EmulatorArgs& args, const EmulatorOptions& which);
+// @throws Exit (usage) when the truth log `path` exists: it is never overwritten.
+void check_truth_log(const std::string& path);
+
+// ---- Output: --json, --quiet ----------------------------------------------------------------
+struct OutputArgs {
+  bool json = false;
+  bool quiet = false;
+};
+struct OutputOptions {
+  bool json = true;
+  bool quiet = true;
+};
+CLI::App& add_output_options(CLI::App& app, OutputArgs& args, const OutputOptions& which);
+
+// ---- Analysis: --settle SECONDS -------------------------------------------------------------
+// Tracking error statistics count from this trajectory time; the optional form has no default
+// (the subcommand's, e.g. the recorded run's).
+CLI::Option* add_settle_option(CLI::App& app, double& settle_s);
+CLI::Option* add_settle_option(CLI::App& app, std::optional<double>& settle_s);
+
+}  // namespace ground::cli
