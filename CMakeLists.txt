@@ -41,6 +41,14 @@ find_package(fmt REQUIRED)                        # fmt::fmt
 find_package(CLI11 REQUIRED)                      # CLI11::CLI11
 find_package(nlohmann_json 3.10 REQUIRED)         # nlohmann_json::nlohmann_json
 
+# ground::libm: the C maths library, where the toolchain has it apart from libc.
+add_library(ground_libm INTERFACE)
+add_library(ground::libm ALIAS ground_libm)
+find_library(GROUND_LIBM m)
+if(GROUND_LIBM)
+  target_link_libraries(ground_libm INTERFACE ${GROUND_LIBM})
+endif()
+
 # ground_c_target(target): C99, freestanding-friendly warnings.
 function(ground_c_target target)
   target_compile_options(${target} PRIVATE ${GROUND_C_WARNINGS})

@@ -172,10 +172,8 @@ void setup(CLI::App& app, Context& ctx) {
       ->check(CLI::IsMember({"circle", "square"}))
       ->default_val(std::vector<std::string>{"circle", "square"});
   add_settle_option(runs, a->settle_s);
-  runs.add_option("--threshold", a->threshold_m, "Convergence threshold [m]")
-      ->default_val(0.005)
-      ->check(number_check())
-      ->check(CLI::Range(1e-6, 10.0));
+  add_number_option(runs, "--threshold", a->threshold_m, "Convergence threshold [m]", 0.005, 1e-6,
+                    10.0);
   add_output_options(*cmd, a->out, {.quiet = false});
   cmd->callback([a, &ctx] { run_bench(*a, ctx); });
 }

@@ -167,10 +167,8 @@ void setup(CLI::App& app, Context& ctx) {
   add_link_options(*cmd, a->link, LinkUse::kServe);
   add_robot_options(*cmd, a->robot, {});
   CLI::App& emu = add_emulator_options(*cmd, a->emu, {});
-  emu.add_option("--duration", a->duration_s, "Stop after this many seconds (0: until Ctrl-C)")
-      ->default_val(0.0)
-      ->check(number_check())
-      ->check(CLI::Range(0.0, 1e6));
+  add_number_option(emu, "--duration", a->duration_s,
+                    "Stop after this many seconds (0: until Ctrl-C)", 0.0, 0.0, 1e6);
   add_output_options(*cmd, a->out, {.json = false});
   cmd->callback([a, &ctx] { run_emu(*a, ctx); });
 }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <optional>
 
@@ -131,6 +132,28 @@ void run(TrajArgs& a, Context& ctx) {
   ctx.exit_code = kExitOk;
 }
 
+// The field of a command-line option `--name` of `ground traj` alone (not in the trajectory spec).
+jsonconf::FieldInfo cli_field(const char* name, const char* unit, jsonconf::Range range) {
+  jsonconf::FieldInfo info;
+  info.name = name;
+  info.cli = name;
+  info.unit = unit;
+  info.range = range;
+  return info;
+}
+
+// An option's text read and checked as the jsonconf field `info` of type T, then handed to
+// `set`: the parsing, range check and error text of the trajectory options ("command line: --dt
+// = 0 is out of range [0.0001, 10] s").
+template <class T, class Set>
+std::function<void(const std::string&)> field_reader(jsonconf::FieldInfo info, Set set) {
+  jsonconf::Codec<T>::configure(info);
+  return [info, set](const std::string& text) {
+    const jsonconf::Where w = jsonconf::Where(command_line_source()).child(info);
+    set(jsonconf::Codec<T>::read(jsonconf::detail::from_text(text, info, w), info, w));
+  };
+}
+
 void setup(CLI::App& app, Context& ctx) {
   auto args = std::make_shared<TrajArgs>();
   CLI::App* sub = app.add_subcommand(
@@ -145,15 +168,8 @@ void setup(CLI::App& app, Context& ctx) {
       ->type_name("FILE");
   out.add_option_function<std::string>(
          "--dt",
-         [args](const std::string& text) {
-           jsonconf::FieldInfo info;
-           info.name = "dt";
-           info.cli = "dt";
-           info.unit = "s";
-           info.range = jsonconf::Range{1e-4, 10};
-           const jsonconf::Where w = jsonconf::Where(command_line_source()).child(info);
-           args->dt_s = jsonconf::detail::read_number(jsonconf::detail::from_text(text, info, w), info, w);
-         },
+         field_reader<double>(cli_field("dt", "s", {1e-4, 10}),
+                              [args](double dt) { args->dt_s = dt; }),
          "[s] sample period of the CSV and SVG output (default 0.01); [0.0001, 10]")
       ->type_name("FLOAT");
   add_robot_options(*sub, args->robot,
@@ -161,20 +177,10 @@ void setup(CLI::App& app, Context& ctx) {
                                            "exceeded)"});
   sub->add_option_function<std::string>(
          "--anchor",
-         [args](const std::string& text) {
-           jsonconf::FieldInfo info;
-           info.name = "anchor";
-           info.cli = "anchor";
-           info.unit = "m, m, rad";
-           info.kind = jsonconf::Kind::vector;
-           info.rows = 3;
-           info.cols = 1;
-           info.range = jsonconf::Range{-1.0e4, 1.0e4};
-           const jsonconf::Where w = jsonconf::Where(command_line_source()).child(info);
-           const Eigen::Vector3d v = jsonconf::Codec<Eigen::Vector3d>::read(
-               jsonconf::detail::from_text(text, info, w), info, w);
-           args->anchor = Pose2{v.x(), v.y(), v.z()};
-         },
+         field_reader<Eigen::Vector3d>(cli_field("anchor", "m, m, rad", {-1.0e4, 1.0e4}),
+                                       [args](const Eigen::Vector3d& v) {
+                                         args->anchor = Pose2{v.x(), v.y(), v.z()};
+                                       }),
          "start pose X,Y,THETA of the controlled point [m, m, rad] the trajectory is anchored at")
       ->type_name("X,Y,THETA");
   sub->callback([args, &ctx] { run(*args, ctx); });

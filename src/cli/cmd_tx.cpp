@@ -144,32 +144,19 @@ void setup(CLI::App& app, Context& ctx) {
                  "Where the trajectory starts: at the robot's pose, or at the origin")
       ->check(CLI::IsMember({"robot", "origin"}))
       ->default_val("robot");
-  run.add_option("--lead", a->lead_s, "Reference kept buffered ahead of the robot [s]")
-      ->default_val(0.5)
-      ->check(number_check())
-      ->check(CLI::Range(0.05, 10.0));
-  run.add_option("--period-ms", a->period_ms, "Setpoint sample period [ms]")
-      ->default_val(20)
-      ->check(number_check())
-      ->check(CLI::Range(5, 200));
-  run.add_option("--start-delay-ms", a->start_delay_ms, "START delay [ms]")
-      ->default_val(100)
-      ->check(number_check())
-      ->check(CLI::Range(0, 5000));
-  run.add_option("--stop-decel", a->stop_decel, "Deceleration of a STOP [m/s^2]")
-      ->default_val(1.0)
-      ->check(number_check())
-      ->check(CLI::Range(0.05, 10.0));
+  add_number_option(run, "--lead", a->lead_s, "Reference kept buffered ahead of the robot [s]", 0.5,
+                    0.05, 10.0);
+  add_number_option(run, "--period-ms", a->period_ms, "Setpoint sample period [ms]", 20u, 5, 200);
+  add_number_option(run, "--start-delay-ms", a->start_delay_ms, "START delay [ms]", 100u, 0, 5000);
+  add_number_option(run, "--stop-decel", a->stop_decel, "Deceleration of a STOP [m/s^2]", 1.0, 0.05,
+                    10.0);
   add_settle_option(run, a->settle_s);
   run.add_flag("--resume", a->resume,
                "After a reopened link, re-anchor the reference at the robot and continue");
 
   CLI::App& link = add_link_options(*cmd, a->link, LinkUse::kDrive);
-  link.add_option("--link-timeout", a->link_timeout_s,
-                  "No frame from the robot this long is a lost link [s]")
-      ->default_val(1.0)
-      ->check(number_check())
-      ->check(CLI::Range(0.1, 60.0));
+  add_number_option(link, "--link-timeout", a->link_timeout_s,
+                    "No frame from the robot this long is a lost link [s]", 1.0, 0.1, 60.0);
   add_emulator_options(*cmd, a->emu, {.emulate = true, .realtime = true});
   cmd->get_option("--port")->excludes(cmd->get_option("--emulate"));
   add_log_options(*cmd, a->log);

@@ -103,11 +103,8 @@ CLI::App& add_link_options(CLI::App& app, LinkArgs& args, LinkUse use) {
   if (use == LinkUse::kServe) {
     g.add_flag("--no-pace", args.no_pace, "Do not pace bytes at the baud rate");
   } else {
-    g.add_option("--reopen-for", args.reopen_for_s,
-                 "After a lost link, try to reopen the port this long [s]")
-        ->default_val(5.0)
-        ->check(number_check())
-        ->check(CLI::Range(0.0, 600.0));
+    add_number_option(g, "--reopen-for", args.reopen_for_s,
+                      "After a lost link, try to reopen the port this long [s]", 5.0, 0.0, 600.0);
   }
   return g;
 }
@@ -183,10 +180,7 @@ constexpr const char* kSettleHelp = "Tracking error statistics count from this t
 }  // namespace
 
 CLI::Option* add_settle_option(CLI::App& app, double& settle_s) {
-  return app.add_option("--settle", settle_s, kSettleHelp)
-      ->default_val(2.0)
-      ->check(number_check())
-      ->check(CLI::Range(0.0, 3600.0));
+  return add_number_option(app, "--settle", settle_s, kSettleHelp, 2.0, 0.0, 3600.0);
 }
 
 CLI::Option* add_settle_option(CLI::App& app, std::optional<double>& settle_s) {

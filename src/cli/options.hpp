@@ -24,6 +24,15 @@ std::shared_ptr<CLI::Formatter> section_formatter();
 // A check for numeric options, to run before CLI::Range: CLI::Range alone reports "abc" as
 // "Value abc not in range"; this says '"abc" is not a number'.
 const CLI::Validator& number_check();
+// A numeric option with its default and its range [lo, hi], checked in that order.
+template <class T, class R>
+CLI::Option* add_number_option(CLI::App& app, const std::string& name, T& value,
+                               const std::string& help, T default_value, R lo, R hi) {
+  return app.add_option(name, value, help)
+      ->default_val(default_value)
+      ->check(number_check())
+      ->check(CLI::Range(lo, hi));
+}
 
 // ---- Robot: --robot FILE, --gains FILE, --controller ----------------------------------------
 struct RobotArgs {

@@ -2,11 +2,7 @@
 # are listed in protocol/CMakeLists.txt (GROUND_PROTOCOL_VECTORS).
 
 add_executable(test_protocol_c test_vectors_c.c)
-target_link_libraries(test_protocol_c PRIVATE ground::robotlink)
-find_library(PROTOCOL_TEST_LIBM m)
-if(PROTOCOL_TEST_LIBM)
-  target_link_libraries(test_protocol_c PRIVATE ${PROTOCOL_TEST_LIBM})
-endif()
+target_link_libraries(test_protocol_c PRIVATE ground::robotlink ground::libm)
 ground_c_target(test_protocol_c)
 ground_add_test(NAME protocol.vectors_c COMMAND test_protocol_c ${GROUND_PROTOCOL_VECTORS}
   LABELS protocol TIMEOUT 60)
