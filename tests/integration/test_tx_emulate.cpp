@@ -10,7 +10,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <csignal>
 #include <map>
+#include <thread>
 
 #include "ground/config.hpp"
 #include "ground/emu/channel.hpp"
@@ -395,6 +397,58 @@ TEST(TxEmulateResume, ResumeContinuesTheReference) {
   EXPECT_NEAR(arc, 2 * M_PI * 0.5, 0.03);
   std::printf("[ figures  ] resumed run: C within %.2f mm of the circle, arc %.3f m, ends %.1f mm from the end\n",
               worst * 1e3, arc, (c_end - Eigen::Vector2d(L, 0.0)).norm() * 1e3);
+}
+
+// ---- Ctrl-C in virtual time: the signal reaches the run on the io_context ----------------------
+
+// `ground tx --emulate` runs the session in virtual time on the io_context that also waits for
+// SIGINT: the handler asks the run for a STOP at its next step, a second signal for an ESTOP.
+// At --realtime the run lasts the 16.9 s of the circle, so the signal comes while it moves; a
+// slow STOP (0.1 m/s^2: 2 s to rest from 0.2 m/s) leaves time for the second signal.
+bool wait_err(Process& p, const std::string& what, std::chrono::milliseconds timeout) {
+  return p.wait_for_err([&](const std::string& e) { return e.find(what) != std::string::npos; },
+                        timeout);
+}
+
+TEST(TxEmulateInterrupt, SigintStopsThenEstopsAndExits130) {
+  const std::string dir = test_dir();
+  for (const bool twice : {false, true}) {
+    SCOPED_TRACE(twice ? "two signals" : "one signal");
+    const std::string log_path = dir + (twice ? "/twice.glog" : "/once.glog");
+    Process tx = Process::spawn({kGround, "tx", "--traj", "circle", "--emulate", "--realtime",
+                                 "--stop-decel", "0.1", "--log", log_path},
+                                dir + "/tx.out", dir + "/tx.err");
+    ASSERT_TRUE(wait_err(tx, "robot event: started", 10s)) << tx.err();
+    tx.signal(SIGINT);
+    if (twice) {
+      ASSERT_TRUE(wait_err(tx, "STOP acknowledged", 5s)) << tx.err();
+      tx.signal(SIGINT);
+    }
+    const auto st = tx.wait_for(10s);
+    ASSERT_TRUE(st.has_value()) << "tx ignored SIGINT:\n" << tx.err();
+    EXPECT_TRUE(st->exited && st->code == 130) << st->str() << "\n" << tx.err();
+    EXPECT_THAT(tx.err(), HasSubstr("interrupted: sending STOP (interrupt again for ESTOP)"));
+    const LogContents log = read_log(log_path);
+    EXPECT_FALSE(log.stats.torn_tail);
+    EXPECT_EQ(log.tx_count(RL_MSG_STOP), 1u);
+    if (twice) {
+      EXPECT_GE(log.tx_count(RL_MSG_ESTOP), 1u);
+    } else {
+      EXPECT_EQ(log.tx_count(RL_MSG_ESTOP), 0u);
+    }
+    EXPECT_FALSE(log.summary.traj_done);
+  }
+  // As fast as it computes (no --realtime): 200 laps are 3 143 s of virtual time, seconds of
+  // wall time after the start; the signal is seen between two batches of steps.
+  Process fast =
+      Process::spawn({kGround, "tx", "--traj", "circle", "--laps", "200", "--emulate", "--no-log"},
+                     dir + "/fast.out", dir + "/fast.err");
+  ASSERT_TRUE(wait_err(fast, "robot event: started", 20s)) << fast.err();
+  fast.signal(SIGINT);
+  const auto st = fast.wait_for(10s);
+  ASSERT_TRUE(st.has_value()) << "tx ignored SIGINT:\n" << fast.err();
+  EXPECT_TRUE(st->exited && st->code == 130) << st->str() << "\n" << fast.err();
+  EXPECT_THAT(fast.out(), HasSubstr("outcome                    interrupted"));
 }
 
 }  // namespace
