@@ -242,14 +242,7 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
       "{} recorded setpoints every {} ms from {}{} ({})", rec.samples.size(), rec.period_ms, a.log,
       speed && *speed != 1.0 ? fmt::format(" at {:g}x", *speed) : "",
       oh.value("trajectory_text", std::string("?")));
-  header["session"] = {{"period_ms", cfg.period_ms},
-                       {"lead_s", cfg.lead_s},
-                       {"start_delay_ms", cfg.start_delay_ms},
-                       {"stop_decel_mps2", cfg.stop_decel_mps2},
-                       {"settle_s", cfg.settle_s},
-                       {"anchor", "recorded"},
-                       {"resume", cfg.resume},
-                       {"link_timeout_s", cfg.link_timeout_us / 1e6}};
+  header["session"] = session_header(cfg, "recorded", cfg.link_timeout_us / 1e6);
   header["replay_of"] = {{"log", a.log},
                          {"wall_clock_start", oh.value("wall_clock_start", std::string())},
                          {"speed", speed_text}};

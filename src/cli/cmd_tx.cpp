@@ -113,14 +113,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
   header["gains_file"] = rs.gains_path;
   header["trajectory"] = a.traj.to_json();
   header["trajectory_text"] = traj->describe();
-  header["session"] = {{"period_ms", cfg.period_ms},
-                       {"lead_s", cfg.lead_s},
-                       {"start_delay_ms", cfg.start_delay_ms},
-                       {"stop_decel_mps2", cfg.stop_decel_mps2},
-                       {"settle_s", cfg.settle_s},
-                       {"anchor", a.anchor},
-                       {"resume", cfg.resume},
-                       {"link_timeout_s", a.link_timeout_s}};
+  header["session"] = session_header(cfg, a.anchor, a.link_timeout_s);
 
   AnalyzerOptions analysis;
   analysis.settle_s = a.settle_s;

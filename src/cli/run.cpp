@@ -145,6 +145,18 @@ nlohmann::json base_header(const std::vector<std::string>& argv, const RunTarget
   return h;
 }
 
+nlohmann::json session_header(const SessionConfig& cfg, const std::string& anchor,
+                              double link_timeout_s) {
+  return {{"period_ms", cfg.period_ms},
+          {"lead_s", cfg.lead_s},
+          {"start_delay_ms", cfg.start_delay_ms},
+          {"stop_decel_mps2", cfg.stop_decel_mps2},
+          {"settle_s", cfg.settle_s},
+          {"anchor", anchor},
+          {"resume", cfg.resume},
+          {"link_timeout_s", link_timeout_s}};
+}
+
 RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui, nlohmann::json header,
                       const AnalyzerOptions& analysis) {
   RunResult result;

@@ -43,6 +43,10 @@ struct RunResult {
 
 // The run-log header fields common to every run (tool, version, command line, time, port).
 nlohmann::json base_header(const std::vector<std::string>& argv, const RunTarget& target);
+// The header's "session": the settings of the session, how the reference was anchored and the
+// link timeout as the command line gave it [s].
+nlohmann::json session_header(const SessionConfig& cfg, const std::string& anchor,
+                              double link_timeout_s);
 
 // Maps a session outcome to the documented exit code.
 int exit_code_for(Outcome o);

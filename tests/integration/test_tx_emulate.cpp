@@ -410,24 +410,30 @@ bool wait_err(Process& p, const std::string& what, std::chrono::milliseconds tim
                         timeout);
 }
 
+// Runs `ground tx --traj circle --emulate <args>`, interrupts it once the robot has started
+// (`twice`: again once the STOP is acknowledged) and checks it exits 130 with the STOP note.
+void interrupt_tx(const std::string& dir, const std::vector<std::string>& args, bool twice) {
+  std::vector<std::string> argv{kGround, "tx", "--traj", "circle", "--emulate"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  Process tx = Process::spawn(argv, dir + "/tx.out", dir + "/tx.err");
+  ASSERT_TRUE(wait_err(tx, "robot event: started", 20s)) << tx.err();
+  tx.signal(SIGINT);
+  if (twice) {
+    ASSERT_TRUE(wait_err(tx, "STOP acknowledged", 5s)) << tx.err();
+    tx.signal(SIGINT);
+  }
+  const auto st = tx.wait_for(10s);
+  ASSERT_TRUE(st.has_value()) << "tx ignored SIGINT:\n" << tx.err();
+  EXPECT_TRUE(st->exited && st->code == 130) << st->str() << "\n" << tx.err();
+  EXPECT_THAT(tx.err(), HasSubstr("interrupted: sending STOP (interrupt again for ESTOP)"));
+}
+
 TEST(TxEmulateInterrupt, SigintStopsThenEstopsAndExits130) {
   const std::string dir = test_dir();
   for (const bool twice : {false, true}) {
     SCOPED_TRACE(twice ? "two signals" : "one signal");
     const std::string log_path = dir + (twice ? "/twice.glog" : "/once.glog");
-    Process tx = Process::spawn({kGround, "tx", "--traj", "circle", "--emulate", "--realtime",
-                                 "--stop-decel", "0.1", "--log", log_path},
-                                dir + "/tx.out", dir + "/tx.err");
-    ASSERT_TRUE(wait_err(tx, "robot event: started", 10s)) << tx.err();
-    tx.signal(SIGINT);
-    if (twice) {
-      ASSERT_TRUE(wait_err(tx, "STOP acknowledged", 5s)) << tx.err();
-      tx.signal(SIGINT);
-    }
-    const auto st = tx.wait_for(10s);
-    ASSERT_TRUE(st.has_value()) << "tx ignored SIGINT:\n" << tx.err();
-    EXPECT_TRUE(st->exited && st->code == 130) << st->str() << "\n" << tx.err();
-    EXPECT_THAT(tx.err(), HasSubstr("interrupted: sending STOP (interrupt again for ESTOP)"));
+    interrupt_tx(dir, {"--realtime", "--stop-decel", "0.1", "--log", log_path}, twice);
     const LogContents log = read_log(log_path);
     EXPECT_FALSE(log.stats.torn_tail);
     EXPECT_EQ(log.tx_count(RL_MSG_STOP), 1u);
@@ -440,15 +446,8 @@ TEST(TxEmulateInterrupt, SigintStopsThenEstopsAndExits130) {
   }
   // As fast as it computes (no --realtime): 200 laps are 3 143 s of virtual time, seconds of
   // wall time after the start; the signal is seen between two batches of steps.
-  Process fast =
-      Process::spawn({kGround, "tx", "--traj", "circle", "--laps", "200", "--emulate", "--no-log"},
-                     dir + "/fast.out", dir + "/fast.err");
-  ASSERT_TRUE(wait_err(fast, "robot event: started", 20s)) << fast.err();
-  fast.signal(SIGINT);
-  const auto st = fast.wait_for(10s);
-  ASSERT_TRUE(st.has_value()) << "tx ignored SIGINT:\n" << fast.err();
-  EXPECT_TRUE(st->exited && st->code == 130) << st->str() << "\n" << fast.err();
-  EXPECT_THAT(fast.out(), HasSubstr("outcome                    interrupted"));
+  interrupt_tx(dir, {"--laps", "200", "--no-log"}, false);
+  EXPECT_THAT(slurp(dir + "/tx.out"), HasSubstr("outcome                    interrupted"));
 }
 
 }  // namespace
