@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <optional>
 
@@ -15,6 +16,8 @@
 #include "ground/svg.hpp"
 #include "ground/trajectory_checks.hpp"
 #include "ground/trajectory_spec.hpp"
+#include "options.hpp"
+#include "resolve.hpp"
 #include "traj_options.hpp"
 
 namespace ground::cli {
@@ -22,7 +25,8 @@ namespace {
 
 struct TrajArgs {
   TrajectorySpec spec;
-  std::string csv, svg, robot;
+  RobotArgs robot;  // robot.robot_file: --robot ("": none)
+  std::string csv, svg;
   double dt_s = 0.01;
   std::optional<Pose2> anchor;
 };
@@ -114,59 +118,69 @@ void run(TrajArgs& a, Context& ctx) {
     write_file(a.svg, svg_text(*traj, a.spec, s));
     fmt::print("svg            {}\n", a.svg);
   }
-  if (!a.robot.empty()) {
-    const RobotConfig robot = RobotConfig::load(a.robot);  // invalid file: ConfigError, exit 2
+  if (!a.robot.robot_file.empty()) {
+    const std::string robot_file = find_config(a.robot.robot_file);
+    const RobotConfig robot = RobotConfig::load(robot_file);  // invalid file: ConfigError, exit 2
     try {
-      check_limits(*traj, robot, a.robot);
-      fmt::print("limits         pass ({})\n", a.robot);
+      check_limits(*traj, robot, robot_file);
+      fmt::print("limits         pass ({})\n", robot_file);
     } catch (const ConfigError& e) {
-      fmt::print("limits         FAIL ({})\n", a.robot);
+      fmt::print("limits         FAIL ({})\n", robot_file);
       throw Exit(kExitFailure, e.what());
     }
   }
   ctx.exit_code = kExitOk;
 }
 
+// The field of a command-line option `--name` of `ground traj` alone (not in the trajectory spec).
+jsonconf::FieldInfo cli_field(const char* name, const char* unit, jsonconf::Range range) {
+  jsonconf::FieldInfo info;
+  info.name = name;
+  info.cli = name;
+  info.unit = unit;
+  info.range = range;
+  return info;
+}
+
+// An option's text read and checked as the jsonconf field `info` of type T, then handed to
+// `set`: the parsing, range check and error text of the trajectory options ("command line: --dt
+// = 0 is out of range [0.0001, 10] s").
+template <class T, class Set>
+std::function<void(const std::string&)> field_reader(jsonconf::FieldInfo info, Set set) {
+  jsonconf::Codec<T>::configure(info);
+  return [info, set](const std::string& text) {
+    const jsonconf::Where w = jsonconf::Where(command_line_source()).child(info);
+    set(jsonconf::Codec<T>::read(jsonconf::detail::from_text(text, info, w), info, w));
+  };
+}
+
 void setup(CLI::App& app, Context& ctx) {
   auto args = std::make_shared<TrajArgs>();
   CLI::App* sub = app.add_subcommand(
       "traj", "Generate a reference trajectory: print its duration, length and peaks; write CSV/SVG");
+  // The trajectory options are this subcommand's own: they stay in its "Options" (and the kind
+  // in its usage line).
   add_trajectory_options(*sub, args->spec, "kind")->required();
-  sub->add_option("--csv", args->csv, "write the samples (t_s,x_m,y_m,vx_mps,...) to this CSV file")
+  CLI::App& out = section(*sub, "Output");
+  out.add_option("--csv", args->csv, "write the samples (t_s,x_m,y_m,vx_mps,...) to this CSV file")
       ->type_name("FILE");
-  sub->add_option("--svg", args->svg, "write an SVG preview of the path to this file")->type_name("FILE");
-  sub->add_option_function<std::string>(
+  out.add_option("--svg", args->svg, "write an SVG preview of the path to this file")
+      ->type_name("FILE");
+  out.add_option_function<std::string>(
          "--dt",
-         [args](const std::string& text) {
-           jsonconf::FieldInfo info;
-           info.name = "dt";
-           info.cli = "dt";
-           info.unit = "s";
-           info.range = jsonconf::Range{1e-4, 10};
-           const jsonconf::Where w = jsonconf::Where(command_line_source()).child(info);
-           args->dt_s = jsonconf::detail::read_number(jsonconf::detail::from_text(text, info, w), info, w);
-         },
+         field_reader<double>(cli_field("dt", "s", {1e-4, 10}),
+                              [args](double dt) { args->dt_s = dt; }),
          "[s] sample period of the CSV and SVG output (default 0.01); [0.0001, 10]")
       ->type_name("FLOAT");
-  sub->add_option("--robot", args->robot,
-                  "check the reference against this robot config's limits (exit 1 when exceeded)")
-      ->type_name("FILE");
+  add_robot_options(*sub, args->robot,
+                    {.optional_robot_use = "check the reference against its limits (exit 1 when "
+                                           "exceeded)"});
   sub->add_option_function<std::string>(
          "--anchor",
-         [args](const std::string& text) {
-           jsonconf::FieldInfo info;
-           info.name = "anchor";
-           info.cli = "anchor";
-           info.unit = "m, m, rad";
-           info.kind = jsonconf::Kind::vector;
-           info.rows = 3;
-           info.cols = 1;
-           info.range = jsonconf::Range{-1.0e4, 1.0e4};
-           const jsonconf::Where w = jsonconf::Where(command_line_source()).child(info);
-           const Eigen::Vector3d v = jsonconf::Codec<Eigen::Vector3d>::read(
-               jsonconf::detail::from_text(text, info, w), info, w);
-           args->anchor = Pose2{v.x(), v.y(), v.z()};
-         },
+         field_reader<Eigen::Vector3d>(cli_field("anchor", "m, m, rad", {-1.0e4, 1.0e4}),
+                                       [args](const Eigen::Vector3d& v) {
+                                         args->anchor = Pose2{v.x(), v.y(), v.z()};
+                                       }),
          "start pose X,Y,THETA of the controlled point [m, m, rad] the trajectory is anchored at")
       ->type_name("X,Y,THETA");
   sub->callback([args, &ctx] { run(*args, ctx); });

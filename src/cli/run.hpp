@@ -3,7 +3,6 @@
 // emulator), drives the one Session until it is done, and reports.
 #pragma once
 
-#include <csignal>
 #include <memory>
 #include <optional>
 #include <string>
@@ -44,6 +43,10 @@ struct RunResult {
 
 // The run-log header fields common to every run (tool, version, command line, time, port).
 nlohmann::json base_header(const std::vector<std::string>& argv, const RunTarget& target);
+// The header's "session": the settings of the session, how the reference was anchored and the
+// link timeout as the command line gave it [s].
+nlohmann::json session_header(const SessionConfig& cfg, const std::string& anchor,
+                              double link_timeout_s);
 
 // Maps a session outcome to the documented exit code.
 int exit_code_for(Outcome o);
@@ -52,9 +55,5 @@ int exit_code_for(Outcome o);
 // opened (exit 2 and 3).
 RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui, nlohmann::json header,
                       const AnalyzerOptions& analysis);
-
-// Where a config file named on the command line (or its default) is: as given if it exists,
-// else under the source tree's config/ (so the tool works from any directory).
-std::string find_config(const std::string& path);
 
 }  // namespace ground::cli

@@ -1,4 +1,22 @@
-# ground_core: pure C++ (no Asio, no clock). Public headers in include/ground/.
-file(GLOB CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-ground_library(ground_core SOURCES ${CORE_SOURCES}
-  DEPS ground_version robotlink Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json Boost::headers)
+# ground::core: pure C++ (no Asio, no clock). Public headers in include/ground/.
+ground_library(ground_core ALIAS ground::core
+  SOURCES
+    analysis.cpp
+    config.cpp
+    derived_trajectory.cpp
+    gains.cpp
+    jsonconf.cpp
+    metrics.cpp
+    path.cpp
+    path_trajectory.cpp
+    plant.cpp
+    runlog.cpp
+    sensors.cpp
+    session.cpp
+    stats.cpp
+    svg.cpp
+    trajectory_checks.cpp
+    trajectory_spec.cpp
+    wire.cpp
+  DEPS ground::version ground::robotlink Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
+       Boost::headers)
