@@ -100,6 +100,10 @@ class RunAnalyzer {
   std::uint16_t period_ms() const { return period_ms_; }
   const std::optional<wire::SetParams>& params() const { return params_; }
   const std::optional<wire::SetGains>& gains() const { return gains_; }
+  // Live figures for a status display, cheap at any time: the recomputed error of every
+  // telemetry with a reference so far (no settling window) and of the last one [m].
+  const RunningStats& error_so_far() const { return err_all_; }
+  double last_error_m() const { return err_last_m_; }
 
  private:
   void on_tx_frame(const wire::Frame& f, double t_s);
@@ -122,6 +126,8 @@ class RunAnalyzer {
   RunSummary s_;
   std::vector<TrackSample> track_;  // estimated C against the reference while RUNNING
   RunningStats err_robot_;          // |error| as the robot reports it, after settling
+  RunningStats err_all_;            // recomputed |error|, whole run (live display)
+  double err_last_m_ = 0;           // ... the last one
   std::uint64_t running_ = 0, saturated_ = 0;
   std::uint64_t distinct_samples_ = 0;
 };

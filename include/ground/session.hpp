@@ -23,7 +23,6 @@
 #pragma once
 
 #include <cstdint>
-#include <deque>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -31,16 +30,18 @@
 #include <string>
 #include <vector>
 
-#include "ground/stats.hpp"
+#include "ground/session/link_meter.hpp"
+#include "ground/session/requests.hpp"
+#include "ground/session/resume.hpp"
+#include "ground/session/setpoint_stream.hpp"
+#include "ground/session/timers.hpp"
 #include "ground/trajectory.hpp"
 #include "ground/wire.hpp"
 
 namespace ground {
 
-using Micros = std::int64_t;  // host monotonic time [µs]
-
 struct SessionConfig {
-  rl_set_params params{};  // uploaded with SET_PARAMS (lookahead_m is used for error recomputation)
+  rl_set_params params{};  // uploaded with SET_PARAMS (lookahead_m: anchoring and resuming at C)
   rl_set_gains gains{};    // uploaded with SET_GAINS
   // Reference of the controlled point, sampled every period_ms and streamed.
   std::shared_ptr<const Trajectory> trajectory;
@@ -61,9 +62,11 @@ struct SessionConfig {
   Micros send_interval_us = 50'000;    // at most this long between setpoint top-ups
   Micros stop_timeout_us = 5'000'000;  // wait this long for STOPPED after STOP is ACKed
   Micros done_timeout_us = 3'000'000;  // after the reference ends, wait this long for TRAJ_DONE
-  double settle_s = 2.0;               // [s] tracking metrics count after this trajectory time
-  bool resume = false;                 // after a reopened link, re-anchor and continue
-  double resume_ramp_s = 1.0;          // [s] speed ramp of a resumed reference
+  // [s] the run's error statistics count from this trajectory time on. Not used by the session:
+  // it is the run's setting, written to the log header for the analyzer (ground/analysis.hpp).
+  double settle_s = 2.0;
+  bool resume = false;         // after a reopened link, re-anchor and continue
+  double resume_ramp_s = 1.0;  // [s] speed ramp of a resumed reference
   std::uint32_t session_id = 1;
   std::uint8_t tool_major = 0, tool_minor = 0;
 
@@ -103,33 +106,12 @@ struct SessionNote {
   std::string text;
 };
 
-// Live link statistics.
-struct LinkStats {
-  rl_decoder_stats decoder{};  // framing counters (CRC errors, COBS errors, ...)
-  std::uint64_t unpack_errors = 0;
-  std::uint64_t rx_bytes = 0, tx_bytes = 0;
-  std::uint64_t rx_frames = 0, tx_frames = 0;
-  std::uint64_t rx_seq_gaps = 0;     // frames lost robot -> ground (header sequence gaps)
-  std::uint64_t retries = 0;         // retransmitted HELLO/SET_*/START/STOP
-  std::uint64_t samples_sent = 0;    // setpoint samples sent, retransmissions included
-  std::uint64_t samples_resent = 0;  // selective-repeat retransmissions (copies included)
-  std::uint64_t link_losses = 0;
-  std::vector<double> rtt_ms;  // every PING round trip [ms]
-  double clock_offset_ms = 0;  // robot clock minus ground clock, last estimate [ms]
-};
-
-// Live tracking statistics from telemetry.
+// What the session knows of the robot's run from telemetry, for its own decisions and for
+// display. The run's figures (tracking error, saturation, cost) are not here: the run analyzer
+// (ground/analysis.hpp) computes them from the bytes, live and in replay alike.
 struct TrackStats {
-  std::uint64_t telemetry = 0;  // TELEMETRY frames received
-  std::optional<wire::Telemetry> last;
-  Micros last_rx_us = 0;
-  double err_robot_m = 0;               // |err| as the robot reports it, last [m]
-  double err_ground_m = 0;              // |C_est - p_r(traj_time)| recomputed here, last [m]
-  RunningStats robot_after_settle;      // |err| reported, after settle_s [m]
-  RunningStats ground_after_settle;     // recomputed, after settle_s [m]
-  RunningStats ground_all;              // recomputed, whole run [m]
-  std::uint64_t running_telemetry = 0;  // telemetry while RUNNING
-  std::uint64_t saturated = 0;          // of those, with RL_TF_SATURATED
+  std::optional<wire::Telemetry> last;  // the last TELEMETRY
+  Micros last_rx_us = 0;                // when it arrived
   unsigned buffer_capacity = 0;         // from HELLO_ACK
   unsigned buffer_fill = 0;             // capacity - free_slots, last
   double traj_time_s = 0;               // robot's trajectory time, last [s]
@@ -179,7 +161,7 @@ class Session {
   std::optional<wire::HelloAck> robot() const { return hello_ack_; }
 
   // The reference currently streamed (changes on resume) and its offset in the overall run.
-  const Trajectory& segment() const { return *segment_; }
+  const Trajectory& segment() const { return *stream_.reference(); }
   double segment_offset_s() const { return segment_offset_s_; }
 
   // Called for every valid frame received (decoded, before the session acts on it, in any phase),
@@ -187,62 +169,43 @@ class Session {
   std::function<void(const wire::Frame&, Micros)> on_frame_rx;
 
  private:
-  struct PendingAck {
-    std::uint8_t type = 0;
-    std::vector<std::uint16_t> seqs;  // every try's header seq
-    int tries = 0;                    // tries that count towards the limit
-    int heard_tries = 0;  // HELLO tries that did not count: the robot was heard meanwhile
-    int busy_tries = 0;   // HELLO tries NACKed BAD_STATE (the robot stopping an earlier run)
-    Micros last_try_us = 0;
-    Micros next_try_us = 0;
-    wire::Message msg;
-  };
-
   void handle_frame(const wire::Frame& f, Micros now);
+  void handle_hello_ack(const wire::HelloAck& ack, Micros now);
   void handle_telemetry(const wire::Telemetry& t, Micros now);
   void handle_ack(std::uint16_t seq, std::uint8_t type, Micros now);
   void handle_nack(const wire::Nack& n, Micros now);
   void handle_event(const wire::Event& e, Micros now);
+  void resume_at(const wire::Telemetry& t, Micros now);  // kResync: the robot is at rest
 
   std::uint16_t send(const wire::Message& m, Micros now);
-  void send_acked(wire::Message m, Micros now);
-  void retry_pending(Micros now);
-  // Setpoint streaming with selective repeat (PROTOCOL.md 8.5).
-  struct SampleTx {
-    Micros last_us = 0;  // last sent
-    std::uint32_t first_order =
-        0;  // the SETPOINTS frame (1, 2, ... in send order) that first carried it
-    std::uint32_t last_order = 0;  // ... and the last
-    std::uint16_t sends = 0;       // frames that carried it, copies included
-    bool held = false;             // telemetry showed the robot holds it
-  };
-  SampleTx* sample_tx(std::uint32_t index);  // null outside [out_base_, out_base_ + size)
-  const SampleTx* sample_tx(std::uint32_t index) const;
-  void forget_before(std::uint32_t index);
-  void top_up(Micros now, bool force);
-  void send_samples(std::uint32_t from, std::uint32_t to, Micros now, int copies);
-  void resend(const std::vector<std::uint32_t>& indices, Micros now, const char* why, bool say);
-  void resend_lost(Micros now);
-  void resend_blind(Micros now);
-  double slack_s(std::uint32_t index, Micros now) const;
-  int send_copies(std::uint32_t index, Micros now) const;
-  double byte_loss() const;
-  unsigned frame_samples() const;
-  bool robot_moving() const;
-  double traj_time_estimate(Micros now) const;  // [s]
-  Micros setpoint_timeout() const;
+  void send_acked(wire::Message m, Micros now);  // a request, tracked until its ACK
+  void retry(Micros now);                        // Timer::kRetry expired
   void begin_hello(Micros now);  // phase kHello, a flushing 0x00 and the first HELLO
   void begin_prefill(Micros now);
   void enter_stopping(Micros now, Outcome outcome, std::string why);
   void finish(Micros now, Outcome outcome, std::string why);
   void note(Micros now, SessionNote::Level level, std::string text);
+
+  // Setpoint streaming (ground/session/setpoint_stream.hpp).
+  bool streaming() const;  // phases in which setpoints are streamed
+  bool robot_moving() const;
+  double traj_time_estimate(Micros now) const;  // [s]
+  detail::StreamConditions stream_conditions(Micros now) const;
+  void top_up(Micros now, bool force);
+  void resend_lost(Micros now);
+  void send_frames(const detail::SetpointStream::Frames& frames,
+                   const std::optional<detail::Resent>& said, Micros now);
+
+  // Timers (ground/session/timers.hpp): which count in this phase, and the next wake-up.
+  bool live(detail::Timer t) const;
+  bool due(detail::Timer t, Micros now) const;
   void schedule(Micros now);
-  wire::Setpoint sample_at(std::uint32_t index) const;
 
   SessionConfig cfg_;
-  std::shared_ptr<const Trajectory> segment_;
+  detail::SetpointStream stream_;  // the segment streamed now and its transmit state
+  detail::RequestTracker requests_;
+  detail::TimerTable timers_;
   double segment_offset_s_ = 0;  // overall time at which the segment's t = 0 happens [s]
-  std::uint32_t sample_count_ = 0;
 
   Phase phase_ = Phase::kIdle;
   Outcome outcome_ = Outcome::kPending;
@@ -250,49 +213,30 @@ class Session {
   std::string outcome_text_;
   std::string stop_reason_;
   bool estop_sent_ = false;
+  bool awaiting_anchor_ = false;  // prefill waits for the telemetry that anchors the reference
+
+  // Resume (ground/session/resume.hpp).
   bool resuming_ = false;
-  double resume_old_theta_ = 0;  // [rad] robot heading in the old odometry frame at the re-HELLO
-  std::optional<Pose2>
-      resume_old_pose_;            // its controlled point then, if newer than the last traj time
-  double resume_old_ahead_s_ = 0;  // [s] how much newer
-  Micros lost_at_us_ = 0;          // when the link was last lost
-  Micros lost_last_tx_us_ = 0;     // the last frame sent before that
-  Micros reopened_us_ = 0;         // when it was reopened (the first new HELLO)
-  bool awaiting_anchor_ = false;
+  detail::PoseBeforeHello before_hello_;  // the robot in the old odometry frame at the re-HELLO
+  Micros lost_at_us_ = 0;                 // when the link was last lost
+  Micros lost_last_tx_us_ = 0;            // the last frame sent before that
+  Micros reopened_us_ = 0;                // when it was reopened (the first new HELLO)
 
   wire::Decoder decoder_;
-  mutable LinkStats link_;
+  mutable detail::LinkMeter link_;
   TrackStats track_;
   std::optional<wire::HelloAck> hello_ack_;
-  std::optional<PendingAck> pending_;
   std::vector<std::uint8_t> tx_;
   std::vector<SessionNote> notes_;
 
   std::uint16_t tx_seq_ = 0;
-  std::optional<std::uint16_t> last_rx_seq_;
   Micros wakeup_ = 0;
   Micros last_tx_us_ = 0;
   Micros last_rx_us_ = 0;  // any valid frame
-  Micros phase_since_us_ = 0;
-  Micros next_ping_us_ = 0;
-  Micros next_topup_us_ = 0;
-  std::uint32_t ping_id_ = 0;
-  std::deque<std::pair<std::uint32_t, Micros>> pings_;  // id, sent
 
-  // Streaming state (indices of the current segment).
-  std::uint32_t sent_upto_ = 0;     // samples [0, sent_upto_) sent at least once
-  std::uint32_t robot_next_ = 0;    // robot's next_index, last reported
-  std::uint32_t robot_window_ = 0;  // robot_next_ + free_slots, last reported
-  std::deque<SampleTx>
-      out_;  // samples [out_base_, out_base_ + size) sent, not yet below next_index
-  std::uint32_t out_base_ = 0;
-  std::uint32_t send_order_ = 0;  // SETPOINTS frames sent in this segment, copies included
-  double rx_loss_ = 0;            // robot -> ground frames lost, moving average over ~50 frames
-  bool blind_noted_ = false;      // a blind resend was noted since the last telemetry
-  double last_traj_time_s_ = 0;   // robot trajectory time at the last telemetry [s]
+  double last_traj_time_s_ = 0;  // robot trajectory time at the last telemetry [s]
   Micros last_traj_rx_us_ = 0;
   bool traj_done_ = false;
-  Micros reference_end_us_ = 0;  // when the robot should reach the end (estimate)
 };
 
 }  // namespace ground

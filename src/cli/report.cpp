@@ -45,14 +45,15 @@ void add_summary_rows(Report& r, const RunSummary& s, double settle_s) {
                              s.saturated_pct, s.peak_volts, s.events, s.watchdog_stops, s.underruns, s.estops));
 }
 
-std::string status_line(const Session& s) {
+std::string status_line(const Session& s, const RunAnalyzer& a) {
   const TrackStats& t = s.track();
   const LinkStats& l = s.link();
   const double rtt = l.rtt_ms.empty() ? 0.0 : l.rtt_ms.back();
-  return fmt::format("{:<9} t {:6.2f}/{:.2f} s  err {} (rms {})  rtt {:4.1f} ms  buf {:2}/{}  crc {}  lost {}",
-                     phase_name(s.phase()), t.progress_s, t.duration_s, format_length(t.err_ground_m),
-                     format_length(t.ground_all.rms()), rtt, t.buffer_fill, t.buffer_capacity,
-                     l.decoder.crc_errors, l.rx_seq_gaps);
+  return fmt::format(
+      "{:<9} t {:6.2f}/{:.2f} s  err {} (rms {})  rtt {:4.1f} ms  buf {:2}/{}  crc {}  lost {}",
+      phase_name(s.phase()), t.progress_s, t.duration_s, format_length(a.last_error_m()),
+      format_length(a.error_so_far().rms()), rtt, t.buffer_fill, t.buffer_capacity,
+      l.decoder.crc_errors, l.rx_seq_gaps);
 }
 
 }  // namespace ground::cli

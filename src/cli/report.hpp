@@ -20,8 +20,9 @@ struct Report {
 // Rows for everything a RunSummary holds (tracking, cost, link, robot).
 void add_summary_rows(Report& r, const RunSummary& s, double settle_s);
 
-// One status line for the live display: progress, error now and RMS, RTT, buffer, CRC errors.
-std::string status_line(const Session& s);
+// One status line for the live display: progress and buffer from the session, the tracking
+// error now and its RMS so far from the run's analyzer, RTT, CRC errors and lost frames.
+std::string status_line(const Session& s, const RunAnalyzer& a);
 
 // "1.23 mm", "45.6 mm", "1.234 m" for a length in metres.
 std::string format_length(double m);

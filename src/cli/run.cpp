@@ -60,14 +60,14 @@ class Display {
   explicit Display(const RunUi& ui) : ui_(ui), tty_(::isatty(STDERR_FILENO) == 1) {}
   ~Display() { clear(); }
 
-  void status(const Session& s, double t_s) {
+  void status(const Session& s, const RunAnalyzer& a, double t_s) {
     if (ui_.quiet) return;
     if (tty_) {
-      fmt::print(stderr, "\r{}\x1b[K", status_line(s));
+      fmt::print(stderr, "\r{}\x1b[K", status_line(s, a));
       std::fflush(stderr);
       shown_ = true;
     } else if (t_s - last_plain_s_ >= 2.0) {
-      fmt::print(stderr, "ground: {}\n", status_line(s));
+      fmt::print(stderr, "ground: {}\n", status_line(s, a));
       last_plain_s_ = t_s;
     }
   }
@@ -209,7 +209,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
         truth_log->record(runlog::RecordKind::kTruth, static_cast<std::uint64_t>(tr.t_s * 1e6), payload);
       }
       if (target.realtime && tr.t_s - last_status_s >= 0.2) {
-        display.status(session, tr.t_s);
+        display.status(session, analyzer, tr.t_s);
         last_status_s = tr.t_s;
       }
     };
@@ -241,7 +241,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     driver.on_bytes = on_bytes;
     driver.on_note = on_note;
     driver.on_status = [&](Micros t) {
-      display.status(session, static_cast<double>(t) / 1e6);
+      display.status(session, analyzer, static_cast<double>(t) / 1e6);
       if (log) log->flush_if_due();
     };
     io::asio::signal_set signals(io, SIGINT, SIGTERM);

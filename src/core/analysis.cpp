@@ -126,6 +126,8 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
       p.ref_vx = ref->vx;
       p.ref_vy = ref->vy;
       p.err_m = std::hypot(p.cx - p.ref_x, p.cy - p.ref_y);
+      err_all_.add(p.err_m);
+      err_last_m_ = p.err_m;
       ++running_;
       if (tm->flags & RL_TF_SATURATED) ++saturated_;
       s_.peak_volts = std::max({s_.peak_volts, std::abs(tm->volts_left), std::abs(tm->volts_right)});

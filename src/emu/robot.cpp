@@ -5,6 +5,8 @@
 #include <cstring>
 #include <limits>
 
+#include "ground/metrics.hpp"
+
 namespace ground::emu {
 
 EmuRobot::EmuRobot(const Scenario& scenario, std::uint32_t robot_id)
@@ -68,8 +70,9 @@ Truth EmuRobot::truth() const {
   t.v = s.v_mps;
   t.omega = s.omega_radps;
   const double L = fw_->model.lookahead;
-  t.cx = t.x + L * std::cos(t.theta);
-  t.cy = t.y + L * std::sin(t.theta);
+  const Eigen::Vector2d c = controlled_point(t.x, t.y, t.theta, L);
+  t.cx = c.x();
+  t.cy = c.y();
   float p[2] = {0, 0};
   float tt = 0;
   if (fw_current_reference(fw_.get(), p, &tt) != 0) {

@@ -29,6 +29,7 @@
 #include "ground/emu/robot.hpp"
 #include "ground/emu/scenario.hpp"
 #include "ground/session.hpp"
+#include "ground/stats.hpp"
 #include "ground/trajectory_spec.hpp"
 #include "ground/wire.hpp"
 
