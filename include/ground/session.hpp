@@ -182,8 +182,13 @@ class Session {
   void retry(Micros now);                        // Timer::kRetry expired
   void begin_hello(Micros now);  // phase kHello, a flushing 0x00 and the first HELLO
   void begin_prefill(Micros now);
+  // How a run ends (session_stop.cpp).
   void enter_stopping(Micros now, Outcome outcome, std::string why);
   void finish(Micros now, Outcome outcome, std::string why);
+  void stop_timed_out(Micros now);                            // Timer::kStopTimeout, no request
+  void stop_not_acknowledged(std::uint8_t type, Micros now);  // STOP or ESTOP given up on
+  void robot_stopped_itself(const wire::Telemetry& t, Micros now);  // while kRunning
+  void stopping(const wire::Telemetry& t, Micros now);              // telemetry in kStopping
   void note(Micros now, SessionNote::Level level, std::string text);
 
   // Setpoint streaming (ground/session/setpoint_stream.hpp).

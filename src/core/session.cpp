@@ -5,79 +5,20 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 #include <fmt/core.h>
 
 namespace ground {
 namespace {
 
+using detail::kNever;
 using detail::Timer;
-constexpr Micros kNever = std::numeric_limits<Micros>::max();
 
 bool moving_state(std::uint8_t s) {
   return s == RL_ST_ARMED || s == RL_ST_RUNNING || s == RL_ST_STOPPING;
 }
-bool at_rest_state(std::uint8_t s) {
-  return s == RL_ST_READY || s == RL_ST_STOPPED || s == RL_ST_IDLE;
-}
-
-SessionConfig validated(SessionConfig cfg) {
-  cfg.validate();
-  return cfg;
-}
 
 }  // namespace
-
-Session::Session(SessionConfig cfg)
-    : cfg_(validated(std::move(cfg))),
-      stream_({cfg_.period_ms, cfg_.lead_s, cfg_.samples_per_frame, cfg_.send_interval_us},
-              cfg_.trajectory),
-      requests_(cfg_.hello_tries, cfg_.ack_tries) {
-  track_.duration_s = stream_.reference()->duration();
-  timers_.set(Timer::kLinkTimeout, last_rx_us_ + cfg_.link_timeout_us);
-  timers_.set(Timer::kHeartbeat, last_tx_us_ + cfg_.heartbeat_idle_us);
-  timers_.set(Timer::kPing, Micros{0});  // the first PING goes with the first chance
-}
-
-const LinkStats& Session::link() const {
-  LinkStats& s = link_.stats();
-  s.decoder = decoder_.stats();
-  s.unpack_errors = decoder_.unpack_errors();
-  s.samples_sent = stream_.samples_sent();
-  s.samples_resent = stream_.samples_resent();
-  return s;
-}
-
-std::vector<std::uint8_t> Session::take_output() {
-  std::vector<std::uint8_t> out;
-  out.swap(tx_);
-  return out;
-}
-
-std::vector<SessionNote> Session::take_notes() {
-  std::vector<SessionNote> out;
-  out.swap(notes_);
-  return out;
-}
-
-void Session::note(Micros now, SessionNote::Level level, std::string text) {
-  notes_.push_back({now, level, std::move(text)});
-}
-
-std::uint16_t Session::send(const wire::Message& m, Micros now) {
-  const std::uint16_t seq = tx_seq_++;
-  link_.on_tx(wire::encode(m, seq, tx_), true);
-  last_tx_us_ = now;
-  timers_.set(Timer::kHeartbeat, now + cfg_.heartbeat_idle_us);
-  return seq;
-}
-
-void Session::send_acked(wire::Message m, Micros now) {
-  const std::uint16_t seq = send(m, now);
-  requests_.begin(std::move(m), seq, now);
-  timers_.set(Timer::kRetry, now + cfg_.retry_interval_us);
-}
 
 // ---- phases ----------------------------------------------------------------------------------
 
@@ -120,59 +61,6 @@ void Session::begin_prefill(Micros now) {
   stream_.restart(track_.buffer_capacity);
   traj_done_ = false;
   top_up(now, true);
-}
-
-void Session::enter_stopping(Micros now, Outcome outcome, std::string why) {
-  stop_outcome_ = outcome;
-  stop_reason_ = std::move(why);
-  phase_ = Phase::kStopping;
-  timers_.set(Timer::kStopTimeout, now + cfg_.stop_timeout_us);
-  send_acked(wire::Stop{cfg_.stop_decel_mps2}, now);
-}
-
-void Session::finish(Micros now, Outcome outcome, std::string why) {
-  if (phase_ == Phase::kDone) return;
-  phase_ = Phase::kDone;
-  outcome_ = outcome;
-  outcome_text_ = std::move(why);
-  requests_.clear();
-  note(now, outcome == Outcome::kCompleted ? SessionNote::Level::kInfo : SessionNote::Level::kError,
-       fmt::format("session {}: {}", outcome_name(outcome), outcome_text_));
-  wakeup_ = kNever;
-}
-
-void Session::request_stop(Micros now) {
-  switch (phase_) {
-    case Phase::kDone:
-      return;
-    case Phase::kStart:
-    case Phase::kRunning:
-      note(now, SessionNote::Level::kWarn, "interrupted: sending STOP (interrupt again for ESTOP)");
-      enter_stopping(now, Outcome::kInterrupted, "interrupted by the user");
-      break;
-    case Phase::kStopping:
-      request_estop(now);
-      return;
-    default:
-      // Nothing is moving yet: stop right here.
-      finish(now, Outcome::kInterrupted, "interrupted by the user before the robot moved");
-      return;
-  }
-  schedule(now);
-}
-
-void Session::request_estop(Micros now) {
-  if (phase_ == Phase::kDone) return;
-  if (stop_outcome_ == Outcome::kCompleted || phase_ != Phase::kStopping) {
-    stop_outcome_ = Outcome::kInterrupted;
-    stop_reason_ = "interrupted by the user (ESTOP)";
-  }
-  note(now, SessionNote::Level::kError, "ESTOP: motors off");
-  phase_ = Phase::kStopping;
-  timers_.set(Timer::kStopTimeout, now + cfg_.stop_timeout_us);
-  estop_sent_ = true;
-  send_acked(wire::Estop{}, now);
-  schedule(now);
 }
 
 void Session::link_reopened(Micros now) {
@@ -240,21 +128,8 @@ void Session::handle_hello_ack(const wire::HelloAck& ack, Micros now) {
       now, SessionNote::Level::kInfo,
       fmt::format("robot {:#010x} firmware {}.{}.{}, protocol v{}, buffer {} samples", ack.robot_id,
                   ack.fw_major, ack.fw_minor, ack.fw_patch, ack.version, ack.setpoint_capacity));
-  if (ack.version != RL_PROTOCOL_VERSION) {
-    finish(now, Outcome::kRefused,
-           fmt::format("robot chose protocol version {}, this tool speaks {}", ack.version,
-                       RL_PROTOCOL_VERSION));
-    return;
-  }
-  const bool h2 = cfg_.gains.controller == RL_CTRL_H2;
-  if (!(ack.capabilities & (h2 ? RL_CAP_H2 : RL_CAP_KANAYAMA_PI))) {
-    finish(now, Outcome::kRefused,
-           fmt::format("robot firmware has no {} controller", h2 ? "H2" : "Kanayama+PI"));
-    return;
-  }
-  if (ack.setpoint_capacity < 2) {
-    finish(now, Outcome::kRefused,
-           fmt::format("robot setpoint buffer of {} samples is too small", ack.setpoint_capacity));
+  if (const auto why = detail::hello_ack_refusal(ack, cfg_.gains.controller)) {
+    finish(now, Outcome::kRefused, *why);
     return;
   }
   if (resuming_ || (link_.stats().link_losses > 0 && !cfg_.resume)) {
@@ -312,11 +187,7 @@ void Session::handle_nack(const wire::Nack& n, Micros now) {
       note(now, SessionNote::Level::kWarn, "robot is stopping an earlier run; will HELLO again");
       return;
     case Route::kBusyGiveUp:
-      finish(now, Outcome::kRefused,
-             fmt::format(
-                 "robot still busy with an earlier run after {} HELLOs ({:.1f} s)",
-                 detail::kHelloBadStateTries,
-                 static_cast<double>(detail::kHelloBadStateTries * cfg_.retry_interval_us) / 1e6));
+      finish(now, Outcome::kRefused, detail::busy_text(cfg_.retry_interval_us));
       return;
     case Route::kAlreadyStarted:
       // The robot is already armed or running our trajectory: that is the acknowledgement.
@@ -395,16 +266,7 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
       if (phase_ == Phase::kRunning &&
           (t.state == RL_ST_STOPPING || t.state == RL_ST_STOPPED || t.state == RL_ST_ESTOP) &&
           !requests_.pending()) {
-        std::string why = "robot stopped by itself";
-        if (t.flags & RL_TF_UNDERRUN) why = "robot stopped: setpoint buffer underrun";
-        if (t.flags & RL_TF_WATCHDOG) why = "robot stopped: link watchdog expired";
-        if (t.state == RL_ST_ESTOP) why = "robot is in emergency stop";
-        note(now, SessionNote::Level::kError, why);
-        stop_outcome_ = Outcome::kFaulted;
-        stop_reason_ = why;
-        phase_ = Phase::kStopping;
-        timers_.set(Timer::kStopTimeout, now + cfg_.stop_timeout_us);
-        if (t.state != RL_ST_STOPPING) finish(now, Outcome::kFaulted, why);
+        robot_stopped_itself(t, now);
         return;
       }
       // Streamed while START's ACK is awaited too: a START whose ACK was lost has the robot running
@@ -418,13 +280,7 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
       return;
     }
     case Phase::kStopping:
-      // STOPPED, or at rest once the STOP was acknowledged (a robot that never started
-      // ACKs a STOP and stays READY).
-      if (t.state == RL_ST_STOPPED || (estop_sent_ && t.state == RL_ST_ESTOP) ||
-          (at_rest_state(t.state) &&
-           (!requests_.pending() || stop_outcome_ == Outcome::kFaulted))) {
-        finish(now, stop_outcome_, stop_reason_);
-      }
+      stopping(t, now);
       return;
     default:
       return;
@@ -444,16 +300,15 @@ void Session::resume_at(const wire::Telemetry& t, Micros now) {
   }
   // Re-anchor the rest of the reference at the robot's pose and continue from there.
   const Pose2 pose = detail::controlled_pose(t, cfg_.params.lookahead_m);
-  detail::ResumeTiming timing;
-  timing.last_traj_time_s = last_traj_time_s_;
-  timing.last_traj_rx_us = last_traj_rx_us_;
-  timing.lost_at_us = lost_at_us_;
-  timing.lost_last_tx_us = lost_last_tx_us_;
-  timing.reopened_us = reopened_us_;
-  timing.last_rtt_ms = link_.last_rtt_ms();
-  timing.watchdog_ms = cfg_.params.watchdog_ms;
-  timing.samples_sent = stream_.sent_upto();
-  timing.period_ms = cfg_.period_ms;
+  const detail::ResumeTiming timing{.last_traj_time_s = last_traj_time_s_,
+                                    .last_traj_rx_us = last_traj_rx_us_,
+                                    .lost_at_us = lost_at_us_,
+                                    .lost_last_tx_us = lost_last_tx_us_,
+                                    .reopened_us = reopened_us_,
+                                    .last_rtt_ms = link_.last_rtt_ms(),
+                                    .watchdog_ms = cfg_.params.watchdog_ms,
+                                    .samples_sent = stream_.sent_upto(),
+                                    .period_ms = cfg_.period_ms};
   const detail::ResumePlan plan =
       detail::plan_resume(stream_.reference(), before_hello_, timing, pose, cfg_.resume_ramp_s);
   stream_.set_reference(plan.rest);
@@ -468,7 +323,7 @@ void Session::resume_at(const wire::Telemetry& t, Micros now) {
   send_acked(wire::SetParams{cfg_.params}, now);
 }
 
-// ---- streaming -------------------------------------------------------------------------------
+// ---- phase predicates -----------------------------------------------------------------------
 
 bool Session::streaming() const {
   return phase_ == Phase::kRunning || phase_ == Phase::kPrefill || phase_ == Phase::kStart;
@@ -477,44 +332,6 @@ bool Session::streaming() const {
 bool Session::robot_moving() const {
   return phase_ == Phase::kRunning ||
          (phase_ == Phase::kStart && track_.last && moving_state(track_.last->state));
-}
-
-double Session::traj_time_estimate(Micros now) const {
-  // The robot's trajectory time now: the last reported one, advanced at real time since.
-  return last_traj_time_s_ + static_cast<double>(now - last_traj_rx_us_) / 1e6;
-}
-
-detail::StreamConditions Session::stream_conditions(Micros now) const {
-  detail::StreamConditions c;
-  c.moving = robot_moving();
-  c.traj_time_s = traj_time_estimate(now);
-  c.last_rtt_ms = link_.last_rtt_ms();
-  c.timeout_us = link_.setpoint_timeout(cfg_.params.telemetry_period_ms);
-  c.byte_loss = link_.byte_loss();
-  c.last_telemetry_us = track_.last_rx_us;
-  return c;
-}
-
-void Session::top_up(Micros now, bool force) {
-  detail::SetpointStream::Frames frames;
-  const auto said = stream_.top_up(now, force, stream_conditions(now), frames);
-  send_frames(frames, said, now);
-}
-
-void Session::resend_lost(Micros now) {
-  detail::SetpointStream::Frames frames;
-  const auto said = stream_.resend_lost(now, stream_conditions(now), frames);
-  send_frames(frames, said, now);
-}
-
-void Session::send_frames(const detail::SetpointStream::Frames& frames,
-                          const std::optional<detail::Resent>& said, Micros now) {
-  for (const wire::Setpoints& sp : frames) send(sp, now);
-  if (said) {
-    note(now, SessionNote::Level::kInfo,
-         fmt::format("setpoints {}..{} ({} samples) not received ({}): resending", said->first,
-                     said->last, said->count, said->why));
-  }
 }
 
 // ---- timers ----------------------------------------------------------------------------------
@@ -543,44 +360,16 @@ bool Session::due(Timer t, Micros now) const {
 }
 
 void Session::retry(Micros now) {
-  using Kind = detail::RequestTracker::Retry::Kind;
   const detail::RequestTracker::Retry r = requests_.retry(last_rx_us_);
-  if (r.kind != Kind::kGiveUp) {
+  if (r.kind != detail::RequestTracker::Retry::Kind::kGiveUp) {
     ++link_.stats().retries;
-    note(
-        now, SessionNote::Level::kWarn,
-        r.kind == Kind::kHeard
-            ? fmt::format("no reply to {} (the robot is heard): trying again", rl_type_name(r.type))
-            : fmt::format("no reply to {}: try {}/{}", rl_type_name(r.type), r.tries, r.max_tries));
+    note(now, SessionNote::Level::kWarn, detail::retry_text(r));
     requests_.tried(send(requests_.message(), now), now);
     timers_.set(Timer::kRetry, now + cfg_.retry_interval_us);
-    return;
-  }
-  const int all_tries = r.max_tries + r.heard_tries;
-  const double waited_s = static_cast<double>(all_tries * cfg_.retry_interval_us) / 1e6;
-  if (r.type == RL_MSG_HELLO && r.heard_tries > 0) {
-    finish(
-        now, Outcome::kLinkLost,
-        fmt::format(
-            "no HELLO_ACK from the robot after {} tries ({:.1f} s), though frames from it arrive: "
-            "a link losing most frames, or firmware that does not speak this protocol?",
-            all_tries, waited_s));
-  } else if (r.type == RL_MSG_HELLO) {
-    finish(now, Outcome::kLinkLost,
-           fmt::format("no HELLO_ACK from the robot after {} tries ({:.1f} s): is it powered and "
-                       "is this its port?",
-                       all_tries, waited_s));
-  } else if (r.type == RL_MSG_STOP) {
-    note(now, SessionNote::Level::kError, "STOP not acknowledged: sending ESTOP");
-    estop_sent_ = true;
-    send_acked(wire::Estop{}, now);
-  } else if (r.type == RL_MSG_ESTOP) {
-    finish(now, stop_outcome_ == Outcome::kCompleted ? Outcome::kLinkLost : stop_outcome_,
-           "ESTOP not acknowledged by the robot");
+  } else if (r.type == RL_MSG_STOP || r.type == RL_MSG_ESTOP) {
+    stop_not_acknowledged(r.type, now);
   } else {
-    finish(now, Outcome::kLinkLost,
-           fmt::format("no ACK for {} after {} tries ({:.1f} s)", rl_type_name(r.type), r.max_tries,
-                       waited_s));
+    finish(now, Outcome::kLinkLost, detail::give_up_text(r, cfg_.retry_interval_us));
   }
 }
 
@@ -603,17 +392,8 @@ void Session::on_timer(Micros now) {
       enter_stopping(now, Outcome::kFaulted, "robot did not report the end of the trajectory");
     }
     if (!requests_.pending() && due(Timer::kStopTimeout, now)) {
-      if (!estop_sent_) {
-        note(now, SessionNote::Level::kError, "robot did not stop in time: sending ESTOP");
-        stop_outcome_ =
-            stop_outcome_ == Outcome::kInterrupted ? Outcome::kInterrupted : Outcome::kFaulted;
-        stop_reason_ = "robot did not report STOPPED in time; ESTOP sent";
-        estop_sent_ = true;
-        send_acked(wire::Estop{}, now);
-      } else {
-        finish(now, stop_outcome_, stop_reason_);
-        return;
-      }
+      stop_timed_out(now);
+      if (phase_ == Phase::kDone) return;
     }
     if (due(Timer::kPing, now)) {
       send(link_.ping(now), now);

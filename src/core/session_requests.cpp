@@ -61,6 +61,50 @@ RequestTracker::NackRoute RequestTracker::route(const wire::Nack& n, bool robot_
   return NackRoute::kRefused;
 }
 
+std::string retry_text(const RequestTracker::Retry& r) {
+  if (r.kind == RequestTracker::Retry::Kind::kHeard)
+    return fmt::format("no reply to {} (the robot is heard): trying again", rl_type_name(r.type));
+  return fmt::format("no reply to {}: try {}/{}", rl_type_name(r.type), r.tries, r.max_tries);
+}
+
+std::string give_up_text(const RequestTracker::Retry& r, Micros retry_interval_us) {
+  const int all_tries = r.max_tries + r.heard_tries;
+  const double waited_s = static_cast<double>(all_tries * retry_interval_us) / 1e6;
+  if (r.type == RL_MSG_HELLO && r.heard_tries > 0) {
+    return fmt::format(
+        "no HELLO_ACK from the robot after {} tries ({:.1f} s), though frames from it arrive: "
+        "a link losing most frames, or firmware that does not speak this protocol?",
+        all_tries, waited_s);
+  }
+  if (r.type == RL_MSG_HELLO) {
+    return fmt::format(
+        "no HELLO_ACK from the robot after {} tries ({:.1f} s): is it powered and is this its "
+        "port?",
+        all_tries, waited_s);
+  }
+  return fmt::format("no ACK for {} after {} tries ({:.1f} s)", rl_type_name(r.type), r.max_tries,
+                     waited_s);
+}
+
+std::string busy_text(Micros retry_interval_us) {
+  return fmt::format("robot still busy with an earlier run after {} HELLOs ({:.1f} s)",
+                     kHelloBadStateTries,
+                     static_cast<double>(kHelloBadStateTries * retry_interval_us) / 1e6);
+}
+
+std::optional<std::string> hello_ack_refusal(const wire::HelloAck& ack, std::uint8_t controller) {
+  if (ack.version != RL_PROTOCOL_VERSION) {
+    return fmt::format("robot chose protocol version {}, this tool speaks {}", ack.version,
+                       RL_PROTOCOL_VERSION);
+  }
+  const bool h2 = controller == RL_CTRL_H2;
+  if (!(ack.capabilities & (h2 ? RL_CAP_H2 : RL_CAP_KANAYAMA_PI)))
+    return fmt::format("robot firmware has no {} controller", h2 ? "H2" : "Kanayama+PI");
+  if (ack.setpoint_capacity < 2)
+    return fmt::format("robot setpoint buffer of {} samples is too small", ack.setpoint_capacity);
+  return std::nullopt;
+}
+
 std::string refusal_text(const wire::Nack& n) {
   std::string text = fmt::format("robot refused {}: {}", rl_type_name(n.acked_type),
                                  rl_nack_reason_text(n.reason));

@@ -3,3 +3,9 @@
 ground_add_test(NAME test_session
   SOURCES test_handshake.cpp test_streaming.cpp test_config_acks.cpp test_end_faults.cpp test_scenarios.cpp
   LIBS ground_emu ground_core)
+
+# The session's parts (include/ground/session/) on their own: the setpoint stream, the request
+# tracker, resume planning, the timer table and the link meter.
+ground_add_test(NAME test_session_parts
+  SOURCES test_setpoint_stream.cpp test_requests.cpp test_resume.cpp test_timers.cpp test_link_meter.cpp
+  LIBS ground_core)

@@ -84,7 +84,18 @@ class RequestTracker {
   std::optional<Pending> pending_;
 };
 
-// "robot refused SET_GAINS: value out of range (field 3 'h2_eta')" for a NACK.
+// Texts for the session's notes and outcomes; retry_interval_us: the time between tries.
+// A try sent again (Retry kCounted or kHeard).
+std::string retry_text(const RequestTracker::Retry& r);
+// A request given up on (Retry kGiveUp) that ends the session: HELLO (heard or not), SET_*, START.
+std::string give_up_text(const RequestTracker::Retry& r, Micros retry_interval_us);
+// kBusyGiveUp.
+std::string busy_text(Micros retry_interval_us);
+// kRefused: "robot refused SET_GAINS: value out of range (field 3 'h2_eta')".
 std::string refusal_text(const wire::Nack& n);
+// Why the session cannot go on with a robot that answered HELLO with `ack`: a protocol version
+// other than this tool's, no `controller` (RL_CTRL_*), a buffer of less than 2 samples. Empty when
+// it can.
+std::optional<std::string> hello_ack_refusal(const wire::HelloAck& ack, std::uint8_t controller);
 
 }  // namespace ground::detail

@@ -15,6 +15,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 
 namespace ground {
@@ -22,6 +23,8 @@ namespace ground {
 using Micros = std::int64_t;  // host monotonic time [µs]
 
 namespace detail {
+
+inline constexpr Micros kNever = std::numeric_limits<Micros>::max();  // no wake-up wanted
 
 enum class Timer : std::uint8_t {
   kRetry,        // next try of the pending acknowledged request (HELLO, SET_*, START, STOP, ESTOP)
