@@ -20,6 +20,12 @@
 // driver may reopen the port and call link_reopened(); with `resume`, the rest of the reference
 // (from the point nearest to where the robot came to rest) is turned into the robot's new odometry
 // frame (it restarts at every accepted HELLO) and re-anchored at the robot.
+//
+// Inside, the session is its phases and their dispatch (src/core/session.cpp) over parts with
+// their own tests, in ground/session/: the setpoint stream (setpoint_stream.hpp), the
+// acknowledged-request tracker (requests.hpp), resume planning (resume.hpp), the link meter
+// (link_meter.hpp) and the timer table that answers next_wakeup() (timers.hpp). It keeps no
+// tracking statistics: the run analyzer (ground/analysis.hpp) computes the run's figures.
 #pragma once
 
 #include <cstdint>

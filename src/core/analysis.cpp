@@ -100,11 +100,12 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
   p.tm = *tm;
   p.session = hello_acks_;
   const double L = s_.lookahead_m;
-  const double c = std::cos(tm->theta), sn = std::sin(tm->theta);
-  p.cx = tm->x + L * c;
-  p.cy = tm->y + L * sn;
-  p.cvx = tm->v * c - L * tm->omega * sn;
-  p.cvy = tm->v * sn + L * tm->omega * c;
+  const Eigen::Vector2d c = controlled_point(tm->x, tm->y, tm->theta, L);
+  const Eigen::Vector2d cv = controlled_point_velocity(tm->theta, tm->v, tm->omega, L);
+  p.cx = c.x();
+  p.cy = c.y();
+  p.cvx = cv.x();
+  p.cvy = cv.y();
   if (tm->flags & RL_TF_TRAJ_DONE) s_.traj_done = true;
   s_.stopped = tm->state == RL_ST_STOPPED;
 

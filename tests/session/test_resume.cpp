@@ -24,6 +24,22 @@ wire::Telemetry pose(double x, double y, double theta) {
   return t;
 }
 
+// Seen last at trajectory time 2 s at 10 s, lost at 10.5 s, the last frame sent at 10.4 s, a
+// 500 ms watchdog, reopened at 12 s, no round trip measured, samples 0..199 sent (up to
+// 199 * 0.02 = 3.98 s).
+ResumeTiming no_news_since_the_loss() {
+  ResumeTiming timing;
+  timing.last_traj_time_s = 2.0;
+  timing.last_traj_rx_us = 10 * kSec;
+  timing.lost_at_us = 10'500'000;
+  timing.lost_last_tx_us = 10'400'000;
+  timing.reopened_us = 12 * kSec;
+  timing.watchdog_ms = 500;
+  timing.samples_sent = 200;
+  timing.period_ms = 20;
+  return timing;
+}
+
 }  // namespace
 
 TEST(ControlledPose, IsLAheadOfTheAxle) {
@@ -86,19 +102,9 @@ TEST(PlanResume, AtThePointNearestWhereTheRobotCameToRest) {
 }
 
 TEST(PlanResume, WithNoNewsSinceTheLossTheRobotWentOnUntilItsWatchdog) {
-  // Seen last at trajectory time 2 s at 10 s, lost at 10.5 s, the last frame sent at 10.4 s,
-  // a 500 ms watchdog, reopened at 12 s, no round trip measured: the robot tracked until
-  // min(10.4 + 0.5, 12) = 10.9 s, 0.9 s more, to 2.9 s; then it slowed down from 0.2 m/s at
-  // 1 m/s^2, 0.2 / 2 = 0.1 s more of trajectory time: 3.0 s.
-  ResumeTiming timing;
-  timing.last_traj_time_s = 2.0;
-  timing.last_traj_rx_us = 10 * kSec;
-  timing.lost_at_us = 10'500'000;
-  timing.lost_last_tx_us = 10'400'000;
-  timing.reopened_us = 12 * kSec;
-  timing.watchdog_ms = 500;
-  timing.samples_sent = 200;  // up to 199 * 0.02 = 3.98 s
-  timing.period_ms = 20;
+  // The robot tracked until min(10.4 + 0.5, 12) = 10.9 s, 0.9 s more, to 2.9 s; then it slowed
+  // down from 0.2 m/s at 1 m/s^2, 0.2 / 2 = 0.1 s more of trajectory time: 3.0 s.
+  ResumeTiming timing = no_news_since_the_loss();
   const Pose2 robot{0, 0, 0};
   ResumePlan plan = plan_resume(straight(10.0, 0.2), PoseBeforeHello{}, timing, robot, 1.0);
   EXPECT_NEAR(plan.t_resume_s, 3.0, 1e-9);
@@ -130,15 +136,7 @@ TEST(PlanResume, WithNoNewsTheHeadingTurnedWithThePath) {
   // The path's heading turns at 0.1 rad/s; the robot went on from 2 s to 3 s (as above): it
   // turned by 0.1 rad more than its heading at the HELLO showed (0.3 rad), 0.4 in all. The rest
   // starts with the path's heading at 3 s (0.3 rad) turned back by 0.4: -0.1 rad.
-  ResumeTiming timing;
-  timing.last_traj_time_s = 2.0;
-  timing.last_traj_rx_us = 10 * kSec;
-  timing.lost_at_us = 10'500'000;
-  timing.lost_last_tx_us = 10'400'000;
-  timing.reopened_us = 12 * kSec;
-  timing.watchdog_ms = 500;
-  timing.samples_sent = 200;
-  timing.period_ms = 20;
+  ResumeTiming timing = no_news_since_the_loss();
   PoseBeforeHello before;
   before.theta = 0.3;
   const ResumePlan plan = plan_resume(straight(10.0, 0.2, 0.1), before, timing, Pose2{}, 1.0);

@@ -46,6 +46,16 @@ wire::Telemetry credit(std::uint32_t next_index, std::uint8_t free_slots, std::u
   return t;
 }
 
+// A 2 s reference at 0.2 m/s (samples 0..100), 32 free slots, prefilled at time 0 with the
+// robot at rest: samples 0..26 in frames of 5 (send orders 1..6).
+SetpointStream prefilled() {
+  SetpointStream s(config(), straight(2.0, 0.2));
+  s.restart(32);
+  SetpointStream::Frames out;
+  s.top_up(0, true, at_rest(), out);
+  return s;
+}
+
 }  // namespace
 
 TEST(SampleCount, BothEndsOfTheReferenceIncluded) {
@@ -131,10 +141,8 @@ TEST(SetpointStream, TopUpWaitsForAFrameOrTheSendInterval) {
 }
 
 TEST(SetpointStream, ALaterFrameHeldShowsTheEarlierOneLost) {
-  SetpointStream s(config(), straight(2.0, 0.2));
-  s.restart(32);
+  SetpointStream s = prefilled();
   SetpointStream::Frames out;
-  s.top_up(0, true, at_rest(), out);
   // The robot wants 0 and holds 5..9 (bits 4..8: sample next_index + 1 + i): the frame of 5..9
   // arrived, so the one of 0..4, sent before it on the same byte stream, was lost. Known at
   // once: no timeout needed (now = the send time).
@@ -151,10 +159,8 @@ TEST(SetpointStream, ALaterFrameHeldShowsTheEarlierOneLost) {
 }
 
 TEST(SetpointStream, ASampleNotShownAfterTheTimeoutIsLost) {
-  SetpointStream s(config(), straight(2.0, 0.2));
-  s.restart(32);
+  SetpointStream s = prefilled();
   SetpointStream::Frames out;
-  s.top_up(0, true, at_rest(), out);
   s.on_telemetry(credit(10, 22));  // 0..9 arrived; 10..26 not shown yet
   out.clear();
   // 99 ms after the send: within the 100 ms timeout, and the robot is not moving (no deadline).
@@ -169,10 +175,8 @@ TEST(SetpointStream, ASampleNotShownAfterTheTimeoutIsLost) {
 }
 
 TEST(SetpointStream, UrgentSamplesAreResentAfterHalfATimeout) {
-  SetpointStream s(config(), straight(2.0, 0.2));
-  s.restart(32);
+  SetpointStream s = prefilled();
   SetpointStream::Frames out;
-  s.top_up(0, true, at_rest(), out);
   s.on_telemetry(credit(10, 22));
   StreamConditions c = at_rest();
   c.moving = true;
@@ -188,10 +192,8 @@ TEST(SetpointStream, UrgentSamplesAreResentAfterHalfATimeout) {
 }
 
 TEST(SetpointStream, BlindResendWithoutTelemetrySaidOncePerSilence) {
-  SetpointStream s(config(), straight(2.0, 0.2));
-  s.restart(32);
+  SetpointStream s = prefilled();
   SetpointStream::Frames out;
-  s.top_up(0, true, at_rest(), out);
   s.on_telemetry(credit(10, 22));
   StreamConditions c = at_rest();
   c.last_telemetry_us = 0;
@@ -215,10 +217,8 @@ TEST(SetpointStream, BlindResendWithoutTelemetrySaidOncePerSilence) {
 }
 
 TEST(SetpointStream, AGapResendsWhatWentWithTheMissingSample) {
-  SetpointStream s(config(), straight(2.0, 0.2));
-  s.restart(32);
+  SetpointStream s = prefilled();
   SetpointStream::Frames out;
-  s.top_up(0, true, at_rest(), out);
   s.on_telemetry(credit(5, 27));
   StreamConditions c = at_rest();
   c.last_rtt_ms = 30;
@@ -277,10 +277,8 @@ TEST(SetpointStream, CopiesGoOutAsRepeatedFrames) {
 }
 
 TEST(SetpointStream, RestartForgetsTheTransmitState) {
-  SetpointStream s(config(), straight(2.0, 0.2));
-  s.restart(32);
+  SetpointStream s = prefilled();
   SetpointStream::Frames out;
-  s.top_up(0, true, at_rest(), out);
   s.set_reference(straight(0.1, 0.2));  // a resumed segment: counted, not yet restarted
   EXPECT_EQ(s.sample_count(), 6u);
   EXPECT_EQ(s.sent_upto(), 27u);
