@@ -9,6 +9,7 @@
 #include "ground/emu/inprocess.hpp"
 #include "ground/emu/scenario.hpp"
 #include "ground/session.hpp"
+#include "ground/stats.hpp"
 #include "ground/trajectory_spec.hpp"
 
 namespace ground::test {

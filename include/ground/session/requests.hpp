@@ -44,6 +44,7 @@ class RequestTracker {
   // The retry deadline passed. A HELLO try during which a valid frame came from the robot
   // (last_rx_us after the try) does not count, up to hello_tries times: the robot is there and
   // its HELLO_ACK was lost. Counts the try; on kGiveUp the request is no longer pending.
+  // Only while pending().
   struct Retry {
     enum class Kind { kCounted, kHeard, kGiveUp } kind;
     std::uint8_t type;  // RL_MSG_*
