@@ -13,6 +13,13 @@ ground_library(ground_core ALIAS ground::core
     runlog.cpp
     sensors.cpp
     session.cpp
+    session_config.cpp
+    session_link_meter.cpp
+    session_output.cpp
+    session_requests.cpp
+    session_resume.cpp
+    session_setpoint_stream.cpp
+    session_stop.cpp
     stats.cpp
     svg.cpp
     trajectory_checks.cpp

@@ -1,0 +1,120 @@
+#include <algorithm>
+
+#include <fmt/core.h>
+
+#include "ground/session/requests.hpp"
+
+namespace ground::detail {
+
+void RequestTracker::begin(wire::Message msg, std::uint16_t seq, Micros now) {
+  Pending p;
+  p.type = wire::type_of(msg);
+  p.seqs.push_back(seq);
+  p.tries = 1;
+  p.last_try_us = now;
+  p.msg = std::move(msg);
+  pending_ = std::move(p);
+}
+
+void RequestTracker::tried(std::uint16_t seq, Micros now) {
+  if (!pending_) return;
+  pending_->seqs.push_back(seq);
+  pending_->last_try_us = now;
+}
+
+bool RequestTracker::answers(std::uint8_t type, std::uint16_t seq) const {
+  return pending_ && pending_->type == type &&
+         std::find(pending_->seqs.begin(), pending_->seqs.end(), seq) != pending_->seqs.end();
+}
+
+RequestTracker::Retry RequestTracker::retry(Micros last_rx_us) {
+  Pending& p = *pending_;
+  const int max_tries = p.type == RL_MSG_HELLO ? hello_tries_ : ack_tries_;
+  const bool heard =
+      p.type == RL_MSG_HELLO && last_rx_us > p.last_try_us && p.heard_tries < hello_tries_;
+  if (heard) ++p.heard_tries;
+  if (heard || p.tries < max_tries) {
+    if (!heard) ++p.tries;
+    return {heard ? Retry::Kind::kHeard : Retry::Kind::kCounted, p.type, p.tries, max_tries,
+            p.heard_tries};
+  }
+  const Retry out{Retry::Kind::kGiveUp, p.type, p.tries, max_tries, p.heard_tries};
+  pending_.reset();
+  return out;
+}
+
+RequestTracker::NackRoute RequestTracker::route(const wire::Nack& n, bool robot_moving) {
+  if (!answers(n.acked_type, n.acked_seq)) return NackRoute::kIgnore;
+  const bool bad_state = n.reason == RL_NACK_BAD_STATE;
+  if (n.acked_type == RL_MSG_HELLO && bad_state) {
+    // The robot's stop is bounded (about 3 s), and so is the patience for it.
+    if (++pending_->busy_tries <= kHelloBadStateTries) {
+      pending_->tries = std::max(1, pending_->tries - 1);
+      return NackRoute::kBusyWait;
+    }
+    pending_.reset();
+    return NackRoute::kBusyGiveUp;
+  }
+  if (n.acked_type == RL_MSG_START && bad_state && robot_moving) return NackRoute::kAlreadyStarted;
+  pending_.reset();
+  if (n.acked_type == RL_MSG_STOP && bad_state) return NackRoute::kNothingToStop;
+  return NackRoute::kRefused;
+}
+
+std::string retry_text(const RequestTracker::Retry& r) {
+  if (r.kind == RequestTracker::Retry::Kind::kHeard)
+    return fmt::format("no reply to {} (the robot is heard): trying again", rl_type_name(r.type));
+  return fmt::format("no reply to {}: try {}/{}", rl_type_name(r.type), r.tries, r.max_tries);
+}
+
+std::string give_up_text(const RequestTracker::Retry& r, Micros retry_interval_us) {
+  const int all_tries = r.max_tries + r.heard_tries;
+  const double waited_s = static_cast<double>(all_tries * retry_interval_us) / 1e6;
+  if (r.type == RL_MSG_HELLO && r.heard_tries > 0) {
+    return fmt::format(
+        "no HELLO_ACK from the robot after {} tries ({:.1f} s), though frames from it arrive: "
+        "a link losing most frames, or firmware that does not speak this protocol?",
+        all_tries, waited_s);
+  }
+  if (r.type == RL_MSG_HELLO) {
+    return fmt::format(
+        "no HELLO_ACK from the robot after {} tries ({:.1f} s): is it powered and is this its "
+        "port?",
+        all_tries, waited_s);
+  }
+  return fmt::format("no ACK for {} after {} tries ({:.1f} s)", rl_type_name(r.type), r.max_tries,
+                     waited_s);
+}
+
+std::string busy_text(Micros retry_interval_us) {
+  return fmt::format("robot still busy with an earlier run after {} HELLOs ({:.1f} s)",
+                     kHelloBadStateTries,
+                     static_cast<double>(kHelloBadStateTries * retry_interval_us) / 1e6);
+}
+
+std::optional<std::string> hello_ack_refusal(const wire::HelloAck& ack, std::uint8_t controller) {
+  if (ack.version != RL_PROTOCOL_VERSION) {
+    return fmt::format("robot chose protocol version {}, this tool speaks {}", ack.version,
+                       RL_PROTOCOL_VERSION);
+  }
+  const bool h2 = controller == RL_CTRL_H2;
+  if (!(ack.capabilities & (h2 ? RL_CAP_H2 : RL_CAP_KANAYAMA_PI)))
+    return fmt::format("robot firmware has no {} controller", h2 ? "H2" : "Kanayama+PI");
+  if (ack.setpoint_capacity < 2)
+    return fmt::format("robot setpoint buffer of {} samples is too small", ack.setpoint_capacity);
+  return std::nullopt;
+}
+
+std::string refusal_text(const wire::Nack& n) {
+  std::string text = fmt::format("robot refused {}: {}", rl_type_name(n.acked_type),
+                                 rl_nack_reason_text(n.reason));
+  if (n.field != 0xFF) {
+    const char* field = n.acked_type == RL_MSG_SET_PARAMS  ? rl_params_field_name(n.field)
+                        : n.acked_type == RL_MSG_SET_GAINS ? rl_gains_field_name(n.field)
+                                                           : "?";
+    text += fmt::format(" (field {} '{}')", n.field, field);
+  }
+  return text;
+}
+
+}  // namespace ground::detail
