@@ -57,6 +57,8 @@ struct EncoderCounts {
   std::int32_t left = 0;
   std::int32_t right = 0;
 };
+// Counts of the motor-side angles (Plant::encoder_angle_*_rad: the wheel angles unless the
+// gearbox has play).
 EncoderCounts read_encoders(const Plant& plant, const QuadratureEncoder& left,
                             const QuadratureEncoder& right);
 

@@ -5,9 +5,60 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <optional>
 #include <stdexcept>
 
+#include "plant_hybrid.hpp"
+
 namespace ground {
+
+namespace {
+
+template <class M>
+constexpr bool kIsOptional = false;
+template <class E>
+constexpr bool kIsOptional<std::optional<E>> = true;
+
+// One effect field: PlantParams holds plain values (the default turns the effect off) or
+// std::optional; PlantDeviations holds std::optional (absent = off, left out of to_json()).
+template <class T, class M>
+void effect(jsonconf::Table<T>& t, const char* name, M T::*member, const char* unit,
+            jsonconf::Range range, double off, const char* doc) {
+  auto& f = t.field(name, member).unit(unit).range(range).doc(doc);
+  if constexpr (!kIsOptional<M>) f.def(off);
+}
+
+// The effects (plant.hpp, "Effects"), declared once for both tables.
+template <class T>
+void effect_fields(jsonconf::Table<T>& t) {
+  const jsonconf::Range positive{0, 10, true, false};
+  const double none = 0;  // unused for optional members
+  effect(t, "left_wheel_radius_scale", &T::left_wheel_radius_scale, "1", {0.5, 2}, 1.0,
+         "left wheel radius as a fraction of the wheel radius");
+  effect(t, "right_wheel_radius_scale", &T::right_wheel_radius_scale, "1", {0.5, 2}, 1.0,
+         "right wheel radius as a fraction of the wheel radius");
+  effect(t, "wheel_inertia_kgm2", &T::wheel_inertia_kgm2, "kg m^2", {0, 0.1}, 0.0,
+         "each wheel's own spin inertia J_w (the rotor's is rotor_inertia_kgm2)");
+  effect(t, "backlash_deg", &T::backlash_deg, "deg", {0, 30}, 0.0,
+         "gearbox play between each motor and its wheel (total)");
+  effect(t, "stiction_torque_nm", &T::stiction_torque_nm, "N m", {0, 100}, 0.0,
+         "breakaway torque per wheel (>= coulomb_friction_nm): true stick-slip friction");
+  effect(t, "longitudinal_friction_coefficient", &T::longitudinal_friction_coefficient, "1",
+         positive, none, "tyre grip mu_x: a wheel slips beyond mu_x times its normal load");
+  effect(t, "lateral_friction_coefficient", &T::lateral_friction_coefficient, "1", positive, none,
+         "tyre side grip mu_y: the axle slides beyond mu_y times the wheels' load");
+  effect(t, "caster_offset_m", &T::caster_offset_m, "m", {-1, 1}, none,
+         "caster ahead of the axle midpoint, for the wheels' normal load (absent: none)");
+  effect(t, "driver_deadband_v", &T::driver_deadband_v, "V", {0, 1000}, 0.0,
+         "motor driver deadband: smaller commands give no output");
+  effect(t, "pwm_bits", &T::pwm_bits, "bits", {1, 24}, none,
+         "PWM duty resolution per polarity (2^bits - 1 steps of the supply)");
+  effect(t, "battery_resistance_ohm", &T::battery_resistance_ohm, "ohm", {0, 100}, 0.0,
+         "battery internal resistance: the supply sags by it times the battery current");
+}
+
+}  // namespace
 
 double PlantParams::effective_mass_kg() const {
   return mass_kg + 2.0 * gear_ratio * gear_ratio * rotor_inertia_kgm2 /
@@ -52,9 +103,74 @@ const jsonconf::Table<PlantParams>& PlantParams::table() {
         .def(0.0).doc("viscous friction per wheel");
     r.field("coulomb_smoothing_radps", &P::coulomb_smoothing_radps).unit("rad/s").positive()
         .max(100).def(0.05).doc("tanh width of the Coulomb friction");
+    effect_fields(r);
+    r.check([](const P& p, const jsonconf::Where& w) { p.check_effects(w); });
     return r;
   }();
   return t;
+}
+
+void PlantParams::check_effects(const jsonconf::Where& w) const {
+  if (stiction_torque_nm > 0 && stiction_torque_nm < coulomb_friction_nm) {
+    w.child("stiction_torque_nm")
+        .fail(fmt::format("= {} N m is below coulomb_friction_nm = {} N m (the breakaway torque "
+                          "is at least the sliding one)",
+                          stiction_torque_nm, coulomb_friction_nm));
+  }
+  if (backlash_deg > 0 && rotor_inertia_kgm2 <= 0) {
+    w.child("backlash_deg")
+        .fail("needs rotor_inertia_kgm2 > 0 (the motor side turns on its own inside the play)");
+  }
+  if (longitudinal_friction_coefficient) {
+    if (rotor_inertia_kgm2 <= 0 && wheel_inertia_kgm2 <= 0) {
+      w.child("longitudinal_friction_coefficient")
+          .fail(
+              "needs rotor_inertia_kgm2 or wheel_inertia_kgm2 > 0 (a slipping wheel spins on "
+              "its own inertia)");
+    }
+    if (backlash_deg > 0 && wheel_inertia_kgm2 <= 0) {
+      w.child("longitudinal_friction_coefficient")
+          .fail(
+              "with backlash_deg needs wheel_inertia_kgm2 > 0 (a slipping wheel inside the "
+              "play has only its own inertia)");
+    }
+  }
+  if (caster_offset_m) {
+    const double c = *caster_offset_m;
+    if (c == 0 || com_offset_m / c < 0 || com_offset_m / c >= 1) {
+      w.child("caster_offset_m")
+          .fail(fmt::format("= {} m does not put the centre of mass (com_offset_m = {} m) between "
+                            "the axle and the caster",
+                            c, com_offset_m));
+    }
+  }
+  if (driver_deadband_v > 0 && driver_deadband_v >= supply_voltage_v) {
+    w.child("driver_deadband_v")
+        .fail(fmt::format("= {} V is not below supply_voltage_v = {} V", driver_deadband_v,
+                          supply_voltage_v));
+  }
+}
+
+double PlantParams::wheel_load_n() const {
+  constexpr double kGravity = 9.81;  // [m/s^2]
+  const double weight = mass_kg * kGravity;
+  if (!caster_offset_m) return 0.5 * weight;
+  return 0.5 * weight * (*caster_offset_m - com_offset_m) / *caster_offset_m;
+}
+
+MotorDriver PlantParams::driver() const {
+  MotorDriver d;
+  d.supply_voltage_v = supply_voltage_v;
+  d.deadband_v = driver_deadband_v;
+  d.pwm_bits = pwm_bits;
+  d.battery_resistance_ohm = battery_resistance_ohm;
+  return d;
+}
+
+bool PlantParams::needs_hybrid() const {
+  return left_wheel_radius_scale != 1 || right_wheel_radius_scale != 1 || wheel_inertia_kgm2 > 0 ||
+         backlash_deg > 0 || stiction_torque_nm > 0 || longitudinal_friction_coefficient ||
+         lateral_friction_coefficient || battery_resistance_ohm > 0;
 }
 
 PlantParams PlantParams::from_robot(const RobotConfig& c) {
@@ -103,6 +219,7 @@ const jsonconf::Table<PlantDeviations>& PlantDeviations::table() {
         .def(0.0).doc("viscous friction per wheel");
     r.field("coulomb_smoothing_radps", &D::coulomb_smoothing_radps).unit("rad/s").positive()
         .max(100).def(0.05).doc("tanh width of the Coulomb friction");
+    effect_fields(r);
     return r;
   }();
   return t;
@@ -124,6 +241,17 @@ PlantParams PlantDeviations::apply(const RobotConfig& robot) const {
   p.coulomb_friction_nm = coulomb_friction_nm;
   p.viscous_friction_nms = viscous_friction_nms;
   p.coulomb_smoothing_radps = coulomb_smoothing_radps;
+  p.left_wheel_radius_scale = left_wheel_radius_scale.value_or(1.0);
+  p.right_wheel_radius_scale = right_wheel_radius_scale.value_or(1.0);
+  p.wheel_inertia_kgm2 = wheel_inertia_kgm2.value_or(0.0);
+  p.backlash_deg = backlash_deg.value_or(0.0);
+  p.stiction_torque_nm = stiction_torque_nm.value_or(0.0);
+  p.longitudinal_friction_coefficient = longitudinal_friction_coefficient;
+  p.lateral_friction_coefficient = lateral_friction_coefficient;
+  p.caster_offset_m = caster_offset_m;
+  p.driver_deadband_v = driver_deadband_v.value_or(0.0);
+  p.pwm_bits = pwm_bits;
+  p.battery_resistance_ohm = battery_resistance_ohm.value_or(0.0);
   return p;
 }
 
@@ -132,6 +260,43 @@ Plant::Plant(const PlantParams& params, const PlantState& initial)
   params_.validate();
   m_eff_ = params_.effective_mass_kg();
   i_eff_ = params_.effective_inertia_kgm2();
+  driver_ = params_.driver();
+  if (params_.needs_hybrid()) {
+    hybrid_ = std::make_unique<detail::HybridPlant>(params_, driver_, state_);
+    hybrid_->write_state(state_);
+  }
+}
+
+Plant::Plant(const Plant& o)
+    : params_(o.params_),
+      driver_(o.driver_),
+      state_(o.state_),
+      hybrid_(o.hybrid_ ? std::make_unique<detail::HybridPlant>(*o.hybrid_) : nullptr),
+      m_eff_(o.m_eff_),
+      i_eff_(o.i_eff_),
+      time_s_(o.time_s_),
+      applied_left_v_(o.applied_left_v_),
+      applied_right_v_(o.applied_right_v_),
+      saturated_(o.saturated_),
+      work_j_(o.work_j_),
+      friction_j_(o.friction_j_),
+      electrical_j_(o.electrical_j_) {}
+
+Plant& Plant::operator=(const Plant& o) {
+  if (this != &o) *this = Plant(o);
+  return *this;
+}
+
+Plant::Plant(Plant&&) noexcept = default;
+Plant& Plant::operator=(Plant&&) noexcept = default;
+Plant::~Plant() = default;
+
+void Plant::set_state(const PlantState& s) {
+  state_ = s;
+  if (hybrid_) {
+    hybrid_->set_state(s);
+    hybrid_->write_state(state_);
+  }
 }
 
 Plant::Wheel Plant::wheel(double omega_wheel, double u, double scale) const {
@@ -179,12 +344,19 @@ void Plant::step(double dt, double left_v, double right_v) {
     throw std::invalid_argument(
         fmt::format("Plant::step: non-finite motor voltage ({}, {})", left_v, right_v));
   }
-  const double vmax = params_.supply_voltage_v;
-  const double ul = std::clamp(left_v, -vmax, vmax);
-  const double ur = std::clamp(right_v, -vmax, vmax);
-  saturated_ = ul != left_v || ur != right_v;
+  // The driver: with no PWM, deadband or battery this is the clamp to +-V alone.
+  bool clipped_left = false, clipped_right = false;
+  const double ul = driver_.output_v(left_v, &clipped_left);
+  const double ur = driver_.output_v(right_v, &clipped_right);
+  saturated_ = clipped_left || clipped_right;
   applied_left_v_ = ul;
   applied_right_v_ = ur;
+  if (hybrid_) {
+    hybrid_->step(dt, ul, ur);
+    hybrid_->write_state(state_);
+    time_s_ += dt;
+    return;
+  }
 
   Vec y;
   y << state_.x_m, state_.y_m, state_.theta_rad, state_.v_mps, state_.omega_radps,
@@ -209,11 +381,59 @@ void Plant::step(double dt, double left_v, double right_v) {
 }
 
 double Plant::wheel_rate_left_radps() const {
+  if (hybrid_) return hybrid_->wheel_rate(0);
   return (state_.v_mps - params_.half_track_m * state_.omega_radps) / params_.wheel_radius_m;
 }
 
 double Plant::wheel_rate_right_radps() const {
+  if (hybrid_) return hybrid_->wheel_rate(1);
   return (state_.v_mps + params_.half_track_m * state_.omega_radps) / params_.wheel_radius_m;
+}
+
+double Plant::motor_rate_left_radps() const {
+  return hybrid_ ? hybrid_->motor_rate(0) : wheel_rate_left_radps();
+}
+
+double Plant::motor_rate_right_radps() const {
+  return hybrid_ ? hybrid_->motor_rate(1) : wheel_rate_right_radps();
+}
+
+double Plant::encoder_angle_left_rad() const {
+  return hybrid_ ? hybrid_->encoder_angle(0) : state_.wheel_left_rad;
+}
+
+double Plant::encoder_angle_right_rad() const {
+  return hybrid_ ? hybrid_->encoder_angle(1) : state_.wheel_right_rad;
+}
+
+PlantContacts Plant::contacts() const {
+  return hybrid_ ? hybrid_->contacts() : PlantContacts{};
+}
+
+double Plant::max_stable_step_s() const {
+  // The rigid bound of the header comment, with the smaller wheel and the wheels' own inertia.
+  const PlantParams& p = params_;
+  const double r = std::min(p.wheel_radius_left_m(), p.wheel_radius_right_m());
+  const double jw = 2.0 * p.wheel_inertia_kgm2;
+  const double j = std::min((m_eff_ * r * r + jw) / 2.0,
+                            (i_eff_ * r * r / (p.half_track_m * p.half_track_m) + jw) / 2.0);
+  const double scale = std::max(p.left_motor_scale, p.right_motor_scale);
+  const double kw = p.gear_ratio * p.gear_ratio * p.torque_constant_nm_a *
+                    p.backemf_constant_vs_rad * scale * scale / p.motor_resistance_ohm;
+  const double coulomb =
+      p.stiction_torque_nm > 0 ? 0.0 : p.coulomb_friction_nm / p.coulomb_smoothing_radps;
+  const double bound = 2.78 * j / (coulomb + p.viscous_friction_nms + kw);
+  return hybrid_ ? std::min(bound, hybrid_->max_stable_step()) : bound;
+}
+
+double Plant::applied_left_v() const {
+  return hybrid_ && params_.battery_resistance_ohm > 0 ? hybrid_->terminal_volts(0)
+                                                       : applied_left_v_;
+}
+
+double Plant::applied_right_v() const {
+  return hybrid_ && params_.battery_resistance_ohm > 0 ? hybrid_->terminal_volts(1)
+                                                       : applied_right_v_;
 }
 
 Eigen::Vector2d Plant::controlled_point(double L) const {
@@ -235,30 +455,66 @@ Eigen::Matrix<double, 10, 1> state_vector(const PlantState& s) {
 }  // namespace
 
 double Plant::accel_mps2() const {
+  if (hybrid_) return hybrid_->accelerations()(0);
   return derivative(state_vector(state_), applied_left_v_, applied_right_v_)(3);
 }
 
 double Plant::yaw_accel_radps2() const {
+  if (hybrid_) return hybrid_->accelerations()(2);
   return derivative(state_vector(state_), applied_left_v_, applied_right_v_)(4);
 }
 
 Eigen::Vector2d Plant::body_accel_mps2(double xs) const {
+  if (hybrid_) {
+    // A point x_s ahead of A moves with (v, v_y + x_s omega) in the rotating body frame.
+    const auto a = hybrid_->accelerations();
+    const double v = state_.v_mps, vy = state_.lateral_mps, om = state_.omega_radps;
+    return {a(0) - om * vy - xs * om * om, a(1) + om * v + xs * a(2)};
+  }
   const auto d = derivative(state_vector(state_), applied_left_v_, applied_right_v_);
   const double v = state_.v_mps, om = state_.omega_radps;
   return {d(3) - xs * om * om, v * om + xs * d(4)};
 }
 
 double Plant::motor_torque_left_nm() const {
+  if (hybrid_) return hybrid_->motor_torque(0);
   return wheel(wheel_rate_left_radps(), applied_left_v_, params_.left_motor_scale).motor_nm;
 }
 
 double Plant::motor_torque_right_nm() const {
+  if (hybrid_) return hybrid_->motor_torque(1);
   return wheel(wheel_rate_right_radps(), applied_right_v_, params_.right_motor_scale).motor_nm;
 }
 
 double Plant::kinetic_energy_j() const {
+  if (hybrid_) return hybrid_->kinetic_energy();
   return 0.5 * m_eff_ * state_.v_mps * state_.v_mps +
          0.5 * i_eff_ * state_.omega_radps * state_.omega_radps;
+}
+
+double Plant::motor_work_j() const {
+  return hybrid_ ? hybrid_->energy(0) : work_j_;
+}
+double Plant::friction_loss_j() const {
+  return hybrid_ ? hybrid_->energy(1) : friction_j_;
+}
+double Plant::slip_loss_j() const {
+  return hybrid_ ? hybrid_->energy(2) : 0.0;
+}
+double Plant::electrical_energy_j() const {
+  return hybrid_ ? hybrid_->energy(3) : electrical_j_;
+}
+double Plant::battery_energy_j() const {
+  return hybrid_ ? hybrid_->energy(4) : electrical_j_;
+}
+double Plant::battery_loss_j() const {
+  return hybrid_ ? hybrid_->energy(5) : 0.0;
+}
+double Plant::impact_loss_j() const {
+  return hybrid_ ? hybrid_->impact_loss() : 0.0;
+}
+double Plant::bus_voltage_v() const {
+  return hybrid_ ? hybrid_->bus_voltage() : params_.supply_voltage_v;
 }
 
 }  // namespace ground

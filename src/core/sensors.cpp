@@ -46,7 +46,9 @@ double QuadratureEncoder::resolution_rad() const {
 
 EncoderCounts read_encoders(const Plant& plant, const QuadratureEncoder& left,
                             const QuadratureEncoder& right) {
-  return {left.counts(plant.state().wheel_left_rad), right.counts(plant.state().wheel_right_rad)};
+  // The encoders sit on the motor shafts: they see the motor side of any gearbox play.
+  return {left.counts(plant.encoder_angle_left_rad()),
+          right.counts(plant.encoder_angle_right_rad())};
 }
 
 const jsonconf::Table<InsParams>& InsParams::table() {
