@@ -113,41 +113,43 @@ const jsonconf::Table<PlantParams>& PlantParams::table() {
 void PlantParams::check_effects(const jsonconf::Where& w) const {
   if (stiction_torque_nm > 0 && stiction_torque_nm < coulomb_friction_nm) {
     w.child("stiction_torque_nm")
-        .fail(fmt::format("= {} N m is below coulomb_friction_nm = {} N m (the breakaway torque "
-                          "is at least the sliding one)",
-                          stiction_torque_nm, coulomb_friction_nm));
+        .fail_value(stiction_torque_nm,
+                    fmt::format("N m is below coulomb_friction_nm = {} N m (the breakaway torque "
+                                "is at least the sliding one)",
+                                coulomb_friction_nm));
   }
   if (backlash_deg > 0 && rotor_inertia_kgm2 <= 0) {
     w.child("backlash_deg")
-        .fail("needs rotor_inertia_kgm2 > 0 (the motor side turns on its own inside the play)");
+        .fail_value(backlash_deg,
+                    "deg needs rotor_inertia_kgm2 > 0 (the motor side turns on its own inside "
+                    "the play)");
   }
   if (longitudinal_friction_coefficient) {
+    const jsonconf::Where wf = w.child("longitudinal_friction_coefficient");
     if (rotor_inertia_kgm2 <= 0 && wheel_inertia_kgm2 <= 0) {
-      w.child("longitudinal_friction_coefficient")
-          .fail(
-              "needs rotor_inertia_kgm2 or wheel_inertia_kgm2 > 0 (a slipping wheel spins on "
-              "its own inertia)");
+      wf.fail_value(*longitudinal_friction_coefficient,
+                    "needs rotor_inertia_kgm2 or wheel_inertia_kgm2 > 0 (a slipping wheel spins "
+                    "on its own inertia)");
     }
     if (backlash_deg > 0 && wheel_inertia_kgm2 <= 0) {
-      w.child("longitudinal_friction_coefficient")
-          .fail(
-              "with backlash_deg needs wheel_inertia_kgm2 > 0 (a slipping wheel inside the "
-              "play has only its own inertia)");
+      wf.fail_value(*longitudinal_friction_coefficient,
+                    "with backlash_deg needs wheel_inertia_kgm2 > 0 (a slipping wheel inside the "
+                    "play has only its own inertia)");
     }
   }
   if (caster_offset_m) {
     const double c = *caster_offset_m;
     if (c == 0 || com_offset_m / c < 0 || com_offset_m / c >= 1) {
       w.child("caster_offset_m")
-          .fail(fmt::format("= {} m does not put the centre of mass (com_offset_m = {} m) between "
-                            "the axle and the caster",
-                            c, com_offset_m));
+          .fail_value(c, fmt::format("m does not put the centre of mass (com_offset_m = {} m) "
+                                     "between the axle and the caster",
+                                     com_offset_m));
     }
   }
   if (driver_deadband_v > 0 && driver_deadband_v >= supply_voltage_v) {
     w.child("driver_deadband_v")
-        .fail(fmt::format("= {} V is not below supply_voltage_v = {} V", driver_deadband_v,
-                          supply_voltage_v));
+        .fail_value(driver_deadband_v,
+                    fmt::format("V is not below supply_voltage_v = {} V", supply_voltage_v));
   }
 }
 

@@ -146,6 +146,74 @@ TEST(Plant, EnergyBalanceOverARun) {
   EXPECT_GT(plant.electrical_energy_j(), plant.motor_work_j());
 }
 
+// The same random run with every effect on: unequal wheels, a wheel inertia, backlash,
+// stick-slip friction, tyre grip in both directions with a caster, the driver's PWM, deadband
+// and battery. Each new loss joins the balance:
+//   KE(t) - KE(0) = motor_work - friction_loss - slip_loss - impact_loss,
+//   battery_energy = electrical_energy + battery_loss.
+struct EffectsRun {
+  double residual, scale, battery_residual;
+  Plant plant;
+};
+EffectsRun energy_residual_all_effects(double dt) {
+  PlantParams p = test_params();
+  p.com_offset_m = 0.02;
+  p.left_motor_scale = 0.95;
+  p.left_wheel_radius_scale = 0.97;
+  p.right_wheel_radius_scale = 1.01;
+  p.half_track_m = 0.105;
+  p.wheel_inertia_kgm2 = 2e-5;
+  p.backlash_deg = 1.5;
+  p.stiction_torque_nm = 0.02;
+  p.longitudinal_friction_coefficient = 0.5;
+  p.lateral_friction_coefficient = 0.4;
+  p.caster_offset_m = 0.08;
+  p.driver_deadband_v = 0.3;
+  p.pwm_bits = 10;
+  p.battery_resistance_ohm = 0.5;
+  Plant plant(p);
+  EXPECT_TRUE(plant.hybrid());
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> volts(-14, 14);
+  double ul = 0, ur = 0;
+  const int steps = static_cast<int>(std::lround(8.0 / dt));
+  const int hold = static_cast<int>(std::lround(0.25 / dt));
+  for (int i = 0; i < steps; ++i) {
+    if (i % hold == 0) {
+      ul = volts(rng);
+      ur = volts(rng);
+    }
+    plant.step(dt, ul, ur);
+  }
+  const double residual =
+      plant.kinetic_energy_j() - (plant.motor_work_j() - plant.friction_loss_j() -
+                                  plant.slip_loss_j() - plant.impact_loss_j());
+  const double scale = std::fabs(plant.motor_work_j()) + plant.friction_loss_j() +
+                       plant.slip_loss_j() + plant.impact_loss_j();
+  const double battery =
+      plant.battery_energy_j() - plant.electrical_energy_j() - plant.battery_loss_j();
+  return {residual, scale, battery, plant};
+}
+
+TEST(Plant, EnergyBalanceWithEveryEffectOn) {
+  const EffectsRun r = energy_residual_all_effects(1e-3);
+  const Plant& plant = r.plant;
+  // Every store and loss took part.
+  EXPECT_GT(plant.friction_loss_j(), 0.01);
+  EXPECT_GT(plant.slip_loss_j(), 0.01);
+  EXPECT_GT(plant.impact_loss_j(), 1e-4);
+  EXPECT_GT(plant.battery_loss_j(), 0.01);
+  // The constraint forces do no work and the impacts are counted exactly, so the residual is
+  // RK4's truncation error again: small against the energies moved.
+  // (measured: 5.1e-7 J of 50 J, and x15 smaller for half the step: RK4's fourth order holds
+  // across the mode changes because each event is located inside its step).
+  EXPECT_LT(std::fabs(r.residual), 1e-7 * r.scale) << r.residual << " of " << r.scale;
+  EXPECT_LT(std::fabs(r.battery_residual), 1e-9 * plant.battery_energy_j());
+  const EffectsRun half = energy_residual_all_effects(5e-4);
+  EXPECT_GT(std::fabs(r.residual) / std::fabs(half.residual), 6.0)
+      << r.residual << " " << half.residual;
+}
+
 TEST(Plant, RollingConstraintsHold) {
   PlantParams p = test_params();
   p.com_offset_m = 0.015;
