@@ -33,8 +33,14 @@ struct MotorDriver {
   double output_v(double command_v, bool* saturated = nullptr) const;
   // Step 4: the bus voltage for duties d_left, d_right (output_v / V) and back-emfs e_left,
   // e_right [V] of motors with armature resistance ra_ohm. Equal to V when R_b = 0.
+  // (Numerator and denominator of the formula above times R_a: one division.)
   double bus_voltage_v(double d_left, double d_right, double e_left, double e_right,
-                       double ra_ohm) const;
+                       double ra_ohm) const {
+    if (battery_resistance_ohm <= 0) return supply_voltage_v;
+    const double rb = battery_resistance_ohm;
+    return (supply_voltage_v * ra_ohm + rb * (d_left * e_left + d_right * e_right)) /
+           (ra_ohm + rb * (d_left * d_left + d_right * d_right));
+  }
   bool has_pwm_or_deadband() const { return pwm_bits.has_value() || deadband_v > 0; }
 };
 

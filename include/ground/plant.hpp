@@ -33,12 +33,15 @@
 // With every effect off the plant runs the rigid model above, with the same arithmetic in the
 // same order as before the effects existed (the golden runs depend on it). Effects that act on
 // the input alone keep the rigid model; the others switch to the hybrid model below.
-//   Driver (motor_driver.hpp; rigid or hybrid): pwm_bits quantises the duty, driver_deadband_v
-//     zeroes small commands, battery_resistance_ohm sags the bus voltage under load (hybrid:
-//     the bus voltage depends on the motor speeds, so it is evaluated inside the derivative).
-//   Hybrid (any of): left/right_wheel_radius_scale != 1, wheel_inertia_kgm2 > 0,
-//     backlash_deg > 0, stiction_torque_nm > 0, longitudinal_/lateral_friction_coefficient,
-//     battery_resistance_ohm > 0.
+//   Driver (motor_driver.hpp; any model): pwm_bits quantises the duty, driver_deadband_v zeroes
+//     small commands, battery_resistance_ohm sags the bus voltage under load (it depends on the
+//     motor speeds, so it is evaluated inside the derivative: reduced or hybrid model).
+//   Reduced model (PlantModelKind::reduced) for left/right_wheel_radius_scale != 1,
+//     wheel_inertia_kgm2 > 0 or battery_resistance_ohm > 0: the no-slip dynamics derived below
+//     for unequal wheels, as cheap as the rigid model.
+//   Hybrid model (PlantModelKind::hybrid) for backlash_deg > 0, stiction_torque_nm > 0,
+//     longitudinal_friction_coefficient or lateral_friction_coefficient (and then every other
+//     effect too): the degrees of freedom and constraints described below.
 // The actuation delay is not here: it is a property of the robot's computer and driver timing,
 // applied by the emulator between the firmware's hal_set_motor_volts and this plant
 // (emu/robot.hpp), so that the plant's input stays "the volts at the driver now".
@@ -128,8 +131,15 @@
 namespace ground {
 
 namespace detail {
-class HybridPlant;
+class PlantModel;
 }
+
+// Which model a Plant runs (header comment, "Effects").
+enum class PlantModelKind {
+  rigid,    // the model above, exactly
+  reduced,  // the same no-slip dynamics with unequal wheels, wheel inertia, battery sag
+  hybrid,   // extra degrees of freedom and constraints: backlash, stick-slip, tyre slip
+};
 
 // Physical parameters of the simulated robot. May differ from the firmware's RobotConfig.
 struct PlantParams {
@@ -170,8 +180,8 @@ struct PlantParams {
   double wheel_load_n() const;
   // The driver stage (supply, PWM, deadband, battery).
   MotorDriver driver() const;
-  // Whether an effect needs the hybrid model (header comment); false: the rigid model.
-  bool needs_hybrid() const;
+  // The model these parameters need (header comment, "Effects").
+  PlantModelKind model_kind() const;
 
   // The declared fields (flat JSON object, keys as the member names; friction, scales,
   // smoothing and every effect optional with the defaults above). Cross-field rules:
@@ -273,7 +283,7 @@ class Plant {
   // backlash gap delta (the wheel angle itself in the rigid model).
   double encoder_angle_left_rad() const;
   double encoder_angle_right_rad() const;
-  bool hybrid() const { return hybrid_ != nullptr; }
+  PlantModelKind model_kind() const { return kind_; }
   PlantContacts contacts() const;
   // [s] the largest step at which RK4 stays stable in every mode (header comment).
   double max_stable_step_s() const;
@@ -317,7 +327,8 @@ class Plant {
   PlantParams params_;
   MotorDriver driver_;
   PlantState state_;
-  std::unique_ptr<detail::HybridPlant> hybrid_;  // null: the rigid model
+  PlantModelKind kind_ = PlantModelKind::rigid;
+  std::unique_ptr<detail::PlantModel> model_;  // reduced or hybrid; null: the rigid model
   double m_eff_, i_eff_;
   double time_s_ = 0;
   double applied_left_v_ = 0, applied_right_v_ = 0;

@@ -12,17 +12,11 @@ double MotorDriver::output_v(double command_v, bool* saturated) const {
   if (saturated) *saturated = u != command_v;
   if (pwm_bits) {
     // Sign-magnitude bridge: q duty steps in each direction, rounded to the nearest.
-    const double q = std::ldexp(1.0, *pwm_bits) - 1.0;
+    const double q = static_cast<double>((1u << *pwm_bits) - 1u);
     u = std::round(u / v * q) / q * v;
   }
   if (deadband_v > 0 && std::fabs(u) < deadband_v) u = 0;
   return u;
-}
-
-double MotorDriver::bus_voltage_v(double dl, double dr, double el, double er, double ra) const {
-  if (battery_resistance_ohm <= 0) return supply_voltage_v;
-  const double rb = battery_resistance_ohm;
-  return (supply_voltage_v + rb * (dl * el + dr * er) / ra) / (1.0 + rb * (dl * dl + dr * dr) / ra);
 }
 
 }  // namespace ground

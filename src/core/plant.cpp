@@ -9,7 +9,7 @@
 #include <optional>
 #include <stdexcept>
 
-#include "plant_hybrid.hpp"
+#include "plant_model.hpp"
 
 namespace ground {
 
@@ -169,10 +169,16 @@ MotorDriver PlantParams::driver() const {
   return d;
 }
 
-bool PlantParams::needs_hybrid() const {
-  return left_wheel_radius_scale != 1 || right_wheel_radius_scale != 1 || wheel_inertia_kgm2 > 0 ||
-         backlash_deg > 0 || stiction_torque_nm > 0 || longitudinal_friction_coefficient ||
-         lateral_friction_coefficient || battery_resistance_ohm > 0;
+PlantModelKind PlantParams::model_kind() const {
+  if (backlash_deg > 0 || stiction_torque_nm > 0 || longitudinal_friction_coefficient ||
+      lateral_friction_coefficient) {
+    return PlantModelKind::hybrid;
+  }
+  if (left_wheel_radius_scale != 1 || right_wheel_radius_scale != 1 || wheel_inertia_kgm2 > 0 ||
+      battery_resistance_ohm > 0) {
+    return PlantModelKind::reduced;
+  }
+  return PlantModelKind::rigid;
 }
 
 PlantParams PlantParams::from_robot(const RobotConfig& c) {
@@ -263,17 +269,19 @@ Plant::Plant(const PlantParams& params, const PlantState& initial)
   m_eff_ = params_.effective_mass_kg();
   i_eff_ = params_.effective_inertia_kgm2();
   driver_ = params_.driver();
-  if (params_.needs_hybrid()) {
-    hybrid_ = std::make_unique<detail::HybridPlant>(params_, driver_, state_);
-    hybrid_->write_state(state_);
-  }
+  kind_ = params_.model_kind();
+  if (kind_ == PlantModelKind::hybrid) model_ = detail::make_hybrid_plant(params_, driver_, state_);
+  if (kind_ == PlantModelKind::reduced)
+    model_ = detail::make_reduced_plant(params_, driver_, state_);
+  if (model_) model_->write_state(state_);
 }
 
 Plant::Plant(const Plant& o)
     : params_(o.params_),
       driver_(o.driver_),
       state_(o.state_),
-      hybrid_(o.hybrid_ ? std::make_unique<detail::HybridPlant>(*o.hybrid_) : nullptr),
+      kind_(o.kind_),
+      model_(o.model_ ? o.model_->clone() : nullptr),
       m_eff_(o.m_eff_),
       i_eff_(o.i_eff_),
       time_s_(o.time_s_),
@@ -295,9 +303,9 @@ Plant::~Plant() = default;
 
 void Plant::set_state(const PlantState& s) {
   state_ = s;
-  if (hybrid_) {
-    hybrid_->set_state(s);
-    hybrid_->write_state(state_);
+  if (model_) {
+    model_->set_state(s);
+    model_->write_state(state_);
   }
 }
 
@@ -353,9 +361,9 @@ void Plant::step(double dt, double left_v, double right_v) {
   saturated_ = clipped_left || clipped_right;
   applied_left_v_ = ul;
   applied_right_v_ = ur;
-  if (hybrid_) {
-    hybrid_->step(dt, ul, ur);
-    hybrid_->write_state(state_);
+  if (model_) {
+    model_->step(dt, ul, ur);
+    model_->write_state(state_);
     time_s_ += dt;
     return;
   }
@@ -383,33 +391,33 @@ void Plant::step(double dt, double left_v, double right_v) {
 }
 
 double Plant::wheel_rate_left_radps() const {
-  if (hybrid_) return hybrid_->wheel_rate(0);
+  if (model_) return model_->wheel_rate(0);
   return (state_.v_mps - params_.half_track_m * state_.omega_radps) / params_.wheel_radius_m;
 }
 
 double Plant::wheel_rate_right_radps() const {
-  if (hybrid_) return hybrid_->wheel_rate(1);
+  if (model_) return model_->wheel_rate(1);
   return (state_.v_mps + params_.half_track_m * state_.omega_radps) / params_.wheel_radius_m;
 }
 
 double Plant::motor_rate_left_radps() const {
-  return hybrid_ ? hybrid_->motor_rate(0) : wheel_rate_left_radps();
+  return model_ ? model_->motor_rate(0) : wheel_rate_left_radps();
 }
 
 double Plant::motor_rate_right_radps() const {
-  return hybrid_ ? hybrid_->motor_rate(1) : wheel_rate_right_radps();
+  return model_ ? model_->motor_rate(1) : wheel_rate_right_radps();
 }
 
 double Plant::encoder_angle_left_rad() const {
-  return hybrid_ ? hybrid_->encoder_angle(0) : state_.wheel_left_rad;
+  return model_ ? model_->encoder_angle(0) : state_.wheel_left_rad;
 }
 
 double Plant::encoder_angle_right_rad() const {
-  return hybrid_ ? hybrid_->encoder_angle(1) : state_.wheel_right_rad;
+  return model_ ? model_->encoder_angle(1) : state_.wheel_right_rad;
 }
 
 PlantContacts Plant::contacts() const {
-  return hybrid_ ? hybrid_->contacts() : PlantContacts{};
+  return model_ ? model_->contacts() : PlantContacts{};
 }
 
 double Plant::max_stable_step_s() const {
@@ -425,17 +433,16 @@ double Plant::max_stable_step_s() const {
   const double coulomb =
       p.stiction_torque_nm > 0 ? 0.0 : p.coulomb_friction_nm / p.coulomb_smoothing_radps;
   const double bound = 2.78 * j / (coulomb + p.viscous_friction_nms + kw);
-  return hybrid_ ? std::min(bound, hybrid_->max_stable_step()) : bound;
+  return model_ ? std::min(bound, model_->max_stable_step()) : bound;
 }
 
 double Plant::applied_left_v() const {
-  return hybrid_ && params_.battery_resistance_ohm > 0 ? hybrid_->terminal_volts(0)
-                                                       : applied_left_v_;
+  return model_ && params_.battery_resistance_ohm > 0 ? model_->terminal_volts(0) : applied_left_v_;
 }
 
 double Plant::applied_right_v() const {
-  return hybrid_ && params_.battery_resistance_ohm > 0 ? hybrid_->terminal_volts(1)
-                                                       : applied_right_v_;
+  return model_ && params_.battery_resistance_ohm > 0 ? model_->terminal_volts(1)
+                                                      : applied_right_v_;
 }
 
 Eigen::Vector2d Plant::controlled_point(double L) const {
@@ -457,19 +464,19 @@ Eigen::Matrix<double, 10, 1> state_vector(const PlantState& s) {
 }  // namespace
 
 double Plant::accel_mps2() const {
-  if (hybrid_) return hybrid_->accelerations()(0);
+  if (model_) return model_->accelerations()(0);
   return derivative(state_vector(state_), applied_left_v_, applied_right_v_)(3);
 }
 
 double Plant::yaw_accel_radps2() const {
-  if (hybrid_) return hybrid_->accelerations()(2);
+  if (model_) return model_->accelerations()(2);
   return derivative(state_vector(state_), applied_left_v_, applied_right_v_)(4);
 }
 
 Eigen::Vector2d Plant::body_accel_mps2(double xs) const {
-  if (hybrid_) {
+  if (model_) {
     // A point x_s ahead of A moves with (v, v_y + x_s omega) in the rotating body frame.
-    const auto a = hybrid_->accelerations();
+    const Eigen::Vector3d a = model_->accelerations();
     const double v = state_.v_mps, vy = state_.lateral_mps, om = state_.omega_radps;
     return {a(0) - om * vy - xs * om * om, a(1) + om * v + xs * a(2)};
   }
@@ -479,44 +486,44 @@ Eigen::Vector2d Plant::body_accel_mps2(double xs) const {
 }
 
 double Plant::motor_torque_left_nm() const {
-  if (hybrid_) return hybrid_->motor_torque(0);
+  if (model_) return model_->motor_torque(0);
   return wheel(wheel_rate_left_radps(), applied_left_v_, params_.left_motor_scale).motor_nm;
 }
 
 double Plant::motor_torque_right_nm() const {
-  if (hybrid_) return hybrid_->motor_torque(1);
+  if (model_) return model_->motor_torque(1);
   return wheel(wheel_rate_right_radps(), applied_right_v_, params_.right_motor_scale).motor_nm;
 }
 
 double Plant::kinetic_energy_j() const {
-  if (hybrid_) return hybrid_->kinetic_energy();
+  if (model_) return model_->kinetic_energy();
   return 0.5 * m_eff_ * state_.v_mps * state_.v_mps +
          0.5 * i_eff_ * state_.omega_radps * state_.omega_radps;
 }
 
 double Plant::motor_work_j() const {
-  return hybrid_ ? hybrid_->energy(0) : work_j_;
+  return model_ ? model_->energy(0) : work_j_;
 }
 double Plant::friction_loss_j() const {
-  return hybrid_ ? hybrid_->energy(1) : friction_j_;
+  return model_ ? model_->energy(1) : friction_j_;
 }
 double Plant::slip_loss_j() const {
-  return hybrid_ ? hybrid_->energy(2) : 0.0;
+  return model_ ? model_->energy(2) : 0.0;
 }
 double Plant::electrical_energy_j() const {
-  return hybrid_ ? hybrid_->energy(3) : electrical_j_;
+  return model_ ? model_->energy(3) : electrical_j_;
 }
 double Plant::battery_energy_j() const {
-  return hybrid_ ? hybrid_->energy(4) : electrical_j_;
+  return model_ ? model_->energy(4) : electrical_j_;
 }
 double Plant::battery_loss_j() const {
-  return hybrid_ ? hybrid_->energy(5) : 0.0;
+  return model_ ? model_->energy(5) : 0.0;
 }
 double Plant::impact_loss_j() const {
-  return hybrid_ ? hybrid_->impact_loss() : 0.0;
+  return model_ ? model_->impact_loss() : 0.0;
 }
 double Plant::bus_voltage_v() const {
-  return hybrid_ ? hybrid_->bus_voltage() : params_.supply_voltage_v;
+  return model_ ? model_->bus_voltage() : params_.supply_voltage_v;
 }
 
 }  // namespace ground

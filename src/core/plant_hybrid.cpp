@@ -1,6 +1,12 @@
 // The hybrid plant model: modes of held constraints, RK4 inside a mode, events between modes
 // (see include/ground/plant.hpp, "The hybrid model").
-#include "plant_hybrid.hpp"
+#include <Eigen/Core>
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "plant_model.hpp"
 
 #include <fmt/format.h>
 
@@ -28,6 +34,101 @@ constexpr unsigned bit(int j) {
 
 }  // namespace
 
+class HybridPlant final : public PlantModel {
+ public:
+  static constexpr int kDof = 7;          // u = (v, v_y, omega, w_L, w_R, m_L, m_R)
+  static constexpr int kConstraints = 7;  // gear L/R, stick L/R, ground L/R, lateral
+  static constexpr int kSize = 20;        // q (7), u (7), energies (6)
+  using Vec = Eigen::Matrix<double, kDof, 1>;
+  using Mat = Eigen::Matrix<double, kDof, kDof>;
+  using Row = Eigen::Matrix<double, 1, kDof>;
+  using Y = Eigen::Matrix<double, kSize, 1>;
+
+  // @throws ConfigError when a mode has a free degree of freedom without inertia (the table's
+  // cross-field checks prevent it).
+  HybridPlant(const PlantParams& p, const MotorDriver& driver, const PlantState& s);
+  std::unique_ptr<PlantModel> clone() const override {
+    return std::make_unique<HybridPlant>(*this);
+  }
+
+  void set_state(const PlantState& s) override;
+  void step(double dt, double ul, double ur) override;
+  void write_state(PlantState& s) const override;
+
+  double wheel_rate(int side) const override { return y_(kU + 3 + side); }
+  double motor_rate(int side) const override { return y_(kU + 5 + side); }
+  double encoder_angle(int side) const override { return y_(3 + side) + y_(5 + side); }
+  Eigen::Vector3d accelerations() const override;
+  double motor_torque(int side) const override;
+  double terminal_volts(int side) const override;
+  double bus_voltage() const override;
+  double kinetic_energy() const override;
+  double energy(int k) const override { return y_(kE + k); }
+  double impact_loss() const override { return impact_j_; }
+  PlantContacts contacts() const override;
+  // RK4 bound of the motor side alone (backlash) or of a slipping wheel with its motor.
+  double max_stable_step() const override;
+
+ private:
+  static constexpr int kU = 7;   // first velocity in y
+  static constexpr int kE = 14;  // first energy in y
+  enum Kind : std::uint8_t { kAbsent, kPermanent, kGear, kFriction };
+  struct Constraint {
+    Row g = Row::Zero();
+    Kind kind = kAbsent;
+    double static_limit = 0, kinetic_limit = 0;
+    bool slip_loss = false;  // its sliding dissipation counts as slip (else gear-train friction)
+  };
+  struct Mode {
+    Mat p;       // udot = p f
+    Mat lambda;  // constraint forces lambda_j = lambda.row(j) f (rows of released ones are 0)
+  };
+  struct Eval {
+    Vec f;
+    double tau_motor[2], volts[2], bus;
+    double rates[6];
+  };
+  struct Event {
+    int j = -1;
+    double alpha = 1;
+  };
+
+  const Mode& mode(unsigned mask) const;
+  Mode compute_mode(unsigned mask) const;
+  void eval(const Y& y, Eval& e) const;
+  Y derivative(const Y& y, const Mode& m, const Eval& e, double cos_th, double sin_th) const;
+  Y rk4(const Y& y0, double h, const Mode& m, const Eval& e0) const;
+  void release(Eval& e0);
+  Event first_event(const Y& y0, const Y& y1) const;
+  bool crossed(int j, const Y& y) const;
+  void engage(int forced, double dt);
+  void snap_gaps();
+  double ke(const Vec& u) const { return 0.5 * u.dot(mm_ * u); }
+  Vec u() const { return y_.segment<kDof>(kU); }
+
+  // Parameters.
+  double mass_, md_, rl_, rr_, half_, half_gap_;
+  double ra_, inv_ra_, inv_vs_, ku_[2], kb_[2];  // ku_, kb_: N K_T s_i, N K_b s_i
+  double tau_c_, visc_, ws_;
+  bool stiction_, battery_;
+  MotorDriver driver_;
+  Mat mm_;  // M
+  std::array<Constraint, kConstraints> c_;
+  unsigned permanent_ = 0;
+
+  // State.
+  Y y_ = Y::Zero();
+  unsigned active_ = 0;                    // bit j: constraint j holds
+  std::array<int, kConstraints> sigma_{};  // released friction: direction of the sliding velocity
+  std::array<int, 2> side_{};              // engaged gears: delta = side b/2
+  double ul_ = 0, ur_ = 0;                 // held driver outputs
+  double impact_j_ = 0;
+  // Mode cache: modes_[slot_[mask]], slot -1 until computed. mode() may grow modes_: hold no
+  // reference to a Mode across a call to it.
+  mutable std::array<std::int16_t, 1u << kConstraints> slot_;
+  mutable std::vector<Mode> modes_;
+};
+
 HybridPlant::HybridPlant(const PlantParams& p, const MotorDriver& driver, const PlantState& s)
     : driver_(driver) {
   slot_.fill(-1);
@@ -38,6 +139,8 @@ HybridPlant::HybridPlant(const PlantParams& p, const MotorDriver& driver, const 
   half_ = p.half_track_m;
   half_gap_ = 0.5 * p.backlash_deg * std::numbers::pi / 180.0;
   ra_ = p.motor_resistance_ohm;
+  inv_ra_ = 1.0 / ra_;
+  inv_vs_ = 1.0 / driver.supply_voltage_v;
   const double scale[2] = {p.left_motor_scale, p.right_motor_scale};
   for (int i = 0; i < 2; ++i) {
     ku_[i] = p.gear_ratio * p.torque_constant_nm_a * scale[i];
@@ -207,14 +310,14 @@ void HybridPlant::eval(const Y& y, Eval& e) const {
   e.f(3) = 0;
   e.f(4) = 0;
   const double vs = driver_.supply_voltage_v;
-  const double duty[2] = {ul_ / vs, ur_ / vs};
+  const double duty[2] = {ul_ * inv_vs_, ur_ * inv_vs_};
   const double wm[2] = {y(kU + 5), y(kU + 6)};
   const double emf[2] = {kb_[0] * wm[0], kb_[1] * wm[1]};
   e.bus = battery_ ? driver_.bus_voltage_v(duty[0], duty[1], emf[0], emf[1], ra_) : vs;
   double work = 0, friction = 0, slip = 0, electrical = 0, battery_current = 0;
   for (int i = 0; i < 2; ++i) {
     const double volts = battery_ ? duty[i] * e.bus : (i == 0 ? ul_ : ur_);
-    const double current = (volts - emf[i]) / ra_;
+    const double current = (volts - emf[i]) * inv_ra_;
     const double motor = ku_[i] * current;
     const double fr = stiction_ ? visc_ * wm[i] : tau_c_ * std::tanh(wm[i] / ws_) + visc_ * wm[i];
     e.f(5 + i) = motor - fr;
@@ -243,9 +346,9 @@ void HybridPlant::eval(const Y& y, Eval& e) const {
   e.rates[5] = driver_.battery_resistance_ohm * battery_current * battery_current;
 }
 
-HybridPlant::Y HybridPlant::derivative(const Y& y, const Mode& md, const Eval& e) const {
-  const double th = y(2), v = y(kU), vy = y(kU + 1), om = y(kU + 2);
-  const double c = std::cos(th), s = std::sin(th);
+HybridPlant::Y HybridPlant::derivative(const Y& y, const Mode& md, const Eval& e, double c,
+                                       double s) const {
+  const double v = y(kU), vy = y(kU + 1), om = y(kU + 2);
   Y d;
   d(0) = v * c - vy * s;
   d(1) = v * s + vy * c;
@@ -261,16 +364,21 @@ HybridPlant::Y HybridPlant::derivative(const Y& y, const Mode& md, const Eval& e
 
 HybridPlant::Y HybridPlant::rk4(const Y& y0, double h, const Mode& md, const Eval& e0) const {
   Eval e;
-  const Y k1 = derivative(y0, md, e0);
+  const double c0 = std::cos(y0(2)), s0 = std::sin(y0(2));
+  double c, s;
+  const Y k1 = derivative(y0, md, e0, c0, s0);
   Y y = y0 + 0.5 * h * k1;
   eval(y, e);
-  const Y k2 = derivative(y, md, e);
+  rotated(c0, s0, y0(2), y(2) - y0(2), c, s);
+  const Y k2 = derivative(y, md, e, c, s);
   y = y0 + 0.5 * h * k2;
   eval(y, e);
-  const Y k3 = derivative(y, md, e);
+  rotated(c0, s0, y0(2), y(2) - y0(2), c, s);
+  const Y k3 = derivative(y, md, e, c, s);
   y = y0 + h * k3;
   eval(y, e);
-  const Y k4 = derivative(y, md, e);
+  rotated(c0, s0, y0(2), y(2) - y0(2), c, s);
+  const Y k4 = derivative(y, md, e, c, s);
   return y0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
 }
 
@@ -422,10 +530,11 @@ void HybridPlant::step(double dt, double ul, double ur) {
   snap_gaps();
 }
 
-HybridPlant::Vec HybridPlant::accelerations() const {
+Eigen::Vector3d HybridPlant::accelerations() const {
   Eval e;
   eval(y_, e);
-  return mode(active_).p * e.f;
+  const Vec a = mode(active_).p * e.f;
+  return {a(0), a(1), a(2)};
 }
 
 double HybridPlant::motor_torque(int side) const {
@@ -471,6 +580,11 @@ double HybridPlant::max_stable_step() const {
   if (c_[4].kind == kFriction)
     bound = std::min(bound, kRk4Stable * (mm_(5, 5) + mm_(3, 3)) / slope);
   return bound;
+}
+
+std::unique_ptr<PlantModel> make_hybrid_plant(const PlantParams& p, const MotorDriver& driver,
+                                              const PlantState& s) {
+  return std::make_unique<HybridPlant>(p, driver, s);
 }
 
 }  // namespace ground::detail

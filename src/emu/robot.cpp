@@ -1,5 +1,7 @@
 #include "ground/emu/robot.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -8,12 +10,21 @@
 namespace ground::emu {
 
 EmuRobot::EmuRobot(const Scenario& scenario, std::uint32_t robot_id)
-    : plant_(scenario.plant, PlantState{scenario.start.x, scenario.start.y, scenario.start.theta, 0, 0, 0, 0}),
+    : plant_(scenario.plant,
+             PlantState{scenario.start.x, scenario.start.y, scenario.start.theta, 0, 0, 0, 0}),
       // Different phases per wheel: their counts do not flip together.
       enc_left_(scenario.encoder_cpr, 0.25),
       enc_right_(scenario.encoder_cpr, 0.75),
       ins_(scenario.ins, scenario.seed * 0x9E3779B97F4A7C15ull + 3),
-      fw_(std::make_unique<fw_state>()) {
+      fw_(std::make_unique<fw_state>()),
+      delay_us_(std::llround(scenario.actuation_delay_ms * 1000.0)) {
+  if (const double dt = static_cast<double>(kPlantPeriodUs) * 1e-6;
+      plant_.max_stable_step_s() < dt) {
+    throw ConfigError(fmt::format(
+        "{}: plant: RK4 is stable for steps below {:.3g} ms only, the emulator steps {} ms "
+        "(lower coulomb_friction_nm or raise coulomb_smoothing_radps, or use stiction_torque_nm)",
+        scenario.name, plant_.max_stable_step_s() * 1e3, dt * 1e3));
+  }
   hal_.ctx = this;
   hal_.micros = &EmuRobot::hal_micros;
   hal_.read_encoders = &EmuRobot::hal_read_encoders;
@@ -46,7 +57,24 @@ void EmuRobot::step(Micros now) {
     const PlantState& s = plant_.state();
     odom_origin_ = Pose2{s.x_m, s.y_m, s.theta_rad};
   }
-  plant_.step(static_cast<double>(kPlantPeriodUs) * 1e-6, volts_[0], volts_[1]);
+  if (delay_us_ == 0) {
+    plant_.step(static_cast<double>(kPlantPeriodUs) * 1e-6, volts_[0], volts_[1]);
+    return;
+  }
+  // Delayed: commands reach the plant at their due time, inside the step if need be.
+  Micros t = now;
+  const Micros end = now + kPlantPeriodUs;
+  while (true) {
+    while (!pending_.empty() && pending_.front().due <= t) {
+      applied_[0] = pending_.front().left;
+      applied_[1] = pending_.front().right;
+      pending_.pop_front();
+    }
+    const Micros next = pending_.empty() ? end : std::min(end, pending_.front().due);
+    plant_.step(static_cast<double>(next - t) * 1e-6, applied_[0], applied_[1]);
+    t = next;
+    if (t >= end) break;
+  }
 }
 
 std::vector<std::uint8_t> EmuRobot::take_tx() {
@@ -148,6 +176,7 @@ void EmuRobot::hal_set_motor_volts(void* ctx, float left, float right) {
   auto* self = static_cast<EmuRobot*>(ctx);
   self->volts_[0] = left;
   self->volts_[1] = right;
+  if (self->delay_us_ > 0) self->pending_.push_back({self->now_ + self->delay_us_, left, right});
 }
 
 std::size_t EmuRobot::hal_uart_read(void* ctx, std::uint8_t* buf, std::size_t max) {

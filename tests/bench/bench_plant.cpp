@@ -39,6 +39,66 @@ void BM_PlantStep(benchmark::State& state) {
 }
 BENCHMARK(BM_PlantStep);
 
+// Unequal wheels (the reduced model: what every draw of config/scenarios/population.json runs).
+void BM_PlantStepUnequalWheels(benchmark::State& state) {
+  ground::PlantParams p = params();
+  p.left_wheel_radius_scale = 0.99;
+  p.right_wheel_radius_scale = 1.01;
+  ground::Plant plant(p);
+  double u = 3.0;
+  for (auto _ : state) {
+    plant.step(1e-3, u, 6.0 - u);
+    u = u > 5.9 ? 0.1 : u + 1e-4;
+    benchmark::DoNotOptimize(plant.state());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_PlantStepUnequalWheels);
+
+// Every plant effect on (the hybrid model: unequal wheels, backlash, stick-slip, tyre grip, the
+// driver's PWM, deadband and battery sag), the same inputs.
+ground::PlantParams all_effects() {
+  ground::PlantParams p = params();
+  p.left_wheel_radius_scale = 0.98;
+  p.right_wheel_radius_scale = 1.01;
+  p.wheel_inertia_kgm2 = 2e-5;
+  p.backlash_deg = 1.0;
+  p.stiction_torque_nm = 0.015;
+  p.longitudinal_friction_coefficient = 0.6;
+  p.lateral_friction_coefficient = 0.5;
+  p.caster_offset_m = 0.08;
+  p.driver_deadband_v = 0.2;
+  p.pwm_bits = 10;
+  p.battery_resistance_ohm = 0.3;
+  return p;
+}
+
+void BM_PlantStepAllEffects(benchmark::State& state) {
+  ground::Plant plant(all_effects());
+  double u = 3.0;
+  for (auto _ : state) {
+    plant.step(1e-3, u, 6.0 - u);
+    u = u > 5.9 ? 0.1 : u + 1e-4;
+    benchmark::DoNotOptimize(plant.state());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_PlantStepAllEffects);
+
+// Reversals every 50 ms: the gears part and engage, the motors stick and break away, the tyres
+// slip: the events' cost.
+void BM_PlantStepAllEffectsReversing(benchmark::State& state) {
+  ground::Plant plant(all_effects());
+  int i = 0;
+  for (auto _ : state) {
+    const double u = (i++ / 50) % 2 ? -8.0 : 8.0;
+    plant.step(1e-3, u, 0.5 * u);
+    benchmark::DoNotOptimize(plant.state());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_PlantStepAllEffectsReversing);
+
 void BM_SensorsRead(benchmark::State& state) {
   ground::Plant plant(params());
   plant.step(1e-3, 4, 5);

@@ -42,7 +42,7 @@ void drive_random(std::vector<Plant*> plants, double seconds, unsigned seed,
   }
 }
 
-TEST(PlantEffects, RigidUnlessAnEffectNeedsTheHybridModel) {
+TEST(PlantEffects, EachEffectSelectsTheModelItNeeds) {
   // Effects on the input alone, a caster without slip and neutral values keep the rigid model
   // (and with it the exact arithmetic of the runs recorded before the effects existed).
   PlantParams p = test_params();
@@ -50,22 +50,23 @@ TEST(PlantEffects, RigidUnlessAnEffectNeedsTheHybridModel) {
   p.pwm_bits = 10;
   p.driver_deadband_v = 0.5;
   p.caster_offset_m = 0.08;
-  EXPECT_FALSE(Plant(p).hybrid());
-  EXPECT_FALSE(Plant(test_params()).hybrid());
-  const std::vector<std::function<void(PlantParams&)>> each = {
-      [](PlantParams& q) { q.left_wheel_radius_scale = 0.99; },
-      [](PlantParams& q) { q.right_wheel_radius_scale = 1.01; },
-      [](PlantParams& q) { q.wheel_inertia_kgm2 = 1e-5; },
-      [](PlantParams& q) { q.backlash_deg = 1; },
-      [](PlantParams& q) { q.stiction_torque_nm = 0.02; },
-      [](PlantParams& q) { q.longitudinal_friction_coefficient = 0.8; },
-      [](PlantParams& q) { q.lateral_friction_coefficient = 0.8; },
-      [](PlantParams& q) { q.battery_resistance_ohm = 0.5; },
+  EXPECT_EQ(Plant(p).model_kind(), PlantModelKind::rigid);
+  EXPECT_EQ(Plant(test_params()).model_kind(), PlantModelKind::rigid);
+  using K = PlantModelKind;
+  const std::vector<std::pair<std::function<void(PlantParams&)>, K>> each = {
+      {[](PlantParams& q) { q.left_wheel_radius_scale = 0.99; }, K::reduced},
+      {[](PlantParams& q) { q.right_wheel_radius_scale = 1.01; }, K::reduced},
+      {[](PlantParams& q) { q.wheel_inertia_kgm2 = 1e-5; }, K::reduced},
+      {[](PlantParams& q) { q.battery_resistance_ohm = 0.5; }, K::reduced},
+      {[](PlantParams& q) { q.backlash_deg = 1; }, K::hybrid},
+      {[](PlantParams& q) { q.stiction_torque_nm = 0.02; }, K::hybrid},
+      {[](PlantParams& q) { q.longitudinal_friction_coefficient = 0.8; }, K::hybrid},
+      {[](PlantParams& q) { q.lateral_friction_coefficient = 0.8; }, K::hybrid},
   };
   for (std::size_t i = 0; i < each.size(); ++i) {
     PlantParams q = test_params();
-    each[i](q);
-    EXPECT_TRUE(Plant(q).hybrid()) << "effect " << i;
+    each[i].first(q);
+    EXPECT_EQ(Plant(q).model_kind(), each[i].second) << "effect " << i;
   }
 }
 
@@ -80,7 +81,7 @@ TEST(PlantEffects, HybridModelIsTheRigidOneWhileTheTyresGrip) {
   h.longitudinal_friction_coefficient = 10;
   h.lateral_friction_coefficient = 10;
   Plant rigid(p), hybrid(h);
-  ASSERT_TRUE(hybrid.hybrid());
+  ASSERT_EQ(hybrid.model_kind(), PlantModelKind::hybrid);
   double worst = 0;
   drive_random({&rigid, &hybrid}, 8.0, 11, [&] {
     const PlantState &a = rigid.state(), &b = hybrid.state();
@@ -98,6 +99,40 @@ TEST(PlantEffects, HybridModelIsTheRigidOneWhileTheTyresGrip) {
   EXPECT_NEAR(hybrid.kinetic_energy_j(), rigid.kinetic_energy_j(), 1e-9);
   EXPECT_EQ(hybrid.slip_loss_j(), 0.0);
   EXPECT_EQ(hybrid.impact_loss_j(), 0.0);
+}
+
+TEST(PlantEffects, ReducedAndHybridModelsAgreeWhileTheTyresGrip) {
+  // Unequal wheels, a wheel inertia and battery sag: the reduced model (Mbar, Bbar of plant.hpp)
+  // and the hybrid model with grip that is never exceeded integrate the same dynamics.
+  PlantParams p = test_params();
+  p.com_offset_m = 0.02;
+  p.left_wheel_radius_scale = 0.97;
+  p.right_wheel_radius_scale = 1.01;
+  p.wheel_inertia_kgm2 = 2e-5;
+  p.battery_resistance_ohm = 0.5;
+  PlantParams h = p;
+  h.longitudinal_friction_coefficient = 10;
+  h.lateral_friction_coefficient = 10;
+  Plant reduced(p), hybrid(h);
+  ASSERT_EQ(reduced.model_kind(), PlantModelKind::reduced);
+  double worst = 0;
+  drive_random({&reduced, &hybrid}, 8.0, 12, [&] {
+    const PlantState &a = reduced.state(), &b = hybrid.state();
+    worst = std::max({worst, std::fabs(a.x_m - b.x_m), std::fabs(a.y_m - b.y_m),
+                      std::fabs(a.theta_rad - b.theta_rad), std::fabs(a.v_mps - b.v_mps),
+                      std::fabs(a.wheel_right_rad - b.wheel_right_rad)});
+  });
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_GT(std::fabs(reduced.state().theta_rad), 0.5);
+  EXPECT_NEAR(reduced.kinetic_energy_j(), hybrid.kinetic_energy_j(), 1e-9);
+  EXPECT_NEAR(reduced.battery_loss_j(), hybrid.battery_loss_j(), 1e-9 * hybrid.battery_loss_j());
+  EXPECT_NEAR(reduced.accel_mps2(), hybrid.accel_mps2(), 1e-7);
+  EXPECT_NEAR(reduced.body_accel_mps2(0.05).y(), hybrid.body_accel_mps2(0.05).y(), 1e-7);
+  const double residual =
+      reduced.kinetic_energy_j() - (reduced.motor_work_j() - reduced.friction_loss_j());
+  EXPECT_LT(std::fabs(residual), 1e-7 * std::fabs(reduced.motor_work_j()));
+  EXPECT_NEAR(reduced.battery_energy_j(), reduced.electrical_energy_j() + reduced.battery_loss_j(),
+              1e-9 * reduced.battery_energy_j());
 }
 
 TEST(PlantEffects, UnequalWheelsFollowTheDerivedDynamics) {
@@ -163,6 +198,9 @@ TEST(PlantEffects, LeftWheelThreePercentSmallDrivesTheExpectedArc) {
   PlantParams p = test_params();
   p.left_wheel_radius_scale = 0.97;
   const Arc a = run_arc(p, 6.566667);
+  PlantParams ph = p;  // the hybrid model, tyres gripping: the same arc
+  ph.longitudinal_friction_coefficient = 10;
+  EXPECT_NEAR(run_arc(ph, 6.566667).radius_at_10s, 6.566667, 1e-5);
   EXPECT_NEAR(a.wl, 18.421053, 1e-6);
   EXPECT_NEAR(a.wr, 18.421053, 1e-6);
   EXPECT_NEAR(a.v, 0.635066, 1e-6);

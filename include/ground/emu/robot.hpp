@@ -6,10 +6,19 @@
 // step(now) runs the firmware's service loop at `now` and then integrates the plant over
 // the plant period (1 ms), so calling it every millisecond gives a 1 kHz plant and the
 // firmware's own 100 Hz control tick.
+//
+// Actuation delay (scenario actuation_delay_ms, D): the volts the firmware commands at t reach
+// the plant at t + D exactly (the plant step is split at that instant). It lives here, between
+// hal_set_motor_volts and the plant, not in the plant: it is the timing of the robot's computer
+// and driver (computation, PWM update, driver latency), measured on the robot's clock, while
+// the plant's input stays "the volts at the driver now" and the plant keeps no clock of its
+// own. Truth::volts_* stay the commanded volts; Plant::applied_*_v the delayed ones after the
+// driver.
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <span>
 #include <vector>
@@ -50,7 +59,9 @@ class EmuRobot {
   static constexpr Micros kPlantPeriodUs = 1000;  // 1 kHz
 
   // The robot's model as the firmware will be told it (robot.json) is not needed here: the
-  // ground uploads it. `scenario` gives the true plant, sensors and start pose.
+  // ground uploads it. `scenario` gives the true plant, sensors, start pose and actuation delay.
+  // @throws ConfigError when the plant is not stable at the plant period (its
+  // max_stable_step_s() is shorter), naming the scenario.
   EmuRobot(const Scenario& scenario, std::uint32_t robot_id = 0x454D5531u /* "EMU1" */);
   ~EmuRobot();
   EmuRobot(const EmuRobot&) = delete;
@@ -86,6 +97,13 @@ class EmuRobot {
   Pose2 odom_origin_;                  // true pose where the firmware's odometry is (0, 0, 0)
   std::uint16_t pose_resets_ = 0;
   double volts_[2] = {0, 0};           // left, right [V] as commanded
+  struct Command {
+    Micros due;  // [us] when it reaches the plant
+    double left, right;
+  };
+  Micros delay_us_ = 0;                // actuation delay (0: none)
+  std::deque<Command> pending_;        // commanded, not yet at the plant (delay only)
+  double applied_[2] = {0, 0};         // left, right [V] at the plant's input (delay only)
   std::vector<std::uint8_t> rx_;       // bytes waiting in the UART receive buffer
   std::size_t rx_pos_ = 0;
   std::vector<std::uint8_t> tx_;

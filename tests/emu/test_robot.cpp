@@ -1,0 +1,129 @@
+// The emulated robot between the firmware's HAL and the plant: the actuation delay, the check
+// that the plant is stable at the emulator's step, and whole runs with every effect on.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "emu_fixture.hpp"
+
+namespace ground {
+namespace {
+
+using test::config_path;
+using test::EmuRun;
+using ::testing::HasSubstr;
+
+struct Sample {
+  double t, commanded, applied;
+};
+
+// A nominal circle with `delay_ms` of actuation delay, sampled every plant step.
+std::vector<Sample> delayed_run(double delay_ms, double* rms = nullptr,
+                                Outcome* outcome = nullptr) {
+  EmuRun r("nominal");
+  nlohmann::json j = jsonconf::load_file(config_path("scenarios/nominal.json"));
+  j["actuation_delay_ms"] = delay_ms;
+  r.scenario = emu::make_scenario(j, "nominal+delay", r.robot);
+  r.session = std::make_unique<Session>(r.cfg);
+  r.robot_emu = std::make_unique<emu::EmuRobot>(r.scenario);
+  emu::InProcessOptions opt;
+  opt.truth_every_s = 1e-3;
+  r.run = std::make_unique<emu::InProcessRun>(*r.session, *r.robot_emu, r.scenario, opt);
+  std::vector<Sample> out;
+  RunningStats err;
+  r.run->on_truth = [&](const emu::Truth& t) {
+    out.push_back({t.t_s, t.volts_left, r.robot_emu->plant().applied_left_v()});
+    if (t.has_ref && t.traj_time_s >= r.cfg.settle_s && r.session->phase() == Phase::kRunning)
+      err.add(t.err_m);
+  };
+  r.run->run();
+  if (rms) *rms = err.rms();
+  if (outcome) *outcome = r.session->outcome();
+  // The plant's steps, split at the commands' due times, still add up to the virtual time.
+  EXPECT_NEAR(r.robot_emu->plant().time_s(), out.back().t + 1e-3, 1e-9);
+  return out;
+}
+
+TEST(EmuRobot, ActuationDelayShiftsTheCommandsExactly) {
+  // The firmware commands on its control ticks (whole milliseconds). A command issued at t_c
+  // reaches the plant at t_c + 7.5 ms, inside the plant step [t, t + 1 ms] that holds it; the
+  // sample at t (after that step) shows the last command issued at or before t + 1 ms - 7.5 ms,
+  // i.e. at or before t - 7 ms: the commanded volts sampled 7 steps earlier.
+  const std::vector<Sample> s = delayed_run(7.5);
+  ASSERT_GT(s.size(), 10000u);
+  int compared = 0, nonzero = 0;
+  for (std::size_t i = 7; i < s.size(); ++i) {
+    const double want = std::clamp(s[i - 7].commanded, -12.0, 12.0);
+    ASSERT_EQ(s[i].applied, want) << "at t = " << s[i].t;
+    ++compared;
+    nonzero += s[i].applied != 0;
+  }
+  EXPECT_GT(nonzero, 5000);
+  EXPECT_GT(compared, 10000);
+  // And the commanded volts did change while the old ones were still applied.
+  int lagging = 0;
+  for (const Sample& x : s) lagging += x.applied != std::clamp(x.commanded, -12.0, 12.0);
+  EXPECT_GT(lagging, 500);
+}
+
+TEST(EmuRobot, OneTickOfActuationDelayStillTracks) {
+  // DESIGN section 7: one tick (10 ms) of actuation delay must stay stable. On the nominal
+  // robot the circle completes and tracks to a few millimetres (no delay: well under 2 mm).
+  double rms = 0;
+  Outcome outcome{};
+  delayed_run(10, &rms, &outcome);
+  EXPECT_EQ(outcome, Outcome::kCompleted);
+  EXPECT_LT(rms, 0.01) << rms;
+  std::printf("circle nominal, 10 ms actuation delay: true rms %.3f mm\n", rms * 1e3);
+}
+
+TEST(EmuRobot, RefusesAPlantThatIsUnstableAtItsStep) {
+  // 1 degree of backlash with a stiff tanh friction: the motor side alone in the play is stable
+  // only below 2.78 * 4.5e-4 / (0.1 / 0.05 + 0.018) = 0.62 ms (test_plant_effects).
+  const RobotConfig robot = RobotConfig::load(config_path("robot.json"));
+  const emu::Scenario s = emu::make_scenario(
+      jsonconf::parse(R"({"plant": {"backlash_deg": 1, "coulomb_friction_nm": 0.1}})", "s"),
+      "stiff", robot);
+  EXPECT_THAT(
+      [&] { emu::EmuRobot bot(s); },
+      ::testing::ThrowsMessage<ConfigError>(HasSubstr(
+          "stiff: plant: RK4 is stable for steps below 0.62 ms only, the emulator steps 1 ms")));
+}
+
+TEST(EmuRobot, EveryEffectOnTheCircleAndTheSquareComplete) {
+  for (const char* traj :
+       {R"({"kind": "circle"})", R"({"kind": "square", "corner_radius_m": 0.1})"}) {
+    EmuRun r("all_effects", traj);
+    ASSERT_EQ(r.scenario.plant.model_kind(), PlantModelKind::hybrid);
+    const auto res = r.go();
+    EXPECT_EQ(r.session->outcome(), Outcome::kCompleted) << r.session->outcome_text();
+    EXPECT_GT(r.truth_after_settle.count(), 500u);
+    // Completed, not diverged. The true error is large (measured 75 mm on the circle, 117 mm on
+    // the square) and it is the estimator's, not the plant's: the robot-reported error stays
+    // below a millimetre while odometry with 2 % and 0.5 % wrong wheels, a 2 % wrong track and
+    // slipping corners drifts away from the truth (reference scenario alone: 0.3 mm).
+    EXPECT_LT(r.truth_after_settle.rms(), 0.25) << traj;
+    const Plant& p = r.robot_emu->plant();
+    EXPECT_GT(p.impact_loss_j(), 0.0);  // the gears engaged at least once
+    EXPECT_GT(p.battery_loss_j(), 0.0);
+    std::printf(
+        "%s, every effect: true rms %.3f mm max %.3f mm, %.1f s virtual in %.1f ms (%.0fx)\n", traj,
+        r.truth_after_settle.rms() * 1e3, r.truth_after_settle.max() * 1e3, res.virtual_s,
+        res.wall_s * 1e3, res.speedup());
+  }
+}
+
+TEST(EmuRobot, PopulationDrawZeroCompletes) {
+  EmuRun r("population");
+  EXPECT_EQ(r.scenario.plant.model_kind(), PlantModelKind::reduced);
+  const auto res = r.go();
+  EXPECT_EQ(r.session->outcome(), Outcome::kCompleted) << r.session->outcome_text();
+  EXPECT_LT(r.truth_after_settle.rms(), 0.05);  // measured 22 mm: odometry with unequal wheels
+  std::printf("circle, population draw 0: true rms %.3f mm (%.0fx)\n",
+              r.truth_after_settle.rms() * 1e3, res.speedup());
+}
+
+}  // namespace
+}  // namespace ground
