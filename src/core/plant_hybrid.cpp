@@ -38,11 +38,14 @@ class HybridPlant final : public PlantModel {
  public:
   static constexpr int kDof = 7;          // u = (v, v_y, omega, w_L, w_R, m_L, m_R)
   static constexpr int kConstraints = 7;  // gear L/R, stick L/R, ground L/R, lateral
-  static constexpr int kSize = 20;        // q (7), u (7), energies (6)
+  static constexpr int kSize = 14;        // q (7), u (7)
   using Vec = Eigen::Matrix<double, kDof, 1>;
   using Mat = Eigen::Matrix<double, kDof, kDof>;
+  using RowMat = Eigen::Matrix<double, kDof, kDof, Eigen::RowMajor>;
   using Row = Eigen::Matrix<double, 1, kDof>;
   using Y = Eigen::Matrix<double, kSize, 1>;
+  // Work, friction, slip, electrical, battery, battery loss [J]: integrated by the same RK4.
+  using Energies = Eigen::Matrix<double, 6, 1>;
 
   // @throws ConfigError when a mode has a free degree of freedom without inertia (the table's
   // cross-field checks prevent it).
@@ -63,30 +66,44 @@ class HybridPlant final : public PlantModel {
   double terminal_volts(int side) const override;
   double bus_voltage() const override;
   double kinetic_energy() const override;
-  double energy(int k) const override { return y_(kE + k); }
+  double energy(int k) const override { return energies_(k); }
   double impact_loss() const override { return impact_j_; }
   PlantContacts contacts() const override;
   // RK4 bound of the motor side alone (backlash) or of a slipping wheel with its motor.
   double max_stable_step() const override;
 
  private:
-  static constexpr int kU = 7;   // first velocity in y
-  static constexpr int kE = 14;  // first energy in y
+  static constexpr int kU = 7;  // first velocity in y
   enum Kind : std::uint8_t { kAbsent, kPermanent, kGear, kFriction };
   struct Constraint {
     Row g = Row::Zero();
+    // g's nonzeros (at most 3): the per-step products use them.
+    int n = 0;
+    int idx[3] = {0, 0, 0};
+    double val[3] = {0, 0, 0};
+    double dot(const double* u) const {
+      double r = 0;
+      for (int i = 0; i < n; ++i) r += val[i] * u[idx[i]];
+      return r;
+    }
     Kind kind = kAbsent;
     double static_limit = 0, kinetic_limit = 0;
     bool slip_loss = false;  // its sliding dissipation counts as slip (else gear-train friction)
   };
   struct Mode {
-    Mat p;       // udot = p f
-    Mat lambda;  // constraint forces lambda_j = lambda.row(j) f (rows of released ones are 0)
+    Mat p;          // udot = p f
+    RowMat lambda;  // constraint forces lambda_j = lambda.row(j) f (rows of released ones are 0)
+    // p = s w with s (first k columns) a basis of the free velocities and w = (S^T M S)^-1 S^T
+    // (first k rows): for k <= 3 the product through them is the cheaper one.
+    int k = 0;
+    Mat s;
+    RowMat w;
+    void accelerations(const Vec& f, double* out) const;
   };
   struct Eval {
     Vec f;
     double tau_motor[2], volts[2], bus;
-    double rates[6];
+    Energies rates;
   };
   struct Event {
     int j = -1;
@@ -97,7 +114,8 @@ class HybridPlant final : public PlantModel {
   Mode compute_mode(unsigned mask) const;
   void eval(const Y& y, Eval& e) const;
   Y derivative(const Y& y, const Mode& m, const Eval& e, double cos_th, double sin_th) const;
-  Y rk4(const Y& y0, double h, const Mode& m, const Eval& e0) const;
+  // One RK4 step of h from y0 (e0: the evaluation at y0); adds the energies' increments to de.
+  Y rk4(const Y& y0, double h, const Mode& m, const Eval& e0, Energies& de) const;
   void release(Eval& e0);
   Event first_event(const Y& y0, const Y& y1) const;
   bool crossed(int j, const Y& y) const;
@@ -109,15 +127,17 @@ class HybridPlant final : public PlantModel {
   // Parameters.
   double mass_, md_, rl_, rr_, half_, half_gap_;
   double ra_, inv_ra_, inv_vs_, ku_[2], kb_[2];  // ku_, kb_: N K_T s_i, N K_b s_i
-  double tau_c_, visc_, ws_;
+  double tau_c_, visc_, inv_ws_;
   bool stiction_, battery_;
   MotorDriver driver_;
   Mat mm_;  // M
   std::array<Constraint, kConstraints> c_;
-  unsigned permanent_ = 0;
+  unsigned permanent_ = 0;  // bits of the constraints that always hold
+  unsigned tyre_ = 0;       // bits of the tyre constraints that may slide (ground, lateral)
 
   // State.
   Y y_ = Y::Zero();
+  Energies energies_ = Energies::Zero();
   unsigned active_ = 0;                    // bit j: constraint j holds
   std::array<int, kConstraints> sigma_{};  // released friction: direction of the sliding velocity
   std::array<int, 2> side_{};              // engaged gears: delta = side b/2
@@ -148,7 +168,7 @@ HybridPlant::HybridPlant(const PlantParams& p, const MotorDriver& driver, const 
   }
   tau_c_ = p.coulomb_friction_nm;
   visc_ = p.viscous_friction_nms;
-  ws_ = p.coulomb_smoothing_radps;
+  inv_ws_ = 1.0 / p.coulomb_smoothing_radps;
   stiction_ = p.stiction_torque_nm > 0;
   battery_ = p.battery_resistance_ohm > 0;
 
@@ -190,8 +210,18 @@ HybridPlant::HybridPlant(const PlantParams& p, const MotorDriver& driver, const 
   lateral.static_limit = lateral.kinetic_limit =
       p.lateral_friction_coefficient.value_or(0) * 2.0 * load;
   lateral.slip_loss = true;
+  for (Constraint& c : c_) {
+    for (int i = 0; i < kDof; ++i) {
+      if (c.g(i) != 0) {
+        c.idx[c.n] = i;
+        c.val[c.n] = c.g(i);
+        ++c.n;
+      }
+    }
+  }
   for (int j = 0; j < kConstraints; ++j) {
     if (c_[static_cast<std::size_t>(j)].kind == kPermanent) permanent_ |= bit(j);
+    if (c_[static_cast<std::size_t>(j)].kind == kFriction && j >= 4) tyre_ |= bit(j);
   }
   set_state(s);
   // Every mode the step may reach must have inertia in each free direction. The mode holding
@@ -202,7 +232,7 @@ HybridPlant::HybridPlant(const PlantParams& p, const MotorDriver& driver, const 
 }
 
 void HybridPlant::set_state(const PlantState& s) {
-  y_.head<kE>().setZero();
+  y_.setZero();
   y_(0) = s.x_m;
   y_(1) = s.y_m;
   y_(2) = s.theta_rad;
@@ -288,7 +318,13 @@ HybridPlant::Mode HybridPlant::compute_mode(unsigned mask) const {
           "give rotor_inertia_kgm2 and wheel_inertia_kgm2",
           mask));
     }
-    md.p = s * mz.llt().solve(s.transpose());
+    const Eigen::MatrixXd w = mz.llt().solve(s.transpose());
+    md.p = s * w;
+    md.k = static_cast<int>(s.cols());
+    md.s.setZero();
+    md.w.setZero();
+    md.s.leftCols(md.k) = s;
+    md.w.topRows(md.k) = w;
   }
   if (na > 0) {
     // M udot = f + G^T lambda and udot = P f: lambda = (G G^T)^-1 G (M P - I) f.
@@ -319,7 +355,11 @@ void HybridPlant::eval(const Y& y, Eval& e) const {
     const double volts = battery_ ? duty[i] * e.bus : (i == 0 ? ul_ : ur_);
     const double current = (volts - emf[i]) * inv_ra_;
     const double motor = ku_[i] * current;
-    const double fr = stiction_ ? visc_ * wm[i] : tau_c_ * std::tanh(wm[i] / ws_) + visc_ * wm[i];
+    // Stick-slip: while the motor side slides, tau_c against its motion (stick constraint
+    // 2 + i released with direction sigma); while it sticks the constraint holds it.
+    const double fr = stiction_
+                          ? visc_ * wm[i] + ((active_ & bit(2 + i)) ? 0.0 : tau_c_ * sigma_[2 + i])
+                          : tau_c_ * std::tanh(wm[i] * inv_ws_) + visc_ * wm[i];
     e.f(5 + i) = motor - fr;
     e.tau_motor[i] = motor;
     e.volts[i] = volts;
@@ -329,21 +369,42 @@ void HybridPlant::eval(const Y& y, Eval& e) const {
     battery_current += duty[i] * current;
   }
   // Sliding constraints: a constant force against the sliding velocity.
-  const unsigned sliding = ~active_ & ~permanent_;
-  for (int j = 2; j < kConstraints; ++j) {
+  for (unsigned sliding = tyre_ & ~active_; sliding; sliding &= sliding - 1) {
+    const int j = std::countr_zero(sliding);
     const Constraint& c = c_[static_cast<std::size_t>(j)];
-    if (c.kind != kFriction || !(sliding & bit(j))) continue;
     const double sg = sigma_[static_cast<std::size_t>(j)];
-    e.f.noalias() -= (c.kinetic_limit * sg) * c.g.transpose();
-    const double loss = c.kinetic_limit * sg * c.g.dot(y.segment<kDof>(kU));
+    const double force = c.kinetic_limit * sg;
+    for (int i = 0; i < c.n; ++i) e.f(c.idx[i]) -= force * c.val[i];
+    const double loss = force * c.dot(y.data() + kU);
     (c.slip_loss ? slip : friction) += loss;
   }
-  e.rates[0] = work;
-  e.rates[1] = friction;
-  e.rates[2] = slip;
-  e.rates[3] = electrical;
-  e.rates[4] = vs * battery_current;
-  e.rates[5] = driver_.battery_resistance_ohm * battery_current * battery_current;
+  e.rates << work, friction, slip, electrical, vs * battery_current,
+      driver_.battery_resistance_ohm * battery_current * battery_current;
+}
+
+namespace {
+// out = S_K (W_K f) with the first K columns of S and rows of W (fixed sizes: unrolled).
+template <int K, class S, class W, class F>
+void through_basis(const S& s, const W& w, const F& f, double* out) {
+  const Eigen::Matrix<double, K, 1> c = w.template topRows<K>() * f;
+  Eigen::Map<Eigen::Matrix<double, 7, 1>>(out).noalias() = s.template leftCols<K>() * c;
+}
+}  // namespace
+
+void HybridPlant::Mode::accelerations(const Vec& f, double* out) const {
+  switch (k) {
+    case 0:
+      Eigen::Map<Vec>(out).setZero();
+      return;
+    case 1:
+      return through_basis<1>(s, w, f, out);
+    case 2:
+      return through_basis<2>(s, w, f, out);
+    case 3:
+      return through_basis<3>(s, w, f, out);
+    default:
+      Eigen::Map<Vec>(out).noalias() = p * f;
+  }
 }
 
 HybridPlant::Y HybridPlant::derivative(const Y& y, const Mode& md, const Eval& e, double c,
@@ -357,13 +418,14 @@ HybridPlant::Y HybridPlant::derivative(const Y& y, const Mode& md, const Eval& e
   d(4) = y(kU + 4);
   d(5) = y(kU + 5) - y(kU + 3);
   d(6) = y(kU + 6) - y(kU + 4);
-  d.segment<kDof>(kU).noalias() = md.p * e.f;
-  for (int k = 0; k < 6; ++k) d(kE + k) = e.rates[k];
+  md.accelerations(e.f, d.data() + kU);
   return d;
 }
 
-HybridPlant::Y HybridPlant::rk4(const Y& y0, double h, const Mode& md, const Eval& e0) const {
+HybridPlant::Y HybridPlant::rk4(const Y& y0, double h, const Mode& md, const Eval& e0,
+                                Energies& de) const {
   Eval e;
+  Energies rates = e0.rates;
   const double c0 = std::cos(y0(2)), s0 = std::sin(y0(2));
   double c, s;
   const Y k1 = derivative(y0, md, e0, c0, s0);
@@ -371,14 +433,18 @@ HybridPlant::Y HybridPlant::rk4(const Y& y0, double h, const Mode& md, const Eva
   eval(y, e);
   rotated(c0, s0, y0(2), y(2) - y0(2), c, s);
   const Y k2 = derivative(y, md, e, c, s);
+  rates += 2.0 * e.rates;
   y = y0 + 0.5 * h * k2;
   eval(y, e);
   rotated(c0, s0, y0(2), y(2) - y0(2), c, s);
   const Y k3 = derivative(y, md, e, c, s);
+  rates += 2.0 * e.rates;
   y = y0 + h * k3;
   eval(y, e);
   rotated(c0, s0, y0(2), y(2) - y0(2), c, s);
   const Y k4 = derivative(y, md, e, c, s);
+  rates += e.rates;
+  de += (h / 6.0) * rates;
   return y0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
 }
 
@@ -418,7 +484,7 @@ void HybridPlant::release(Eval& e0) {
 bool HybridPlant::crossed(int j, const Y& y) const {
   const Constraint& c = c_[static_cast<std::size_t>(j)];
   if (c.kind == kGear) return std::fabs(y(5 + j)) >= half_gap_;
-  return sigma_[static_cast<std::size_t>(j)] * c.g.dot(y.segment<kDof>(kU)) <= 0;
+  return sigma_[static_cast<std::size_t>(j)] * c.dot(y.data() + kU) <= 0;
 }
 
 HybridPlant::Event HybridPlant::first_event(const Y& y0, const Y& y1) const {
@@ -434,8 +500,8 @@ HybridPlant::Event HybridPlant::first_event(const Y& y0, const Y& y1) const {
       a = d1 != d0 ? (target - d0) / (d1 - d0) : 1.0;
     } else {
       const double sg = sigma_[static_cast<std::size_t>(j)];
-      const double w0 = sg * c.g.dot(y0.segment<kDof>(kU));
-      const double w1 = sg * c.g.dot(y1.segment<kDof>(kU));
+      const double w0 = sg * c.dot(y0.data() + kU);
+      const double w1 = sg * c.dot(y1.data() + kU);
       a = w0 > 0 ? w0 / (w0 - w1) : 0.0;
     }
     a = std::clamp(a, 0.0, 1.0);
@@ -505,24 +571,25 @@ void HybridPlant::step(double dt, double ul, double ur) {
     release(e0);
     const Mode& md = mode(active_);  // no mode() call below until the next iteration
     const Y y0 = y_;
-    const Y y1 = rk4(y0, left, md, e0);
+    Energies de = Energies::Zero();
+    const Y y1 = rk4(y0, left, md, e0, de);
     const Event ev = first_event(y0, y1);
-    if (ev.j < 0) {
+    if (ev.j < 0 || events == kMaxEvents) {
       y_ = y1;
-      break;
-    }
-    if (events == kMaxEvents) {
-      y_ = y1;
-      engage(-1, dt);
+      energies_ += de;
+      if (ev.j >= 0) engage(-1, dt);
       break;
     }
     ++events;
     const double h = ev.alpha * left;
     if (h >= left) {
       y_ = y1;
+      energies_ += de;
       left = 0;
     } else if (h > kMinStep) {
-      y_ = rk4(y0, h, md, e0);
+      Energies part = Energies::Zero();
+      y_ = rk4(y0, h, md, e0, part);
+      energies_ += part;
       left -= h;
     }
     engage(ev.j, dt);
@@ -574,7 +641,7 @@ PlantContacts HybridPlant::contacts() const {
 
 double HybridPlant::max_stable_step() const {
   const double kw = std::max(ku_[0] * kb_[0], ku_[1] * kb_[1]) / ra_;
-  const double slope = (stiction_ ? 0.0 : tau_c_ / ws_) + visc_ + kw;
+  const double slope = (stiction_ ? 0.0 : tau_c_ * inv_ws_) + visc_ + kw;
   double bound = std::numeric_limits<double>::infinity();
   if (c_[0].kind == kGear) bound = std::min(bound, kRk4Stable * mm_(5, 5) / slope);
   if (c_[4].kind == kFriction)
