@@ -32,7 +32,7 @@
 // ---- Effects (PlantParams fields, each off by default) ----
 // With every effect off the plant runs the rigid model above, with the same arithmetic in the
 // same order as before the effects existed (the golden runs depend on it). Effects that act on
-// the input alone keep the rigid model; the others switch to the hybrid model below.
+// the input alone keep the rigid model; the others switch to the reduced or the hybrid model.
 //   Driver (motor_driver.hpp; any model): pwm_bits quantises the duty, driver_deadband_v zeroes
 //     small commands, battery_resistance_ohm sags the bus voltage under load (it depends on the
 //     motor speeds, so it is evaluated inside the derivative: reduced or hybrid model).
@@ -80,8 +80,10 @@
 // (the velocity terms do no work: u . f_coriolis = 0). Each wheel: J_w omegadot_w = tau_g -
 // r_i F_i; each motor side: J_r omegadot_m = tau_motor(omega_m) - tau_friction(omega_m) -
 // tau_g, with tau_g the torque the gears pass to the wheel. Friction acts on the motor side
-// (the gear train, before the play). Constraints, each a row g with g . u = 0 and a force
-// g^T lambda on the equations:
+// (the gear train, before the play); the wheel side has none of its own, so gears that carry
+// almost no load (a steady straight run) float in the play and touch now on one flank, now on
+// the other, as an unloaded gear train does. Constraints, each a row g with g . u = 0 and a
+// force g^T lambda on the equations:
 //   gear L/R      omega_w - omega_m = 0; lambda = tau_g. Without backlash always held. With
 //                 backlash the gap delta = phi_m - phi_w lies in [-b/2, b/2]; the gears are
 //                 engaged at delta = s b/2 while s tau_g >= 0, free inside the gap.
@@ -93,15 +95,16 @@
 //                 against the contact point's slip velocity.
 //   lateral       v_y = 0 (lateral_friction_coefficient only); lambda = F_y, held while
 //                 |lambda| <= mu_y (N_L + N_R); sliding, |F_y| = mu_y (N_L + N_R) against v_y.
-// Without slip every constraint holds and the model is exactly the reduced one above.
+// While every constraint holds (and without stiction, whose sliding friction is exact rather
+// than tanh-smoothed) the model is exactly the reduced one above.
 // Normal loads are static: N_L = N_R = m g (c - d) / (2 c) with the caster c ahead of A
 // (caster_offset_m; absent: the wheels carry m g). The friction limits are a box (longitudinal
 // and lateral independent), not a circle.
 // For a set of held constraints G (rows g), u = S z with S a basis of null(G); with
 // P = S (S^T M S)^-1 S^T the accelerations are udot = P f and the constraint forces
 // lambda = (G G^T)^-1 G (M P - I) f, both linear in the free forces f: P and that map are
-// computed once per set of held constraints (a "mode") and cached, so a step costs about what
-// the rigid one does. A step:
+// computed once per set of held constraints (a "mode") and cached, so a step costs about 1.5
+// times the rigid one (tests/bench/bench_plant). A step:
 //   1. at its start, release every held constraint whose force is over its limit (gears that
 //      would pull, static friction over tau_s, grip over mu N), the worst first;
 //   2. RK4 over the step in that mode (inputs held);
