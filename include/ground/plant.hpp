@@ -103,8 +103,8 @@
 // For a set of held constraints G (rows g), u = S z with S a basis of null(G); with
 // P = S (S^T M S)^-1 S^T the accelerations are udot = P f and the constraint forces
 // lambda = (G G^T)^-1 G (M P - I) f, both linear in the free forces f: P and that map are
-// computed once per set of held constraints (a "mode") and cached, so a step costs about 1.5
-// times the rigid one (tests/bench/bench_plant). A step:
+// computed once per set of held constraints (a "mode") and cached, so a step costs about 1.3
+// times the rigid one on a steady run, 2 times with a reversal every 50 ms (bench_plant). A step:
 //   1. at its start, release every held constraint whose force is over its limit (gears that
 //      would pull, static friction over tau_s, grip over mu N), the worst first;
 //   2. RK4 over the step in that mode (inputs held);
