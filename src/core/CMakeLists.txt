@@ -7,9 +7,12 @@ ground_library(ground_core ALIAS ground::core
     gains.cpp
     jsonconf.cpp
     metrics.cpp
+    motor_driver.cpp
     path.cpp
     path_trajectory.cpp
     plant.cpp
+    plant_hybrid.cpp
+    plant_reduced.cpp
     runlog.cpp
     sensors.cpp
     session.cpp
