@@ -89,8 +89,8 @@ struct RobotConfig {
 rl_set_params to_wire(const RobotConfig& robot);
 
 enum class Controller : std::uint8_t {
-  h2 = RL_CTRL_H2,                    // nonlinear H2 law (DESIGN.md section 3)
-  kanayama_pi = RL_CTRL_KANAYAMA_PI,  // Kanayama et al. 1990 + PI wheel-speed loops
+  kH2 = RL_CTRL_H2,                    // nonlinear H2 law (DESIGN.md section 3)
+  kKanayamaPi = RL_CTRL_KANAYAMA_PI,  // Kanayama et al. 1990 + PI wheel-speed loops
 };
 const char* controller_name(Controller c);  // "h2", "kanayama_pi"
 
@@ -124,7 +124,7 @@ struct PiGains {
 };
 
 struct GainsConfig {
-  Controller controller = Controller::h2;
+  Controller controller = Controller::kH2;
   // Set when the file gave the weights; h2 is then derived from them (derive_h2()).
   std::optional<H2Weights> h2_weights;
   H2Gains h2;

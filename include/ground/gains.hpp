@@ -35,9 +35,9 @@ Eigen::Matrix2d x2_matrix(const H2Weights& w);
 Eigen::Matrix4d g2_matrix(const H2Weights& w);
 
 struct GainCheck {
-  enum class Status { pass, fail, skip };
+  enum class Status { kPass, kFail, kSkip };
   std::string name;    // "G222 symmetric positive definite"
-  Status status = Status::skip;
+  Status status = Status::kSkip;
   std::string detail;  // eigenvalues, the failing element, or why it was skipped
 };
 

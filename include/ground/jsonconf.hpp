@@ -86,7 +86,7 @@ struct Range {
   std::string text() const;  // "[0.01, 200]", "(0, inf)"
 };
 
-enum class Kind { number, integer, boolean, string, vector, matrix, list, object };
+enum class Kind { kNumber, kInteger, kBoolean, kString, kVector, kMatrix, kList, kObject };
 
 // Everything declared about one field: what documentation, help and errors print.
 struct FieldInfo {
@@ -94,7 +94,7 @@ struct FieldInfo {
   std::string cli;   // command-line option without dashes ("" = not on the command line)
   std::string unit;  // "m", "kg m^2", "1" for dimensionless ("" for text and objects)
   std::string doc;   // one line
-  Kind kind = Kind::number;
+  Kind kind = Kind::kNumber;
   std::optional<Range> range;         // numbers, integers, and each element of vectors/matrices
   std::vector<std::string> choices;   // strings: the allowed values (empty = any)
   std::size_t rows = 0, cols = 0;     // vector: rows (cols = 1); matrix: rows x cols

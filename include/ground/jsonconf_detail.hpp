@@ -51,7 +51,7 @@ struct Codec {
 
 template <class M>
 struct Codec<M, std::enable_if_t<std::is_floating_point_v<M>>> {
-  static void configure(FieldInfo& info) { info.kind = Kind::number; }
+  static void configure(FieldInfo& info) { info.kind = Kind::kNumber; }
   static M read(const json& j, const FieldInfo& info, const Where& w) {
     return static_cast<M>(detail::read_number(j, info, w));
   }
@@ -61,7 +61,7 @@ struct Codec<M, std::enable_if_t<std::is_floating_point_v<M>>> {
 template <class M>
 struct Codec<M, std::enable_if_t<std::is_integral_v<M> && !std::is_same_v<M, bool>>> {
   static void configure(FieldInfo& info) {
-    info.kind = Kind::integer;
+    info.kind = Kind::kInteger;
     // Doubles hold integers exactly up to 2^53: enough for every config value.
     info.range = Range{static_cast<double>(std::numeric_limits<M>::min()),
                        static_cast<double>(std::numeric_limits<M>::max())};
@@ -79,7 +79,7 @@ struct Codec<M, std::enable_if_t<std::is_integral_v<M> && !std::is_same_v<M, boo
 
 template <>
 struct Codec<bool> {
-  static void configure(FieldInfo& info) { info.kind = Kind::boolean; }
+  static void configure(FieldInfo& info) { info.kind = Kind::kBoolean; }
   static bool read(const json& j, const FieldInfo& info, const Where& w) {
     return detail::read_bool(j, info, w);
   }
@@ -88,7 +88,7 @@ struct Codec<bool> {
 
 template <>
 struct Codec<std::string> {
-  static void configure(FieldInfo& info) { info.kind = Kind::string; }
+  static void configure(FieldInfo& info) { info.kind = Kind::kString; }
   static std::string read(const json& j, const FieldInfo& info, const Where& w) {
     return detail::read_string(j, info, w);
   }
@@ -100,7 +100,7 @@ template <int R, int C>
 struct Codec<Eigen::Matrix<double, R, C>, std::enable_if_t<(R > 0 && C > 0)>> {
   using M = Eigen::Matrix<double, R, C>;
   static void configure(FieldInfo& info) {
-    info.kind = C == 1 ? Kind::vector : Kind::matrix;
+    info.kind = C == 1 ? Kind::kVector : Kind::kMatrix;
     info.rows = R;
     info.cols = C;
   }
@@ -143,7 +143,7 @@ template <class E, class A>
 struct Codec<std::vector<E, A>> {
   static void configure(FieldInfo& info) {
     Codec<E>::configure(info);
-    info.kind = Kind::list;
+    info.kind = Kind::kList;
   }
   static std::vector<E, A> read(const json& j, const FieldInfo& info, const Where& w) {
     detail::expect_array(j, 0, info, w);
@@ -298,7 +298,7 @@ typename Table<T>::Field& Table<T>::choice(std::string name, E T::*member,
                                            std::vector<std::pair<std::string, E>> names) {
   static_assert(std::is_enum_v<E>, "choice() is for enum members");
   Field& f = add(std::move(name));
-  f.info_.kind = Kind::string;
+  f.info_.kind = Kind::kString;
   for (const auto& [text, value] : names) f.info_.choices.push_back(text);
   f.read_ = [member, names](const FieldInfo& info, const json& j, T& out, const Where& w) {
     const std::string s = detail::read_string(j, info, w);
@@ -320,7 +320,7 @@ template <class T>
 template <class U>
 typename Table<T>::Field& Table<T>::object(std::string name, U T::*member, Table<U> sub) {
   Field& f = add(std::move(name));
-  f.info_.kind = Kind::object;
+  f.info_.kind = Kind::kObject;
   f.read_ = [member, sub](const FieldInfo&, const json& j, T& out, const Where& w) {
     sub.read(j, out.*member, w);
   };
@@ -424,7 +424,7 @@ std::string Table<T>::reference(const std::string& prefix) const {
   for (const auto& f : fields_) {
     const FieldInfo& i = f->info_;
     const std::string name = prefix.empty() ? i.name : prefix + "." + i.name;
-    if (i.kind == Kind::object) {
+    if (i.kind == Kind::kObject) {
       out += name + ": object" + (i.doc.empty() ? "" : " - " + i.doc) +
              (i.required || i.default_value ? "" : " (optional)") + "\n";
       if (f->reference_) out += f->reference_(name);

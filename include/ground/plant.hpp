@@ -36,10 +36,10 @@
 //   Driver (motor_driver.hpp; any model): pwm_bits quantises the duty, driver_deadband_v zeroes
 //     small commands, battery_resistance_ohm sags the bus voltage under load (it depends on the
 //     motor speeds, so it is evaluated inside the derivative: reduced or hybrid model).
-//   Reduced model (PlantModelKind::reduced) for left/right_wheel_radius_scale != 1,
+//   Reduced model (PlantModelKind::kReduced) for left/right_wheel_radius_scale != 1,
 //     wheel_inertia_kgm2 > 0 or battery_resistance_ohm > 0: the no-slip dynamics derived below
 //     for unequal wheels, as cheap as the rigid model.
-//   Hybrid model (PlantModelKind::hybrid) for backlash_deg > 0, stiction_torque_nm > 0,
+//   Hybrid model (PlantModelKind::kHybrid) for backlash_deg > 0, stiction_torque_nm > 0,
 //     longitudinal_friction_coefficient or lateral_friction_coefficient (and then every other
 //     effect too): the degrees of freedom and constraints described below.
 // The actuation delay is not here: it is a property of the robot's computer and driver timing,
@@ -139,9 +139,9 @@ class PlantModel;
 
 // Which model a Plant runs (header comment, "Effects").
 enum class PlantModelKind {
-  rigid,    // the model above, exactly
-  reduced,  // the same no-slip dynamics with unequal wheels, wheel inertia, battery sag
-  hybrid,   // extra degrees of freedom and constraints: backlash, stick-slip, tyre slip
+  kRigid,    // the model above, exactly
+  kReduced,  // the same no-slip dynamics with unequal wheels, wheel inertia, battery sag
+  kHybrid,   // extra degrees of freedom and constraints: backlash, stick-slip, tyre slip
 };
 
 // Physical parameters of the simulated robot. May differ from the firmware's RobotConfig.
@@ -330,7 +330,7 @@ class Plant {
   PlantParams params_;
   MotorDriver driver_;
   PlantState state_;
-  PlantModelKind kind_ = PlantModelKind::rigid;
+  PlantModelKind kind_ = PlantModelKind::kRigid;
   std::unique_ptr<detail::PlantModel> model_;  // reduced or hybrid; null: the rigid model
   double m_eff_, i_eff_;
   double time_s_ = 0;

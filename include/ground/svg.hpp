@@ -6,7 +6,7 @@
 //   svg::Plot plot("circle, radius 0.5 m");
 //   plot.labels("x [m]", "y [m]").equal_axes();
 //   plot.line("reference", points, {"#1f77b4", 2.0});
-//   plot.marker("start", points.front(), {"#2ca02c", svg::Shape::circle, 0.0});
+//   plot.marker("start", points.front(), {"#2ca02c", svg::Shape::kCircle, 0.0});
 //   std::string doc = plot.render();
 //
 // A NaN point breaks a polyline (a gap, e.g. lost telemetry).
@@ -32,10 +32,10 @@ struct LineStyle {
   double opacity;
 };
 
-enum class Shape { circle, square, triangle, cross };
+enum class Shape { kCircle, kSquare, kTriangle, kCross };
 
 struct MarkerStyle {
-  MarkerStyle(std::string color_ = "#2ca02c", Shape shape_ = Shape::circle,
+  MarkerStyle(std::string color_ = "#2ca02c", Shape shape_ = Shape::kCircle,
               std::optional<double> heading = std::nullopt, double size = 6.0)
       : color(std::move(color_)), shape(shape_), heading_rad(heading), size_px(size) {}
   std::string color;

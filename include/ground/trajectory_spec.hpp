@@ -38,7 +38,7 @@
 
 namespace ground {
 
-enum class TrajectoryKind { circle, square, figure8, line, waypoints };
+enum class TrajectoryKind { kCircle, kSquare, kFigure8, kLine, kWaypoints };
 const char* kind_name(TrajectoryKind k);  // "circle", "square", "figure8", "line", "waypoints"
 
 // What to generate: the kind and its parameters. An absent optional takes its default when the
@@ -46,7 +46,7 @@ const char* kind_name(TrajectoryKind k);  // "circle", "square", "figure8", "lin
 // declared once in table(), with its unit, range and default (`ground traj --help` and
 // table().reference() print them); JSON keys as below, command-line options in brackets.
 struct TrajectorySpec {
-  TrajectoryKind kind = TrajectoryKind::circle;  // "kind"
+  TrajectoryKind kind = TrajectoryKind::kCircle;  // "kind"
   std::optional<double> radius_m;                // [m] circle radius [--radius]
   std::optional<Eigen::Vector2d> centre_m;       // [m] circle centre (absolute) [--centre]
   std::optional<double> period_s;                // [s] circle lap time (or speed) [--period]

@@ -42,7 +42,7 @@ Row run_one(const RobotConfig& robot, GainsConfig gains, Controller c, const emu
             const std::string& traj_name, const BenchArgs& a) {
   gains.controller = c;
   TrajectorySpec spec;
-  spec.kind = traj_name == "square" ? TrajectoryKind::square : TrajectoryKind::circle;
+  spec.kind = traj_name == "square" ? TrajectoryKind::kSquare : TrajectoryKind::kCircle;
   const Pose2 origin{};
   SessionConfig cfg;
   cfg.trajectory = make_trajectory(spec, &origin);
@@ -71,7 +71,7 @@ Row run_one(const RobotConfig& robot, GainsConfig gains, Controller c, const emu
   const fw_stats* st = fw_get_stats(&bot.firmware());
   row.scenario = sc.name;
   row.traj = traj_name;
-  row.controller = c == Controller::h2 ? "H2" : "Kanayama+PI";
+  row.controller = c == Controller::kH2 ? "H2" : "Kanayama+PI";
   row.outcome = session.outcome();
   row.m = tracking_metrics(samples, a.settle_s, a.threshold_m);
   row.sat_pct = st->control_ticks ? 100.0 * st->saturated_ticks / st->control_ticks : 0.0;
@@ -93,7 +93,7 @@ void run_bench(const BenchArgs& a, Context& ctx) {
   const auto wall0 = std::chrono::steady_clock::now();
   for (const auto& sc : scenarios) {
     for (const auto& t : a.trajs) {
-      for (Controller c : {Controller::h2, Controller::kanayama_pi}) {
+      for (Controller c : {Controller::kH2, Controller::kKanayamaPi}) {
         rows.push_back(run_one(robot, gains, c, sc, t, a));
         total_virtual += rows.back().virtual_s;
       }

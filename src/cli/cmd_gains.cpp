@@ -26,11 +26,11 @@ std::string mat(const Eigen::Matrix2d& m) {
 
 const char* status_text(GainCheck::Status s) {
   switch (s) {
-    case GainCheck::Status::pass:
+    case GainCheck::Status::kPass:
       return "pass";
-    case GainCheck::Status::fail:
+    case GainCheck::Status::kFail:
       return "FAIL";
-    case GainCheck::Status::skip:
+    case GainCheck::Status::kSkip:
       return "skip";
   }
   return "?";
@@ -94,7 +94,7 @@ void run(const GainsArgs& a, Context& ctx) {
     ctx.exit_code = kExitOk;
   } else {
     int failed = 0;
-    for (const auto& c : r.checks) failed += c.status == GainCheck::Status::fail;
+    for (const auto& c : r.checks) failed += c.status == GainCheck::Status::kFail;
     fmt::print("result: {} check{} FAILED\n", failed, failed == 1 ? "" : "s");
     ctx.exit_code = kExitFailure;
   }

@@ -17,11 +17,11 @@ namespace {
 
 const char* busy_word(io::PortBusy b) {
   switch (b) {
-    case io::PortBusy::free:
+    case io::PortBusy::kFree:
       return "free";
-    case io::PortBusy::busy:
+    case io::PortBusy::kBusy:
       return "busy";
-    case io::PortBusy::unknown:
+    case io::PortBusy::kUnknown:
       return "unknown";
   }
   return "unknown";
@@ -95,13 +95,13 @@ void print_text(const std::vector<io::PortInfo>& ports) {
                           : fmt::format("Bluetooth {}", p.bt_address));
     }
     switch (p.busy) {
-      case io::PortBusy::free:
+      case io::PortBusy::kFree:
         facts.emplace_back("free");
         break;
-      case io::PortBusy::busy:
+      case io::PortBusy::kBusy:
         facts.push_back("busy: open by " + holders_text(p.holders));
         break;
-      case io::PortBusy::unknown:
+      case io::PortBusy::kUnknown:
         facts.emplace_back("busy: unknown (run as root to see other users' processes)");
         break;
     }

@@ -79,11 +79,11 @@ std::string svg_text(const Trajectory& traj, const TrajectorySpec& spec,
   plot.line("reference p_r", path, {"#1f77b4", 2.0});
   // One dot per second shows where the reference is slow (the ramps) and where it cruises.
   for (std::size_t i = 0; i < ticks.size(); ++i) {
-    plot.marker(i == 0 ? "every 1 s" : "", ticks[i], {"#1f77b4", svg::Shape::circle, std::nullopt, 2.5});
+    plot.marker(i == 0 ? "every 1 s" : "", ticks[i], {"#1f77b4", svg::Shape::kCircle, std::nullopt, 2.5});
   }
   const RefSample first = traj.sample(0), last = traj.sample(traj.duration());
-  plot.marker("end", last.p, {"#d62728", svg::Shape::square, std::nullopt, 5.0});
-  plot.marker("start", first.p, {"#2ca02c", svg::Shape::circle, first.psi, 6.0});
+  plot.marker("end", last.p, {"#d62728", svg::Shape::kSquare, std::nullopt, 5.0});
+  plot.marker("start", first.p, {"#2ca02c", svg::Shape::kCircle, first.psi, 6.0});
   return plot.render();
 }
 

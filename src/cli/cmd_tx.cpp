@@ -81,7 +81,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
   check_truth_log(a.emu.truth_log);
   ui.title = fmt::format(
       "{}, {}, {}", kind_name(a.traj.kind),
-      gains.controller == Controller::h2 ? "H2" : "Kanayama+PI",
+      gains.controller == Controller::kH2 ? "H2" : "Kanayama+PI",
       a.emu.emulate ? fmt::format("emulator (scenario {})", a.emu.scenario) : a.link.port);
 
   SessionConfig cfg;

@@ -216,13 +216,13 @@ std::string render_figure(const std::vector<const LoadedLog*>& logs) {
     // The start with the robot's heading; the end as a cross, which leaves the start visible
     // when a closed path ends where it began.
     path.marker("start", curves[0].actual.front(),
-                svg::MarkerStyle("#2ca02c", svg::Shape::circle, curves[0].start_heading, 5.5));
+                svg::MarkerStyle("#2ca02c", svg::Shape::kCircle, curves[0].start_heading, 5.5));
     for (std::size_t i = 0; i < logs.size(); ++i) {
       if (curves[i].actual.empty()) continue;
       path.marker(compare ? std::string(i == 0 ? "A end" : "B end") : std::string("end"),
                   curves[i].actual.back(),
                   svg::MarkerStyle(compare ? kComparePalettes[i].actual : "#222222",
-                                   svg::Shape::cross, std::nullopt, 5.0));
+                                   svg::Shape::kCross, std::nullopt, 5.0));
     }
   }
 

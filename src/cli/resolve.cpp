@@ -42,7 +42,7 @@ RobotSetup load_robot_setup(const RobotArgs& args) {
   s.robot = RobotConfig::load(s.robot_path);
   s.gains = GainsConfig::load(s.gains_path);
   if (!args.controller.empty()) {
-    s.gains.controller = args.controller == "h2" ? Controller::h2 : Controller::kanayama_pi;
+    s.gains.controller = args.controller == "h2" ? Controller::kH2 : Controller::kKanayamaPi;
   }
   require_valid(design_gains(s.gains, &s.robot), s.gains_path);
   return s;

@@ -21,13 +21,13 @@ bool looks_like_file(const std::string& s) {
 
 std::string type_name(const jsonconf::FieldInfo& info) {
   switch (info.kind) {
-    case jsonconf::Kind::number:
+    case jsonconf::Kind::kNumber:
       return "FLOAT";
-    case jsonconf::Kind::integer:
+    case jsonconf::Kind::kInteger:
       return "INT";
-    case jsonconf::Kind::vector:
+    case jsonconf::Kind::kVector:
       return "X,Y";
-    case jsonconf::Kind::string:
+    case jsonconf::Kind::kString:
       return info.choices.empty() ? (info.name == "file" ? "FILE" : "TEXT")
                                   : jsonconf::detail::join(info.choices, "|");
     default:
@@ -39,7 +39,7 @@ std::string type_name(const jsonconf::FieldInfo& info) {
 std::string help_text(const jsonconf::FieldInfo& info) {
   std::string h = info.doc_text();
   if (!info.unit.empty() && info.unit != "1") h = "[" + info.unit + "] " + h;
-  if (info.range && info.kind != jsonconf::Kind::string && info.kind != jsonconf::Kind::boolean) {
+  if (info.range && info.kind != jsonconf::Kind::kString && info.kind != jsonconf::Kind::kBoolean) {
     h += "; " + info.range->text();
   }
   return h;
@@ -70,7 +70,7 @@ CLI::Option* add_trajectory_options(CLI::App& app, TrajectorySpec& spec,
     const jsonconf::FieldInfo& info = f->info();
     if (info.cli.empty()) continue;
     const auto* field = f.get();
-    if (info.kind == jsonconf::Kind::boolean) {
+    if (info.kind == jsonconf::Kind::kBoolean) {
       app.add_flag_function(
           "--" + info.cli,
           [&spec, field](std::int64_t count) {

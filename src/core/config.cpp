@@ -213,9 +213,9 @@ rl_set_params to_wire(const RobotConfig& c) {
 
 const char* controller_name(Controller c) {
   switch (c) {
-    case Controller::h2:
+    case Controller::kH2:
       return "h2";
-    case Controller::kanayama_pi:
+    case Controller::kKanayamaPi:
       return "kanayama_pi";
   }
   return "?";
@@ -234,7 +234,7 @@ struct H2Section {
 };
 
 struct GainsFile {
-  Controller controller = Controller::h2;
+  Controller controller = Controller::kH2;
   H2Section h2;
   KanayamaGains kanayama;
   PiGains pi;
@@ -296,7 +296,7 @@ const jsonconf::Table<GainsFile>& gains_table() {
   static const jsonconf::Table<GainsFile> t = [] {
     jsonconf::Table<GainsFile> g;
     g.choice("controller", &GainsFile::controller,
-             {{"h2", Controller::h2}, {"kanayama_pi", Controller::kanayama_pi}})
+             {{"h2", Controller::kH2}, {"kanayama_pi", Controller::kKanayamaPi}})
         .doc("the law the robot runs");
     g.object("h2", &GainsFile::h2, h2_table()).doc("H2 law: weights or derived gains");
     g.object("kanayama", &GainsFile::kanayama, kanayama_table()).doc("baseline kinematic law");

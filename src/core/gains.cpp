@@ -64,12 +64,12 @@ GainCheck spd_check(std::string name, const Eigen::MatrixXd& a, bool symmetric_b
   GainCheck c;
   c.name = std::move(name);
   if (!a.allFinite()) {
-    c.status = GainCheck::Status::fail;
+    c.status = GainCheck::Status::kFail;
     c.detail = "not finite: " + matrix_text(a);
     return c;
   }
   if (!symmetric_by_construction && !is_symmetric(a)) {
-    c.status = GainCheck::Status::fail;
+    c.status = GainCheck::Status::kFail;
     for (Eigen::Index r = 0; r < a.rows(); ++r) {
       for (Eigen::Index k = r + 1; k < a.cols(); ++k) {
         if (a(r, k) != a(k, r) && c.detail.empty()) {
@@ -84,21 +84,21 @@ GainCheck spd_check(std::string name, const Eigen::MatrixXd& a, bool symmetric_b
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(sym, Eigen::EigenvaluesOnly);
   const Eigen::LLT<Eigen::MatrixXd> llt(sym);
   const bool pd = llt.info() == Eigen::Success && es.eigenvalues().minCoeff() > 0;
-  c.status = pd ? GainCheck::Status::pass : GainCheck::Status::fail;
+  c.status = pd ? GainCheck::Status::kPass : GainCheck::Status::kFail;
   c.detail = "eigenvalues " + eigen_text(es.eigenvalues());
   if (!pd) c.detail += " (not all > 0)";
   return c;
 }
 
 GainCheck skipped(std::string name, std::string why) {
-  return GainCheck{std::move(name), GainCheck::Status::skip, std::move(why)};
+  return GainCheck{std::move(name), GainCheck::Status::kSkip, std::move(why)};
 }
 
 }  // namespace
 
 bool GainReport::ok() const {
   for (const auto& c : checks) {
-    if (c.status == GainCheck::Status::fail) return false;
+    if (c.status == GainCheck::Status::kFail) return false;
   }
   return true;
 }
@@ -121,14 +121,14 @@ GainReport design_gains(const GainsConfig& gains, const RobotConfig* robot) {
     r.checks.push_back(skipped("X2 symmetric positive definite", kNoWeights));
   }
   r.checks.push_back(spd_check("Phi = alpha2 G222 symmetric positive definite", h.Phi, false));
-  GainCheck wire{"SET_GAINS within the robot's safe bounds", GainCheck::Status::pass, ""};
+  GainCheck wire{"SET_GAINS within the robot's safe bounds", GainCheck::Status::kPass, ""};
   try {
     const rl_set_gains g = to_wire(gains);
     wire.detail = fmt::format("controller {}, eta {:.6g}, Phi11 {:.6g}, Phi12 {:.6g}, Phi22 {:.6g}",
                               controller_name(gains.controller), g.h2_eta, g.h2_phi11, g.h2_phi12,
                               g.h2_phi22);
   } catch (const ConfigError& e) {
-    wire.status = GainCheck::Status::fail;
+    wire.status = GainCheck::Status::kFail;
     wire.detail = e.what();
   }
   r.checks.push_back(wire);
@@ -153,7 +153,7 @@ GainReport design_gains(const GainsConfig& gains, const RobotConfig* robot) {
 
 void require_valid(const GainReport& report, const std::string& source) {
   for (const auto& c : report.checks) {
-    if (c.status == GainCheck::Status::fail) {
+    if (c.status == GainCheck::Status::kFail) {
       throw ConfigError(fmt::format("{}: gain check failed: {} ({})", source, c.name, c.detail));
     }
   }

@@ -96,24 +96,24 @@ std::string Range::text() const {
 
 std::string FieldInfo::describe_value() const {
   switch (kind) {
-    case Kind::number:
+    case Kind::kNumber:
       return number_description(*this, false);
-    case Kind::integer:
+    case Kind::kInteger:
       return number_description(*this, true);
-    case Kind::boolean:
+    case Kind::kBoolean:
       return "true or false";
-    case Kind::string:
+    case Kind::kString:
       if (!choices.empty()) return "one of: " + detail::join(choices, ", ");
       return "a string";
-    case Kind::vector:
+    case Kind::kVector:
       return fmt::format("an array of {} numbers", rows) + range_unit(*this);
-    case Kind::matrix:
+    case Kind::kMatrix:
       return fmt::format("a {}x{} matrix [[...], ...] of numbers", rows, cols) + range_unit(*this);
-    case Kind::list:
+    case Kind::kList:
       if (rows > 0)
         return fmt::format("an array of arrays of {} numbers", rows) + range_unit(*this);
       return "an array of numbers" + range_unit(*this);
-    case Kind::object:
+    case Kind::kObject:
       return "an object";
   }
   return "a value";
@@ -256,13 +256,13 @@ json number_from_text(std::string_view text, const FieldInfo& info, const Where&
   const auto [ptr, ec] = std::from_chars(first, last, v);
   if (t.empty() || ec == std::errc::invalid_argument || ptr != last) {
     w.fail_value(json(std::string(text)), "is not a number; expected " +
-                                              number_description(info, info.kind == Kind::integer));
+                                              number_description(info, info.kind == Kind::kInteger));
   }
   if (ec == std::errc::result_out_of_range) {
     w.fail_value(json(std::string(text)), "is out of the range of a double");
   }
   // Integers stay integers in JSON so that integer fields accept them as such.
-  if (info.kind == Kind::integer && v == std::floor(v) && std::fabs(v) < 9.0e15) {
+  if (info.kind == Kind::kInteger && v == std::floor(v) && std::fabs(v) < 9.0e15) {
     return json(static_cast<long long>(v));
   }
   return json(v);
@@ -285,23 +285,23 @@ std::vector<std::string_view> split(std::string_view s, char sep) {
 
 json from_text(std::string_view text, const FieldInfo& info, const Where& w) {
   switch (info.kind) {
-    case Kind::number:
-    case Kind::integer:
+    case Kind::kNumber:
+    case Kind::kInteger:
       return number_from_text(text, info, w);
-    case Kind::boolean: {
+    case Kind::kBoolean: {
       const std::string t = lower(trim(text));
       if (t == "true" || t == "1" || t == "yes" || t == "on") return true;
       if (t == "false" || t == "0" || t == "no" || t == "off") return false;
       w.fail_value(json(std::string(text)), "is not a boolean; expected true or false");
     }
-    case Kind::string:
+    case Kind::kString:
       return std::string(text);
-    case Kind::vector: {
+    case Kind::kVector: {
       json out = json::array();
       for (const auto part : split(text, ',')) out.push_back(number_from_text(part, info, w));
       return out;
     }
-    case Kind::matrix: {
+    case Kind::kMatrix: {
       json out = json::array();
       for (const auto row : split(text, ';')) {
         json r = json::array();
@@ -310,8 +310,8 @@ json from_text(std::string_view text, const FieldInfo& info, const Where& w) {
       }
       return out;
     }
-    case Kind::list:
-    case Kind::object:
+    case Kind::kList:
+    case Kind::kObject:
       break;
   }
   w.fail("cannot be given as command-line text");

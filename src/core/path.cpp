@@ -11,7 +11,7 @@ namespace ground::detail {
 
 PathPoint Segment::at(double u) const {
   PathPoint q;
-  if (type == Type::line) {
+  if (type == Type::kLine) {
     q.p = p0 + u * dir;
     q.t = dir;
     q.kappa = 0;
@@ -27,7 +27,7 @@ PathPoint Segment::at(double u) const {
 
 Segment Segment::line(const Eigen::Vector2d& from, const Eigen::Vector2d& to) {
   Segment s;
-  s.type = Type::line;
+  s.type = Type::kLine;
   s.p0 = from;
   s.length = (to - from).norm();
   s.dir = s.length > 0 ? Eigen::Vector2d((to - from) / s.length) : Eigen::Vector2d(1, 0);
@@ -37,7 +37,7 @@ Segment Segment::line(const Eigen::Vector2d& from, const Eigen::Vector2d& to) {
 Segment Segment::arc(const Eigen::Vector2d& centre, double radius, double phi0, double sigma,
                      double sweep) {
   Segment s;
-  s.type = Type::arc;
+  s.type = Type::kArc;
   s.centre = centre;
   s.radius = radius;
   s.phi0 = phi0;

@@ -53,7 +53,7 @@ class Path {
 
 // A line segment or a circular arc, travelled by arc length u in [0, length].
 struct Segment {
-  enum class Type { line, arc } type = Type::line;
+  enum class Type { kLine, kArc } type = Type::kLine;
   Eigen::Vector2d p0{0, 0};      // line: start
   Eigen::Vector2d dir{1, 0};     // line: unit direction
   Eigen::Vector2d centre{0, 0};  // arc

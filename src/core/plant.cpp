@@ -213,13 +213,13 @@ MotorDriver PlantParams::driver() const {
 PlantModelKind PlantParams::model_kind() const {
   if (backlash_deg > 0 || stiction_torque_nm > 0 || longitudinal_friction_coefficient ||
       lateral_friction_coefficient) {
-    return PlantModelKind::hybrid;
+    return PlantModelKind::kHybrid;
   }
   if (left_wheel_radius_scale != 1 || right_wheel_radius_scale != 1 || wheel_inertia_kgm2 > 0 ||
       battery_resistance_ohm > 0) {
-    return PlantModelKind::reduced;
+    return PlantModelKind::kReduced;
   }
-  return PlantModelKind::rigid;
+  return PlantModelKind::kRigid;
 }
 
 PlantParams PlantParams::from_robot(const RobotConfig& c) {
@@ -329,8 +329,8 @@ Plant::Plant(const PlantParams& params, const PlantState& initial)
   i_eff_ = params_.effective_inertia_kgm2();
   driver_ = params_.driver();
   kind_ = params_.model_kind();
-  if (kind_ == PlantModelKind::hybrid) model_ = detail::make_hybrid_plant(params_, driver_, state_);
-  if (kind_ == PlantModelKind::reduced)
+  if (kind_ == PlantModelKind::kHybrid) model_ = detail::make_hybrid_plant(params_, driver_, state_);
+  if (kind_ == PlantModelKind::kReduced)
     model_ = detail::make_reduced_plant(params_, driver_, state_);
   if (model_) model_->write_state(state_);
 }

@@ -78,16 +78,16 @@ std::string num(double v) { return fmt::format("{:.2f}", v); }
 
 std::string marker_shape(Shape shape, double x, double y, double s, const std::string& color) {
   switch (shape) {
-    case Shape::circle:
+    case Shape::kCircle:
       return fmt::format(R"(<circle cx="{}" cy="{}" r="{}" fill="{}" stroke="#000" stroke-width="0.8"/>)",
                          num(x), num(y), num(s), color);
-    case Shape::square:
+    case Shape::kSquare:
       return fmt::format(R"(<rect x="{}" y="{}" width="{}" height="{}" fill="{}" stroke="#000" stroke-width="0.8"/>)",
                          num(x - s), num(y - s), num(2 * s), num(2 * s), color);
-    case Shape::triangle:
+    case Shape::kTriangle:
       return fmt::format(R"(<polygon points="{},{} {},{} {},{}" fill="{}" stroke="#000" stroke-width="0.8"/>)",
                          num(x), num(y - s), num(x - s), num(y + s), num(x + s), num(y + s), color);
-    case Shape::cross:
+    case Shape::kCross:
       return fmt::format(R"(<path d="M{} {}L{} {}M{} {}L{} {}" stroke="{}" stroke-width="2"/>)",
                          num(x - s), num(y - s), num(x + s), num(y + s), num(x - s), num(y + s),
                          num(x + s), num(y - s), color);

@@ -62,15 +62,15 @@ std::vector<Segment> polyline(const std::vector<Eigen::Vector2d>& pts, bool clos
 
 const char* kind_name(TrajectoryKind k) {
   switch (k) {
-    case TrajectoryKind::circle:
+    case TrajectoryKind::kCircle:
       return "circle";
-    case TrajectoryKind::square:
+    case TrajectoryKind::kSquare:
       return "square";
-    case TrajectoryKind::figure8:
+    case TrajectoryKind::kFigure8:
       return "figure8";
-    case TrajectoryKind::line:
+    case TrajectoryKind::kLine:
       return "line";
-    case TrajectoryKind::waypoints:
+    case TrajectoryKind::kWaypoints:
       return "waypoints";
   }
   return "?";
@@ -81,11 +81,11 @@ const jsonconf::Table<TrajectorySpec>& TrajectorySpec::table() {
     using S = TrajectorySpec;
     jsonconf::Table<S> r;
     r.choice("kind", &S::kind,
-             {{"circle", TrajectoryKind::circle},
-              {"square", TrajectoryKind::square},
-              {"figure8", TrajectoryKind::figure8},
-              {"line", TrajectoryKind::line},
-              {"waypoints", TrajectoryKind::waypoints}})
+             {{"circle", TrajectoryKind::kCircle},
+              {"square", TrajectoryKind::kSquare},
+              {"figure8", TrajectoryKind::kFigure8},
+              {"line", TrajectoryKind::kLine},
+              {"waypoints", TrajectoryKind::kWaypoints}})
         .doc("what to draw");
     r.field("radius_m", &S::radius_m)
         .unit("m")
@@ -258,17 +258,17 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
     std::vector<K> kinds;
   };
   const std::vector<Applies> applies = {
-      {"radius_m", spec.radius_m.has_value(), {K::circle}},
-      {"centre_m", spec.centre_m.has_value(), {K::circle}},
-      {"period_s", spec.period_s.has_value(), {K::circle}},
-      {"direction", spec.direction.has_value(), {K::circle, K::square, K::figure8}},
-      {"laps", spec.laps.has_value(), {K::circle, K::square, K::figure8}},
-      {"side_m", spec.side_m.has_value(), {K::square}},
-      {"corner_radius_m", spec.corner_radius_m.has_value(), {K::square, K::waypoints}},
-      {"size_m", spec.size_m.has_value(), {K::figure8}},
-      {"length_m", spec.length_m.has_value(), {K::line}},
-      {"file", spec.file.has_value(), {K::waypoints}},
-      {"points_m", !spec.points_m.empty(), {K::waypoints}},
+      {"radius_m", spec.radius_m.has_value(), {K::kCircle}},
+      {"centre_m", spec.centre_m.has_value(), {K::kCircle}},
+      {"period_s", spec.period_s.has_value(), {K::kCircle}},
+      {"direction", spec.direction.has_value(), {K::kCircle, K::kSquare, K::kFigure8}},
+      {"laps", spec.laps.has_value(), {K::kCircle, K::kSquare, K::kFigure8}},
+      {"side_m", spec.side_m.has_value(), {K::kSquare}},
+      {"corner_radius_m", spec.corner_radius_m.has_value(), {K::kSquare, K::kWaypoints}},
+      {"size_m", spec.size_m.has_value(), {K::kFigure8}},
+      {"length_m", spec.length_m.has_value(), {K::kLine}},
+      {"file", spec.file.has_value(), {K::kWaypoints}},
+      {"points_m", !spec.points_m.empty(), {K::kWaypoints}},
   };
   for (const auto& a : applies) {
     if (!a.given || std::find(a.kinds.begin(), a.kinds.end(), spec.kind) != a.kinds.end()) continue;
@@ -290,7 +290,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
   bool periodic = true;
   std::string what;
   switch (spec.kind) {
-    case K::circle: {
+    case K::kCircle: {
       const double radius = given_or_default(spec.radius_m, "radius_m");
       if (spec.period_s && spec.speed_mps) {
         where("period_s").fail("give either the lap time (period) or the speed, not both");
@@ -308,7 +308,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
         what += fmt::format(", centre ({:.4g}, {:.4g}) m", spec.centre_m->x(), spec.centre_m->y());
       break;
     }
-    case K::square: {
+    case K::kSquare: {
       const double side = given_or_default(spec.side_m, "side_m");
       const double rc = given_or_default(spec.corner_radius_m, "corner_radius_m");
       if (rc > 0.5 * side) {
@@ -323,7 +323,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
                          rc, rc == 0 ? " (sharp)" : "", dir_text, laps, laps == 1 ? "" : "s");
       break;
     }
-    case K::figure8: {
+    case K::kFigure8: {
       const double size = given_or_default(spec.size_m, "size_m");
       // sigma = +1 (ccw first lobe) is the lemniscate mirrored: m = -1.
       path = std::make_shared<detail::LemniscatePath>(0.5 * size, -sigma);
@@ -331,7 +331,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
                          laps, laps == 1 ? "" : "s");
       break;
     }
-    case K::line: {
+    case K::kLine: {
       const double length = given_or_default(spec.length_m, "length_m");
       path = std::make_shared<SegmentPath>(
           std::vector<Segment>{Segment::line(Eigen::Vector2d(0, 0), Eigen::Vector2d(length, 0))});
@@ -339,7 +339,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
       what = fmt::format("line: length {:.4g} m", length);
       break;
     }
-    case K::waypoints: {
+    case K::kWaypoints: {
       if (spec.file && !spec.points_m.empty()) {
         where("file").fail("give either a waypoint file or inline points_m, not both");
       }

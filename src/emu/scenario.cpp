@@ -126,7 +126,7 @@ FieldDistribution parse_distribution(const nlohmann::json& v, const jsonconf::Fi
   FieldDistribution d;
   d.section = section;
   d.field = info.name;
-  if (info.kind != jsonconf::Kind::number) {
+  if (info.kind != jsonconf::Kind::kNumber) {
     w.fail("a distribution, but this field takes " + info.describe_value() +
            " (only number fields can be drawn)");
   }
@@ -134,7 +134,7 @@ FieldDistribution parse_distribution(const nlohmann::json& v, const jsonconf::Fi
     w.fail(std::string(kDistributionHelp) + ", got " + jsonconf::detail::show(v));
   }
   if (const auto u = v.find("uniform"); u != v.end()) {
-    d.kind = FieldDistribution::Kind::uniform;
+    d.kind = FieldDistribution::Kind::kUniform;
     if (!u->is_array() || u->size() != 2 || !(*u)[0].is_number() || !(*u)[1].is_number() ||
         !std::isfinite((*u)[0].get<double>()) || !std::isfinite((*u)[1].get<double>())) {
       w.fail("uniform needs [lo, hi], two finite numbers, got " + jsonconf::detail::show(*u));
@@ -144,7 +144,7 @@ FieldDistribution parse_distribution(const nlohmann::json& v, const jsonconf::Fi
     if (d.lo > d.hi) w.fail(fmt::format("uniform [{}, {}] has lo > hi", d.lo, d.hi));
   } else {
     const nlohmann::json& n = v["normal"];
-    d.kind = FieldDistribution::Kind::normal;
+    d.kind = FieldDistribution::Kind::kNormal;
     if (!n.is_object())
       w.fail("normal needs {\"mean\", \"std\", \"min\", \"max\"}, got " +
              jsonconf::detail::show(n));
@@ -199,7 +199,7 @@ void collect(const nlohmann::json& section, const jsonconf::Table<T>& table,
 }  // namespace
 
 double FieldDistribution::quantile(double u) const {
-  if (kind == Kind::uniform) return lo + (hi - lo) * u;
+  if (kind == Kind::kUniform) return lo + (hi - lo) * u;
   // The truncated normal's inverse CDF by bisection on the CDF (monotonic, exact to rounding).
   // Mirror windows above the mean so the CDF values stay small, where erfc is accurate.
   const bool mirror = (lo - mean) + (hi - mean) > 0;

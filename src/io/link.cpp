@@ -29,7 +29,7 @@ class LinkCategory final : public std::error_category {
   const char* name() const noexcept override { return "ground.link"; }
   std::string message(int ev) const override {
     switch (static_cast<LinkErrc>(ev)) {
-      case LinkErrc::eof:
+      case LinkErrc::kEof:
         return "end of file: the other side closed the link";
     }
     return "unknown link error";
@@ -48,7 +48,7 @@ std::error_code make_error_code(LinkErrc e) noexcept {
 
 bool is_disconnect(std::error_code ec) noexcept {
   if (!ec) return false;
-  if (ec == LinkErrc::eof) return true;
+  if (ec == LinkErrc::kEof) return true;
   if (ec.category() != std::system_category() && ec.category() != std::generic_category()) {
     return false;
   }
@@ -78,7 +78,7 @@ namespace detail {
 
 std::error_code to_std_error(const boost::system::error_code& ec) noexcept {
   if (!ec) return {};
-  if (ec == asio::error::eof) return LinkErrc::eof;
+  if (ec == asio::error::eof) return LinkErrc::kEof;
   if (ec.category() == boost::system::system_category()) {
     return {ec.value(), std::system_category()};
   }
@@ -135,7 +135,7 @@ std::optional<unsigned long> parse_uint(std::string_view s, unsigned long lo, un
 
 void parse_tcp(std::string_view spec, std::string_view rest, LinkSpec& out) {
   auto [host, port] = detail::parse_host_port(spec, rest, 1);
-  out.kind = LinkKind::tcp;
+  out.kind = LinkKind::kTcp;
   out.host = std::move(host);
   out.port = port;
 }
@@ -154,7 +154,7 @@ void parse_rfcomm(std::string_view spec, std::string_view rest, LinkSpec& out) {
                                "separated by ':', e.g. rfcomm://00:11:22:AA:BB:CC/1",
                                mac));
   }
-  out.kind = LinkKind::rfcomm;
+  out.kind = LinkKind::kRfcomm;
   out.mac = *addr;
   out.channel = 1;
   if (!channel.empty()) {
@@ -205,7 +205,7 @@ LinkSpec parse_link_spec(std::string_view spec) {
   }
   const auto scheme_end = spec.find("://");
   if (scheme_end == std::string_view::npos) {
-    out.kind = LinkKind::serial;
+    out.kind = LinkKind::kSerial;
     out.path = std::string(spec);
     return out;
   }
@@ -223,10 +223,10 @@ LinkSpec parse_link_spec(std::string_view spec) {
 
 void validate_link_spec(std::string_view spec, const LinkOptions& options) {
   const LinkSpec s = parse_link_spec(spec);
-  if (s.kind == LinkKind::serial && !is_standard_baud(options.baud)) {
+  if (s.kind == LinkKind::kSerial && !is_standard_baud(options.baud)) {
     throw ConfigError(baud_error_text(options.baud));
   }
-  if (options.connect_timeout.count() <= 0 && s.kind != LinkKind::serial) {
+  if (options.connect_timeout.count() <= 0 && s.kind != LinkKind::kSerial) {
     throw ConfigError(
         fmt::format("connect timeout {} ms is not positive", options.connect_timeout.count()));
   }
@@ -248,11 +248,11 @@ std::unique_ptr<Link> open_link(asio::io_context& io, std::string_view spec,
     return nullptr;
   }
   switch (s.kind) {
-    case LinkKind::serial:
+    case LinkKind::kSerial:
       return open_serial(io, s.path, options, ec, why);
-    case LinkKind::tcp:
+    case LinkKind::kTcp:
       return open_tcp(io, s.host, s.port, options, ec, why);
-    case LinkKind::rfcomm:
+    case LinkKind::kRfcomm:
       return open_rfcomm(io, s.mac, s.channel, options, ec, why);
   }
   ec = std::make_error_code(std::errc::invalid_argument);
@@ -273,7 +273,7 @@ void async_open_link(asio::io_context& io, std::string_view spec, const LinkOpti
     return;
   }
   switch (s.kind) {
-    case LinkKind::serial: {
+    case LinkKind::kSerial: {
       // Opening a tty does not wait for anything, so it is done here and only the result is
       // deferred, to keep the "handler never runs inside the call" rule.
       std::error_code ec;
@@ -283,10 +283,10 @@ void async_open_link(asio::io_context& io, std::string_view spec, const LinkOpti
                       l = std::move(link)]() mutable { h(ec, std::move(why), std::move(l)); });
       return;
     }
-    case LinkKind::tcp:
+    case LinkKind::kTcp:
       async_open_tcp(io, s.host, s.port, options, std::move(handler));
       return;
-    case LinkKind::rfcomm:
+    case LinkKind::kRfcomm:
       async_open_rfcomm(io, s.mac, s.channel, options, std::move(handler));
       return;
   }
@@ -396,7 +396,7 @@ class MemoryLink final : public Link {
       });
     } else if (p.writer_closed) {
       asio::post(st->io, [st, d, h = std::exchange(p.read_handler, nullptr)] {
-        if (!st->dir[d].reader_destroyed) h(make_error_code(LinkErrc::eof), 0);
+        if (!st->dir[d].reader_destroyed) h(make_error_code(LinkErrc::kEof), 0);
       });
     }
   }

@@ -187,9 +187,9 @@ std::vector<PortInfo> list_ports(const PortScanRoots& roots) {
     fill_sysfs(roots, info);
     HolderScan scan = find_holders(info.path, roots.proc);
     info.holders = std::move(scan.holders);
-    info.busy = !info.holders.empty() ? PortBusy::busy
-                : scan.complete       ? PortBusy::free
-                                      : PortBusy::unknown;
+    info.busy = !info.holders.empty() ? PortBusy::kBusy
+                : scan.complete       ? PortBusy::kFree
+                                      : PortBusy::kUnknown;
     out.push_back(std::move(info));
   }
   return out;

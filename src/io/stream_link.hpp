@@ -21,7 +21,7 @@ namespace ground::io::detail {
 // Boost.System codes to std::error_code. errno values keep their number in
 // std::system_category() (Boost's own conversion wraps them in a private category, so
 // `ec == std::errc::io_error` style tests would still work but category checks would not);
-// asio's eof becomes LinkErrc::eof; anything else (resolver errors) goes through Boost's
+// asio's eof becomes LinkErrc::kEof; anything else (resolver errors) goes through Boost's
 // conversion, which keeps the message.
 std::error_code to_std_error(const boost::system::error_code& ec) noexcept;
 

@@ -43,7 +43,7 @@ struct Sample {
 
 Sample run_once(const RobotConfig& robot, const GainsConfig& gains, const emu::Scenario& sc) {
   TrajectorySpec spec;
-  spec.kind = TrajectoryKind::circle;
+  spec.kind = TrajectoryKind::kCircle;
   spec.laps = 4.0;  // 4 x 2 pi 0.5 m / 0.2 m/s + ramps: about 64 s
   SessionConfig c;
   c.trajectory = make_trajectory(spec, nullptr);
@@ -77,8 +77,8 @@ int main(int argc, char** argv) {
     for (const Sample& x : s) cpu.push_back(x.cpu_s);
     std::sort(cpu.begin(), cpu.end());
     const double cpu_med = cpu[cpu.size() / 2];
-    const char* model = sc.plant.model_kind() == PlantModelKind::rigid     ? "rigid"
-                        : sc.plant.model_kind() == PlantModelKind::reduced ? "reduced"
+    const char* model = sc.plant.model_kind() == PlantModelKind::kRigid     ? "rigid"
+                        : sc.plant.model_kind() == PlantModelKind::kReduced ? "reduced"
                                                                            : "hybrid";
     std::printf("%-11s %-8s %10.1f %12.1f %12.1f %10.0f %11.1f %10.0f  %s\n", name.c_str(), model,
                 med.virtual_s, s.front().wall_s * 1e3, med.wall_s * 1e3, med.virtual_s / med.wall_s,

@@ -154,7 +154,7 @@ TEST(RobotConfig, ToWireRefusesWhatTheRobotWould) {
 
 TEST(GainsConfig, ShippedFileLoadsAsWeights) {
   const GainsConfig g = GainsConfig::load(kGainsPath);
-  EXPECT_EQ(g.controller, Controller::h2);
+  EXPECT_EQ(g.controller, Controller::kH2);
   ASSERT_TRUE(g.h2_weights.has_value());
   // eta = alpha2 g211 = 0.08 * 1; Phi = alpha2 G222 = 0.08 * 24 I = 1.92 I
   EXPECT_DOUBLE_EQ(g.h2.eta, 0.08);
@@ -179,7 +179,7 @@ TEST(GainsConfig, DerivedFormLoads) {
       "controller": "kanayama_pi",
       "h2": {"alpha2": 0.2, "eta": 0.3, "Phi": [[1.0, 0.1], [0.1, 2.0]]},
       "kanayama": {"kx": 1, "ky": 2, "ktheta": 3}, "pi": {"kp": 0.1, "ki": 1}})", "t"), "t");
-  EXPECT_EQ(g.controller, Controller::kanayama_pi);
+  EXPECT_EQ(g.controller, Controller::kKanayamaPi);
   EXPECT_FALSE(g.h2_weights.has_value());
   EXPECT_EQ(g.h2.eta, 0.3);
   EXPECT_EQ(g.h2.Phi(1, 0), 0.1);

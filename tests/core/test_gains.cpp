@@ -13,7 +13,7 @@ using Status = GainCheck::Status;
 GainsConfig with_weights(double alpha2, double g211, const Eigen::Matrix2d& G222,
                          const Eigen::Matrix2d& G212) {
   GainsConfig g;
-  g.controller = Controller::h2;
+  g.controller = Controller::kH2;
   g.h2_weights = H2Weights{alpha2, g211, G222, G212};
   g.h2 = derive_h2(*g.h2_weights);
   g.kanayama = {4, 100, 20};
@@ -57,7 +57,7 @@ TEST(Gains, DefaultsPassWithTimeConstantsAndStiffness) {
   const RobotConfig robot = RobotConfig::load(std::string(GROUND_SOURCE_DIR) + "/config/robot.json");
   const GainReport r = design_gains(g, &robot);
   EXPECT_TRUE(r.ok());
-  for (const auto& c : r.checks) EXPECT_EQ(c.status, Status::pass) << c.name << ": " << c.detail;
+  for (const auto& c : r.checks) EXPECT_EQ(c.status, Status::kPass) << c.name << ": " << c.detail;
   // tau = eta / lambda(Phi) = 0.08 / 1.92 = 0.0416667 s (both)
   EXPECT_NEAR(r.time_constants_s(0), 0.08 / 1.92, 1e-12);
   EXPECT_NEAR(r.time_constants_s(1), 0.08 / 1.92, 1e-12);
@@ -92,7 +92,7 @@ TEST(Gains, AsymmetricG222Fails) {
   const GainReport r = design_gains(with_weights(0.12, 1, G222, Eigen::Matrix2d::Zero()));
   EXPECT_FALSE(r.ok());
   const GainCheck& c = check(r, "G222");
-  EXPECT_EQ(c.status, Status::fail);
+  EXPECT_EQ(c.status, Status::kFail);
   EXPECT_EQ(c.detail, "not symmetric: element (1,2) = 1 but (2,1) = 0");
 }
 
@@ -100,14 +100,14 @@ TEST(Gains, IndefiniteG222Fails) {
   Eigen::Matrix2d G222;
   G222 << 1, 2, 2, 1;  // eigenvalues -1, 3
   const GainReport r = design_gains(with_weights(0.12, 1, G222, Eigen::Matrix2d::Zero()));
-  EXPECT_EQ(check(r, "G222").status, Status::fail);
+  EXPECT_EQ(check(r, "G222").status, Status::kFail);
   EXPECT_EQ(check(r, "G222").detail, "eigenvalues -1, 3 (not all > 0)");
-  EXPECT_EQ(check(r, "Phi").status, Status::fail);
-  EXPECT_EQ(check(r, "SET_GAINS").status, Status::fail);
+  EXPECT_EQ(check(r, "Phi").status, Status::kFail);
+  EXPECT_EQ(check(r, "SET_GAINS").status, Status::kFail);
   EXPECT_THAT(check(r, "SET_GAINS").detail, HasSubstr("Phi not positive definite"));
   // G2 = [[I, 0], [0, G222^2]] is positive definite (G222^2 has eigenvalues 1 and 9) even though
   // G222 is not: the separate G222 check is what catches it.
-  EXPECT_EQ(check(r, "G2 =").status, Status::pass);
+  EXPECT_EQ(check(r, "G2 =").status, Status::kPass);
 }
 
 TEST(Gains, LargeCrossWeightBreaksG2AndX2) {
@@ -115,10 +115,10 @@ TEST(Gains, LargeCrossWeightBreaksG2AndX2) {
   // X2 = I - 2 I = -I.
   const GainReport r = design_gains(
       with_weights(0.12, 1, Eigen::Matrix2d::Identity(), 2 * Eigen::Matrix2d::Identity()));
-  EXPECT_EQ(check(r, "G222").status, Status::pass);
-  EXPECT_EQ(check(r, "G2 =").status, Status::fail);
+  EXPECT_EQ(check(r, "G222").status, Status::kPass);
+  EXPECT_EQ(check(r, "G2 =").status, Status::kFail);
   EXPECT_EQ(check(r, "G2 =").detail, "eigenvalues -1, -1, 3, 3 (not all > 0)");
-  EXPECT_EQ(check(r, "X2").status, Status::fail);
+  EXPECT_EQ(check(r, "X2").status, Status::kFail);
   EXPECT_EQ(check(r, "X2").detail, "eigenvalues -1, -1 (not all > 0)");
   EXPECT_THROW(require_valid(r, "gains.json"), ConfigError);
 }
@@ -130,8 +130,8 @@ TEST(Gains, AsymmetricCrossWeightBreaksOnlyX2) {
   Eigen::Matrix2d G212;
   G212 << 0, 0.5, -0.5, 0;
   const GainReport r = design_gains(with_weights(0.12, 1, Eigen::Matrix2d::Identity(), G212));
-  EXPECT_EQ(check(r, "G2 =").status, Status::pass);
-  EXPECT_EQ(check(r, "X2").status, Status::fail);
+  EXPECT_EQ(check(r, "G2 =").status, Status::kPass);
+  EXPECT_EQ(check(r, "X2").status, Status::kFail);
   EXPECT_EQ(check(r, "X2").detail, "not symmetric: element (1,2) = -0.5 but (2,1) = 0.5");
   try {
     require_valid(r, "gains.json");
@@ -147,9 +147,9 @@ TEST(Gains, DerivedGainsSkipWeightChecks) {
   g.h2_weights.reset();
   const GainReport r = design_gains(g);
   EXPECT_TRUE(r.ok());
-  EXPECT_EQ(check(r, "G222").status, Status::skip);
-  EXPECT_EQ(check(r, "X2").status, Status::skip);
-  EXPECT_EQ(check(r, "Phi").status, Status::pass);
+  EXPECT_EQ(check(r, "G222").status, Status::kSkip);
+  EXPECT_EQ(check(r, "X2").status, Status::kSkip);
+  EXPECT_EQ(check(r, "Phi").status, Status::kPass);
   EXPECT_FALSE(r.X2.has_value());
 }
 
@@ -157,7 +157,7 @@ TEST(Gains, DerivedGainsOutsideTheWireBoundsFail) {
   // eta = alpha2 g211 = 0.001 * 0.01 = 1e-5 < 1e-4, the robot's lower bound.
   const GainReport r = design_gains(
       with_weights(0.001, 0.01, Eigen::Matrix2d::Identity(), Eigen::Matrix2d::Zero()));
-  EXPECT_EQ(check(r, "SET_GAINS").status, Status::fail);
+  EXPECT_EQ(check(r, "SET_GAINS").status, Status::kFail);
   EXPECT_THAT(check(r, "SET_GAINS").detail,
               HasSubstr("h2_eta = 1e-05 refused by the robot's safe bounds"));
 }

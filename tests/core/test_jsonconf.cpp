@@ -14,7 +14,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-enum class Mode { fast, safe };
+enum class Mode { kFast, kSafe };
 
 struct Motor {
   double resistance_ohm = 0;
@@ -26,7 +26,7 @@ struct Robot {
   std::uint16_t period_ms = 0;
   bool verbose = false;
   std::string name;
-  Mode mode = Mode::fast;
+  Mode mode = Mode::kFast;
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();
   Eigen::Matrix2d gain = Eigen::Matrix2d::Zero();
   std::optional<double> speed_mps;
@@ -56,7 +56,7 @@ const Table<Robot>& robot_table() {
     r.field("period_ms", &Robot::period_ms).unit("ms").range(10, 1000).def(20).cli("period");
     r.field("verbose", &Robot::verbose).def(false).cli("verbose");
     r.field("name", &Robot::name).choices({"alpha", "beta"}).def("alpha");
-    r.choice("mode", &Robot::mode, {{"fast", Mode::fast}, {"safe", Mode::safe}})
+    r.choice("mode", &Robot::mode, {{"fast", Mode::kFast}, {"safe", Mode::kSafe}})
         .def("fast")
         .cli("mode");
     r.field("centre", &Robot::centre).unit("m").range(-10, 10).optional().cli("centre");
@@ -65,7 +65,7 @@ const Table<Robot>& robot_table() {
     r.field("points", &Robot::points).unit("m").optional();
     r.object("motor", &Robot::motor, motor_table());
     r.check([](const Robot& v, const Where& w) {
-      if (v.speed_mps && *v.speed_mps > 2 && v.mode == Mode::safe) {
+      if (v.speed_mps && *v.speed_mps > 2 && v.mode == Mode::kSafe) {
         w.child("speed_mps").fail("must be at most 2 m/s in safe mode");
       }
     });
@@ -100,7 +100,7 @@ TEST(JsonConf, ReadsAllTypesAndAppliesDefaults) {
   EXPECT_EQ(r.mass_kg, 1.5);
   EXPECT_EQ(r.period_ms, 20);  // default
   EXPECT_EQ(r.name, "alpha");  // default
-  EXPECT_EQ(r.mode, Mode::safe);
+  EXPECT_EQ(r.mode, Mode::kSafe);
   EXPECT_EQ(r.centre, Eigen::Vector2d(1, -2));
   EXPECT_EQ(r.gain(0, 1), 2);  // row-major in JSON: [[g00, g01], [g10, g11]]
   EXPECT_EQ(r.gain(1, 0), 3);
@@ -116,7 +116,7 @@ TEST(JsonConf, RoundTripsThroughToJson) {
   r.mass_kg = 2;
   r.period_ms = 50;
   r.name = "beta";
-  r.mode = Mode::safe;
+  r.mode = Mode::kSafe;
   r.speed_mps = 0.25;
   r.centre = {0.5, 0.25};
   r.motor = {4, 19};
@@ -126,7 +126,7 @@ TEST(JsonConf, RoundTripsThroughToJson) {
   const Robot back = robot_table().read(j, kSrc);
   EXPECT_EQ(back.mass_kg, 2);
   EXPECT_EQ(back.period_ms, 50);
-  EXPECT_EQ(back.mode, Mode::safe);
+  EXPECT_EQ(back.mode, Mode::kSafe);
   EXPECT_EQ(*back.speed_mps, 0.25);
   EXPECT_EQ(back.centre, r.centre);
   EXPECT_EQ(back.motor.gear_ratio, 19);
@@ -267,7 +267,7 @@ TEST(JsonConf, CommandLineTextIsParsedAndNamedByOption) {
   t.find_cli("verbose")->read_text("yes", r, Where(cli).child(t.find_cli("verbose")->info()));
   EXPECT_TRUE(r.verbose);
   t.find_cli("mode")->read_text("safe", r, Where(cli).child(t.find_cli("mode")->info()));
-  EXPECT_EQ(r.mode, Mode::safe);
+  EXPECT_EQ(r.mode, Mode::kSafe);
 
   auto err = [&](const char* option, const char* text) -> std::string {
     try {

@@ -172,7 +172,7 @@ EffectsRun energy_residual_all_effects(double dt) {
   p.pwm_bits = 10;
   p.battery_resistance_ohm = 0.5;
   Plant plant(p);
-  EXPECT_EQ(plant.model_kind(), PlantModelKind::hybrid);
+  EXPECT_EQ(plant.model_kind(), PlantModelKind::kHybrid);
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> volts(-14, 14);
   double ul = 0, ur = 0;

@@ -50,18 +50,18 @@ TEST(PlantEffects, EachEffectSelectsTheModelItNeeds) {
   p.pwm_bits = 10;
   p.driver_deadband_v = 0.5;
   p.caster_offset_m = 0.08;
-  EXPECT_EQ(Plant(p).model_kind(), PlantModelKind::rigid);
-  EXPECT_EQ(Plant(test_params()).model_kind(), PlantModelKind::rigid);
+  EXPECT_EQ(Plant(p).model_kind(), PlantModelKind::kRigid);
+  EXPECT_EQ(Plant(test_params()).model_kind(), PlantModelKind::kRigid);
   using K = PlantModelKind;
   const std::vector<std::pair<std::function<void(PlantParams&)>, K>> each = {
-      {[](PlantParams& q) { q.left_wheel_radius_scale = 0.99; }, K::reduced},
-      {[](PlantParams& q) { q.right_wheel_radius_scale = 1.01; }, K::reduced},
-      {[](PlantParams& q) { q.wheel_inertia_kgm2 = 1e-5; }, K::reduced},
-      {[](PlantParams& q) { q.battery_resistance_ohm = 0.5; }, K::reduced},
-      {[](PlantParams& q) { q.backlash_deg = 1; }, K::hybrid},
-      {[](PlantParams& q) { q.stiction_torque_nm = 0.02; }, K::hybrid},
-      {[](PlantParams& q) { q.longitudinal_friction_coefficient = 0.8; }, K::hybrid},
-      {[](PlantParams& q) { q.lateral_friction_coefficient = 0.8; }, K::hybrid},
+      {[](PlantParams& q) { q.left_wheel_radius_scale = 0.99; }, K::kReduced},
+      {[](PlantParams& q) { q.right_wheel_radius_scale = 1.01; }, K::kReduced},
+      {[](PlantParams& q) { q.wheel_inertia_kgm2 = 1e-5; }, K::kReduced},
+      {[](PlantParams& q) { q.battery_resistance_ohm = 0.5; }, K::kReduced},
+      {[](PlantParams& q) { q.backlash_deg = 1; }, K::kHybrid},
+      {[](PlantParams& q) { q.stiction_torque_nm = 0.02; }, K::kHybrid},
+      {[](PlantParams& q) { q.longitudinal_friction_coefficient = 0.8; }, K::kHybrid},
+      {[](PlantParams& q) { q.lateral_friction_coefficient = 0.8; }, K::kHybrid},
   };
   for (std::size_t i = 0; i < each.size(); ++i) {
     PlantParams q = test_params();
@@ -81,7 +81,7 @@ TEST(PlantEffects, HybridModelIsTheRigidOneWhileTheTyresGrip) {
   h.longitudinal_friction_coefficient = 10;
   h.lateral_friction_coefficient = 10;
   Plant rigid(p), hybrid(h);
-  ASSERT_EQ(hybrid.model_kind(), PlantModelKind::hybrid);
+  ASSERT_EQ(hybrid.model_kind(), PlantModelKind::kHybrid);
   double worst = 0;
   drive_random({&rigid, &hybrid}, 8.0, 11, [&] {
     const PlantState &a = rigid.state(), &b = hybrid.state();
@@ -114,7 +114,7 @@ TEST(PlantEffects, ReducedAndHybridModelsAgreeWhileTheTyresGrip) {
   h.longitudinal_friction_coefficient = 10;
   h.lateral_friction_coefficient = 10;
   Plant reduced(p), hybrid(h);
-  ASSERT_EQ(reduced.model_kind(), PlantModelKind::reduced);
+  ASSERT_EQ(reduced.model_kind(), PlantModelKind::kReduced);
   double worst = 0;
   drive_random({&reduced, &hybrid}, 8.0, 12, [&] {
     const PlantState &a = reduced.state(), &b = hybrid.state();

@@ -66,7 +66,7 @@ TEST(Svg, DocumentHasAxesLabelsLegendAndMarkers) {
   Plot plot("path <test>");
   plot.labels("x [m]", "y [m]").equal_axes();
   plot.line("reference", {{0, 0}, {1, 0}}, {"#123456", 2.0, "4 2"});
-  plot.marker("start", {0, 0}, {"#00ff00", Shape::circle, 0.5});
+  plot.marker("start", {0, 0}, {"#00ff00", Shape::kCircle, 0.5});
   const std::string doc = plot.render();
   EXPECT_EQ(doc.rfind("<svg xmlns=\"http://www.w3.org/2000/svg\"", 0), 0u);
   EXPECT_THAT(doc, HasSubstr("</svg>\n"));

@@ -315,7 +315,7 @@ TEST(Trajectory, SpecErrorsNameTheField) {
 
 TEST(Trajectory, CommandLineSourceNamesOptions) {
   TrajectorySpec spec;
-  spec.kind = TrajectoryKind::line;
+  spec.kind = TrajectoryKind::kLine;
   spec.corner_radius_m = 0.1;
   try {
     make_trajectory(spec, nullptr, jsonconf::Source{"command line", true});

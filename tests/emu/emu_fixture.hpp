@@ -28,7 +28,7 @@ struct EmuRun {
   emu::InProcessResult result;
 
   explicit EmuRun(const std::string& scenario_name, const std::string& traj_json = R"({"kind": "circle"})",
-                  Controller controller = Controller::h2) {
+                  Controller controller = Controller::kH2) {
     gains.controller = controller;
     scenario = emu::load_scenario(config_path("scenarios/" + scenario_name + ".json"), scenario_name, robot);
     const TrajectorySpec spec = TrajectorySpec::from_json(nlohmann::json::parse(traj_json), "test");

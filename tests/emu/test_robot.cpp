@@ -96,7 +96,7 @@ TEST(EmuRobot, EveryEffectOnTheCircleAndTheSquareComplete) {
   for (const char* traj :
        {R"({"kind": "circle"})", R"({"kind": "square", "corner_radius_m": 0.1})"}) {
     EmuRun r("all_effects", traj);
-    ASSERT_EQ(r.scenario.plant.model_kind(), PlantModelKind::hybrid);
+    ASSERT_EQ(r.scenario.plant.model_kind(), PlantModelKind::kHybrid);
     const auto res = r.go();
     EXPECT_EQ(r.session->outcome(), Outcome::kCompleted) << r.session->outcome_text();
     EXPECT_GT(r.truth_after_settle.count(), 500u);
@@ -117,7 +117,7 @@ TEST(EmuRobot, EveryEffectOnTheCircleAndTheSquareComplete) {
 
 TEST(EmuRobot, PopulationDrawZeroCompletes) {
   EmuRun r("population");
-  EXPECT_EQ(r.scenario.plant.model_kind(), PlantModelKind::reduced);
+  EXPECT_EQ(r.scenario.plant.model_kind(), PlantModelKind::kReduced);
   const auto res = r.go();
   EXPECT_EQ(r.session->outcome(), Outcome::kCompleted) << r.session->outcome_text();
   EXPECT_LT(r.truth_after_settle.rms(), 0.05);  // measured 22 mm: odometry with unequal wheels

@@ -78,7 +78,7 @@ TEST(Scenario, ScenariosWithoutTheNewFieldsWriteTheSameHeader) {
   const nlohmann::json j = s.to_json();
   EXPECT_EQ(j["plant"].size(), 13u) << j["plant"].dump();
   EXPECT_FALSE(j.contains("actuation_delay_ms"));
-  EXPECT_EQ(s.plant.model_kind(), PlantModelKind::rigid);
+  EXPECT_EQ(s.plant.model_kind(), PlantModelKind::kRigid);
 }
 
 TEST(Population, TheShippedPopulationLoadsAndDrawsWithinItsBounds) {
@@ -122,7 +122,7 @@ TEST(Population, TheShippedPopulationLoadsAndDrawsWithinItsBounds) {
   for (std::uint64_t k = 0; k < 50; ++k) {
     const Scenario s = pop.draw(k);
     EXPECT_EQ(s.name, "population");
-    EXPECT_EQ(s.plant.model_kind(), PlantModelKind::reduced);  // unequal wheels
+    EXPECT_EQ(s.plant.model_kind(), PlantModelKind::kReduced);  // unequal wheels
     seeds.insert(s.seed);
   }
   EXPECT_EQ(seeds.size(), 50u);
@@ -202,7 +202,7 @@ TEST(Population, SingleRunsUseDrawZero) {
 
 TEST(Population, TruncatedNormalQuantiles) {
   FieldDistribution d;
-  d.kind = FieldDistribution::Kind::normal;
+  d.kind = FieldDistribution::Kind::kNormal;
   d.mean = 1;
   d.stddev = 0.1;
   d.lo = -9;

@@ -29,14 +29,14 @@ std::string config_error_of(const std::function<void()>& f) {
 TEST(LinkSpec, TtyPathsAreSerial) {
   for (const char* path : {"/dev/rfcomm0", "/dev/ttyUSB0", "/dev/ttyACM1", "/dev/pts/7", "ttyS0"}) {
     const LinkSpec s = parse_link_spec(path);
-    EXPECT_EQ(s.kind, LinkKind::serial) << path;
+    EXPECT_EQ(s.kind, LinkKind::kSerial) << path;
     EXPECT_EQ(s.path, path);
   }
 }
 
 TEST(LinkSpec, TcpHostPort) {
   LinkSpec s = parse_link_spec("tcp://127.0.0.1:5760");
-  EXPECT_EQ(s.kind, LinkKind::tcp);
+  EXPECT_EQ(s.kind, LinkKind::kTcp);
   EXPECT_EQ(s.host, "127.0.0.1");
   EXPECT_EQ(s.port, 5760);
   s = parse_link_spec("tcp://[::1]:65535");
@@ -63,7 +63,7 @@ TEST(LinkSpec, TcpErrorsNameTheProblem) {
 
 TEST(LinkSpec, RfcommAddressAndChannel) {
   LinkSpec s = parse_link_spec("rfcomm://00:11:22:aa:BB:cc");
-  EXPECT_EQ(s.kind, LinkKind::rfcomm);
+  EXPECT_EQ(s.kind, LinkKind::kRfcomm);
   EXPECT_EQ(s.mac, (std::array<std::uint8_t, 6>{0x00, 0x11, 0x22, 0xAA, 0xBB, 0xCC}));
   EXPECT_EQ(s.channel, 1);  // default
   s = parse_link_spec("rfcomm://00:11:22:AA:BB:CC/30");
@@ -171,7 +171,7 @@ TEST(ListenSpec, LoopbackOnlyUnlessAllowed) {
 
 TEST(IsDisconnect, Classification) {
   const auto sys = [](int e) { return std::error_code(e, std::system_category()); };
-  EXPECT_TRUE(is_disconnect(make_error_code(LinkErrc::eof)));
+  EXPECT_TRUE(is_disconnect(make_error_code(LinkErrc::kEof)));
   for (int e :
        {EIO, ECONNRESET, EPIPE, ENXIO, ENODEV, ECONNABORTED, ENOTCONN, ETIMEDOUT, EHOSTDOWN}) {
     EXPECT_TRUE(is_disconnect(sys(e))) << e;
@@ -180,7 +180,7 @@ TEST(IsDisconnect, Classification) {
   EXPECT_FALSE(is_disconnect(sys(ECANCELED)));  // our own close()
   EXPECT_FALSE(is_disconnect(sys(EINVAL)));
   EXPECT_FALSE(is_disconnect(sys(EAGAIN)));
-  EXPECT_EQ(make_error_code(LinkErrc::eof).message(),
+  EXPECT_EQ(make_error_code(LinkErrc::kEof).message(),
             "end of file: the other side closed the link");
 }
 
@@ -207,7 +207,7 @@ TEST(MemoryLink, BothWaysThenEofOnClose) {
   auto eof = Reader::start(*b, 1);
   a->close();
   ASSERT_TRUE(run_until(io, [&] { return eof->done(); }));
-  EXPECT_EQ(eof->error, LinkErrc::eof);
+  EXPECT_EQ(eof->error, LinkErrc::kEof);
   EXPECT_TRUE(is_disconnect(eof->error));
 
   std::error_code wec;

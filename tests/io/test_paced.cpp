@@ -141,7 +141,7 @@ TEST(Paced, InnerDisconnectReachesTheReader) {
   b->close();
   ASSERT_TRUE(run_until(io, [&] { return r->done(); }));
   EXPECT_EQ(r->got, bytes("tail"));  // bytes before the disconnect are delivered first
-  EXPECT_EQ(r->error, LinkErrc::eof);
+  EXPECT_EQ(r->error, LinkErrc::kEof);
 }
 
 TEST(Paced, BadConstructionNamesTheValue) {

@@ -96,7 +96,7 @@ TEST_F(FakeTree, ListsCandidatesWithSysfsFacts) {
   EXPECT_EQ(rf.bt_address, "00:11:22:33:44:55");
   EXPECT_EQ(rf.bt_channel, 1);
   EXPECT_FALSE(rf.usb);
-  EXPECT_EQ(rf.busy, PortBusy::free);
+  EXPECT_EQ(rf.busy, PortBusy::kFree);
 
   const PortInfo& acm = ports[1];
   EXPECT_EQ(acm.name, "ttyACM3");
@@ -120,7 +120,7 @@ TEST_F(FakeTree, ListsCandidatesWithSysfsFacts) {
   EXPECT_THAT(
       usb.by_id,
       ElementsAre((dev / "serial/by-id/usb-FTDI_FT232R_USB_UART_A50285BI-if00-port0").string()));
-  EXPECT_EQ(usb.busy, PortBusy::busy);
+  EXPECT_EQ(usb.busy, PortBusy::kBusy);
   ASSERT_EQ(usb.holders.size(), 1u);
   EXPECT_EQ(usb.holders[0].pid, 4242);
   EXPECT_EQ(usb.holders[0].command, "minicom");

@@ -96,7 +96,7 @@ TEST_F(Tcp, ClientAgainstLocalAcceptorBothWays) {
   auto gone = Reader::start(*server, 1);
   client.reset();
   ASSERT_TRUE(run_until(io, [&] { return gone->done(); }));
-  EXPECT_EQ(gone->error, LinkErrc::eof);
+  EXPECT_EQ(gone->error, LinkErrc::kEof);
   EXPECT_TRUE(is_disconnect(gone->error));
 }
 

@@ -181,7 +181,7 @@ class Peer {
 
 class Loop {
  public:
-  enum class Fate { keep, drop, rewrite };
+  enum class Fate { kKeep, kDrop, kRewrite };
   // Decides what happens to a whole frame before it enters a channel; with `rewrite` the
   // (modified) frame is encoded again with the same seq.
   using Filter = std::function<Fate(wire::Frame&, Micros)>;
@@ -340,15 +340,15 @@ class Loop {
         return;
       }
       if (from_ground) check_credit(*dec);
-      const Fate fate = f ? f(*dec, t) : Fate::keep;
-      if (fate == Fate::keep) {
+      const Fate fate = f ? f(*dec, t) : Fate::kKeep;
+      if (fate == Fate::kKeep) {
         out.insert(out.end(), frame.begin(), frame.end());
-      } else if (fate == Fate::rewrite) {
+      } else if (fate == Fate::kRewrite) {
         wire::encode(dec->msg, dec->seq, out);
       }
-      if (fate != Fate::drop) on_wire.push_back({t, *dec});
+      if (fate != Fate::kDrop) on_wire.push_back({t, *dec});
       log.push_back({t, *dec});
-      if (dropped) dropped->push_back(fate == Fate::drop);
+      if (dropped) dropped->push_back(fate == Fate::kDrop);
     });
     return out;
   }

@@ -143,9 +143,9 @@ TEST(ConfigAcks, FirmwareNacksOutOfRangeParamsNamingTheField) {
   l.up_filter = [](wire::Frame& f, Micros) {
     if (auto* p = std::get_if<wire::SetParams>(&f.msg)) {
       p->raw.wheel_radius_m = 0.6f;  // index 4, max 0.5 m
-      return Loop::Fate::rewrite;
+      return Loop::Fate::kRewrite;
     }
-    return Loop::Fate::keep;
+    return Loop::Fate::kKeep;
   };
   l.run(5 * kSec);
   EXPECT_EQ(c.session->outcome(), Outcome::kRefused);
@@ -166,9 +166,9 @@ TEST(ConfigAcks, FirmwareNacksIndefinitePhiNamingTheField) {
     if (auto* g = std::get_if<wire::SetGains>(&f.msg)) {
       // phi11 phi22 - phi12^2 < 0 (as above): field 4 (PROTOCOL.md 7.6).
       g->raw.h2_phi12 = g->raw.h2_phi11 + g->raw.h2_phi22;
-      return Loop::Fate::rewrite;
+      return Loop::Fate::kRewrite;
     }
-    return Loop::Fate::keep;
+    return Loop::Fate::kKeep;
   };
   l.run(5 * kSec);
   EXPECT_EQ(c.session->outcome(), Outcome::kRefused);
@@ -187,9 +187,9 @@ TEST(ConfigAcks, FirmwareLostGainsAckRetriedOnce) {
     const auto* a = std::get_if<wire::Ack>(&f.msg);
     if (a && a->acked_type == RL_MSG_SET_GAINS && dropped == 0) {
       ++dropped;
-      return Loop::Fate::drop;
+      return Loop::Fate::kDrop;
     }
-    return Loop::Fate::keep;
+    return Loop::Fate::kKeep;
   };
   l.run();
   // The robot applied the first SET_GAINS and ACKs the second too (idempotent): one retry,
@@ -206,7 +206,7 @@ TEST(ConfigAcks, FirmwareAcksAllLostLinkLostAfterTenTries) {
   Loop& l = c.make();
   l.down_filter = [](wire::Frame& f, Micros) {
     const auto* a = std::get_if<wire::Ack>(&f.msg);
-    return a && a->acked_type == RL_MSG_SET_PARAMS ? Loop::Fate::drop : Loop::Fate::keep;
+    return a && a->acked_type == RL_MSG_SET_PARAMS ? Loop::Fate::kDrop : Loop::Fate::kKeep;
   };
   l.run(10 * kSec);
   const std::vector<Logged> tries = l.ground_tx_of<wire::SetParams>();

@@ -75,9 +75,9 @@ TEST(End, RobotThatNeverReportsStoppedGetsEstop) {
     auto* t = std::get_if<wire::Telemetry>(&f.msg);
     if (t && t->state == RL_ST_STOPPED) {
       t->state = RL_ST_STOPPING;
-      return Loop::Fate::rewrite;
+      return Loop::Fate::kRewrite;
     }
-    return Loop::Fate::keep;
+    return Loop::Fate::kKeep;
   };
   l.run();
   const Logged* ack = first_rx<wire::Ack>(l, [](const wire::Ack& a) { return a.acked_type == RL_MSG_STOP; });
@@ -127,7 +127,7 @@ TEST(Faults, WatchdogStopWhenTheUplinkIsCut) {
   Micros cut = -1;
   l.up_filter = [&](wire::Frame&, Micros t) {
     if (cut < 0 && running_past(*c.session, 5.0)) cut = t;
-    return cut >= 0 && t >= cut && t < cut + 700 * kMs ? Loop::Fate::drop : Loop::Fate::keep;
+    return cut >= 0 && t >= cut && t < cut + 700 * kMs ? Loop::Fate::kDrop : Loop::Fate::kKeep;
   };
   l.run();
   ASSERT_GE(cut, 0);
@@ -160,9 +160,9 @@ TEST(Faults, UnderrunWhenSetpointsAreHeldBack) {
   l.down_filter = [&](wire::Frame& f, Micros t) {
     if (hold < 0 && running_past(*c.session, 5.0)) hold = t;
     auto* tel = std::get_if<wire::Telemetry>(&f.msg);
-    if (hold < 0 || !tel) return Loop::Fate::keep;
+    if (hold < 0 || !tel) return Loop::Fate::kKeep;
     tel->free_slots = 0;
-    return Loop::Fate::rewrite;
+    return Loop::Fate::kRewrite;
   };
   l.run();
   ASSERT_GE(hold, 0);
@@ -192,7 +192,7 @@ struct Cut {
   Micros from = -1;
   Loop::Fate operator()(wire::Frame&, Micros t) {
     if (from < 0 && running_past(*s, at_s)) from = t;
-    return from >= 0 && t >= from && t < from + 1500 * kMs ? Loop::Fate::drop : Loop::Fate::keep;
+    return from >= 0 && t >= from && t < from + 1500 * kMs ? Loop::Fate::kDrop : Loop::Fate::kKeep;
   }
 };
 

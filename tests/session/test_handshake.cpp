@@ -325,9 +325,9 @@ TEST(Handshake, FirmwareNacksUnsupportedVersion) {
     if (auto* h = std::get_if<wire::Hello>(&f.msg)) {
       h->min_version = 2;
       h->max_version = 3;
-      return Loop::Fate::rewrite;
+      return Loop::Fate::kRewrite;
     }
-    return Loop::Fate::keep;
+    return Loop::Fate::kKeep;
   };
   l.run(2 * kSec);
   EXPECT_EQ(c.session->outcome(), Outcome::kRefused);

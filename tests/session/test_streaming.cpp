@@ -127,9 +127,9 @@ TEST(Prefill, LostStartAckRetryNackedBadStateCountsAsAcknowledged) {
     const auto* a = std::get_if<wire::Ack>(&f.msg);
     if (a && a->acked_type == RL_MSG_START && !dropped) {
       dropped = true;
-      return Loop::Fate::drop;
+      return Loop::Fate::kDrop;
     }
-    return Loop::Fate::keep;
+    return Loop::Fate::kKeep;
   };
   l.run();
   ASSERT_TRUE(dropped);
@@ -261,9 +261,9 @@ struct DropOne {
     const auto* sp = std::get_if<wire::Setpoints>(&f.msg);
     if (sp && at < 0 && sp->first_index <= index && index <= last_index(*sp)) {
       at = t;
-      return Loop::Fate::drop;
+      return Loop::Fate::kDrop;
     }
-    return Loop::Fate::keep;
+    return Loop::Fate::kKeep;
   }
 };
 
@@ -339,7 +339,7 @@ TEST(SelectiveRepeat, LostGapEventRecoveredFromTelemetry) {
   l.up_filter = [drop](wire::Frame& f, Micros t) { return (*drop)(f, t); };
   l.down_filter = [](wire::Frame& f, Micros) {
     const auto* e = std::get_if<wire::Event>(&f.msg);
-    return e && e->code == RL_EV_SETPOINT_GAP ? Loop::Fate::drop : Loop::Fate::keep;
+    return e && e->code == RL_EV_SETPOINT_GAP ? Loop::Fate::kDrop : Loop::Fate::kKeep;
   };
   l.run();
   ASSERT_GE(drop->at, 0);
@@ -364,8 +364,8 @@ TEST(SelectiveRepeat, BlindResendWhileTheDownlinkIsSilentToo) {
   l.up_filter = [drop](wire::Frame& f, Micros t) { return (*drop)(f, t); };
   // The downlink goes silent for 200 ms from the loss (shorter than the 1 s link timeout).
   l.down_filter = [drop](wire::Frame&, Micros t) {
-    return drop->at >= 0 && t >= drop->at && t < drop->at + 200 * kMs ? Loop::Fate::drop
-                                                                      : Loop::Fate::keep;
+    return drop->at >= 0 && t >= drop->at && t < drop->at + 200 * kMs ? Loop::Fate::kDrop
+                                                                      : Loop::Fate::kKeep;
   };
   l.run();
   ASSERT_GE(drop->at, 0);
@@ -562,8 +562,8 @@ TEST(Heartbeat, WhileWaitingForThePrefillConfirmation) {
     if (const auto* a = std::get_if<wire::Ack>(&f.msg); a && a->acked_type == RL_MSG_SET_GAINS)
       gains_acked = t;
     const bool held = gains_acked >= 0 && t > gains_acked && t < gains_acked + 450 * kMs;
-    return held && std::holds_alternative<wire::Telemetry>(f.msg) ? Loop::Fate::drop
-                                                                  : Loop::Fate::keep;
+    return held && std::holds_alternative<wire::Telemetry>(f.msg) ? Loop::Fate::kDrop
+                                                                  : Loop::Fate::kKeep;
   };
   l.run();
   ASSERT_GE(gains_acked, 0);

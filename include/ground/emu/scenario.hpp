@@ -119,10 +119,10 @@ Scenario ideal_scenario(const RobotConfig& robot, std::uint64_t seed = 1);
 
 // One field drawn from a distribution.
 struct FieldDistribution {
-  enum class Kind { uniform, normal };
+  enum class Kind { kUniform, kNormal };
   std::string section;  // "plant", "ins", "uplink", "downlink", or "" for the top level
   std::string field;    // "mass_scale"
-  Kind kind = Kind::uniform;
+  Kind kind = Kind::kUniform;
   double lo = 0, hi = 0;        // bounds (uniform: the range; normal: the truncation)
   double mean = 0, stddev = 0;  // normal only
   std::string path() const { return section.empty() ? field : section + "." + field; }

@@ -34,7 +34,7 @@ namespace ground::io {
 // std::system_category(), so callers can compare with std::errc (e.g.
 // std::errc::device_or_resource_busy).
 enum class LinkErrc {
-  eof = 1,  // the peer closed the link (read returned 0)
+  kEof = 1,  // the peer closed the link (read returned 0)
 };
 
 const std::error_category& link_category() noexcept;
@@ -96,10 +96,10 @@ struct LinkOptions {
   std::chrono::milliseconds connect_timeout{5000};  // [ms] tcp:// and rfcomm:// connect bound
 };
 
-enum class LinkKind { serial, tcp, rfcomm };
+enum class LinkKind { kSerial, kTcp, kRfcomm };
 
 struct LinkSpec {
-  LinkKind kind = LinkKind::serial;
+  LinkKind kind = LinkKind::kSerial;
   std::string text;                   // the spec as given
   std::string path;                   // serial: the tty path
   std::string host;                   // tcp: host name or address literal (no brackets)
@@ -138,7 +138,7 @@ void async_open_link(asio::io_context& io, std::string_view spec, const LinkOpti
 // ---- an in-memory pair ------------------------------------------------------------------------
 
 // Two connected in-memory links on io: bytes written to one are read from the other. Closing
-// either end makes the other end's reads fail with LinkErrc::eof and its writes with EPIPE.
+// either end makes the other end's reads fail with LinkErrc::kEof and its writes with EPIPE.
 std::pair<std::unique_ptr<Link>, std::unique_ptr<Link>> make_memory_link_pair(asio::io_context& io);
 
 // ---- a small owned file descriptor --------------------------------------------------------------

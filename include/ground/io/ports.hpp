@@ -36,7 +36,7 @@ struct UsbInfo {
   std::string serial;
 };
 
-enum class PortBusy { free, busy, unknown };
+enum class PortBusy { kFree, kBusy, kUnknown };
 
 struct PortInfo {
   std::string path;                // /dev/ttyUSB0
@@ -46,7 +46,7 @@ struct PortInfo {
   std::optional<UsbInfo> usb;
   std::string bt_address;  // rfcomm: bound remote address, "" when unknown
   int bt_channel = -1;     // rfcomm: bound channel, -1 when unknown
-  PortBusy busy = PortBusy::unknown;
+  PortBusy busy = PortBusy::kUnknown;
   std::vector<ProcessRef> holders;
 };
 
