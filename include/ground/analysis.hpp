@@ -16,8 +16,8 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-#include "ground/runlog.hpp"
 #include "ground/metrics.hpp"
+#include "ground/runlog.hpp"
 #include "ground/stats.hpp"
 #include "ground/wire.hpp"
 
@@ -25,9 +25,9 @@ namespace ground {
 
 // One telemetry frame and the reference at its trajectory time.
 struct TelemetryPoint {
-  double t_s = 0;            // host time since the first byte of the run [s]
-  wire::Telemetry tm;        // as received
-  bool has_ref = false;      // a reference sample covers tm.traj_time_s (state RUNNING)
+  double t_s = 0;                 // host time since the first byte of the run [s]
+  wire::Telemetry tm;             // as received
+  bool has_ref = false;           // a reference sample covers tm.traj_time_s (state RUNNING)
   double ref_x = 0, ref_y = 0;    // p_r [m]
   double ref_vx = 0, ref_vy = 0;  // pdot_r [m/s]
   double cx = 0, cy = 0;          // estimated controlled point C = A + L (cos, sin) [m]
@@ -39,35 +39,35 @@ struct TelemetryPoint {
 };
 
 struct AnalyzerOptions {
-  double settle_s = 2.0;            // [s] error statistics count from this trajectory time on
+  double settle_s = 2.0;               // [s] error statistics count from this trajectory time on
   double converge_threshold_m = 0.01;  // [m] convergence: error stays below this
   // H2 weights for the cost J (paper eq. 3.1) beyond what SET_GAINS carries: the cross weight
   // G_212 (the wire has only alpha_2, eta = alpha_2 g_211 and Phi = alpha_2 G_222).
   Eigen::Matrix2d g212 = Eigen::Matrix2d::Zero();
-  bool keep_points = true;          // keep every TelemetryPoint (plots, CSV)
+  bool keep_points = true;  // keep every TelemetryPoint (plots, CSV)
 };
 
 struct RunSummary {
-  double duration_s = 0;              // host time from first to last byte [s]
-  double traj_duration_s = 0;         // reference length (last sample time) [s]
-  std::uint64_t telemetry = 0;        // TELEMETRY frames
-  std::uint64_t setpoint_samples = 0; // distinct samples streamed
-  std::uint64_t segments = 0;         // START count (1, or more after resumes)
+  double duration_s = 0;               // host time from first to last byte [s]
+  double traj_duration_s = 0;          // reference length (last sample time) [s]
+  std::uint64_t telemetry = 0;         // TELEMETRY frames
+  std::uint64_t setpoint_samples = 0;  // distinct samples streamed
+  std::uint64_t segments = 0;          // START count (1, or more after resumes)
   // Tracking error of C recomputed from the pose estimate against the streamed reference,
   // while RUNNING and from settle_s of trajectory time on.
   double rms_err_m = 0, max_err_m = 0;
   std::uint64_t err_samples = 0;
   double rms_err_robot_m = 0, max_err_robot_m = 0;  // as the robot reports it, same window
-  std::optional<double> converge_s;   // trajectory time after which err stays < threshold
+  std::optional<double> converge_s;  // trajectory time after which err stays < threshold
   // H2 cost J of paper eq. 3.1 over the running part (trapezoid over telemetry), with the
   // gains from SET_GAINS (and options.g212); absent when the H2 law was not running.
   std::optional<double> h2_cost;
-  std::string controller;             // "h2", "kanayama_pi" or "" when no SET_GAINS
+  std::string controller;  // "h2", "kanayama_pi" or "" when no SET_GAINS
   double lookahead_m = 0;
   // Link.
-  rl_decoder_stats rx_decoder{};      // robot -> ground framing counters
+  rl_decoder_stats rx_decoder{};  // robot -> ground framing counters
   std::uint64_t rx_unpack_errors = 0;
-  std::uint64_t rx_seq_gaps = 0;      // frames lost robot -> ground
+  std::uint64_t rx_seq_gaps = 0;  // frames lost robot -> ground
   std::uint64_t rx_bytes = 0, tx_bytes = 0, rx_frames = 0, tx_frames = 0;
   std::uint64_t retransmitted_samples = 0;  // samples sent more than once
   std::vector<double> rtt_ms;
@@ -75,10 +75,10 @@ struct RunSummary {
   // Robot.
   std::uint64_t watchdog_stops = 0, underruns = 0, estops = 0, resets = 0;
   std::uint64_t events = 0;
-  double saturated_pct = 0;           // % of RUNNING telemetry with RL_TF_SATURATED
-  double peak_volts = 0;              // max |motor command| while RUNNING [V]
-  bool traj_done = false;             // the robot reported the end of the reference
-  bool stopped = false;               // the last telemetry says STOPPED
+  double saturated_pct = 0;  // % of RUNNING telemetry with RL_TF_SATURATED
+  double peak_volts = 0;     // max |motor command| while RUNNING [V]
+  bool traj_done = false;    // the robot reported the end of the reference
+  bool stopped = false;      // the last telemetry says STOPPED
 
   nlohmann::json to_json() const;
 };
@@ -137,12 +137,12 @@ class RunAnalyzer {
 // run, so the summary is the same, number for number. Corrupt records are skipped and counted
 // and a torn tail is never decoded (runlog::Parser); what remains is summarised.
 struct LogAnalysis {
-  nlohmann::json header;                 // the log's header JSON
+  nlohmann::json header;  // the log's header JSON
   std::uint16_t format_version = 0;
-  runlog::ParseStats parse;              // torn tail, corrupt records, skipped bytes
+  runlog::ParseStats parse;  // torn tail, corrupt records, skipped bytes
   std::uint64_t tx_records = 0, rx_records = 0, note_records = 0, truth_records = 0;
   RunSummary summary;
-  std::vector<TelemetryPoint> points;    // every telemetry frame (when options.keep_points)
+  std::vector<TelemetryPoint> points;  // every telemetry frame (when options.keep_points)
   // Session notes in order: {"level", "text", "t_s"} (t_s: host time since the first TX/RX
   // record [s]). The summary NOTE is not among them.
   std::vector<nlohmann::json> notes;

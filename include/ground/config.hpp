@@ -55,12 +55,12 @@ struct RobotLimits {
 };
 
 struct RobotConfig {
-  double mass_kg = 0;             // [kg] m
-  double inertia_kgm2 = 0;        // [kg m^2] I_c, yaw inertia about the centre of mass
-  double com_offset_m = 0;        // [m] d, centre of mass ahead of the axle midpoint A
-  double lookahead_m = 0;         // [m] L, controlled point C ahead of A
-  double wheel_radius_m = 0;      // [m] r
-  double half_track_m = 0;        // [m] R, half the wheel separation
+  double mass_kg = 0;         // [kg] m
+  double inertia_kgm2 = 0;    // [kg m^2] I_c, yaw inertia about the centre of mass
+  double com_offset_m = 0;    // [m] d, centre of mass ahead of the axle midpoint A
+  double lookahead_m = 0;     // [m] L, controlled point C ahead of A
+  double wheel_radius_m = 0;  // [m] r
+  double half_track_m = 0;    // [m] R, half the wheel separation
   MotorConfig motor;
   std::uint32_t encoder_cpr = 0;          // [counts/rev] per wheel revolution (after quadrature)
   std::uint16_t telemetry_period_ms = 0;  // [ms]
@@ -89,7 +89,7 @@ struct RobotConfig {
 rl_set_params to_wire(const RobotConfig& robot);
 
 enum class Controller : std::uint8_t {
-  kH2 = RL_CTRL_H2,                    // nonlinear H2 law (DESIGN.md section 3)
+  kH2 = RL_CTRL_H2,                   // nonlinear H2 law (DESIGN.md section 3)
   kKanayamaPi = RL_CTRL_KANAYAMA_PI,  // Kanayama et al. 1990 + PI wheel-speed loops
 };
 const char* controller_name(Controller c);  // "h2", "kanayama_pi"
@@ -97,8 +97,8 @@ const char* controller_name(Controller c);  // "h2", "kanayama_pi"
 // H2 weights of paper eq. 3.1 / 3.10-3.20: U_2 = alpha2^2 I, G_211 = g211 I,
 // G_2 = [[g211^2 I, G212], [G212^T, G222^T G222]].
 struct H2Weights {
-  double alpha2 = 0;                              // [sqrt(s/kg)] alpha_2 > 0
-  double g211 = 0;                                // [1] g_211 > 0
+  double alpha2 = 0;                               // [sqrt(s/kg)] alpha_2 > 0
+  double g211 = 0;                                 // [1] g_211 > 0
   Eigen::Matrix2d G222 = Eigen::Matrix2d::Zero();  // [1/s] symmetric positive definite
   Eigen::Matrix2d G212 = Eigen::Matrix2d::Zero();  // [1/s] cross weight
 };
@@ -110,7 +110,8 @@ struct H2Gains {
   Eigen::Matrix2d Phi = Eigen::Matrix2d::Zero();  // [1/s] symmetric positive definite
 };
 
-// Kanayama et al. 1990: v = v_r cos e_theta + kx e_x, omega = omega_r + v_r (ky e_y + ktheta sin e_theta).
+// Kanayama et al. 1990: v = v_r cos e_theta + kx e_x, omega = omega_r + v_r (ky e_y + ktheta sin
+// e_theta).
 struct KanayamaGains {
   double kx = 0;      // [1/s]
   double ky = 0;      // [1/m^2]

@@ -36,19 +36,19 @@ Eigen::Matrix4d g2_matrix(const H2Weights& w);
 
 struct GainCheck {
   enum class Status { kPass, kFail, kSkip };
-  std::string name;    // "G222 symmetric positive definite"
+  std::string name;  // "G222 symmetric positive definite"
   Status status = Status::kSkip;
   std::string detail;  // eigenvalues, the failing element, or why it was skipped
 };
 
 struct GainReport {
-  GainsConfig gains;                          // as given (h2 derived when weights were given)
-  std::optional<Eigen::Matrix2d> X2;          // when weights were given
+  GainsConfig gains;                  // as given (h2 derived when weights were given)
+  std::optional<Eigen::Matrix2d> X2;  // when weights were given
   std::vector<GainCheck> checks;
-  Eigen::Vector2d phi_eigenvalues{0, 0};      // [1/s] ascending
-  Eigen::Vector2d time_constants_s{0, 0};     // [s] eta / lambda_i, for the ascending lambdas
-  Eigen::Vector2d stiffness_npm{0, 0};        // [N/m] eigenvalues of Phi / (alpha2^2 eta)
-  double damping_nspm = 0;                    // [N s/m] 1 / alpha2^2
+  Eigen::Vector2d phi_eigenvalues{0, 0};   // [1/s] ascending
+  Eigen::Vector2d time_constants_s{0, 0};  // [s] eta / lambda_i, for the ascending lambdas
+  Eigen::Vector2d stiffness_npm{0, 0};     // [N/m] eigenvalues of Phi / (alpha2^2 eta)
+  double damping_nspm = 0;                 // [N s/m] 1 / alpha2^2
   std::optional<Eigen::Vector2d> s_time_constants_s;  // [s] alpha2^2 {m_eff, I_eff/L^2}
 
   bool ok() const;  // no check failed

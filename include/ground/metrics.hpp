@@ -18,11 +18,11 @@ namespace ground {
 
 // One time step of a run: the controlled point (its position and velocity) and the reference.
 struct TrackSample {
-  double t_s = 0;                 // [s] trajectory time
-  Eigen::Vector2d p{0, 0};        // [m] controlled point C
-  Eigen::Vector2d v{0, 0};        // [m/s] its velocity
-  Eigen::Vector2d p_ref{0, 0};    // [m] p_r
-  Eigen::Vector2d v_ref{0, 0};    // [m/s] pdot_r
+  double t_s = 0;               // [s] trajectory time
+  Eigen::Vector2d p{0, 0};      // [m] controlled point C
+  Eigen::Vector2d v{0, 0};      // [m/s] its velocity
+  Eigen::Vector2d p_ref{0, 0};  // [m] p_r
+  Eigen::Vector2d v_ref{0, 0};  // [m/s] pdot_r
 };
 
 // C = A + L (cos theta, sin theta) and its velocity J(theta) (v, omega) =
@@ -32,14 +32,14 @@ Eigen::Vector2d controlled_point_velocity(double theta_rad, double v_mps, double
                                           double lookahead_m);
 
 struct TrackingMetrics {
-  std::size_t samples = 0;           // all samples
-  std::size_t settled_samples = 0;   // samples with t >= settle_s
-  double settle_s = 0;               // [s]
-  double rms_m = 0;                  // [m] sqrt(mean |p - p_r|^2) over the settled samples
-  double max_m = 0;                  // [m] max |p - p_r| over the settled samples
-  double max_t_s = 0;                // [s] where
-  double final_m = 0;                // [m] error at the last sample
-  double threshold_m = 0;            // [m]
+  std::size_t samples = 0;          // all samples
+  std::size_t settled_samples = 0;  // samples with t >= settle_s
+  double settle_s = 0;              // [s]
+  double rms_m = 0;                 // [m] sqrt(mean |p - p_r|^2) over the settled samples
+  double max_m = 0;                 // [m] max |p - p_r| over the settled samples
+  double max_t_s = 0;               // [s] where
+  double final_m = 0;               // [m] error at the last sample
+  double threshold_m = 0;           // [m]
   // [s] first sample time after which the error stays below threshold_m to the end;
   // std::nullopt when the last sample is not below it.
   std::optional<double> convergence_s;
@@ -60,12 +60,12 @@ TrackingMetrics tracking_metrics(std::span<const TrackSample> run, double settle
 // for any Phi > 0, with X2 = g211 G222), i.e. the cross term 2 pt_dot^T G212 pt is omitted,
 // and cross_term_known is false.
 struct H2Cost {
-  double J = 0;                 // total
-  double state_part = 0;        // integral of e^T G_2 e
-  double control_part = 0;      // integral of u^T U_2 u
-  double terminal_part = 0;     // e(t_f)^T G_2f e(t_f) (0 without G2f)
-  double horizon_s = 0;         // t_f - t_0
-  bool cross_term_known = true; // false when G212 was taken as 0 (derived gains only)
+  double J = 0;                  // total
+  double state_part = 0;         // integral of e^T G_2 e
+  double control_part = 0;       // integral of u^T U_2 u
+  double terminal_part = 0;      // e(t_f)^T G_2f e(t_f) (0 without G2f)
+  double horizon_s = 0;          // t_f - t_0
+  bool cross_term_known = true;  // false when G212 was taken as 0 (derived gains only)
 };
 H2Cost h2_cost(std::span<const TrackSample> run, const GainsConfig& gains,
                const std::optional<Eigen::Matrix4d>& G2f = std::nullopt);

@@ -146,21 +146,21 @@ enum class PlantModelKind {
 
 // Physical parameters of the simulated robot. May differ from the firmware's RobotConfig.
 struct PlantParams {
-  double mass_kg = 0;                  // [kg] m (body)
-  double inertia_kgm2 = 0;             // [kg m^2] I_c about the centre of mass
-  double com_offset_m = 0;             // [m] d, centre of mass ahead of A
-  double wheel_radius_m = 0;           // [m] r
-  double half_track_m = 0;             // [m] R
-  double rotor_inertia_kgm2 = 0;       // [kg m^2] J_m per motor
-  double gear_ratio = 1;               // [1] N
-  double motor_resistance_ohm = 0;     // [ohm] R_a
-  double torque_constant_nm_a = 0;     // [N m/A] K_T
-  double backemf_constant_vs_rad = 0;  // [V s/rad] K_b
-  double supply_voltage_v = 0;         // [V] |u| <= V
-  double left_motor_scale = 1;         // [1] scales K_T and K_b of the left motor
-  double right_motor_scale = 1;        // [1] scales K_T and K_b of the right motor
-  double coulomb_friction_nm = 0;      // [N m] tau_c per wheel, at the wheel
-  double viscous_friction_nms = 0;     // [N m s/rad] b per wheel
+  double mass_kg = 0;                     // [kg] m (body)
+  double inertia_kgm2 = 0;                // [kg m^2] I_c about the centre of mass
+  double com_offset_m = 0;                // [m] d, centre of mass ahead of A
+  double wheel_radius_m = 0;              // [m] r
+  double half_track_m = 0;                // [m] R
+  double rotor_inertia_kgm2 = 0;          // [kg m^2] J_m per motor
+  double gear_ratio = 1;                  // [1] N
+  double motor_resistance_ohm = 0;        // [ohm] R_a
+  double torque_constant_nm_a = 0;        // [N m/A] K_T
+  double backemf_constant_vs_rad = 0;     // [V s/rad] K_b
+  double supply_voltage_v = 0;            // [V] |u| <= V
+  double left_motor_scale = 1;            // [1] scales K_T and K_b of the left motor
+  double right_motor_scale = 1;           // [1] scales K_T and K_b of the right motor
+  double coulomb_friction_nm = 0;         // [N m] tau_c per wheel, at the wheel
+  double viscous_friction_nms = 0;        // [N m s/rad] b per wheel
   double coulomb_smoothing_radps = 0.05;  // [rad/s] w_s of the tanh
   // Effects beyond the rigid model (header comment, "Effects"); the defaults turn them off.
   double left_wheel_radius_scale = 1;   // [1] r_L = r * this
@@ -175,7 +175,7 @@ struct PlantParams {
   std::optional<int> pwm_bits;            // [bits] duty resolution per polarity
   double battery_resistance_ohm = 0;      // [ohm] R_b: supply sag R_b x battery current
 
-  double effective_mass_kg() const;     // m + 2 N^2 J_m / r^2
+  double effective_mass_kg() const;       // m + 2 N^2 J_m / r^2
   double effective_inertia_kgm2() const;  // I_c + m d^2 + 2 N^2 J_m R^2 / r^2
   double wheel_radius_left_m() const { return wheel_radius_m * left_wheel_radius_scale; }
   double wheel_radius_right_m() const { return wheel_radius_m * right_wheel_radius_scale; }
@@ -204,18 +204,18 @@ struct PlantParams {
 // How the simulated robot differs from the firmware's model: scale factors and additions
 // applied to PlantParams::from_robot(). All optional (defaults: no deviation).
 struct PlantDeviations {
-  double mass_scale = 1;               // [1]
-  double inertia_scale = 1;            // [1] on I_c
-  double com_offset_delta_m = 0;       // [m] added to d
-  double wheel_radius_scale = 1;       // [1] both wheels (odometry then disagrees with truth)
-  double half_track_scale = 1;         // [1]
-  double rotor_inertia_scale = 1;      // [1]
-  double motor_resistance_scale = 1;   // [1]
-  double torque_constant_scale = 1;    // [1] on K_T and K_b of both motors
-  double left_motor_scale = 1;         // [1] extra on the left motor's K_T and K_b
-  double right_motor_scale = 1;        // [1]
-  double coulomb_friction_nm = 0;      // [N m] per wheel
-  double viscous_friction_nms = 0;     // [N m s/rad] per wheel
+  double mass_scale = 1;                  // [1]
+  double inertia_scale = 1;               // [1] on I_c
+  double com_offset_delta_m = 0;          // [m] added to d
+  double wheel_radius_scale = 1;          // [1] both wheels (odometry then disagrees with truth)
+  double half_track_scale = 1;            // [1]
+  double rotor_inertia_scale = 1;         // [1]
+  double motor_resistance_scale = 1;      // [1]
+  double torque_constant_scale = 1;       // [1] on K_T and K_b of both motors
+  double left_motor_scale = 1;            // [1] extra on the left motor's K_T and K_b
+  double right_motor_scale = 1;           // [1]
+  double coulomb_friction_nm = 0;         // [N m] per wheel
+  double viscous_friction_nms = 0;        // [N m s/rad] per wheel
   double coulomb_smoothing_radps = 0.05;  // [rad/s]
   // Effects: absent = off (and left out of to_json(), so run-log headers of scenarios that do
   // not use them stay as they were). Same names and meaning as in PlantParams.
@@ -236,13 +236,13 @@ struct PlantDeviations {
 };
 
 struct PlantState {
-  double x_m = 0;               // [m] axle midpoint A
-  double y_m = 0;               // [m]
-  double theta_rad = 0;         // [rad] heading, continuous
-  double v_mps = 0;             // [m/s] forward speed of A
-  double omega_radps = 0;       // [rad/s] yaw rate
-  double wheel_left_rad = 0;    // [rad] wheel angle, forward positive
-  double wheel_right_rad = 0;   // [rad]
+  double x_m = 0;              // [m] axle midpoint A
+  double y_m = 0;              // [m]
+  double theta_rad = 0;        // [rad] heading, continuous
+  double v_mps = 0;            // [m/s] forward speed of A
+  double omega_radps = 0;      // [rad/s] yaw rate
+  double wheel_left_rad = 0;   // [rad] wheel angle, forward positive
+  double wheel_right_rad = 0;  // [rad]
   // Hybrid model only (0 in the rigid one):
   double lateral_mps = 0;         // [m/s] v_y, A's speed to the left of its heading (sliding)
   double backlash_left_rad = 0;   // [rad] delta = motor-side angle - wheel angle, |delta| <= b/2

@@ -63,13 +63,13 @@ EncoderCounts read_encoders(const Plant& plant, const QuadratureEncoder& left,
                             const QuadratureEncoder& right);
 
 struct InsParams {
-  double yaw_noise_std_rad = 0;          // [rad] white noise on the yaw reading
-  double yaw_offset_rad = 0;             // [rad] constant yaw error (INS frame vs world)
-  double yaw_drift_radps = 0;            // [rad/s] yaw error growing with plant time
-  double yaw_rate_noise_std_radps = 0;   // [rad/s] white noise on the gyro
-  double yaw_rate_bias_radps = 0;        // [rad/s] gyro bias
-  double accel_noise_std_mps2 = 0;       // [m/s^2] white noise on each accelerometer axis
-  double sensor_offset_m = 0;            // [m] INS mounted this far ahead of the axle midpoint
+  double yaw_noise_std_rad = 0;         // [rad] white noise on the yaw reading
+  double yaw_offset_rad = 0;            // [rad] constant yaw error (INS frame vs world)
+  double yaw_drift_radps = 0;           // [rad/s] yaw error growing with plant time
+  double yaw_rate_noise_std_radps = 0;  // [rad/s] white noise on the gyro
+  double yaw_rate_bias_radps = 0;       // [rad/s] gyro bias
+  double accel_noise_std_mps2 = 0;      // [m/s^2] white noise on each accelerometer axis
+  double sensor_offset_m = 0;           // [m] INS mounted this far ahead of the axle midpoint
 
   static const jsonconf::Table<InsParams>& table();  // all optional, defaults above
 };

@@ -28,7 +28,7 @@ struct LineStyle {
       : color(std::move(color_)), width_px(width), dash(std::move(dash_)), opacity(opacity_) {}
   std::string color;  // any SVG colour
   double width_px;
-  std::string dash;   // SVG stroke-dasharray, "" = solid (e.g. "6 4")
+  std::string dash;  // SVG stroke-dasharray, "" = solid (e.g. "6 4")
   double opacity;
 };
 

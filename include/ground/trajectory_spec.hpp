@@ -47,20 +47,20 @@ const char* kind_name(TrajectoryKind k);  // "circle", "square", "figure8", "lin
 // table().reference() print them); JSON keys as below, command-line options in brackets.
 struct TrajectorySpec {
   TrajectoryKind kind = TrajectoryKind::kCircle;  // "kind"
-  std::optional<double> radius_m;                // [m] circle radius [--radius]
-  std::optional<Eigen::Vector2d> centre_m;       // [m] circle centre (absolute) [--centre]
-  std::optional<double> period_s;                // [s] circle lap time (or speed) [--period]
-  std::optional<double> speed_mps;               // [m/s] cruise speed V [--speed]
-  std::optional<double> accel_mps2;              // [m/s^2] peak ramp acceleration [--accel]
-  std::optional<std::string> direction;          // "ccw" | "cw" [--direction]
-  std::optional<double> laps;                    // circle, square, figure8 [--laps]
-  std::optional<double> side_m;                  // [m] square side [--side]
-  std::optional<double> corner_radius_m;         // [m] square, waypoints [--corner-radius]
-  std::optional<double> size_m;                  // [m] figure-eight length tip to tip [--size]
-  std::optional<double> length_m;                // [m] line length [--length]
-  std::optional<std::string> file;               // waypoints: a CSV or JSON file [--file]
-  std::vector<Eigen::Vector2d> points_m;         // [m] waypoints given inline (JSON only)
-  bool absolute = false;                         // own frame = world frame [--absolute]
+  std::optional<double> radius_m;                 // [m] circle radius [--radius]
+  std::optional<Eigen::Vector2d> centre_m;        // [m] circle centre (absolute) [--centre]
+  std::optional<double> period_s;                 // [s] circle lap time (or speed) [--period]
+  std::optional<double> speed_mps;                // [m/s] cruise speed V [--speed]
+  std::optional<double> accel_mps2;               // [m/s^2] peak ramp acceleration [--accel]
+  std::optional<std::string> direction;           // "ccw" | "cw" [--direction]
+  std::optional<double> laps;                     // circle, square, figure8 [--laps]
+  std::optional<double> side_m;                   // [m] square side [--side]
+  std::optional<double> corner_radius_m;          // [m] square, waypoints [--corner-radius]
+  std::optional<double> size_m;                   // [m] figure-eight length tip to tip [--size]
+  std::optional<double> length_m;                 // [m] line length [--length]
+  std::optional<std::string> file;                // waypoints: a CSV or JSON file [--file]
+  std::vector<Eigen::Vector2d> points_m;          // [m] waypoints given inline (JSON only)
+  bool absolute = false;                          // own frame = world frame [--absolute]
 
   // The declared fields; cli names as above. Kind-independent ranges are checked on read; what
   // depends on the kind is checked by make_trajectory(). The defaults are fallbacks

@@ -4,8 +4,8 @@
 // SI units and are converted to and from the wire's fixed point in exactly one place
 // (to_wire / from_wire). Conversions to the wire round to the nearest LSB (half away from
 // zero) and saturate to the field's integer range; NaN becomes 0. Angles are wrapped to
-// [-pi, pi] first (wire range -31416..31416). The framing, CRC and byte order are the C codec's; nothing is
-// re-implemented here.
+// [-pi, pi] first (wire range -31416..31416). The framing, CRC and byte order are the C codec's;
+// nothing is re-implemented here.
 //
 // Decoding never throws: bad frames are counted by the C decoder (stats()), payloads of a
 // wrong length or with an invalid structure are counted by unpack_errors().
@@ -48,24 +48,24 @@ struct Setpoint {
 
 struct Telemetry {
   static constexpr uint8_t wire_type = RL_MSG_TELEMETRY;
-  double robot_time_s = 0;                 // robot clock [s] (ms on the wire, wraps at 2^32 ms)
-  double traj_time_s = 0;                  // trajectory time [s], negative while ARMED
-  double x = 0, y = 0;                     // axle midpoint A [m]
-  double theta = 0;                        // heading [rad] in [-pi, pi]
-  double v = 0;                            // forward speed [m/s]
-  double omega = 0;                        // yaw rate [rad/s]
-  int32_t enc_left = 0, enc_right = 0;     // encoder counts
+  double robot_time_s = 0;              // robot clock [s] (ms on the wire, wraps at 2^32 ms)
+  double traj_time_s = 0;               // trajectory time [s], negative while ARMED
+  double x = 0, y = 0;                  // axle midpoint A [m]
+  double theta = 0;                     // heading [rad] in [-pi, pi]
+  double v = 0;                         // forward speed [m/s]
+  double omega = 0;                     // yaw rate [rad/s]
+  int32_t enc_left = 0, enc_right = 0;  // encoder counts
   double wheel_rate_left = 0, wheel_rate_right = 0;  // [rad/s]
-  double ins_yaw = 0;                      // [rad]
-  double ins_yaw_rate = 0;                 // [rad/s]
-  double ins_ax = 0, ins_ay = 0;           // body-frame acceleration [m/s^2]
-  double volts_left = 0, volts_right = 0;  // motor commands [V]
-  double err_x = 0, err_y = 0;             // p - p_r of C [m], saturating at +-3.2767 m
-  uint32_t next_index = 0;                 // next setpoint index wanted (credit)
-  uint8_t free_slots = 0;                  // free setpoint buffer slots (credit)
-  uint8_t state = 0;                       // rl_robot_state
-  uint16_t flags = 0;                      // RL_TF_*
-  uint32_t held_mask = 0;                  // bit i: sample next_index + 1 + i is held (selective repeat)
+  double ins_yaw = 0;                                // [rad]
+  double ins_yaw_rate = 0;                           // [rad/s]
+  double ins_ax = 0, ins_ay = 0;                     // body-frame acceleration [m/s^2]
+  double volts_left = 0, volts_right = 0;            // motor commands [V]
+  double err_x = 0, err_y = 0;                       // p - p_r of C [m], saturating at +-3.2767 m
+  uint32_t next_index = 0;                           // next setpoint index wanted (credit)
+  uint8_t free_slots = 0;                            // free setpoint buffer slots (credit)
+  uint8_t state = 0;                                 // rl_robot_state
+  uint16_t flags = 0;                                // RL_TF_*
+  uint32_t held_mask = 0;  // bit i: sample next_index + 1 + i is held (selective repeat)
   bool operator==(const Telemetry&) const = default;
 };
 
@@ -86,8 +86,8 @@ struct HelloAck {
   uint16_t capabilities = 0;       // RL_CAP_*
   uint16_t setpoint_capacity = 0;  // samples
   uint8_t max_setpoints_per_frame = 0;
-  uint8_t control_rate_hz = 0;        // [Hz]
-  uint16_t telemetry_period_ms = 0;   // [ms]
+  uint8_t control_rate_hz = 0;       // [Hz]
+  uint16_t telemetry_period_ms = 0;  // [ms]
   bool operator==(const HelloAck&) const = default;
 };
 
@@ -102,8 +102,8 @@ struct Nack {
   static constexpr uint8_t wire_type = RL_MSG_NACK;
   uint16_t acked_seq = 0;
   uint8_t acked_type = 0;
-  uint8_t reason = 0;     // rl_nack_reason
-  uint8_t field = 0xFF;   // offending field index, 0xFF if none
+  uint8_t reason = 0;    // rl_nack_reason
+  uint8_t field = 0xFF;  // offending field index, 0xFF if none
   bool operator==(const Nack&) const = default;
 };
 
@@ -123,10 +123,10 @@ struct SetGains {
 
 struct Setpoints {
   static constexpr uint8_t wire_type = RL_MSG_SETPOINTS;
-  uint32_t first_index = 0;        // index of samples[0]; sample k is at time k * period
-  uint16_t period_ms = 0;          // [ms]
-  bool end = false;                // RL_SPF_END: the last sample is the trajectory's last
-  std::vector<Setpoint> samples;   // 1..RL_SETPOINTS_MAX
+  uint32_t first_index = 0;       // index of samples[0]; sample k is at time k * period
+  uint16_t period_ms = 0;         // [ms]
+  bool end = false;               // RL_SPF_END: the last sample is the trajectory's last
+  std::vector<Setpoint> samples;  // 1..RL_SETPOINTS_MAX
   bool operator==(const Setpoints&) const = default;
 };
 
@@ -171,10 +171,10 @@ struct Heartbeat {
 
 struct Event {
   static constexpr uint8_t wire_type = RL_MSG_EVENT;
-  uint8_t code = 0;        // rl_event_code
-  uint8_t arg = 0;         // code-specific
-  uint16_t detail = 0;     // code-specific
-  double robot_time_s = 0; // [s] (ms on the wire)
+  uint8_t code = 0;         // rl_event_code
+  uint8_t arg = 0;          // code-specific
+  uint16_t detail = 0;      // code-specific
+  double robot_time_s = 0;  // [s] (ms on the wire)
   bool operator==(const Event&) const = default;
 };
 
@@ -202,8 +202,8 @@ size_t encode(const Message& msg, uint16_t seq, std::vector<uint8_t>& out);
 
 // ---- decoding --------------------------------------------------------------------------
 struct Frame {
-  uint8_t type = 0;   // RL_MSG_*, equal to type_of(msg)
-  uint16_t seq = 0;   // header sequence number
+  uint8_t type = 0;  // RL_MSG_*, equal to type_of(msg)
+  uint16_t seq = 0;  // header sequence number
   Message msg;
   uint8_t version = RL_PROTOCOL_VERSION;  // header version (differs only for a HELLO)
 };

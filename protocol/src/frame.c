@@ -111,8 +111,7 @@ size_t rl_frame_encode_v(uint8_t version, uint8_t type, uint16_t seq, const uint
 
 size_t rl_frame_encode(uint8_t type, uint16_t seq, const uint8_t* payload, size_t payload_len,
                        uint8_t* out, size_t cap) {
-  return rl_frame_encode_v((uint8_t)RL_PROTOCOL_VERSION, type, seq, payload, payload_len, out,
-                           cap);
+  return rl_frame_encode_v((uint8_t)RL_PROTOCOL_VERSION, type, seq, payload, payload_len, out, cap);
 }
 
 /* ---- streaming decoder ---------------------------------------------------------------- */

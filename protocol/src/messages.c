@@ -22,7 +22,9 @@ typedef struct rl_r {
   const uint8_t* p;
 } rl_r;
 
-static void put_uint8_t(rl_w* w, uint8_t v) { *w->p++ = v; }
+static void put_uint8_t(rl_w* w, uint8_t v) {
+  *w->p++ = v;
+}
 
 static void put_uint16_t(rl_w* w, uint16_t v) {
   *w->p++ = (uint8_t)(v & 0xFFu);
@@ -37,8 +39,12 @@ static void put_uint32_t(rl_w* w, uint32_t v) {
 }
 
 /* signed -> unsigned conversion is defined (modulo 2^N): the two's-complement pattern. */
-static void put_int16_t(rl_w* w, int16_t v) { put_uint16_t(w, (uint16_t)v); }
-static void put_int32_t(rl_w* w, int32_t v) { put_uint32_t(w, (uint32_t)v); }
+static void put_int16_t(rl_w* w, int16_t v) {
+  put_uint16_t(w, (uint16_t)v);
+}
+static void put_int32_t(rl_w* w, int32_t v) {
+  put_uint32_t(w, (uint32_t)v);
+}
 
 static void put_float(rl_w* w, float v) {
   uint32_t bits;
@@ -46,7 +52,9 @@ static void put_float(rl_w* w, float v) {
   put_uint32_t(w, bits);
 }
 
-static uint8_t get_uint8_t(rl_r* r) { return *r->p++; }
+static uint8_t get_uint8_t(rl_r* r) {
+  return *r->p++;
+}
 
 static uint16_t get_uint16_t(rl_r* r) {
   uint16_t v = (uint16_t)r->p[0];
@@ -188,10 +196,18 @@ static void unpack_nack(rl_r* r, rl_nack* m) {
 #define RL_X_PUT(ctype, name, unit, lo, hi, doc) put_##ctype(w, m->name);
 #define RL_X_GET(ctype, name, unit, lo, hi, doc) m->name = get_##ctype(r);
 
-static void pack_set_params(rl_w* w, const rl_set_params* m) { RL_PARAMS_FIELDS(RL_X_PUT) }
-static void unpack_set_params(rl_r* r, rl_set_params* m) { RL_PARAMS_FIELDS(RL_X_GET) }
-static void pack_set_gains(rl_w* w, const rl_set_gains* m) { RL_GAINS_FIELDS(RL_X_PUT) }
-static void unpack_set_gains(rl_r* r, rl_set_gains* m) { RL_GAINS_FIELDS(RL_X_GET) }
+static void pack_set_params(rl_w* w, const rl_set_params* m) {
+  RL_PARAMS_FIELDS(RL_X_PUT)
+}
+static void unpack_set_params(rl_r* r, rl_set_params* m) {
+  RL_PARAMS_FIELDS(RL_X_GET)
+}
+static void pack_set_gains(rl_w* w, const rl_set_gains* m) {
+  RL_GAINS_FIELDS(RL_X_PUT)
+}
+static void unpack_set_gains(rl_r* r, rl_set_gains* m) {
+  RL_GAINS_FIELDS(RL_X_GET)
+}
 
 static void pack_setpoints(rl_w* w, const rl_setpoints* m) {
   uint8_t i;
@@ -241,8 +257,12 @@ static void unpack_start(rl_r* r, rl_start* m) {
   m->flags = get_uint8_t(r);
 }
 
-static void pack_stop(rl_w* w, const rl_stop* m) { put_uint16_t(w, m->decel_mm_s2); }
-static void unpack_stop(rl_r* r, rl_stop* m) { m->decel_mm_s2 = get_uint16_t(r); }
+static void pack_stop(rl_w* w, const rl_stop* m) {
+  put_uint16_t(w, m->decel_mm_s2);
+}
+static void unpack_stop(rl_r* r, rl_stop* m) {
+  m->decel_mm_s2 = get_uint16_t(r);
+}
 
 static void pack_estop(rl_w* w, const rl_estop* m) {
   (void)w;
@@ -278,8 +298,12 @@ static void unpack_pong(rl_r* r, rl_pong* m) {
   m->robot_tx_us = get_uint32_t(r);
 }
 
-static void pack_heartbeat(rl_w* w, const rl_heartbeat* m) { put_uint32_t(w, m->ground_time_ms); }
-static void unpack_heartbeat(rl_r* r, rl_heartbeat* m) { m->ground_time_ms = get_uint32_t(r); }
+static void pack_heartbeat(rl_w* w, const rl_heartbeat* m) {
+  put_uint32_t(w, m->ground_time_ms);
+}
+static void unpack_heartbeat(rl_r* r, rl_heartbeat* m) {
+  m->ground_time_ms = get_uint32_t(r);
+}
 
 static void pack_telemetry(rl_w* w, const rl_telemetry* m) {
   put_uint32_t(w, m->robot_time_ms);
@@ -471,8 +495,12 @@ size_t rl_msg_encode(const rl_msg* msg, uint16_t seq, uint8_t* out, size_t cap) 
 /* ---- safe bounds -------------------------------------------------------------------------- */
 
 /* NaN fails both comparisons, so it is out of range. */
-static int rl_in_float(float v, float lo, float hi) { return v >= lo && v <= hi; }
-static int rl_in_uint32_t(uint32_t v, uint32_t lo, uint32_t hi) { return v >= lo && v <= hi; }
+static int rl_in_float(float v, float lo, float hi) {
+  return v >= lo && v <= hi;
+}
+static int rl_in_uint32_t(uint32_t v, uint32_t lo, uint32_t hi) {
+  return v >= lo && v <= hi;
+}
 static int rl_in_uint16_t(uint16_t v, uint32_t lo, uint32_t hi) {
   return rl_in_uint32_t((uint32_t)v, lo, hi);
 }
@@ -499,7 +527,7 @@ enum {
 #define RL_X_INDEX(ctype, name, unit, lo, hi, doc) RL_GAIN_IDX_##name,
   RL_GAINS_FIELDS(RL_X_INDEX)
 #undef RL_X_INDEX
-  RL_GAIN_IDX_COUNT_
+      RL_GAIN_IDX_COUNT_
 };
 
 rl_nack_reason rl_check_gains(const rl_set_gains* m, uint8_t* field) {
@@ -575,8 +603,7 @@ static const char* const rl_params_names[] = {RL_PARAMS_FIELDS(RL_X_NAME)};
 static const char* const rl_gains_names[] = {RL_GAINS_FIELDS(RL_X_NAME)};
 
 const char* rl_params_field_name(uint8_t index) {
-  return index < sizeof rl_params_names / sizeof rl_params_names[0] ? rl_params_names[index]
-                                                                    : "?";
+  return index < sizeof rl_params_names / sizeof rl_params_names[0] ? rl_params_names[index] : "?";
 }
 
 const char* rl_gains_field_name(uint8_t index) {

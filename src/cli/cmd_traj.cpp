@@ -34,7 +34,8 @@ struct TrajArgs {
 void write_file(const std::string& path, const std::string& content) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (out) out << content;
-  if (!out) throw Exit(kExitFailure, fmt::format("cannot write {}: {}", path, std::strerror(errno)));
+  if (!out)
+    throw Exit(kExitFailure, fmt::format("cannot write {}: {}", path, std::strerror(errno)));
 }
 
 // Samples every dt from 0 to the end (the end sample included).
@@ -73,13 +74,14 @@ std::string svg_text(const Trajectory& traj, const TrajectorySpec& spec,
       next_tick += 1.0;
     }
   }
-  svg::Plot plot(fmt::format("{} trajectory: {:.3g} m in {:.3g} s", kind_name(spec.kind), traj.length(),
-                             traj.duration()));
+  svg::Plot plot(fmt::format("{} trajectory: {:.3g} m in {:.3g} s", kind_name(spec.kind),
+                             traj.length(), traj.duration()));
   plot.labels("x [m]", "y [m]").equal_axes();
   plot.line("reference p_r", path, {"#1f77b4", 2.0});
   // One dot per second shows where the reference is slow (the ramps) and where it cruises.
   for (std::size_t i = 0; i < ticks.size(); ++i) {
-    plot.marker(i == 0 ? "every 1 s" : "", ticks[i], {"#1f77b4", svg::Shape::kCircle, std::nullopt, 2.5});
+    plot.marker(i == 0 ? "every 1 s" : "", ticks[i],
+                {"#1f77b4", svg::Shape::kCircle, std::nullopt, 2.5});
   }
   const RefSample first = traj.sample(0), last = traj.sample(traj.duration());
   plot.marker("end", last.p, {"#d62728", svg::Shape::kSquare, std::nullopt, 5.0});
@@ -95,11 +97,13 @@ void run(TrajArgs& a, Context& ctx) {
   fmt::print("duration       {:.3f} s\n", st.duration_s);
   fmt::print("length         {:.4f} m\n", st.length_m);
   fmt::print("peak speed     {:.4f} m/s at t = {:.3f} s\n", st.peak_speed_mps, st.peak_speed_t_s);
-  fmt::print("peak accel     {:.4f} m/s^2 at t = {:.3f} s\n", st.peak_accel_mps2, st.peak_accel_t_s);
-  fmt::print("peak yaw rate  {:.4f} rad/s at t = {:.3f} s\n", st.peak_yaw_rate_radps, st.peak_yaw_rate_t_s);
+  fmt::print("peak accel     {:.4f} m/s^2 at t = {:.3f} s\n", st.peak_accel_mps2,
+             st.peak_accel_t_s);
+  fmt::print("peak yaw rate  {:.4f} rad/s at t = {:.3f} s\n", st.peak_yaw_rate_radps,
+             st.peak_yaw_rate_t_s);
   if (st.peak_curvature_1pm > 0) {
-    fmt::print("peak curvature {:.4f} 1/m (radius {:.4f} m) at t = {:.3f} s\n", st.peak_curvature_1pm,
-               1.0 / st.peak_curvature_1pm, st.peak_curvature_t_s);
+    fmt::print("peak curvature {:.4f} 1/m (radius {:.4f} m) at t = {:.3f} s\n",
+               st.peak_curvature_1pm, 1.0 / st.peak_curvature_1pm, st.peak_curvature_t_s);
   } else {
     fmt::print("peak curvature 0 1/m (straight)\n");
   }
@@ -157,7 +161,8 @@ std::function<void(const std::string&)> field_reader(jsonconf::FieldInfo info, S
 void setup(CLI::App& app, Context& ctx) {
   auto args = std::make_shared<TrajArgs>();
   CLI::App* sub = app.add_subcommand(
-      "traj", "Generate a reference trajectory: print its duration, length and peaks; write CSV/SVG");
+      "traj",
+      "Generate a reference trajectory: print its duration, length and peaks; write CSV/SVG");
   // The trajectory options are this subcommand's own: they stay in its "Options" (and the kind
   // in its usage line).
   add_trajectory_options(*sub, args->spec, "kind")->required();

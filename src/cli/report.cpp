@@ -22,27 +22,33 @@ std::string Report::str() const {
 }
 
 void add_summary_rows(Report& r, const RunSummary& s, double settle_s) {
-  r.add("duration", fmt::format("{:.2f} s on the link, reference {:.2f} s, {} telemetry frames", s.duration_s,
-                                s.traj_duration_s, s.telemetry));
+  r.add("duration", fmt::format("{:.2f} s on the link, reference {:.2f} s, {} telemetry frames",
+                                s.duration_s, s.traj_duration_s, s.telemetry));
   if (s.err_samples > 0) {
     r.add(fmt::format("tracking error (t >= {:g} s)", settle_s),
           fmt::format("rms {}, max {} (robot-reported rms {}, max {})", format_length(s.rms_err_m),
-                      format_length(s.max_err_m), format_length(s.rms_err_robot_m), format_length(s.max_err_robot_m)));
+                      format_length(s.max_err_m), format_length(s.rms_err_robot_m),
+                      format_length(s.max_err_robot_m)));
   } else {
     r.add(fmt::format("tracking error (t >= {:g} s)", settle_s), "no telemetry while running");
   }
-  r.add("converged", s.converge_s ? fmt::format("at t = {:.2f} s", *s.converge_s) : std::string("no"));
+  r.add("converged",
+        s.converge_s ? fmt::format("at t = {:.2f} s", *s.converge_s) : std::string("no"));
   if (s.h2_cost) r.add("H2 cost J (eq. 3.1)", fmt::format("{:.6g}", *s.h2_cost));
   r.add("link", fmt::format("crc errors {}, cobs errors {}, lost frames {}, resent samples {}",
-                            s.rx_decoder.crc_errors, s.rx_decoder.cobs_errors, s.rx_seq_gaps, s.retransmitted_samples));
-  r.add("round trip", s.rtt_ms.empty() ? std::string("no PING/PONG")
-                                       : fmt::format("p50 {:.1f} ms, p95 {:.1f} ms, max {:.1f} ms ({} pings)",
-                                                     s.rtt_p50_ms, s.rtt_p95_ms, s.rtt_max_ms, s.rtt_ms.size()));
-  r.add("traffic", fmt::format("tx {} B in {} frames, rx {} B in {} frames", s.tx_bytes, s.tx_frames, s.rx_bytes,
-                               s.rx_frames));
-  r.add("robot", fmt::format("saturated {:.1f} % of the time, peak {:.2f} V, events {} (watchdog stops {}, "
-                             "underruns {}, estops {})",
-                             s.saturated_pct, s.peak_volts, s.events, s.watchdog_stops, s.underruns, s.estops));
+                            s.rx_decoder.crc_errors, s.rx_decoder.cobs_errors, s.rx_seq_gaps,
+                            s.retransmitted_samples));
+  r.add("round trip", s.rtt_ms.empty()
+                          ? std::string("no PING/PONG")
+                          : fmt::format("p50 {:.1f} ms, p95 {:.1f} ms, max {:.1f} ms ({} pings)",
+                                        s.rtt_p50_ms, s.rtt_p95_ms, s.rtt_max_ms, s.rtt_ms.size()));
+  r.add("traffic", fmt::format("tx {} B in {} frames, rx {} B in {} frames", s.tx_bytes,
+                               s.tx_frames, s.rx_bytes, s.rx_frames));
+  r.add("robot",
+        fmt::format("saturated {:.1f} % of the time, peak {:.2f} V, events {} (watchdog stops {}, "
+                    "underruns {}, estops {})",
+                    s.saturated_pct, s.peak_volts, s.events, s.watchdog_stops, s.underruns,
+                    s.estops));
 }
 
 std::string status_line(const Session& s, const RunAnalyzer& a) {

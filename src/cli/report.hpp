@@ -13,7 +13,9 @@ namespace ground::cli {
 struct Report {
   std::string title;
   std::vector<std::pair<std::string, std::string>> rows;
-  void add(std::string label, std::string value) { rows.emplace_back(std::move(label), std::move(value)); }
+  void add(std::string label, std::string value) {
+    rows.emplace_back(std::move(label), std::move(value));
+  }
   std::string str() const;
 };
 

@@ -41,7 +41,8 @@ std::string iso_utc_now() {
 }
 
 std::int64_t steady_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
@@ -65,8 +66,11 @@ class Display {
   void note(const SessionNote& n) {
     if (ui_.quiet && n.level == SessionNote::Level::kInfo) return;
     clear();
-    const char* level = n.level == SessionNote::Level::kInfo ? "" : n.level == SessionNote::Level::kWarn ? "warning: " : "error: ";
-    fmt::print(stderr, "ground: [{:7.3f} s] {}{}\n", static_cast<double>(n.t_us) / 1e6, level, n.text);
+    const char* level = n.level == SessionNote::Level::kInfo   ? ""
+                        : n.level == SessionNote::Level::kWarn ? "warning: "
+                                                               : "error: ";
+    fmt::print(stderr, "ground: [{:7.3f} s] {}{}\n", static_cast<double>(n.t_us) / 1e6, level,
+               n.text);
   }
   void clear() {
     if (shown_) {
@@ -84,9 +88,12 @@ class Display {
 
 const char* level_name(SessionNote::Level l) {
   switch (l) {
-    case SessionNote::Level::kInfo: return "info";
-    case SessionNote::Level::kWarn: return "warn";
-    case SessionNote::Level::kError: return "error";
+    case SessionNote::Level::kInfo:
+      return "info";
+    case SessionNote::Level::kWarn:
+      return "warn";
+    case SessionNote::Level::kError:
+      return "error";
   }
   return "?";
 }
@@ -118,12 +125,17 @@ class Interrupts {
 
 int exit_code_for(Outcome o) {
   switch (o) {
-    case Outcome::kCompleted: return kExitOk;
-    case Outcome::kLinkLost: return kExitLink;
+    case Outcome::kCompleted:
+      return kExitOk;
+    case Outcome::kLinkLost:
+      return kExitLink;
     case Outcome::kRefused:
-    case Outcome::kFaulted: return kExitRobot;
-    case Outcome::kInterrupted: return kExitInterrupted;
-    case Outcome::kPending: return kExitFailure;
+    case Outcome::kFaulted:
+      return kExitRobot;
+    case Outcome::kInterrupted:
+      return kExitInterrupted;
+    case Outcome::kPending:
+      return kExitFailure;
   }
   return kExitFailure;
 }
@@ -157,8 +169,8 @@ nlohmann::json session_header(const SessionConfig& cfg, const std::string& ancho
           {"link_timeout_s", link_timeout_s}};
 }
 
-RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui, nlohmann::json header,
-                      const AnalyzerOptions& analysis) {
+RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui,
+                      nlohmann::json header, const AnalyzerOptions& analysis) {
   RunResult result;
   RunAnalyzer analyzer(analysis);
   Display display(ui);
@@ -188,7 +200,9 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   };
   auto on_note = [&](const SessionNote& n) {
     display.note(n);
-    if (log) log->note(static_cast<std::uint64_t>(epoch_us + n.t_us), {{"level", level_name(n.level)}, {"text", n.text}});
+    if (log)
+      log->note(static_cast<std::uint64_t>(epoch_us + n.t_us),
+                {{"level", level_name(n.level)}, {"text", n.text}});
   };
 
   io::asio::io_context io;
@@ -215,7 +229,8 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
       }
       if (truth_log) {
         const auto payload = emu::encode_truth(tr);
-        truth_log->record(runlog::RecordKind::kTruth, static_cast<std::uint64_t>(tr.t_s * 1e6), payload);
+        truth_log->record(runlog::RecordKind::kTruth, static_cast<std::uint64_t>(tr.t_s * 1e6),
+                          payload);
       }
       if (target.realtime && tr.t_s - last_status_s >= 0.2) {
         display.status(session, analyzer, tr.t_s);
@@ -291,7 +306,8 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   }
   if (log) {
     summary["log"] = log->path();
-    log->note(static_cast<std::uint64_t>(epoch_us) + static_cast<std::uint64_t>(result.summary.duration_s * 1e6),
+    log->note(static_cast<std::uint64_t>(epoch_us) +
+                  static_cast<std::uint64_t>(result.summary.duration_s * 1e6),
               {{"summary", summary}});
     log->close();
   }
@@ -301,12 +317,14 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   } else {
     Report r;
     r.title = ui.title.empty() ? "run summary" : "run summary: " + ui.title;
-    r.add("outcome", fmt::format("{}{}", outcome_name(result.outcome),
-                                 result.outcome_text.empty() ? "" : " (" + result.outcome_text + ")"));
+    r.add("outcome",
+          fmt::format("{}{}", outcome_name(result.outcome),
+                      result.outcome_text.empty() ? "" : " (" + result.outcome_text + ")"));
     add_summary_rows(r, result.summary, analysis.settle_s);
     if (result.true_rms_m) {
-      r.add("true error (emulator)", fmt::format("rms {}, max {}", format_length(*result.true_rms_m),
-                                                 format_length(*result.true_max_m)));
+      r.add("true error (emulator)",
+            fmt::format("rms {}, max {}", format_length(*result.true_rms_m),
+                        format_length(*result.true_max_m)));
     }
     if (log) r.add("log", log->path());
     fmt::print("{}", r.str());

@@ -18,19 +18,19 @@ namespace ground::cli {
 
 struct RunTarget {
   bool emulate = false;
-  std::string port;                 // spec, when !emulate
+  std::string port;  // spec, when !emulate
   io::LinkOptions link;
   std::chrono::milliseconds reopen_for{5000};
   std::optional<emu::Scenario> scenario;  // when emulate
-  bool realtime = false;            // emulate: pace to the wall clock
-  std::string truth_log;            // emulate: write the truth here ("" = none)
+  bool realtime = false;                  // emulate: pace to the wall clock
+  std::string truth_log;                  // emulate: write the truth here ("" = none)
 };
 
 struct RunUi {
   bool quiet = false;
-  bool json = false;                // summary as JSON on stdout
-  std::string log_path;             // "" = no log
-  std::string title;                // "circle, H2, emulator (scenario nominal)"
+  bool json = false;     // summary as JSON on stdout
+  std::string log_path;  // "" = no log
+  std::string title;     // "circle, H2, emulator (scenario nominal)"
 };
 
 struct RunResult {
@@ -53,7 +53,7 @@ int exit_code_for(Outcome o);
 
 // Runs the session against the target. Throws cli::Exit for a log or port that cannot be
 // opened (exit 2 and 3).
-RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui, nlohmann::json header,
-                      const AnalyzerOptions& analysis);
+RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui,
+                      nlohmann::json header, const AnalyzerOptions& analysis);
 
 }  // namespace ground::cli

@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ground/derived_trajectory.hpp"
 #include "ground/gains.hpp"
 #include "ground/metrics.hpp"
-#include "ground/derived_trajectory.hpp"
 
 namespace ground {
 
@@ -131,7 +131,8 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
       err_last_m_ = p.err_m;
       ++running_;
       if (tm->flags & RL_TF_SATURATED) ++saturated_;
-      s_.peak_volts = std::max({s_.peak_volts, std::abs(tm->volts_left), std::abs(tm->volts_right)});
+      s_.peak_volts =
+          std::max({s_.peak_volts, std::abs(tm->volts_left), std::abs(tm->volts_right)});
       if (tm->traj_time_s >= opt_.settle_s) err_robot_.add(std::hypot(tm->err_x, tm->err_y));
       TrackSample ts;
       ts.t_s = tm->traj_time_s;
@@ -160,7 +161,8 @@ std::optional<double> RunAnalyzer::cost() const {
   double J = 0;
   std::size_t begin = 0;
   for (std::size_t i = 1; i <= track_.size(); ++i) {
-    const bool cut = i == track_.size() || track_[i].t_s <= track_[i - 1].t_s || track_[i].t_s - track_[i - 1].t_s >= 1.0;
+    const bool cut = i == track_.size() || track_[i].t_s <= track_[i - 1].t_s ||
+                     track_[i].t_s - track_[i - 1].t_s >= 1.0;
     if (!cut) continue;
     J += h2_cost(std::span(track_).subspan(begin, i - begin), w).J;
     begin = i;
@@ -172,7 +174,8 @@ RunSummary RunAnalyzer::summary() const {
   RunSummary s = s_;
   s.duration_s = t_last_s_;
   s.setpoint_samples = distinct_samples_;
-  s.traj_duration_s = samples_.empty() || period_ms_ == 0 ? 0.0 : (samples_.size() - 1) * (period_ms_ / 1000.0);
+  s.traj_duration_s =
+      samples_.empty() || period_ms_ == 0 ? 0.0 : (samples_.size() - 1) * (period_ms_ / 1000.0);
   const TrackingMetrics m = tracking_metrics(track_, opt_.settle_s, opt_.converge_threshold_m);
   s.rms_err_m = m.rms_m;
   s.max_err_m = m.max_m;
@@ -183,7 +186,8 @@ RunSummary RunAnalyzer::summary() const {
   s.h2_cost = cost();
   s.rx_decoder = rx_dec_.stats();
   s.rx_unpack_errors = rx_dec_.unpack_errors();
-  s.saturated_pct = running_ ? 100.0 * static_cast<double>(saturated_) / static_cast<double>(running_) : 0.0;
+  s.saturated_pct =
+      running_ ? 100.0 * static_cast<double>(saturated_) / static_cast<double>(running_) : 0.0;
   s.rtt_p50_ms = percentile(s.rtt_ms, 50);
   s.rtt_p95_ms = percentile(s.rtt_ms, 95);
   s.rtt_max_ms = s.rtt_ms.empty() ? 0.0 : *std::max_element(s.rtt_ms.begin(), s.rtt_ms.end());
@@ -198,13 +202,14 @@ nlohmann::json RunSummary::to_json() const {
   j["setpoint_samples"] = setpoint_samples;
   j["segments"] = segments;
   j["controller"] = controller;
-  j["tracking"] = {{"rms_err_m", rms_err_m},
-                   {"max_err_m", max_err_m},
-                   {"samples", err_samples},
-                   {"rms_err_robot_m", rms_err_robot_m},
-                   {"max_err_robot_m", max_err_robot_m},
-                   {"converge_s", converge_s ? nlohmann::json(*converge_s) : nlohmann::json(nullptr)},
-                   {"h2_cost", h2_cost ? nlohmann::json(*h2_cost) : nlohmann::json(nullptr)}};
+  j["tracking"] = {
+      {"rms_err_m", rms_err_m},
+      {"max_err_m", max_err_m},
+      {"samples", err_samples},
+      {"rms_err_robot_m", rms_err_robot_m},
+      {"max_err_robot_m", max_err_robot_m},
+      {"converge_s", converge_s ? nlohmann::json(*converge_s) : nlohmann::json(nullptr)},
+      {"h2_cost", h2_cost ? nlohmann::json(*h2_cost) : nlohmann::json(nullptr)}};
   j["link"] = {{"crc_errors", rx_decoder.crc_errors},
                {"cobs_errors", rx_decoder.cobs_errors},
                {"short_frames", rx_decoder.short_frames},
@@ -223,9 +228,9 @@ nlohmann::json RunSummary::to_json() const {
                {"rtt_p95_ms", rtt_p95_ms},
                {"rtt_max_ms", rtt_max_ms},
                {"rtt_samples", rtt_ms.size()}};
-  j["robot"] = {{"events", events},       {"watchdog_stops", watchdog_stops},
-                {"underruns", underruns}, {"estops", estops},
-                {"resets", resets},       {"saturated_pct", saturated_pct},
+  j["robot"] = {{"events", events},         {"watchdog_stops", watchdog_stops},
+                {"underruns", underruns},   {"estops", estops},
+                {"resets", resets},         {"saturated_pct", saturated_pct},
                 {"peak_volts", peak_volts}, {"traj_done", traj_done},
                 {"stopped", stopped}};
   return j;
@@ -235,7 +240,8 @@ AnalyzerOptions analyzer_options_for(const nlohmann::json& header) {
   AnalyzerOptions o;
   o.keep_points = true;
   if (const auto s = header.find("session"); s != header.end() && s->is_object()) {
-    if (const auto v = s->find("settle_s"); v != s->end() && v->is_number()) o.settle_s = v->get<double>();
+    if (const auto v = s->find("settle_s"); v != s->end() && v->is_number())
+      o.settle_s = v->get<double>();
   }
   // `ground tx` takes G_212 from the gains file's weights; the header holds that file as loaded.
   if (const auto g = header.find("gains"); g != header.end() && g->is_object()) {
@@ -288,7 +294,8 @@ LogAnalysis analyze_log(std::span<const std::uint8_t> data, const std::string& n
         if (const auto s = j.find("summary"); s != j.end()) {
           out.recorded_summary = *s;
         } else {
-          const double rel = t0_us ? (static_cast<double>(r->t_us) - static_cast<double>(*t0_us)) / 1e6 : 0.0;
+          const double rel =
+              t0_us ? (static_cast<double>(r->t_us) - static_cast<double>(*t0_us)) / 1e6 : 0.0;
           j["t_s"] = rel;
           out.notes.push_back(std::move(j));
         }

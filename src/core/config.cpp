@@ -22,7 +22,9 @@ double bound_value(float f) {
   std::from_chars(buf, r.ptr, d);
   return d;
 }
-double bound_value(unsigned v) { return static_cast<double>(v); }
+double bound_value(unsigned v) {
+  return static_cast<double>(v);
+}
 
 const std::vector<WireField>& params_fields() {
   static const std::vector<WireField> fields = [] {
@@ -69,9 +71,9 @@ F& wired_gain(F& field, std::string_view wire_name) {
 }
 
 // The largest magnitude a fixed-point setpoint field can carry.
-constexpr double kMaxWireSpeed = 32767 * RL_VEL_LSB_MPS;     // [m/s]
-constexpr double kMaxWireAccel = 32767 * RL_ACC_LSB_MPS2;    // [m/s^2]
-constexpr double kMaxWireRate = 32767 * RL_RATE_LSB_RADPS;   // [rad/s]
+constexpr double kMaxWireSpeed = 32767 * RL_VEL_LSB_MPS;    // [m/s]
+constexpr double kMaxWireAccel = 32767 * RL_ACC_LSB_MPS2;   // [m/s^2]
+constexpr double kMaxWireRate = 32767 * RL_RATE_LSB_RADPS;  // [rad/s]
 
 jsonconf::Table<MotorConfig> motor_table() {
   jsonconf::Table<MotorConfig> t;
@@ -89,12 +91,21 @@ jsonconf::Table<MotorConfig> motor_table() {
 
 jsonconf::Table<RobotLimits> limits_table() {
   jsonconf::Table<RobotLimits> t;
-  t.field("max_speed_mps", &RobotLimits::max_speed_mps).unit("m/s").positive().max(kMaxWireSpeed)
+  t.field("max_speed_mps", &RobotLimits::max_speed_mps)
+      .unit("m/s")
+      .positive()
+      .max(kMaxWireSpeed)
       .doc("peak speed |pdot_r| of the controlled point's reference");
-  t.field("max_accel_mps2", &RobotLimits::max_accel_mps2).unit("m/s^2").positive()
-      .max(kMaxWireAccel).doc("peak acceleration |pddot_r| of the reference");
-  t.field("max_yaw_rate_radps", &RobotLimits::max_yaw_rate_radps).unit("rad/s").positive()
-      .max(kMaxWireRate).doc("peak turn rate |omega_r| of the reference's direction");
+  t.field("max_accel_mps2", &RobotLimits::max_accel_mps2)
+      .unit("m/s^2")
+      .positive()
+      .max(kMaxWireAccel)
+      .doc("peak acceleration |pddot_r| of the reference");
+  t.field("max_yaw_rate_radps", &RobotLimits::max_yaw_rate_radps)
+      .unit("rad/s")
+      .positive()
+      .max(kMaxWireRate)
+      .doc("peak turn rate |omega_r| of the reference's direction");
   return t;
 }
 
@@ -120,7 +131,8 @@ double RobotConfig::effective_inertia_kgm2() const {
 }
 
 double RobotConfig::no_load_speed_mps() const {
-  return wheel_radius_m * motor.supply_voltage_v / (motor.gear_ratio * motor.backemf_constant_vs_rad);
+  return wheel_radius_m * motor.supply_voltage_v /
+         (motor.gear_ratio * motor.backemf_constant_vs_rad);
 }
 
 const jsonconf::Table<RobotConfig>& RobotConfig::table() {
@@ -142,7 +154,8 @@ const jsonconf::Table<RobotConfig>& RobotConfig::table() {
     r.check([](const RobotConfig& c, const jsonconf::Where& w) {
       const double v0 = c.no_load_speed_mps();
       if (c.limits.max_speed_mps >= v0) {
-        w.child("limits").child("max_speed_mps")
+        w.child("limits")
+            .child("max_speed_mps")
             .fail(fmt::format("{} m/s is not below the no-load speed r V / (N K_b) = {:.4g} m/s; "
                               "the motors could not follow (keep a margin for control)",
                               c.limits.max_speed_mps, v0));
@@ -153,13 +166,17 @@ const jsonconf::Table<RobotConfig>& RobotConfig::table() {
   return t;
 }
 
-RobotConfig RobotConfig::load(const std::string& path) { return table().load(path); }
+RobotConfig RobotConfig::load(const std::string& path) {
+  return table().load(path);
+}
 
 RobotConfig RobotConfig::from_json(const jsonconf::json& j, const std::string& source) {
   return table().read(j, jsonconf::Source{source});
 }
 
-jsonconf::json RobotConfig::to_json() const { return table().to_json(*this); }
+jsonconf::json RobotConfig::to_json() const {
+  return table().to_json(*this);
+}
 
 namespace {
 
@@ -171,9 +188,9 @@ double as_double(const M& v) {
 [[noreturn]] void refused(const char* what, const char* field, double value, const WireField& w,
                           std::uint8_t reason) {
   // The value as the robot sees it: a binary32 float, printed in its shortest form.
-  throw ConfigError(fmt::format("{}: {} = {} refused by the robot's safe bounds: {} (allowed {} {})",
-                                what, field, static_cast<float>(value), rl_nack_reason_text(reason), w.range.text(),
-                                w.unit));
+  throw ConfigError(
+      fmt::format("{}: {} = {} refused by the robot's safe bounds: {} (allowed {} {})", what, field,
+                  static_cast<float>(value), rl_nack_reason_text(reason), w.range.text(), w.unit));
 }
 
 }  // namespace
@@ -205,8 +222,8 @@ rl_set_params to_wire(const RobotConfig& c) {
     };
     const std::size_t n = sizeof values / sizeof values[0];
     const double value = field < n ? values[field] : NAN;
-    refused("robot config", rl_params_field_name(field), value, params_fields().at(field < n ? field : 0),
-            static_cast<std::uint8_t>(reason));
+    refused("robot config", rl_params_field_name(field), value,
+            params_fields().at(field < n ? field : 0), static_cast<std::uint8_t>(reason));
   }
   return p;
 }
@@ -248,20 +265,30 @@ jsonconf::Table<H2Section> h2_table() {
   jsonconf::Table<H2Section> t;
   wired_gain(t.field("alpha2", &H2Section::alpha2), "h2_alpha2")
       .doc("H2 weight alpha_2, U_2 = alpha_2^2 I (units sqrt(s/kg) with eta dimensionless)");
-  t.field("g211", &H2Section::g211).unit("1").positive().max(kWeightBound)
+  t.field("g211", &H2Section::g211)
+      .unit("1")
+      .positive()
+      .max(kWeightBound)
       .doc("weights form: G_211 = g_211 I");
-  t.field("G222", &H2Section::G222).unit("1/s").range(-kWeightBound, kWeightBound)
+  t.field("G222", &H2Section::G222)
+      .unit("1/s")
+      .range(-kWeightBound, kWeightBound)
       .doc("weights form: G_222, symmetric positive definite, [[a, b], [b, c]]");
-  t.field("G212", &H2Section::G212).unit("1/s").range(-kWeightBound, kWeightBound)
+  t.field("G212", &H2Section::G212)
+      .unit("1/s")
+      .range(-kWeightBound, kWeightBound)
       .doc("weights form: cross weight G_212 (default 0)");
   wired_gain(t.field("eta", &H2Section::eta), "h2_eta").doc("derived form: eta = alpha_2 g_211");
-  t.field("Phi", &H2Section::Phi).unit("1/s").range(wire_gain("h2_phi12").range)
+  t.field("Phi", &H2Section::Phi)
+      .unit("1/s")
+      .range(wire_gain("h2_phi12").range)
       .doc("derived form: Phi = alpha_2 G_222, symmetric positive definite");
   t.check([](const H2Section& h, const jsonconf::Where& w) {
     const bool weights = h.g211 || h.G222 || h.G212;
     const bool derived = h.eta || h.Phi;
     if (weights && derived) {
-      w.fail("give either the weights (g211, G222, G212) or the derived gains (eta, Phi), not both");
+      w.fail(
+          "give either the weights (g211, G222, G212) or the derived gains (eta, Phi), not both");
     }
     if (!weights && !derived) {
       w.fail("give the weights (g211, G222 and optionally G212) or the derived gains (eta, Phi)");
@@ -359,9 +386,10 @@ rl_set_gains to_wire(const GainsConfig& c) {
   const Eigen::Matrix2d& phi = c.h2.Phi;
   const double asym = std::fabs(phi(0, 1) - phi(1, 0));
   if (!(asym <= 1e-9 * std::max(1.0, phi.cwiseAbs().maxCoeff()))) {
-    throw ConfigError(fmt::format("gains: Phi is not symmetric (Phi12 = {}, Phi21 = {}); "
-                                  "SET_GAINS carries one off-diagonal element",
-                                  phi(0, 1), phi(1, 0)));
+    throw ConfigError(
+        fmt::format("gains: Phi is not symmetric (Phi12 = {}, Phi21 = {}); "
+                    "SET_GAINS carries one off-diagonal element",
+                    phi(0, 1), phi(1, 0)));
   }
   rl_set_gains g{};
   g.controller = static_cast<std::uint8_t>(c.controller);

@@ -43,7 +43,8 @@ class ResumedTrajectory final : public Trajectory {
   double duration() const override { return duration_; }
   double length() const override { return length_; }
   std::string describe() const override {
-    return fmt::format("resumed at t = {:.3f} s (ramp {:.3g} s) of {}", t0_, ramp_, base_->describe());
+    return fmt::format("resumed at t = {:.3f} s (ramp {:.3g} s) of {}", t0_, ramp_,
+                       base_->describe());
   }
 
   RefSample sample(double tau) const override {
@@ -107,7 +108,8 @@ class RotatedTrajectory final : public Trajectory {
 
 class TimeScaled final : public Trajectory {
  public:
-  TimeScaled(std::shared_ptr<const Trajectory> base, double speed) : base_(std::move(base)), k_(speed) {}
+  TimeScaled(std::shared_ptr<const Trajectory> base, double speed)
+      : base_(std::move(base)), k_(speed) {}
   double duration() const override { return base_->duration() / k_; }
   RefSample sample(double t) const override {
     RefSample r = base_->sample(t * k_);
@@ -128,7 +130,8 @@ class TimeScaled final : public Trajectory {
 class Sampled final : public Trajectory {
  public:
   Sampled(std::vector<wire::Setpoint> s, double h) : s_(std::move(s)), h_(h) {
-    for (std::size_t i = 1; i < s_.size(); ++i) length_ += std::hypot(s_[i].x - s_[i - 1].x, s_[i].y - s_[i - 1].y);
+    for (std::size_t i = 1; i < s_.size(); ++i)
+      length_ += std::hypot(s_[i].x - s_[i - 1].x, s_[i].y - s_[i - 1].y);
   }
   double duration() const override { return static_cast<double>(s_.size() - 1) * h_; }
   RefSample sample(double t) const override {
@@ -177,19 +180,24 @@ std::shared_ptr<const Trajectory> make_resumed(std::shared_ptr<const Trajectory>
   return std::make_shared<ResumedTrajectory>(std::move(base), t_resume, ramp_s, pose);
 }
 
-std::shared_ptr<const Trajectory> make_rotated(std::shared_ptr<const Trajectory> base, double angle) {
+std::shared_ptr<const Trajectory> make_rotated(std::shared_ptr<const Trajectory> base,
+                                               double angle) {
   return std::make_shared<RotatedTrajectory>(std::move(base), angle);
 }
 
-std::shared_ptr<const Trajectory> make_time_scaled(std::shared_ptr<const Trajectory> base, double speed) {
+std::shared_ptr<const Trajectory> make_time_scaled(std::shared_ptr<const Trajectory> base,
+                                                   double speed) {
   if (!(speed > 0 && speed <= 100)) {
     throw ConfigError(fmt::format("speed factor {} is outside (0, 100]", speed));
   }
   return std::make_shared<TimeScaled>(std::move(base), speed);
 }
 
-std::shared_ptr<const Trajectory> make_sampled(std::vector<wire::Setpoint> samples, double period_s) {
-  if (samples.size() < 2) throw ConfigError(fmt::format("a sampled reference needs >= 2 samples, got {}", samples.size()));
+std::shared_ptr<const Trajectory> make_sampled(std::vector<wire::Setpoint> samples,
+                                               double period_s) {
+  if (samples.size() < 2)
+    throw ConfigError(
+        fmt::format("a sampled reference needs >= 2 samples, got {}", samples.size()));
   if (!(period_s > 0)) throw ConfigError(fmt::format("sample period {} s must be > 0", period_s));
   return std::make_shared<Sampled>(std::move(samples), period_s);
 }

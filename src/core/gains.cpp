@@ -1,9 +1,9 @@
 // H2 gain design: derived gains, the definiteness checks, time constants, stiffness.
 #include "ground/gains.hpp"
 
+#include <fmt/format.h>
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#include <fmt/format.h>
 
 #include <cmath>
 #include <limits>
@@ -18,7 +18,9 @@ H2Gains derive_h2(const H2Weights& w) {
   return g;
 }
 
-Eigen::Matrix2d x2_matrix(const H2Weights& w) { return w.g211 * w.G222 - w.G212; }
+Eigen::Matrix2d x2_matrix(const H2Weights& w) {
+  return w.g211 * w.G222 - w.G212;
+}
 
 Eigen::Matrix4d g2_matrix(const H2Weights& w) {
   Eigen::Matrix4d g = Eigen::Matrix4d::Zero();
@@ -47,7 +49,8 @@ std::string matrix_text(const Eigen::MatrixXd& m) {
   std::string s = "[";
   for (Eigen::Index r = 0; r < m.rows(); ++r) {
     s += r ? ", [" : "[";
-    for (Eigen::Index c = 0; c < m.cols(); ++c) s += fmt::format("{}{:.6g}", c ? ", " : "", m(r, c));
+    for (Eigen::Index c = 0; c < m.cols(); ++c)
+      s += fmt::format("{}{:.6g}", c ? ", " : "", m(r, c));
     s += "]";
   }
   return s + "]";
@@ -114,7 +117,8 @@ GainReport design_gains(const GainsConfig& gains, const RobotConfig* robot) {
     r.checks.push_back(spd_check("G222 symmetric positive definite", w.G222, false));
     r.checks.push_back(spd_check("G2 = [[g211^2 I, G212], [G212^T, G222^T G222]] positive definite",
                                  g2_matrix(w), false));
-    r.checks.push_back(spd_check("X2 = g211 G222 - G212 symmetric positive definite", *r.X2, false));
+    r.checks.push_back(
+        spd_check("X2 = g211 G222 - G212 symmetric positive definite", *r.X2, false));
   } else {
     r.checks.push_back(skipped("G222 symmetric positive definite", kNoWeights));
     r.checks.push_back(skipped("G2 positive definite", kNoWeights));

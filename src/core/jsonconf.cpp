@@ -255,8 +255,9 @@ json number_from_text(std::string_view text, const FieldInfo& info, const Where&
   if (!t.empty() && *first == '+') ++first;
   const auto [ptr, ec] = std::from_chars(first, last, v);
   if (t.empty() || ec == std::errc::invalid_argument || ptr != last) {
-    w.fail_value(json(std::string(text)), "is not a number; expected " +
-                                              number_description(info, info.kind == Kind::kInteger));
+    w.fail_value(
+        json(std::string(text)),
+        "is not a number; expected " + number_description(info, info.kind == Kind::kInteger));
   }
   if (ec == std::errc::result_out_of_range) {
     w.fail_value(json(std::string(text)), "is out of the range of a double");

@@ -52,7 +52,8 @@ H2Cost h2_cost(std::span<const TrackSample> run, const H2Weights& w,
     Eigen::Vector4d e;
     e << s.v - s.v_ref, s.p - s.p_ref;
     state = e.dot(G2 * e);
-    // u = -(g211 pt_dot + G222 pt) / alpha2, U_2 = alpha2^2 I: u^T U_2 u = |g211 pt_dot + G222 pt|^2.
+    // u = -(g211 pt_dot + G222 pt) / alpha2, U_2 = alpha2^2 I: u^T U_2 u = |g211 pt_dot + G222
+    // pt|^2.
     const Eigen::Vector2d g = w.g211 * e.head<2>() + w.G222 * e.tail<2>();
     control = g.squaredNorm();
   };

@@ -329,7 +329,8 @@ Plant::Plant(const PlantParams& params, const PlantState& initial)
   i_eff_ = params_.effective_inertia_kgm2();
   driver_ = params_.driver();
   kind_ = params_.model_kind();
-  if (kind_ == PlantModelKind::kHybrid) model_ = detail::make_hybrid_plant(params_, driver_, state_);
+  if (kind_ == PlantModelKind::kHybrid)
+    model_ = detail::make_hybrid_plant(params_, driver_, state_);
   if (kind_ == PlantModelKind::kReduced)
     model_ = detail::make_reduced_plant(params_, driver_, state_);
   if (model_) model_->write_state(state_);

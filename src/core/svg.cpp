@@ -23,12 +23,23 @@ std::string escape(std::string_view text) {
   out.reserve(text.size());
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -74,19 +85,24 @@ int decimals_for(double step) {
   return std::clamp(static_cast<int>(std::ceil(-std::log10(step) - 1e-9)), 0, 9);
 }
 
-std::string num(double v) { return fmt::format("{:.2f}", v); }
+std::string num(double v) {
+  return fmt::format("{:.2f}", v);
+}
 
 std::string marker_shape(Shape shape, double x, double y, double s, const std::string& color) {
   switch (shape) {
     case Shape::kCircle:
-      return fmt::format(R"(<circle cx="{}" cy="{}" r="{}" fill="{}" stroke="#000" stroke-width="0.8"/>)",
-                         num(x), num(y), num(s), color);
+      return fmt::format(
+          R"(<circle cx="{}" cy="{}" r="{}" fill="{}" stroke="#000" stroke-width="0.8"/>)", num(x),
+          num(y), num(s), color);
     case Shape::kSquare:
-      return fmt::format(R"(<rect x="{}" y="{}" width="{}" height="{}" fill="{}" stroke="#000" stroke-width="0.8"/>)",
-                         num(x - s), num(y - s), num(2 * s), num(2 * s), color);
+      return fmt::format(
+          R"(<rect x="{}" y="{}" width="{}" height="{}" fill="{}" stroke="#000" stroke-width="0.8"/>)",
+          num(x - s), num(y - s), num(2 * s), num(2 * s), color);
     case Shape::kTriangle:
-      return fmt::format(R"(<polygon points="{},{} {},{} {},{}" fill="{}" stroke="#000" stroke-width="0.8"/>)",
-                         num(x), num(y - s), num(x - s), num(y + s), num(x + s), num(y + s), color);
+      return fmt::format(
+          R"(<polygon points="{},{} {},{} {},{}" fill="{}" stroke="#000" stroke-width="0.8"/>)",
+          num(x), num(y - s), num(x - s), num(y + s), num(x + s), num(y + s), color);
     case Shape::kCross:
       return fmt::format(R"(<path d="M{} {}L{} {}M{} {}L{} {}" stroke="{}" stroke-width="2"/>)",
                          num(x - s), num(y - s), num(x + s), num(y + s), num(x - s), num(y + s),
@@ -107,10 +123,17 @@ std::string Plot::render() const {
     y0 = std::min(y0, p.y());
     y1 = std::max(y1, p.y());
   };
-  for (const auto& s : series_) for (const auto& p : s.points) extend(p);
+  for (const auto& s : series_)
+    for (const auto& p : s.points) extend(p);
   for (const auto& m : markers_) extend(m.at);
-  if (!(x1 >= x0)) { x0 = 0; x1 = 1; }
-  if (!(y1 >= y0)) { y0 = 0; y1 = 1; }
+  if (!(x1 >= x0)) {
+    x0 = 0;
+    x1 = 1;
+  }
+  if (!(y1 >= y0)) {
+    y0 = 0;
+    y1 = 1;
+  }
   // Degenerate spans (a line along x) get a unit of room; everything gets a 5% margin.
   auto pad = [](double& lo, double& hi, double other_span) {
     double span = hi - lo;
@@ -147,7 +170,8 @@ std::string Plot::render() const {
   std::string out;  // the body; the header is added at the end, when the width is known
   double total_width = width_;
   if (!title_.empty()) {
-    out += fmt::format(R"(<text x="{}" y="26" text-anchor="middle" font-size="15">{}</text>)" "\n",
+    out += fmt::format(R"(<text x="{}" y="26" text-anchor="middle" font-size="15">{}</text>)"
+                       "\n",
                        num(left + pw / 2), escape(title_));
   }
 
@@ -155,52 +179,71 @@ std::string Plot::render() const {
   const double xstep = nice_step(x1 - x0, std::max(3, static_cast<int>(pw / 90)));
   const double ystep = nice_step(y1 - y0, std::max(3, static_cast<int>(ph / 60)));
   const int xd = decimals_for(xstep), yd = decimals_for(ystep);
-  out += R"(<g stroke="#e4e4e4" stroke-width="1">)" "\n";
+  out += R"(<g stroke="#e4e4e4" stroke-width="1">)"
+         "\n";
   for (double x = std::ceil(x0 / xstep) * xstep; x <= x1 + 1e-9 * xstep; x += xstep) {
-    out += fmt::format(R"(<line x1="{0}" y1="{1}" x2="{0}" y2="{2}"/>)" "\n", num(px(x)), num(top), num(top + ph));
+    out += fmt::format(R"(<line x1="{0}" y1="{1}" x2="{0}" y2="{2}"/>)"
+                       "\n",
+                       num(px(x)), num(top), num(top + ph));
   }
   for (double y = std::ceil(y0 / ystep) * ystep; y <= y1 + 1e-9 * ystep; y += ystep) {
-    out += fmt::format(R"(<line x1="{1}" y1="{0}" x2="{2}" y2="{0}"/>)" "\n", num(py(y)), num(left), num(left + pw));
+    out += fmt::format(R"(<line x1="{1}" y1="{0}" x2="{2}" y2="{0}"/>)"
+                       "\n",
+                       num(py(y)), num(left), num(left + pw));
   }
   out += "</g>\n";
-  out += fmt::format(R"(<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#333"/>)" "\n",
+  out += fmt::format(R"(<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#333"/>)"
+                     "\n",
                      num(left), num(top), num(pw), num(ph));
-  out += R"(<g fill="#333">)" "\n";
+  out += R"(<g fill="#333">)"
+         "\n";
   for (double x = std::ceil(x0 / xstep) * xstep; x <= x1 + 1e-9 * xstep; x += xstep) {
     const double v = std::fabs(x) < 1e-9 * xstep ? 0.0 : x;
     out += fmt::format(R"(<line x1="{0}" y1="{1}" x2="{0}" y2="{2}" stroke="#333"/>)"
-                       R"(<text x="{0}" y="{3}" text-anchor="middle">{4:.{5}f}</text>)" "\n",
+                       R"(<text x="{0}" y="{3}" text-anchor="middle">{4:.{5}f}</text>)"
+                       "\n",
                        num(px(x)), num(top + ph), num(top + ph + 5), num(top + ph + 19), v, xd);
   }
   for (double y = std::ceil(y0 / ystep) * ystep; y <= y1 + 1e-9 * ystep; y += ystep) {
     const double v = std::fabs(y) < 1e-9 * ystep ? 0.0 : y;
     out += fmt::format(R"(<line x1="{1}" y1="{0}" x2="{2}" y2="{0}" stroke="#333"/>)"
-                       R"(<text x="{3}" y="{4}" text-anchor="end">{5:.{6}f}</text>)" "\n",
+                       R"(<text x="{3}" y="{4}" text-anchor="end">{5:.{6}f}</text>)"
+                       "\n",
                        num(py(y)), num(left - 5), num(left), num(left - 8), num(py(y) + 4), v, yd);
   }
   out += "</g>\n";
   if (!x_label_.empty()) {
-    out += fmt::format(R"(<text x="{}" y="{}" text-anchor="middle">{}</text>)" "\n", num(left + pw / 2),
-                       num(height_ - 14), escape(x_label_));
+    out += fmt::format(R"(<text x="{}" y="{}" text-anchor="middle">{}</text>)"
+                       "\n",
+                       num(left + pw / 2), num(height_ - 14), escape(x_label_));
   }
   if (!y_label_.empty()) {
-    out += fmt::format(R"~(<text x="18" y="{0}" text-anchor="middle" transform="rotate(-90 18 {0})">{1}</text>)~" "\n",
-                       num(top + ph / 2), escape(y_label_));
+    out += fmt::format(
+        R"~(<text x="18" y="{0}" text-anchor="middle" transform="rotate(-90 18 {0})">{1}</text>)~"
+        "\n",
+        num(top + ph / 2), escape(y_label_));
   }
 
   // Data, clipped to the plot area.
   const std::string clip_id = escape(id_ + "-area");
-  out += fmt::format(R"(<clipPath id="{}"><rect x="{}" y="{}" width="{}" height="{}"/></clipPath>)" "\n",
+  out += fmt::format(R"(<clipPath id="{}"><rect x="{}" y="{}" width="{}" height="{}"/></clipPath>)"
+                     "\n",
                      clip_id, num(left), num(top), num(pw), num(ph));
-  out += fmt::format(R"~(<g clip-path="url(#{})" fill="none" stroke-linejoin="round" stroke-linecap="round">)~" "\n",
-                     clip_id);
+  out += fmt::format(
+      R"~(<g clip-path="url(#{})" fill="none" stroke-linejoin="round" stroke-linecap="round">)~"
+      "\n",
+      clip_id);
   for (const auto& s : series_) {
-    std::string attrs = fmt::format(R"(stroke="{}" stroke-width="{}")", s.style.color, s.style.width_px);
+    std::string attrs =
+        fmt::format(R"(stroke="{}" stroke-width="{}")", s.style.color, s.style.width_px);
     if (!s.style.dash.empty()) attrs += fmt::format(R"( stroke-dasharray="{}")", s.style.dash);
     if (s.style.opacity < 1) attrs += fmt::format(R"( stroke-opacity="{}")", s.style.opacity);
     std::string pts;
     auto flush = [&] {
-      if (!pts.empty()) out += fmt::format(R"(<polyline {} points="{}"/>)" "\n", attrs, pts);
+      if (!pts.empty())
+        out += fmt::format(R"(<polyline {} points="{}"/>)"
+                           "\n",
+                           attrs, pts);
       pts.clear();
     };
     for (const auto& p : s.points) {
@@ -221,26 +264,31 @@ std::string Plot::render() const {
       const double len = 4 * m.style.size_px, h = *m.style.heading_rad;
       const double ex = x + len * std::cos(h), ey = y - len * std::sin(h);
       const double a = 0.45, hl = 1.6 * m.style.size_px;
-      out += fmt::format(R"(<path d="M{} {}L{} {}M{} {}L{} {}L{} {}" fill="none" stroke="{}" stroke-width="2"/>)" "\n",
-                         num(x), num(y), num(ex), num(ey),
-                         num(ex - hl * std::cos(h - a)), num(ey + hl * std::sin(h - a)), num(ex), num(ey),
-                         num(ex - hl * std::cos(h + a)), num(ey + hl * std::sin(h + a)), m.style.color);
+      out += fmt::format(
+          R"(<path d="M{} {}L{} {}M{} {}L{} {}L{} {}" fill="none" stroke="{}" stroke-width="2"/>)"
+          "\n",
+          num(x), num(y), num(ex), num(ey), num(ex - hl * std::cos(h - a)),
+          num(ey + hl * std::sin(h - a)), num(ex), num(ey), num(ex - hl * std::cos(h + a)),
+          num(ey + hl * std::sin(h + a)), m.style.color);
     }
     out += marker_shape(m.style.shape, x, y, m.style.size_px, m.style.color) + "\n";
   }
 
   // Legend, top right inside the plot.
-  std::vector<std::pair<const std::string*, int>> entries;  // label, index (series >= 0, marker < 0)
+  std::vector<std::pair<const std::string*, int>>
+      entries;  // label, index (series >= 0, marker < 0)
   for (std::size_t i = 0; i < series_.size(); ++i) {
     if (!series_[i].label.empty()) entries.push_back({&series_[i].label, static_cast<int>(i)});
   }
   for (std::size_t i = 0; i < markers_.size(); ++i) {
-    if (!markers_[i].label.empty()) entries.push_back({&markers_[i].label, -1 - static_cast<int>(i)});
+    if (!markers_[i].label.empty())
+      entries.push_back({&markers_[i].label, -1 - static_cast<int>(i)});
   }
   if (!entries.empty()) {
     std::size_t longest = 0;
     for (const auto& e : entries) longest = std::max(longest, e.first->size());
-    const double lw = 44 + 7.0 * static_cast<double>(longest), lh = 8 + 18.0 * static_cast<double>(entries.size());
+    const double lw = 44 + 7.0 * static_cast<double>(longest),
+                 lh = 8 + 18.0 * static_cast<double>(entries.size());
     // The corner of the plot whose legend box covers the fewest data points.
     double lx = left + pw - lw - 8, ly = top + 8;
     std::size_t best = std::numeric_limits<std::size_t>::max();
@@ -255,7 +303,8 @@ std::string Plot::render() const {
         const double x = px(p.x()), y = py(p.y());
         covered += x >= c[0] - 4 && x <= c[0] + lw + 4 && y >= c[1] - 4 && y <= c[1] + lh + 4;
       };
-      for (const auto& sr : series_) for (const auto& p : sr.points) inside(p);
+      for (const auto& sr : series_)
+        for (const auto& p : sr.points) inside(p);
       for (const auto& m : markers_) inside(m.at);
       if (covered < best) {
         best = covered;
@@ -269,22 +318,26 @@ std::string Plot::render() const {
       ly = top;
       total_width = width_ + lw + 16;
     }
-    out += fmt::format(R"(<g><rect x="{}" y="{}" width="{}" height="{}" fill="#fff" fill-opacity="0.85" stroke="#999"/>)" "\n",
-                       num(lx), num(ly), num(lw), num(lh));
+    out += fmt::format(
+        R"(<g><rect x="{}" y="{}" width="{}" height="{}" fill="#fff" fill-opacity="0.85" stroke="#999"/>)"
+        "\n",
+        num(lx), num(ly), num(lw), num(lh));
     for (std::size_t k = 0; k < entries.size(); ++k) {
       const double cy = ly + 13 + 18.0 * static_cast<double>(k);
       const int idx = entries[k].second;
       if (idx >= 0) {
         const LineStyle& st = series_[static_cast<std::size_t>(idx)].style;
-        out += fmt::format(R"(<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="{}"{}/>)",
-                           num(lx + 8), num(cy), num(lx + 34), num(cy), st.color, st.width_px,
-                           st.dash.empty() ? "" : fmt::format(R"( stroke-dasharray="{}")", st.dash));
+        out += fmt::format(
+            R"(<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="{}"{}/>)",
+            num(lx + 8), num(cy), num(lx + 34), num(cy), st.color, st.width_px,
+            st.dash.empty() ? "" : fmt::format(R"( stroke-dasharray="{}")", st.dash));
       } else {
         const MarkerStyle& st = markers_[static_cast<std::size_t>(-1 - idx)].style;
         out += marker_shape(st.shape, lx + 21, cy, std::min(5.0, st.size_px), st.color);
       }
-      out += fmt::format(R"(<text x="{}" y="{}">{}</text>)" "\n", num(lx + 40), num(cy + 4),
-                         escape(*entries[k].first));
+      out += fmt::format(R"(<text x="{}" y="{}">{}</text>)"
+                         "\n",
+                         num(lx + 40), num(cy + 4), escape(*entries[k].first));
     }
     out += "</g>\n";
   }
@@ -294,7 +347,10 @@ std::string Plot::render() const {
              R"(font-family="Helvetica, Arial, sans-serif" font-size="12">)"
              "\n",
              total_width, height_) +
-         fmt::format(R"(<rect width="{}" height="{}" fill="#fff"/>)" "\n", total_width, height_) + out;
+         fmt::format(R"(<rect width="{}" height="{}" fill="#fff"/>)"
+                     "\n",
+                     total_width, height_) +
+         out;
 }
 
 }  // namespace ground::svg

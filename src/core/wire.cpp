@@ -49,7 +49,9 @@ Int quantize(double value, double counts_per_unit) {
 }
 
 // Division by the exact scale is correctly rounded: 1234 / 1e4 is the double nearest 0.1234.
-double unquantize(double raw, double counts_per_unit) { return raw / counts_per_unit; }
+double unquantize(double raw, double counts_per_unit) {
+  return raw / counts_per_unit;
+}
 
 // Wrap to [-pi, pi], leaving alone values that already quantise into the wire range
 // [-31416, 31416] (pi = 31415.9 counts): the wire value 31416 means 3.1416 rad, a hair
@@ -170,9 +172,9 @@ struct ToRl {
     m.u.hello = rl_hello{h.min_version, h.max_version, h.tool_major, h.tool_minor, h.session_id};
   }
   void operator()(const HelloAck& h) const {
-    m.u.hello_ack = rl_hello_ack{h.version,     h.fw_major,          h.fw_minor,
-                                 h.fw_patch,    h.robot_id,          h.session_id,
-                                 h.capabilities, h.setpoint_capacity, h.max_setpoints_per_frame,
+    m.u.hello_ack = rl_hello_ack{h.version,         h.fw_major,           h.fw_minor,
+                                 h.fw_patch,        h.robot_id,           h.session_id,
+                                 h.capabilities,    h.setpoint_capacity,  h.max_setpoints_per_frame,
                                  h.control_rate_hz, h.telemetry_period_ms};
   }
   void operator()(const Ack& a) const { m.u.ack = rl_ack{a.acked_seq, a.acked_type}; }
@@ -183,9 +185,8 @@ struct ToRl {
   void operator()(const SetGains& g) const { m.u.set_gains = g.raw; }
   void operator()(const Setpoints& s) const {
     if (s.samples.empty() || s.samples.size() > RL_SETPOINTS_MAX) {
-      throw std::invalid_argument(
-          fmt::format("wire: SETPOINTS with {} samples; allowed 1..{}", s.samples.size(),
-                      RL_SETPOINTS_MAX));
+      throw std::invalid_argument(fmt::format("wire: SETPOINTS with {} samples; allowed 1..{}",
+                                              s.samples.size(), RL_SETPOINTS_MAX));
     }
     rl_setpoints& w = m.u.setpoints;
     w.first_index = s.first_index;
@@ -229,9 +230,9 @@ std::optional<Message> from_rl(const rl_msg& m) {
     }
     case RL_MSG_HELLO_ACK: {
       const rl_hello_ack& w = m.u.hello_ack;
-      return HelloAck{w.version,      w.fw_major,          w.fw_minor,
-                      w.fw_patch,     w.robot_id,          w.session_id,
-                      w.capabilities, w.setpoint_capacity, w.max_setpoints_per_frame,
+      return HelloAck{w.version,         w.fw_major,           w.fw_minor,
+                      w.fw_patch,        w.robot_id,           w.session_id,
+                      w.capabilities,    w.setpoint_capacity,  w.max_setpoints_per_frame,
                       w.control_rate_hz, w.telemetry_period_ms};
     }
     case RL_MSG_ACK:
@@ -264,8 +265,7 @@ std::optional<Message> from_rl(const rl_msg& m) {
     case RL_MSG_PING:
       return Ping{m.u.ping.id, m.u.ping.ground_time_us};
     case RL_MSG_PONG:
-      return Pong{m.u.pong.id, m.u.pong.ground_time_us, m.u.pong.robot_rx_us,
-                  m.u.pong.robot_tx_us};
+      return Pong{m.u.pong.id, m.u.pong.ground_time_us, m.u.pong.robot_rx_us, m.u.pong.robot_tx_us};
     case RL_MSG_HEARTBEAT:
       return Heartbeat{m.u.heartbeat.ground_time_ms};
     case RL_MSG_TELEMETRY:
@@ -331,9 +331,8 @@ struct Describe {
     return fmt::format(
         "HELLO_ACK version {} fw {}.{}.{} robot 0x{:08x} session 0x{:08x} caps 0x{:04x} "
         "capacity {} max/frame {} control {} Hz telemetry {} ms",
-        h.version, h.fw_major, h.fw_minor, h.fw_patch, h.robot_id, h.session_id,
-        h.capabilities, h.setpoint_capacity, h.max_setpoints_per_frame, h.control_rate_hz,
-        h.telemetry_period_ms);
+        h.version, h.fw_major, h.fw_minor, h.fw_patch, h.robot_id, h.session_id, h.capabilities,
+        h.setpoint_capacity, h.max_setpoints_per_frame, h.control_rate_hz, h.telemetry_period_ms);
   }
   std::string operator()(const Ack& a) const {
     return fmt::format("ACK {} seq {}", rl_type_name(a.acked_type), a.acked_seq);
@@ -378,7 +377,9 @@ struct Describe {
   std::string operator()(const Stop& s) const {
     return fmt::format("STOP decel {:.3f} m/s^2", s.decel_mps2);
   }
-  std::string operator()(const Estop&) const { return "ESTOP"; }
+  std::string operator()(const Estop&) const {
+    return "ESTOP";
+  }
   std::string operator()(const Ping& p) const {
     return fmt::format("PING id {} ground {} us", p.id, p.ground_time_us);
   }
@@ -392,10 +393,11 @@ struct Describe {
   std::string operator()(const Telemetry& t) const {
     return fmt::format(
         "TELEMETRY t={:.3f}s traj={:.3f}s x={:.4f} y={:.4f} th={:.4f} v={:.4f} w={:.3f} "
-        "enc={}/{} V={:.3f}/{:.3f} err=({:.4f}, {:.4f}) next={} free={} held=0x{:08x} state={} flags=0x{:04x}",
-        t.robot_time_s, t.traj_time_s, t.x, t.y, t.theta, t.v, t.omega, t.enc_left,
-        t.enc_right, t.volts_left, t.volts_right, t.err_x, t.err_y, t.next_index, t.free_slots,
-        t.held_mask, rl_state_name(t.state), t.flags);
+        "enc={}/{} V={:.3f}/{:.3f} err=({:.4f}, {:.4f}) next={} free={} held=0x{:08x} state={} "
+        "flags=0x{:04x}",
+        t.robot_time_s, t.traj_time_s, t.x, t.y, t.theta, t.v, t.omega, t.enc_left, t.enc_right,
+        t.volts_left, t.volts_right, t.err_x, t.err_y, t.next_index, t.free_slots, t.held_mask,
+        rl_state_name(t.state), t.flags);
   }
   std::string operator()(const Event& e) const {
     return fmt::format("EVENT {} arg {} detail {} t={:.3f}s", rl_event_text(e.code), e.arg,
@@ -405,6 +407,8 @@ struct Describe {
 
 }  // namespace
 
-std::string describe(const Message& msg) { return std::visit(Describe{}, msg); }
+std::string describe(const Message& msg) {
+  return std::visit(Describe{}, msg);
+}
 
 }  // namespace ground::wire

@@ -9,19 +9,40 @@ namespace ground::emu {
 const jsonconf::Table<LinkImpairments>& LinkImpairments::table() {
   static const jsonconf::Table<LinkImpairments> t = [] {
     jsonconf::Table<LinkImpairments> t;
-    t.field("latency_ms", &LinkImpairments::latency_ms).unit("ms").range(0, 10000).def(0.0)
+    t.field("latency_ms", &LinkImpairments::latency_ms)
+        .unit("ms")
+        .range(0, 10000)
+        .def(0.0)
         .doc("one-way base latency");
-    t.field("jitter_ms", &LinkImpairments::jitter_ms).unit("ms").range(0, 10000).def(0.0)
+    t.field("jitter_ms", &LinkImpairments::jitter_ms)
+        .unit("ms")
+        .range(0, 10000)
+        .def(0.0)
         .doc("extra latency, uniform in [0, jitter], per write");
-    t.field("drop_rate", &LinkImpairments::drop_rate).unit("1").range(0, 1).def(0.0)
+    t.field("drop_rate", &LinkImpairments::drop_rate)
+        .unit("1")
+        .range(0, 1)
+        .def(0.0)
         .doc("probability that a byte is lost");
-    t.field("flip_rate", &LinkImpairments::flip_rate).unit("1").range(0, 1).def(0.0)
+    t.field("flip_rate", &LinkImpairments::flip_rate)
+        .unit("1")
+        .range(0, 1)
+        .def(0.0)
         .doc("probability that a byte has one bit flipped");
-    t.field("outage_rate_hz", &LinkImpairments::outage_rate_hz).unit("1/s").range(0, 100).def(0.0)
+    t.field("outage_rate_hz", &LinkImpairments::outage_rate_hz)
+        .unit("1/s")
+        .range(0, 100)
+        .def(0.0)
         .doc("burst outages per second (Poisson)");
-    t.field("outage_ms", &LinkImpairments::outage_ms).unit("ms").range(0, 60000).def(0.0)
+    t.field("outage_ms", &LinkImpairments::outage_ms)
+        .unit("ms")
+        .range(0, 60000)
+        .def(0.0)
         .doc("length of each burst outage");
-    t.field("baud", &LinkImpairments::baud).unit("bit/s").range(0, 4000000).def(0)
+    t.field("baud", &LinkImpairments::baud)
+        .unit("bit/s")
+        .range(0, 4000000)
+        .def(0)
         .doc("8N1 serialisation rate, 0 for no limit");
     return t;
   }();
@@ -31,7 +52,9 @@ const jsonconf::Table<LinkImpairments>& LinkImpairments::table() {
 ByteChannel::ByteChannel(const LinkImpairments& impairments, std::uint64_t seed)
     : imp_(impairments), rng_(seed) {}
 
-double ByteChannel::uniform() { return static_cast<double>(rng_() >> 11) * 0x1.0p-53; }
+double ByteChannel::uniform() {
+  return static_cast<double>(rng_() >> 11) * 0x1.0p-53;
+}
 
 void ByteChannel::schedule_outage(Micros from) {
   // Exponential gap to the next outage start, measured from the end of the previous one.
@@ -55,7 +78,8 @@ bool ByteChannel::in_outage(Micros t) {
 
 void ByteChannel::send(std::span<const std::uint8_t> bytes, Micros now) {
   if (bytes.empty()) return;
-  const Micros jitter = imp_.jitter_ms > 0 ? static_cast<Micros>(uniform() * imp_.jitter_ms * 1000.0) : 0;
+  const Micros jitter =
+      imp_.jitter_ms > 0 ? static_cast<Micros>(uniform() * imp_.jitter_ms * 1000.0) : 0;
   const Micros latency = static_cast<Micros>(imp_.latency_ms * 1000.0) + jitter;
   // Byte times are fractional microseconds (86.8 us at 115200): accumulate them in double.
   if (wire_free_us_ < now) wire_free_us_ = now;

@@ -117,13 +117,22 @@ Truth EmuRobot::truth() const {
 
 std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const Truth& t) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  const double v[10] = {t.t_s, t.x, t.y, t.theta, t.v, t.omega, t.cx, t.cy, t.has_ref ? t.ref_x : nan,
+  const double v[10] = {t.t_s,
+                        t.x,
+                        t.y,
+                        t.theta,
+                        t.v,
+                        t.omega,
+                        t.cx,
+                        t.cy,
+                        t.has_ref ? t.ref_x : nan,
                         t.has_ref ? t.ref_y : nan};
   std::array<std::uint8_t, kTruthPayloadSize> out{};
   for (int i = 0; i < 10; ++i) {
     std::uint64_t bits;
     std::memcpy(&bits, &v[i], 8);
-    for (int b = 0; b < 8; ++b) out[static_cast<std::size_t>(i * 8 + b)] = static_cast<std::uint8_t>(bits >> (8 * b));
+    for (int b = 0; b < 8; ++b)
+      out[static_cast<std::size_t>(i * 8 + b)] = static_cast<std::uint8_t>(bits >> (8 * b));
   }
   return out;
 }
@@ -133,7 +142,8 @@ bool decode_truth(std::span<const std::uint8_t> payload, Truth& out) {
   double v[10];
   for (int i = 0; i < 10; ++i) {
     std::uint64_t bits = 0;
-    for (int b = 0; b < 8; ++b) bits |= static_cast<std::uint64_t>(payload[static_cast<std::size_t>(i * 8 + b)]) << (8 * b);
+    for (int b = 0; b < 8; ++b)
+      bits |= static_cast<std::uint64_t>(payload[static_cast<std::size_t>(i * 8 + b)]) << (8 * b);
     std::memcpy(&v[i], &bits, 8);
   }
   out = Truth{};

@@ -10,23 +10,37 @@ namespace ground::emu {
 const jsonconf::Table<ScenarioFile>& ScenarioFile::table() {
   static const jsonconf::Table<ScenarioFile> t = [] {
     jsonconf::Table<ScenarioFile> t;
-    t.field("description", &ScenarioFile::description).def(std::string()).doc("what the scenario exercises");
-    t.field("seed", &ScenarioFile::seed).def(1).doc("seed of every random draw (noise, link impairments)");
-    t.object("plant", &ScenarioFile::plant, PlantDeviations::table()).optional()
+    t.field("description", &ScenarioFile::description)
+        .def(std::string())
+        .doc("what the scenario exercises");
+    t.field("seed", &ScenarioFile::seed)
+        .def(1)
+        .doc("seed of every random draw (noise, link impairments)");
+    t.object("plant", &ScenarioFile::plant, PlantDeviations::table())
+        .optional()
         .doc("how the true plant differs from the robot model");
-    t.field("encoder_cpr", &ScenarioFile::encoder_cpr).unit("counts/rev").range(16, 10000000)
+    t.field("encoder_cpr", &ScenarioFile::encoder_cpr)
+        .unit("counts/rev")
+        .range(16, 10000000)
         .doc("true encoder counts per wheel revolution (default: the robot's)");
     t.field("actuation_delay_ms", &ScenarioFile::actuation_delay_ms)
         .unit("ms")
         .range(0, 1000)
         .doc("latency from the firmware's motor command to the plant (default: none)");
-    t.object("ins", &ScenarioFile::ins, InsParams::table()).optional().doc("INS noise, bias and drift");
-    t.object("uplink", &ScenarioFile::uplink, LinkImpairments::table()).optional()
+    t.object("ins", &ScenarioFile::ins, InsParams::table())
+        .optional()
+        .doc("INS noise, bias and drift");
+    t.object("uplink", &ScenarioFile::uplink, LinkImpairments::table())
+        .optional()
         .doc("ground -> robot link impairments");
-    t.object("downlink", &ScenarioFile::downlink, LinkImpairments::table()).optional()
+    t.object("downlink", &ScenarioFile::downlink, LinkImpairments::table())
+        .optional()
         .doc("robot -> ground link impairments");
-    t.field("start_pose", &ScenarioFile::start_pose).unit("m, m, rad").range(-1000, 1000)
-        .def(std::vector<double>{0.0, 0.0, 0.0}).doc("true initial pose of the axle midpoint");
+    t.field("start_pose", &ScenarioFile::start_pose)
+        .unit("m, m, rad")
+        .range(-1000, 1000)
+        .def(std::vector<double>{0.0, 0.0, 0.0})
+        .doc("true initial pose of the axle midpoint");
     return t;
   }();
   return t;
@@ -68,7 +82,8 @@ Scenario load_scenario(const std::string& path, const std::string& name, const R
 }
 
 Scenario ideal_scenario(const RobotConfig& robot, std::uint64_t seed) {
-  nlohmann::json j = {{"description", "ideal: plant = model, exact sensors, ideal link"}, {"seed", seed}};
+  nlohmann::json j = {{"description", "ideal: plant = model, exact sensors, ideal link"},
+                      {"seed", seed}};
   return make_scenario(j, "ideal", robot);
 }
 

@@ -10,8 +10,8 @@
 /* The RAM budget, at compile time (C99 has no static_assert: a negative array size). */
 typedef char fw_ram_budget_check[(sizeof(fw_state) <= FW_STATIC_RAM_BUDGET) ? 1 : -1];
 /* The control rate reported in HELLO_ACK is the tick period's. */
-typedef char fw_control_rate_check[(1000000ul / FW_CONTROL_PERIOD_US == FW_CONTROL_RATE_HZ) ? 1
-                                                                                           : -1];
+typedef char
+    fw_control_rate_check[(1000000ul / FW_CONTROL_PERIOD_US == FW_CONTROL_RATE_HZ) ? 1 : -1];
 /* The TX reserve must hold at least one of every priority frame the robot can queue in a
  * burst (HELLO_ACK 28, EVENT 16, NACK 13 bytes on the wire). */
 typedef char fw_txq_reserve_check[(FW_TXQ_CONTROL_RESERVE >= 57u &&
@@ -99,7 +99,9 @@ void fw_begin_stop(fw_state* fw, uint32_t now, uint8_t cause, float decel) {
 
 /* ---- the reference ---------------------------------------------------------------------- */
 
-static uint32_t period_us(const fw_state* fw) { return (uint32_t)fw->sp.period_ms * 1000u; }
+static uint32_t period_us(const fw_state* fw) {
+  return (uint32_t)fw->sp.period_ms * 1000u;
+}
 
 static void advance_clock(fw_state* fw, uint32_t us) {
   const uint32_t p = period_us(fw);
@@ -380,7 +382,9 @@ void fw_service(fw_state* fw) {
 
 /* ---- accessors -------------------------------------------------------------------------- */
 
-uint8_t fw_robot_state(const fw_state* fw) { return fw->state; }
+uint8_t fw_robot_state(const fw_state* fw) {
+  return fw->state;
+}
 
 int fw_current_reference(const fw_state* fw, float p_ref[2], float* traj_time_s) {
   if (!fw_run_active(fw->state)) {
@@ -392,13 +396,19 @@ int fw_current_reference(const fw_state* fw, float p_ref[2], float* traj_time_s)
   return 1;
 }
 
-void fw_estimate(const fw_state* fw, fw_kin* out) { *out = fw->est.kin; }
+void fw_estimate(const fw_state* fw, fw_kin* out) {
+  *out = fw->est.kin;
+}
 
 void fw_motor_volts(const fw_state* fw, float* left, float* right) {
   *left = fw->run.volts[0];
   *right = fw->run.volts[1];
 }
 
-const fw_stats* fw_get_stats(const fw_state* fw) { return &fw->stats; }
+const fw_stats* fw_get_stats(const fw_state* fw) {
+  return &fw->stats;
+}
 
-const rl_decoder_stats* fw_link_stats(const fw_state* fw) { return &fw->dec.stats; }
+const rl_decoder_stats* fw_link_stats(const fw_state* fw) {
+  return &fw->dec.stats;
+}

@@ -31,10 +31,12 @@ void fw_est_reset_pose(fw_estimator* est) {
   est->theta_odo = 0.0f;
 }
 
-static float lowpass(float y, float x, float a) { return y + a * (x - y); }
+static float lowpass(float y, float x, float a) {
+  return y + a * (x - y);
+}
 
-void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left,
-                   int32_t enc_right, const fw_ins_reading* ins, float dt) {
+void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left, int32_t enc_right,
+                   const fw_ins_reading* ins, float dt) {
   const float tau = 1.0f / (FW_TWO_PI * FW_VEL_LPF_HZ);
   const float a = dt / (dt + tau);
   const float k1 = 2.0f * FW_HEADING_CROSSOVER;
@@ -75,8 +77,9 @@ void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left,
 
   if (ins_ok && est->rest_ticks >= FW_REST_TICKS) {
     /* Standing still: the gyro reads its bias; the heading holds. */
-    est->gyro_bias = fw_clampf(lowpass(est->gyro_bias, ins->yaw_rate_radps, dt / (dt + FW_REST_BIAS_TAU_S)),
-                               -FW_GYRO_BIAS_MAX, FW_GYRO_BIAS_MAX);
+    est->gyro_bias =
+        fw_clampf(lowpass(est->gyro_bias, ins->yaw_rate_radps, dt / (dt + FW_REST_BIAS_TAU_S)),
+                  -FW_GYRO_BIAS_MAX, FW_GYRO_BIAS_MAX);
     rate = 0.0f;
     dth = 0.0f;
   } else if (ins_ok) {

@@ -28,8 +28,8 @@ void fw_kan_axle_reference(float lookahead, float theta_star, const fw_ref* ref,
   }
 }
 
-void fw_kan_velocity(const fw_kan_gains* g, const fw_kin* x, const fw_kan_axle_ref* r,
-                     float* v, float* omega, float e[3]) {
+void fw_kan_velocity(const fw_kan_gains* g, const fw_kin* x, const fw_kan_axle_ref* r, float* v,
+                     float* omega, float e[3]) {
   const float c = cosf(x->theta);
   const float s = sinf(x->theta);
   const float dx = r->x - x->x;
@@ -67,8 +67,8 @@ void fw_kan_step(const fw_model* m, const fw_kan_gains* g, const fw_kin* x,
   out->target_right = (out->v_cmd + rr * out->omega_cmd) / r;
   out->target_left = (out->v_cmd - rr * out->omega_cmd) / r;
   out->saturated = 0;
-  out->volts_left = wheel_pi(m, g, out->target_left, wheel_rate[0], dt, &st->integ[0],
-                             &out->u_left, &out->saturated);
+  out->volts_left = wheel_pi(m, g, out->target_left, wheel_rate[0], dt, &st->integ[0], &out->u_left,
+                             &out->saturated);
   out->volts_right = wheel_pi(m, g, out->target_right, wheel_rate[1], dt, &st->integ[1],
                               &out->u_right, &out->saturated);
   /* theta* advances with this tick's reference (explicit Euler). */

@@ -23,8 +23,7 @@ int fw_send(fw_state* fw, const rl_msg* msg, int priority) {
   }
   /* The seq is spent even when the frame is dropped, so that the ground counts the loss. */
   fw->tx_seq = (uint16_t)(seq + 1u);
-  if (n > 0u &&
-      fw_txq_push(&fw->txq, frame, (uint16_t)n, priority ? 0u : FW_TXQ_CONTROL_RESERVE)) {
+  if (n > 0u && fw_txq_push(&fw->txq, frame, (uint16_t)n, priority ? 0u : FW_TXQ_CONTROL_RESERVE)) {
     ++fw->stats.tx_frames;
     return 1;
   }
@@ -312,9 +311,9 @@ void fw_handle_frame(fw_state* fw, const rl_frame* f, uint32_t now) {
   st = rl_msg_unpack(f->type, f->payload, f->payload_len, &m);
   if (st != RL_OK) {
     fw_send_nack(fw, &m, f,
-                 (uint8_t)(st == RL_E_LENGTH ? RL_NACK_BAD_LENGTH
-                                             : (st == RL_E_VALUE ? RL_NACK_OUT_OF_RANGE
-                                                                 : RL_NACK_UNSUPPORTED)),
+                 (uint8_t)(st == RL_E_LENGTH
+                               ? RL_NACK_BAD_LENGTH
+                               : (st == RL_E_VALUE ? RL_NACK_OUT_OF_RANGE : RL_NACK_UNSUPPORTED)),
                  0xFFu);
     return;
   }
@@ -387,8 +386,7 @@ static int32_t traj_time_ms(const fw_state* fw) {
   }
   if (fw->state == (uint8_t)RL_ST_RUNNING || fw->state == (uint8_t)RL_ST_STOPPING) {
     /* Integers: exact however long the run (to 24 days). */
-    return (int32_t)(fw->run.traj_index * (uint32_t)fw->sp.period_ms +
-                     fw->run.traj_sub_us / 1000u);
+    return (int32_t)(fw->run.traj_index * (uint32_t)fw->sp.period_ms + fw->run.traj_sub_us / 1000u);
   }
   return 0;
 }

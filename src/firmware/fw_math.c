@@ -28,7 +28,9 @@ float fw_clampf(float x, float lo, float hi) {
   return x;
 }
 
-float fw_absf(float x) { return x < 0.0f ? -x : x; }
+float fw_absf(float x) {
+  return x < 0.0f ? -x : x;
+}
 
 float fw_saturate(float u, float limit, uint8_t* clipped) {
   if (u > limit) {

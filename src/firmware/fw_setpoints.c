@@ -21,7 +21,9 @@ void fw_sp_reset(fw_setpoints* sp) {
   sp->end_known = 0;
 }
 
-uint32_t fw_sp_next_index(const fw_setpoints* sp) { return sp->base_index + (uint32_t)sp->contig; }
+uint32_t fw_sp_next_index(const fw_setpoints* sp) {
+  return sp->base_index + (uint32_t)sp->contig;
+}
 
 uint8_t fw_sp_free_slots(const fw_setpoints* sp) {
   return (uint8_t)(FW_SETPOINT_CAPACITY - (unsigned)sp->contig);
@@ -38,7 +40,8 @@ static uint8_t slot_of(const fw_setpoints* sp, uint32_t offset) {
   return (uint8_t)(((uint32_t)sp->head + offset) % FW_SETPOINT_CAPACITY);
 }
 
-fw_sp_result fw_sp_push(fw_setpoints* sp, const rl_setpoints* msg, uint8_t* stored, uint32_t* hole) {
+fw_sp_result fw_sp_push(fw_setpoints* sp, const rl_setpoints* msg, uint8_t* stored,
+                        uint32_t* hole) {
   uint8_t i;
   uint32_t last;
   int opened = 0;

@@ -6,7 +6,9 @@ void fw_txq_init(fw_txq* q) {
   q->count = 0;
 }
 
-uint16_t fw_txq_free(const fw_txq* q) { return (uint16_t)(FW_TXQ_SIZE - q->count); }
+uint16_t fw_txq_free(const fw_txq* q) {
+  return (uint16_t)(FW_TXQ_SIZE - q->count);
+}
 
 int fw_txq_push(fw_txq* q, const uint8_t* data, uint16_t len, uint16_t reserve) {
   uint16_t i;
@@ -28,8 +30,8 @@ uint16_t fw_txq_drain(fw_txq* q, const fw_hal* hal) {
   int pass;
   for (pass = 0; pass < 2 && q->count > 0u; ++pass) {
     /* The contiguous run from head: up to the end of the buffer or of the data. */
-    const uint16_t run = (uint16_t)((FW_TXQ_SIZE - q->head) < q->count ? (FW_TXQ_SIZE - q->head)
-                                                                        : q->count);
+    const uint16_t run =
+        (uint16_t)((FW_TXQ_SIZE - q->head) < q->count ? (FW_TXQ_SIZE - q->head) : q->count);
     size_t n = hal->uart_write(hal->ctx, &q->buf[q->head], run);
     if (n > run) {
       n = run; /* a misbehaving HAL cannot make us drop bytes we still hold */

@@ -12,7 +12,8 @@
 
 namespace ground::io {
 
-std::unique_ptr<RunLogWriter> RunLogWriter::create(const std::string& path, const nlohmann::json& header,
+std::unique_ptr<RunLogWriter> RunLogWriter::create(const std::string& path,
+                                                   const nlohmann::json& header,
                                                    std::error_code& ec, std::string& why) {
   ec.clear();
   const std::filesystem::path p(path);
@@ -21,15 +22,19 @@ std::unique_ptr<RunLogWriter> RunLogWriter::create(const std::string& path, cons
     std::filesystem::create_directories(p.parent_path(), dir_ec);
     if (dir_ec) {
       ec = dir_ec;
-      why = fmt::format("cannot create the log directory {}: {}", p.parent_path().string(), dir_ec.message());
+      why = fmt::format("cannot create the log directory {}: {}", p.parent_path().string(),
+                        dir_ec.message());
       return nullptr;
     }
   }
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) {
     ec = std::error_code(errno, std::system_category());
-    why = errno == EEXIST ? fmt::format("log file {} already exists; it is never overwritten (choose another --log)", path)
-                          : fmt::format("cannot create log file {}: {}", path, std::strerror(errno));
+    why = errno == EEXIST
+              ? fmt::format(
+                    "log file {} already exists; it is never overwritten (choose another --log)",
+                    path)
+              : fmt::format("cannot create log file {}: {}", path, std::strerror(errno));
     return nullptr;
   }
   std::unique_ptr<RunLogWriter> w(new RunLogWriter(fd, path));
@@ -44,9 +49,12 @@ std::unique_ptr<RunLogWriter> RunLogWriter::create(const std::string& path, cons
 
 RunLogWriter::RunLogWriter(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
 
-RunLogWriter::~RunLogWriter() { close(); }
+RunLogWriter::~RunLogWriter() {
+  close();
+}
 
-void RunLogWriter::record(runlog::RecordKind kind, std::uint64_t t_us, std::span<const std::uint8_t> payload) {
+void RunLogWriter::record(runlog::RecordKind kind, std::uint64_t t_us,
+                          std::span<const std::uint8_t> payload) {
   if (fd_ < 0) return;
   if (buf_.empty()) oldest_ = std::chrono::steady_clock::now();
   runlog::append_record(buf_, kind, t_us, payload);

@@ -122,7 +122,8 @@ BENCHMARK(BM_TelemetryDecode_C);
 
 void BM_TelemetryEncodeDecode_Wire(benchmark::State& state) {
   std::vector<ground::wire::Message> msgs;
-  for (uint32_t i = 0; i < kSamples; ++i) msgs.emplace_back(ground::wire::from_wire(telemetry(i).u.telemetry));
+  for (uint32_t i = 0; i < kSamples; ++i)
+    msgs.emplace_back(ground::wire::from_wire(telemetry(i).u.telemetry));
   ground::wire::Decoder dec;
   std::vector<uint8_t> buf;
   buf.reserve(RL_MAX_FRAME);

@@ -11,9 +11,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -27,7 +27,9 @@ using namespace ground;
 
 namespace {
 
-std::string cfg(const std::string& rel) { return std::string(GROUND_SOURCE_DIR) + "/config/" + rel; }
+std::string cfg(const std::string& rel) {
+  return std::string(GROUND_SOURCE_DIR) + "/config/" + rel;
+}
 
 double thread_cpu_s() {
   timespec ts{};
@@ -47,7 +49,9 @@ Sample run_once(const RobotConfig& robot, const GainsConfig& gains, const emu::S
   spec.laps = 4.0;  // 4 x 2 pi 0.5 m / 0.2 m/s + ramps: about 64 s
   SessionConfig c;
   c.trajectory = make_trajectory(spec, nullptr);
-  c.anchor_reference = [spec](const Pose2& p) -> std::shared_ptr<const Trajectory> { return make_trajectory(spec, &p); };
+  c.anchor_reference = [spec](const Pose2& p) -> std::shared_ptr<const Trajectory> {
+    return make_trajectory(spec, &p);
+  };
   c.params = to_wire(robot);
   c.gains = to_wire(gains);
   Session session(c);
@@ -64,14 +68,17 @@ int main(int argc, char** argv) {
   const int repeats = argc > 1 ? std::max(1, std::atoi(argv[1])) : 7;
   const RobotConfig robot = RobotConfig::load(cfg("robot.json"));
   const GainsConfig gains = GainsConfig::load(cfg("gains.json"));
-  std::printf("emulator speed, in-process virtual time (1 kHz plant RK4, 100 Hz firmware control, 50 Hz telemetry)\n");
+  std::printf(
+      "emulator speed, in-process virtual time (1 kHz plant RK4, 100 Hz firmware control, 50 Hz "
+      "telemetry)\n");
   std::printf("%-11s %-8s %10s %12s %12s %10s %11s %10s  %s\n", "scenario", "model", "virtual s",
               "wall ms min", "wall ms med", "speed x", "cpu ms med", "cpu x", "outcome");
   for (const std::string name : {"nominal", "reference", "lossy", "population", "all_effects"}) {
     const emu::Scenario sc = emu::load_scenario(cfg("scenarios/" + name + ".json"), name, robot);
     std::vector<Sample> s;
     for (int i = 0; i < repeats; ++i) s.push_back(run_once(robot, gains, sc));
-    std::sort(s.begin(), s.end(), [](const Sample& a, const Sample& b) { return a.wall_s < b.wall_s; });
+    std::sort(s.begin(), s.end(),
+              [](const Sample& a, const Sample& b) { return a.wall_s < b.wall_s; });
     const Sample& med = s[s.size() / 2];
     std::vector<double> cpu;
     for (const Sample& x : s) cpu.push_back(x.cpu_s);
@@ -79,7 +86,7 @@ int main(int argc, char** argv) {
     const double cpu_med = cpu[cpu.size() / 2];
     const char* model = sc.plant.model_kind() == PlantModelKind::kRigid     ? "rigid"
                         : sc.plant.model_kind() == PlantModelKind::kReduced ? "reduced"
-                                                                           : "hybrid";
+                                                                            : "hybrid";
     std::printf("%-11s %-8s %10.1f %12.1f %12.1f %10.0f %11.1f %10.0f  %s\n", name.c_str(), model,
                 med.virtual_s, s.front().wall_s * 1e3, med.wall_s * 1e3, med.virtual_s / med.wall_s,
                 cpu_med * 1e3, med.virtual_s / cpu_med, outcome_name(med.outcome));

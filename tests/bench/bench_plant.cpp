@@ -129,7 +129,8 @@ void BM_TrajectorySample(benchmark::State& state, const char* json) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK_CAPTURE(BM_TrajectorySample, circle, R"({"kind": "circle"})");
-BENCHMARK_CAPTURE(BM_TrajectorySample, square_rounded, R"({"kind": "square", "corner_radius_m": 0.1})");
+BENCHMARK_CAPTURE(BM_TrajectorySample, square_rounded,
+                  R"({"kind": "square", "corner_radius_m": 0.1})");
 BENCHMARK_CAPTURE(BM_TrajectorySample, figure8, R"({"kind": "figure8"})");
 
 }  // namespace

@@ -20,7 +20,9 @@ using Result = ground::test::ShellResult;
 using ground::test::ground;
 using ground::test::slurp;
 
-void write(const std::string& path, const std::string& text) { ground::test::write_file(path, text); }
+void write(const std::string& path, const std::string& text) {
+  ground::test::write_file(path, text);
+}
 
 const std::string kConfig = std::string(GROUND_SOURCE_DIR) + "/config/";
 
@@ -37,7 +39,8 @@ TEST(TrajCli, CirclePrintsDurationLengthAndPeaks) {
 }
 
 TEST(TrajCli, WritesCsvAndSvg) {
-  const Result r = ground("traj square --side 1 --corner-radius 0.1 --dt 0.05 --csv sq.csv --svg sq.svg");
+  const Result r =
+      ground("traj square --side 1 --corner-radius 0.1 --dt 0.05 --csv sq.csv --svg sq.svg");
   ASSERT_EQ(r.code, 0) << r.err;
   const std::string csv = slurp("sq.csv");
   std::istringstream lines(csv);
@@ -63,7 +66,8 @@ TEST(TrajCli, WritesCsvAndSvg) {
 }
 
 TEST(TrajCli, SpecFileWithOverridesAndAnchor) {
-  const Result r = ground("traj " + kConfig + "trajectories/square_sharp.json --speed 0.25 --anchor 1,2,1.5708");
+  const Result r =
+      ground("traj " + kConfig + "trajectories/square_sharp.json --speed 0.25 --anchor 1,2,1.5708");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("corner radius 0 m (sharp)"));
   EXPECT_THAT(r.out, HasSubstr("speed 0.25 m/s"));
@@ -81,8 +85,9 @@ TEST(TrajCli, LimitsAgainstTheRobot) {
   const Result fast = ground("traj circle --speed 0.9 --laps 3 --robot " + kConfig + "robot.json");
   EXPECT_EQ(fast.code, 1);
   EXPECT_THAT(fast.out, HasSubstr("limits         FAIL"));
-  EXPECT_THAT(fast.err, HasSubstr("ground: error: trajectory exceeds limits.max_speed_mps: peak speed "
-                                  "0.9 m/s at t = 5.400 s (limit 0.8 m/s in "));
+  EXPECT_THAT(fast.err,
+              HasSubstr("ground: error: trajectory exceeds limits.max_speed_mps: peak speed "
+                        "0.9 m/s at t = 5.400 s (limit 0.8 m/s in "));
 }
 
 TEST(TrajCli, BadInputNamesTheProblem) {
@@ -93,13 +98,17 @@ TEST(TrajCli, BadInputNamesTheProblem) {
   write("bad_syntax.json", "{\"kind\": \"circle\",\n  \"radius_m\": }\n");
   const Case cases[] = {
       {"traj spiral",
-       "ground: error: command line: kind = \"spiral\" is not one of: circle, square, figure8, line, waypoints\n"},
+       "ground: error: command line: kind = \"spiral\" is not one of: circle, square, figure8, "
+       "line, waypoints\n"},
       {"traj circle --radius abc",
-       "ground: error: command line: --radius = \"abc\" is not a number; expected a number in [0.01, 1000] m\n"},
+       "ground: error: command line: --radius = \"abc\" is not a number; expected a number in "
+       "[0.01, 1000] m\n"},
       {"traj circle --radius 1e5",
-       "ground: error: command line: --radius = 100000 is out of range [0.01, 1000] m (circle: radius (default 0.5))\n"},
+       "ground: error: command line: --radius = 100000 is out of range [0.01, 1000] m (circle: "
+       "radius (default 0.5))\n"},
       {"traj circle --speed nan",
-       "ground: error: command line: --speed = nan is not a finite number; expected a number in (0, 3.2767] m/s\n"},
+       "ground: error: command line: --speed = nan is not a finite number; expected a number in "
+       "(0, 3.2767] m/s\n"},
       {"traj circle --side 1",
        "ground: error: command line: --side: does not apply to kind circle (only to: square)\n"},
       {"traj circle --direction left",
@@ -109,12 +118,14 @@ TEST(TrajCli, BadInputNamesTheProblem) {
       {"traj square --side 1 --corner-radius 0.6",
        "ground: error: command line: --corner-radius: 0.6 m is more than half the side (0.5 m)\n"},
       {"traj circle --period 10 --speed 0.2",
-       "ground: error: command line: --period: give either the lap time (period) or the speed, not both\n"},
+       "ground: error: command line: --period: give either the lap time (period) or the speed, not "
+       "both\n"},
       {"traj waypoints --file missing.csv",
        "ground: error: missing.csv: cannot read: No such file or directory\n"},
       {"traj ./bad_field.json",
        "ground: error: ./bad_field.json: unknown field radus_m; did you mean radius_m?\n"},
-      {"traj circle --dt 0", "ground: error: command line: --dt = 0 is out of range [0.0001, 10] s\n"},
+      {"traj circle --dt 0",
+       "ground: error: command line: --dt = 0 is out of range [0.0001, 10] s\n"},
   };
   for (const auto& c : cases) {
     const Result r = ground(c.args);
@@ -124,7 +135,8 @@ TEST(TrajCli, BadInputNamesTheProblem) {
   }
   const Result syntax = ground("traj ./bad_syntax.json");
   EXPECT_EQ(syntax.code, 2);
-  EXPECT_THAT(syntax.err, HasSubstr("ground: error: ./bad_syntax.json: invalid JSON: parse error at line 2"));
+  EXPECT_THAT(syntax.err,
+              HasSubstr("ground: error: ./bad_syntax.json: invalid JSON: parse error at line 2"));
   // A missing kind is a usage error from the parser.
   const Result none = ground("traj");
   EXPECT_EQ(none.code, 2);
@@ -163,12 +175,15 @@ TEST(GainsCli, FailingCheckExitsOne) {
     "kanayama": {"kx": 4, "ky": 100, "ktheta": 20}, "pi": {"kp": 0.5, "ki": 7}})");
   const Result r = ground("gains indefinite.json");
   EXPECT_EQ(r.code, 1);
-  EXPECT_THAT(r.out, HasSubstr("  [FAIL] G222 symmetric positive definite: eigenvalues -1, 3 (not all > 0)\n"));
+  EXPECT_THAT(
+      r.out,
+      HasSubstr("  [FAIL] G222 symmetric positive definite: eigenvalues -1, 3 (not all > 0)\n"));
   EXPECT_THAT(r.out, HasSubstr("  [FAIL] Phi = alpha2 G222 symmetric positive definite"));
   // X2 = g211 G222 - 0 fails with it; G2 = diag(I, G222^2) does not (G222^2 has eigenvalues 1, 9).
   EXPECT_THAT(r.out, HasSubstr("  [pass] G2 = "));
   EXPECT_THAT(r.out, HasSubstr("  [FAIL] X2 = "));
-  EXPECT_THAT(r.out, HasSubstr("time constants eta / lambda: none (lambda <= 0: no decay), 0.3333 s\n"));
+  EXPECT_THAT(r.out,
+              HasSubstr("time constants eta / lambda: none (lambda <= 0: no decay), 0.3333 s\n"));
   EXPECT_THAT(r.out, HasSubstr("result: 4 checks FAILED\n"));
   // Derived gains: the weight checks are skipped, Phi is checked.
   write("derived.json", R"({"controller": "kanayama_pi",
@@ -181,24 +196,29 @@ TEST(GainsCli, FailingCheckExitsOne) {
 }
 
 TEST(GainsCli, InvalidFilesExitTwo) {
-  write("typo.json", R"({"controller": "h2", "h2": {"alpha2": 0.12, "g211": 1, "G22": [[4, 0], [0, 4]]},
+  write("typo.json",
+        R"({"controller": "h2", "h2": {"alpha2": 0.12, "g211": 1, "G22": [[4, 0], [0, 4]]},
     "kanayama": {"kx": 4, "ky": 100, "ktheta": 20}, "pi": {"kp": 0.5, "ki": 7}})");
   write("syntax.json", "{\"controller\": \"h2\",,}");
-  write("range.json", R"({"controller": "h2", "h2": {"alpha2": 5000, "eta": 1, "Phi": [[1, 0], [0, 1]]},
+  write("range.json",
+        R"({"controller": "h2", "h2": {"alpha2": 5000, "eta": 1, "Phi": [[1, 0], [0, 1]]},
     "kanayama": {"kx": 4, "ky": 100, "ktheta": 20}, "pi": {"kp": 0.5, "ki": 7}})");
   const Result typo = ground("gains typo.json");
   EXPECT_EQ(typo.code, 2);
   EXPECT_EQ(typo.err, "ground: error: typo.json: unknown field h2.G22; did you mean G222?\n");
   const Result syntax = ground("gains syntax.json");
   EXPECT_EQ(syntax.code, 2);
-  EXPECT_THAT(syntax.err, HasSubstr("ground: error: syntax.json: invalid JSON: parse error at line 1"));
+  EXPECT_THAT(syntax.err,
+              HasSubstr("ground: error: syntax.json: invalid JSON: parse error at line 1"));
   const Result range = ground("gains range.json");
   EXPECT_EQ(range.code, 2);
-  EXPECT_EQ(range.err, "ground: error: range.json: h2.alpha2 = 5000 is out of range [0.001, 1000] (H2 "
-                       "weight alpha_2, U_2 = alpha_2^2 I (units sqrt(s/kg) with eta dimensionless))\n");
+  EXPECT_EQ(range.err,
+            "ground: error: range.json: h2.alpha2 = 5000 is out of range [0.001, 1000] (H2 "
+            "weight alpha_2, U_2 = alpha_2^2 I (units sqrt(s/kg) with eta dimensionless))\n");
   const Result missing = ground("gains no_such_file.json");
   EXPECT_EQ(missing.code, 2);
-  EXPECT_EQ(missing.err, "ground: error: no_such_file.json: cannot read: No such file or directory\n");
+  EXPECT_EQ(missing.err,
+            "ground: error: no_such_file.json: cannot read: No such file or directory\n");
 }
 
 // Runs the test's commands from a fresh directory with no config/ in it, then goes back.

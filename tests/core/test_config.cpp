@@ -64,12 +64,12 @@ TEST(RobotConfig, RangesAreTheWireBounds) {
   // very float the robot compares against; the decimal is the short one.
   rl_set_params p{};
   (void)p;
-#define CHECK_BOUND(ctype, name, unit, LO, HI, doc)                                    \
+#define CHECK_BOUND(ctype, name, unit, LO, HI, doc)                                           \
   EXPECT_EQ(static_cast<ctype>(wire_param(#name).range.lo), static_cast<ctype>(LO)) << #name; \
   EXPECT_EQ(static_cast<ctype>(wire_param(#name).range.hi), static_cast<ctype>(HI)) << #name;
   RL_PARAMS_FIELDS(CHECK_BOUND)
 #undef CHECK_BOUND
-#define CHECK_BOUND(ctype, name, unit, LO, HI, doc)                                   \
+#define CHECK_BOUND(ctype, name, unit, LO, HI, doc)                                          \
   EXPECT_EQ(static_cast<ctype>(wire_gain(#name).range.lo), static_cast<ctype>(LO)) << #name; \
   EXPECT_EQ(static_cast<ctype>(wire_gain(#name).range.hi), static_cast<ctype>(HI)) << #name;
   RL_GAINS_FIELDS(CHECK_BOUND)
@@ -82,7 +82,10 @@ TEST(RobotConfig, RangesAreTheWireBounds) {
 TEST(RobotConfig, BoundaryValuesFollowTheRobot) {
   // 0.05 kg is the robot's lowest mass: accepted here and by rl_check_params after the
   // conversion to float; anything below is refused with the bound named.
-  EXPECT_EQ(robot_error([](json& j) { j["mass_kg"] = 0.05; j["inertia_kgm2"] = 1e-3; }),
+  EXPECT_EQ(robot_error([](json& j) {
+              j["mass_kg"] = 0.05;
+              j["inertia_kgm2"] = 1e-3;
+            }),
             "(no error)");
   EXPECT_EQ(robot_error([](json& j) { j["mass_kg"] = 0.0499; }),
             "robot.json: mass_kg = 0.0499 is out of range [0.05, 200] kg (robot mass m)");
@@ -178,7 +181,9 @@ TEST(GainsConfig, DerivedFormLoads) {
   const GainsConfig g = GainsConfig::from_json(jsonconf::parse(R"({
       "controller": "kanayama_pi",
       "h2": {"alpha2": 0.2, "eta": 0.3, "Phi": [[1.0, 0.1], [0.1, 2.0]]},
-      "kanayama": {"kx": 1, "ky": 2, "ktheta": 3}, "pi": {"kp": 0.1, "ki": 1}})", "t"), "t");
+      "kanayama": {"kx": 1, "ky": 2, "ktheta": 3}, "pi": {"kp": 0.1, "ki": 1}})",
+                                                               "t"),
+                                               "t");
   EXPECT_EQ(g.controller, Controller::kKanayamaPi);
   EXPECT_FALSE(g.h2_weights.has_value());
   EXPECT_EQ(g.h2.eta, 0.3);
@@ -193,26 +198,32 @@ const char* kTail = R"(, "kanayama": {"kx": 1, "ky": 2, "ktheta": 3}, "pi": {"kp
 
 TEST(GainsConfig, FormErrorsAreNamed) {
   EXPECT_EQ(gains_error(std::string(R"({"controller": "h2", "h2": {"alpha2": 0.1, "g211": 1,
-      "G222": [[1, 0], [0, 1]], "eta": 0.1})") + kTail),
+      "G222": [[1, 0], [0, 1]], "eta": 0.1})") +
+                        kTail),
             "gains.json: h2: give either the weights (g211, G222, G212) or the derived gains "
             "(eta, Phi), not both");
-  EXPECT_EQ(gains_error(std::string(R"({"controller": "h2", "h2": {"alpha2": 0.1, "g211": 1})") + kTail),
-            "gains.json: h2: the weights form needs G222 (with g211)");
+  EXPECT_EQ(
+      gains_error(std::string(R"({"controller": "h2", "h2": {"alpha2": 0.1, "g211": 1})") + kTail),
+      "gains.json: h2: the weights form needs G222 (with g211)");
   EXPECT_EQ(gains_error(std::string(R"({"controller": "h2", "h2": {"alpha2": 0.1})") + kTail),
             "gains.json: h2: give the weights (g211, G222 and optionally G212) or the derived "
             "gains (eta, Phi)");
   EXPECT_EQ(gains_error(std::string(R"({"controller": "lqr", "h2": {"alpha2": 0.1, "eta": 1,
-      "Phi": [[1, 0], [0, 1]]})") + kTail),
+      "Phi": [[1, 0], [0, 1]]})") +
+                        kTail),
             "gains.json: controller = \"lqr\" is not one of: h2, kanayama_pi");
   EXPECT_EQ(gains_error(std::string(R"({"controller": "h2", "h2": {"alpha2": 0.1, "eta": 1,
-      "Phi": [[1, 0], [0, 1]], "etta": 2})") + kTail),
+      "Phi": [[1, 0], [0, 1]], "etta": 2})") +
+                        kTail),
             "gains.json: unknown field h2.etta; did you mean eta?");
   EXPECT_EQ(gains_error(std::string(R"({"controller": "h2", "h2": {"alpha2": 0, "eta": 1,
-      "Phi": [[1, 0], [0, 1]]})") + kTail),
+      "Phi": [[1, 0], [0, 1]]})") +
+                        kTail),
             "gains.json: h2.alpha2 = 0 is out of range [0.001, 1000] (H2 weight alpha_2, U_2 = "
             "alpha_2^2 I (units sqrt(s/kg) with eta dimensionless))");
   EXPECT_EQ(gains_error(std::string(R"({"controller": "h2", "h2": {"alpha2": 1, "eta": 1,
-      "Phi": [[1, 0], [0]]})") + kTail),
+      "Phi": [[1, 0], [0]]})") +
+                        kTail),
             "gains.json: h2.Phi[1]: expected 2 elements, got 1: [0]");
 }
 
@@ -226,8 +237,9 @@ TEST(GainsConfig, ToWireRefusesAsymmetricOrIndefinitePhi) {
     to_wire(g);
     FAIL() << "no error";
   } catch (const ConfigError& e) {
-    EXPECT_STREQ(e.what(), "gains: h2_phi12 = 2 refused by the robot's safe bounds: Phi not "
-                           "positive definite (allowed [-10000, 10000] 1)");
+    EXPECT_STREQ(e.what(),
+                 "gains: h2_phi12 = 2 refused by the robot's safe bounds: Phi not "
+                 "positive definite (allowed [-10000, 10000] 1)");
   }
 }
 

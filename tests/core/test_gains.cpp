@@ -34,7 +34,7 @@ TEST(Gains, DerivedGainsFromWeights) {
   G212 << 0.5, 0.2, 0.2, 0.1;
   const H2Weights w{0.5, 2.0, G222, G212};
   const H2Gains h = derive_h2(w);
-  EXPECT_DOUBLE_EQ(h.eta, 1.0);  // 0.5 * 2
+  EXPECT_DOUBLE_EQ(h.eta, 1.0);        // 0.5 * 2
   EXPECT_DOUBLE_EQ(h.Phi(0, 1), 0.5);  // 0.5 * 1
   EXPECT_DOUBLE_EQ(h.Phi(1, 1), 1.5);  // 0.5 * 3
   // X2 = g211 G222 - G212 = [[8 - 0.5, 2 - 0.2], [2 - 0.2, 6 - 0.1]]
@@ -54,7 +54,8 @@ TEST(Gains, DerivedGainsFromWeights) {
 
 TEST(Gains, DefaultsPassWithTimeConstantsAndStiffness) {
   const GainsConfig g = GainsConfig::load(std::string(GROUND_SOURCE_DIR) + "/config/gains.json");
-  const RobotConfig robot = RobotConfig::load(std::string(GROUND_SOURCE_DIR) + "/config/robot.json");
+  const RobotConfig robot =
+      RobotConfig::load(std::string(GROUND_SOURCE_DIR) + "/config/robot.json");
   const GainReport r = design_gains(g, &robot);
   EXPECT_TRUE(r.ok());
   for (const auto& c : r.checks) EXPECT_EQ(c.status, Status::kPass) << c.name << ": " << c.detail;
@@ -137,8 +138,9 @@ TEST(Gains, AsymmetricCrossWeightBreaksOnlyX2) {
     require_valid(r, "gains.json");
     FAIL();
   } catch (const ConfigError& e) {
-    EXPECT_STREQ(e.what(), "gains.json: gain check failed: X2 = g211 G222 - G212 symmetric positive "
-                           "definite (not symmetric: element (1,2) = -0.5 but (2,1) = 0.5)");
+    EXPECT_STREQ(e.what(),
+                 "gains.json: gain check failed: X2 = g211 G222 - G212 symmetric positive "
+                 "definite (not symmetric: element (1,2) = -0.5 but (2,1) = 0.5)");
   }
 }
 
@@ -155,8 +157,8 @@ TEST(Gains, DerivedGainsSkipWeightChecks) {
 
 TEST(Gains, DerivedGainsOutsideTheWireBoundsFail) {
   // eta = alpha2 g211 = 0.001 * 0.01 = 1e-5 < 1e-4, the robot's lower bound.
-  const GainReport r = design_gains(
-      with_weights(0.001, 0.01, Eigen::Matrix2d::Identity(), Eigen::Matrix2d::Zero()));
+  const GainReport r =
+      design_gains(with_weights(0.001, 0.01, Eigen::Matrix2d::Identity(), Eigen::Matrix2d::Zero()));
   EXPECT_EQ(check(r, "SET_GAINS").status, Status::kFail);
   EXPECT_THAT(check(r, "SET_GAINS").detail,
               HasSubstr("h2_eta = 1e-05 refused by the robot's safe bounds"));

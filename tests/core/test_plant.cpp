@@ -274,7 +274,8 @@ TEST(Plant, BadInputsThrow) {
 }
 
 TEST(Plant, FromRobotPlusDeviations) {
-  const RobotConfig robot = RobotConfig::load(std::string(GROUND_SOURCE_DIR) + "/config/robot.json");
+  const RobotConfig robot =
+      RobotConfig::load(std::string(GROUND_SOURCE_DIR) + "/config/robot.json");
   const PlantParams exact = PlantParams::from_robot(robot);
   EXPECT_EQ(exact.mass_kg, robot.mass_kg);
   EXPECT_EQ(exact.coulomb_friction_nm, 0);
@@ -282,7 +283,8 @@ TEST(Plant, FromRobotPlusDeviations) {
   EXPECT_NEAR(exact.effective_inertia_kgm2(), robot.effective_inertia_kgm2(), 1e-15);
   const PlantDeviations dev = PlantDeviations::table().read(
       jsonconf::parse(R"({"mass_scale": 1.2, "wheel_radius_scale": 1.01,
-                          "coulomb_friction_nm": 0.008, "left_motor_scale": 0.97})", "dev"),
+                          "coulomb_friction_nm": 0.008, "left_motor_scale": 0.97})",
+                      "dev"),
       jsonconf::Source{"scenario"});
   const PlantParams p = dev.apply(robot);
   EXPECT_NEAR(p.mass_kg, 1.8, 1e-12);
@@ -290,10 +292,13 @@ TEST(Plant, FromRobotPlusDeviations) {
   EXPECT_EQ(p.coulomb_friction_nm, 0.008);
   EXPECT_EQ(p.left_motor_scale, 0.97);
   EXPECT_EQ(p.inertia_kgm2, robot.inertia_kgm2);
-  EXPECT_THAT([] {
-    PlantDeviations::table().read(jsonconf::parse(R"({"mass_scal": 1.2})", "d"),
-                                  jsonconf::Source{"scenario"});
-  }, ::testing::ThrowsMessage<ConfigError>("scenario: unknown field mass_scal; did you mean mass_scale?"));
+  EXPECT_THAT(
+      [] {
+        PlantDeviations::table().read(jsonconf::parse(R"({"mass_scal": 1.2})", "d"),
+                                      jsonconf::Source{"scenario"});
+      },
+      ::testing::ThrowsMessage<ConfigError>(
+          "scenario: unknown field mass_scal; did you mean mass_scale?"));
   // PlantParams read from JSON: friction, scales and smoothing take their defaults.
   jsonconf::json j = PlantParams::table().to_json(exact);
   j.erase("coulomb_friction_nm");

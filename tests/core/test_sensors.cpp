@@ -18,7 +18,8 @@ constexpr double kPi = std::numbers::pi;
 
 // The emulator copies InsReading into fw_ins_reading field by field; same names, same types.
 static_assert(std::is_same_v<decltype(InsReading::yaw_rad), decltype(fw_ins_reading::yaw_rad)>);
-static_assert(std::is_same_v<decltype(InsReading::yaw_rate_radps), decltype(fw_ins_reading::yaw_rate_radps)>);
+static_assert(
+    std::is_same_v<decltype(InsReading::yaw_rate_radps), decltype(fw_ins_reading::yaw_rate_radps)>);
 static_assert(std::is_same_v<decltype(InsReading::ax_mps2), decltype(fw_ins_reading::ax_mps2)>);
 static_assert(std::is_same_v<decltype(InsReading::ay_mps2), decltype(fw_ins_reading::ay_mps2)>);
 static_assert(std::is_same_v<decltype(InsReading::valid), decltype(fw_ins_reading::valid)>);
@@ -84,8 +85,8 @@ TEST(Encoder, QuantisesExactly) {
   EXPECT_EQ(enc.counts(0.0), 0);
   EXPECT_EQ(enc.counts(0.999 * count), 0);
   EXPECT_EQ(enc.counts(1.001 * count), 1);
-  EXPECT_EQ(enc.counts(2 * kPi), 1440);           // one revolution
-  EXPECT_EQ(enc.counts(-0.001 * count), -1);      // floor: just behind zero is -1
+  EXPECT_EQ(enc.counts(2 * kPi), 1440);       // one revolution
+  EXPECT_EQ(enc.counts(-0.001 * count), -1);  // floor: just behind zero is -1
   EXPECT_EQ(enc.counts(-2 * kPi + 0.5 * count), -1440);
   EXPECT_EQ(enc.counts(100.5 * count), 100);
   // A half-count phase moves the edges.
@@ -120,8 +121,10 @@ TEST(Encoder, FollowsThePlantWheels) {
   for (int i = 0; i < 1000; ++i) plant.step(1e-3, 4.0, 6.0);
   const QuadratureEncoder enc(1440);
   const EncoderCounts c = read_encoders(plant, enc, enc);
-  EXPECT_EQ(c.left, static_cast<std::int32_t>(std::floor(plant.state().wheel_left_rad * 1440 / (2 * kPi))));
-  EXPECT_EQ(c.right, static_cast<std::int32_t>(std::floor(plant.state().wheel_right_rad * 1440 / (2 * kPi))));
+  EXPECT_EQ(c.left,
+            static_cast<std::int32_t>(std::floor(plant.state().wheel_left_rad * 1440 / (2 * kPi))));
+  EXPECT_EQ(c.right, static_cast<std::int32_t>(
+                         std::floor(plant.state().wheel_right_rad * 1440 / (2 * kPi))));
   EXPECT_GT(c.right, c.left);
 }
 
@@ -145,7 +148,9 @@ TEST(Ins, NoiseAndBiasHaveTheConfiguredStatistics) {
   for (int i = 0; i < 300; ++i) plant.step(1e-3, 2.0, 5.0);
   InsParams p = InsParams::table().read(jsonconf::parse(R"({
       "yaw_noise_std_rad": 0.01, "yaw_rate_noise_std_radps": 0.02,
-      "yaw_rate_bias_radps": 0.005, "accel_noise_std_mps2": 0.1})", "ins"), jsonconf::Source{"ins"});
+      "yaw_rate_bias_radps": 0.005, "accel_noise_std_mps2": 0.1})",
+                                                        "ins"),
+                                        jsonconf::Source{"ins"});
   Ins ins(p, 99);
   const int n = 20000;
   double e_yaw = 0, e_yaw2 = 0, e_rate = 0, e_ax2 = 0;
@@ -178,8 +183,9 @@ TEST(Ins, OffsetAndDrift) {
   Ins ins(p, 1);
   // yaw = 0 + 0.1 + 0.01 * 2 s
   EXPECT_NEAR(ins.read(plant).yaw_rad, 0.12, 1e-6);
-  EXPECT_THROW(InsParams::table().read(jsonconf::parse(R"({"yaw_noise": 1})", "i"), jsonconf::Source{"i"}),
-               ConfigError);
+  EXPECT_THROW(
+      InsParams::table().read(jsonconf::parse(R"({"yaw_noise": 1})", "i"), jsonconf::Source{"i"}),
+      ConfigError);
 }
 
 }  // namespace

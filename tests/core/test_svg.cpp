@@ -15,24 +15,28 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 
 TEST(Svg, NiceSteps) {
-  EXPECT_DOUBLE_EQ(nice_step(1.0, 5), 0.2);    // raw 0.2 -> 2 x 10^-1
+  EXPECT_DOUBLE_EQ(nice_step(1.0, 5), 0.2);  // raw 0.2 -> 2 x 10^-1
   EXPECT_DOUBLE_EQ(nice_step(1.0, 10), 0.1);
-  EXPECT_DOUBLE_EQ(nice_step(7.0, 6), 1.0);    // raw 1.17 -> 1
-  EXPECT_DOUBLE_EQ(nice_step(3.0, 6), 0.5);    // raw 0.5 -> 5 x 10^-1
-  EXPECT_DOUBLE_EQ(nice_step(250.0, 6), 50.0); // raw 41.7 -> 5 x 10^1
-  EXPECT_DOUBLE_EQ(nice_step(0.0, 6), 1.0);    // degenerate
+  EXPECT_DOUBLE_EQ(nice_step(7.0, 6), 1.0);     // raw 1.17 -> 1
+  EXPECT_DOUBLE_EQ(nice_step(3.0, 6), 0.5);     // raw 0.5 -> 5 x 10^-1
+  EXPECT_DOUBLE_EQ(nice_step(250.0, 6), 50.0);  // raw 41.7 -> 5 x 10^1
+  EXPECT_DOUBLE_EQ(nice_step(0.0, 6), 1.0);     // degenerate
 }
 
-TEST(Svg, Escapes) { EXPECT_EQ(escape("a<b & \"c\" > 'd'"), "a&lt;b &amp; &quot;c&quot; &gt; &apos;d&apos;"); }
+TEST(Svg, Escapes) {
+  EXPECT_EQ(escape("a<b & \"c\" > 'd'"), "a&lt;b &amp; &quot;c&quot; &gt; &apos;d&apos;");
+}
 
 // The numbers of every <polyline points="..."> in order.
 std::vector<std::vector<double>> polylines(const std::string& doc) {
   std::vector<std::vector<double>> out;
   const std::regex re(R"(<polyline [^>]*points="([^"]*)\")");
-  for (auto it = std::sregex_iterator(doc.begin(), doc.end(), re); it != std::sregex_iterator(); ++it) {
+  for (auto it = std::sregex_iterator(doc.begin(), doc.end(), re); it != std::sregex_iterator();
+       ++it) {
     std::vector<double> nums;
     std::string s = (*it)[1];
-    for (char& c : s) if (c == ',') c = ' ';
+    for (char& c : s)
+      if (c == ',') c = ' ';
     std::istringstream in(s);
     double v;
     while (in >> v) nums.push_back(v);

@@ -14,7 +14,9 @@
 
 namespace ground::test {
 
-inline std::string config_path(const std::string& rel) { return std::string(GROUND_SOURCE_DIR) + "/config/" + rel; }
+inline std::string config_path(const std::string& rel) {
+  return std::string(GROUND_SOURCE_DIR) + "/config/" + rel;
+}
 
 struct EmuRun {
   RobotConfig robot = RobotConfig::load(config_path("robot.json"));
@@ -27,10 +29,12 @@ struct EmuRun {
   RunningStats truth_after_settle;
   emu::InProcessResult result;
 
-  explicit EmuRun(const std::string& scenario_name, const std::string& traj_json = R"({"kind": "circle"})",
+  explicit EmuRun(const std::string& scenario_name,
+                  const std::string& traj_json = R"({"kind": "circle"})",
                   Controller controller = Controller::kH2) {
     gains.controller = controller;
-    scenario = emu::load_scenario(config_path("scenarios/" + scenario_name + ".json"), scenario_name, robot);
+    scenario = emu::load_scenario(config_path("scenarios/" + scenario_name + ".json"),
+                                  scenario_name, robot);
     const TrajectorySpec spec = TrajectorySpec::from_json(nlohmann::json::parse(traj_json), "test");
     cfg.trajectory = make_trajectory(spec, nullptr);
     cfg.params = to_wire(robot);
@@ -41,7 +45,8 @@ struct EmuRun {
     robot_emu = std::make_unique<emu::EmuRobot>(scenario);
     run = std::make_unique<emu::InProcessRun>(*session, *robot_emu, scenario);
     run->on_truth = [this](const emu::Truth& t) {
-      if (t.has_ref && t.traj_time_s >= cfg.settle_s && session->phase() == Phase::kRunning) truth_after_settle.add(t.err_m);
+      if (t.has_ref && t.traj_time_s >= cfg.settle_s && session->phase() == Phase::kRunning)
+        truth_after_settle.add(t.err_m);
     };
   }
   emu::InProcessResult go() {

@@ -35,9 +35,9 @@ TEST(Channel, BaudAndLatency) {
   // 1152 bytes at 115200 baud 8N1 = 1152 * 10 / 115200 s = 100 ms of wire time, + 10 ms latency.
   c.send(ramp(1152), 0);
   std::vector<std::uint8_t> out;
-  EXPECT_EQ(c.receive(10'000, out), 0u);       // first byte ends at 86.8 us + 10 ms
+  EXPECT_EQ(c.receive(10'000, out), 0u);  // first byte ends at 86.8 us + 10 ms
   EXPECT_EQ(c.receive(10'087, out), 1u);
-  EXPECT_EQ(c.receive(60'000, out), 575u);     // (60000 - 10000) / 86.806 = 576.0 bytes in total
+  EXPECT_EQ(c.receive(60'000, out), 575u);  // (60000 - 10000) / 86.806 = 576.0 bytes in total
   EXPECT_EQ(c.receive(109'999, out), 1151u - 576u);
   EXPECT_EQ(c.receive(110'001, out), 1u);
   EXPECT_EQ(out, ramp(1152));

@@ -22,6 +22,6 @@ TEST(InProcess, CircleNominalH2Completes) {
   EXPECT_EQ(l.samples_resent, 0u);
   EXPECT_GT(l.rtt_ms.size(), 10u);
   std::printf("circle nominal: true rms %.3f mm max %.3f mm, %.1f s virtual in %.1f ms (%.0fx)\n",
-              r.truth_after_settle.rms() * 1e3, r.truth_after_settle.max() * 1e3, res.virtual_s, res.wall_s * 1e3,
-              res.speedup());
+              r.truth_after_settle.rms() * 1e3, r.truth_after_settle.max() * 1e3, res.virtual_s,
+              res.wall_s * 1e3, res.speedup());
 }

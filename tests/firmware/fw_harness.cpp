@@ -77,7 +77,7 @@ PState deriv(const Robot& rb, const PState& s, double ul, double ur) {
 }
 
 PState axpy(const PState& s, double h, const PState& d) {
-  return {s.x + h * d.x, s.y + h * d.y, s.th + h * d.th, s.v + h * d.v,
+  return {s.x + h * d.x, s.y + h * d.y,   s.th + h * d.th, s.v + h * d.v,
           s.w + h * d.w, s.pl + h * d.pl, s.pr + h * d.pr};
 }
 }  // namespace
@@ -110,13 +110,19 @@ int32_t Plant::counts_right() const {
 // ---- fake HAL ----------------------------------------------------------------------------
 
 namespace {
-FakeHal* self(void* ctx) { return static_cast<FakeHal*>(ctx); }
-uint32_t hal_micros(void* ctx) { return self(ctx)->now_us; }
+FakeHal* self(void* ctx) {
+  return static_cast<FakeHal*>(ctx);
+}
+uint32_t hal_micros(void* ctx) {
+  return self(ctx)->now_us;
+}
 void hal_encoders(void* ctx, int32_t* l, int32_t* r) {
   *l = self(ctx)->enc_left;
   *r = self(ctx)->enc_right;
 }
-void hal_ins(void* ctx, fw_ins_reading* out) { *out = self(ctx)->ins; }
+void hal_ins(void* ctx, fw_ins_reading* out) {
+  *out = self(ctx)->ins;
+}
 void hal_motors(void* ctx, float l, float r) {
   self(ctx)->volts_left = l;
   self(ctx)->volts_right = r;

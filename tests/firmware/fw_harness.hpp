@@ -19,22 +19,23 @@ namespace fwtest {
 // Physical robot, SI units. The defaults are a small geared robot; the firmware gets the
 // same figures through SET_PARAMS (an exact model) unless a test changes them.
 struct Robot {
-  double m = 1.5;        // [kg]
-  double ic = 0.012;     // [kg m^2] about the centre of mass
-  double d = 0.02;       // [m] centre of mass ahead of A
-  double lookahead = 0.08;  // [m] L
-  double r = 0.03;       // [m]
+  double m = 1.5;             // [kg]
+  double ic = 0.012;          // [kg m^2] about the centre of mass
+  double d = 0.02;            // [m] centre of mass ahead of A
+  double lookahead = 0.08;    // [m] L
+  double r = 0.03;            // [m]
   double half_track = 0.075;  // [m] R
-  double jm = 2.0e-6;    // [kg m^2] rotor
-  double ra = 2.0;       // [ohm]
-  double kt = 0.01;      // [N m/A]
-  double kb = 0.01;      // [V s/rad]
-  double n = 30.0;       // gear ratio
-  double v_supply = 12.0;  // [V]
-  uint32_t cpr = 1440;   // counts per wheel revolution
+  double jm = 2.0e-6;         // [kg m^2] rotor
+  double ra = 2.0;            // [ohm]
+  double kt = 0.01;           // [N m/A]
+  double kb = 0.01;           // [V s/rad]
+  double n = 30.0;            // gear ratio
+  double v_supply = 12.0;     // [V]
+  uint32_t cpr = 1440;        // counts per wheel revolution
 };
 
-rl_set_params make_params(const Robot& robot, uint16_t telemetry_ms = 20, uint16_t watchdog_ms = 500);
+rl_set_params make_params(const Robot& robot, uint16_t telemetry_ms = 20,
+                          uint16_t watchdog_ms = 500);
 rl_set_gains make_h2_gains(float alpha2 = 0.2f, float eta = 1.0f, float phi = 4.0f);
 rl_set_gains make_kanayama_gains();
 
@@ -42,8 +43,8 @@ rl_set_gains make_kanayama_gains();
 // tau_i = (N K_T/R_a) u_i - (N^2 K_T K_b / R_a) omega_i.
 struct Plant {
   Robot robot;
-  double x = 0, y = 0, theta = 0, v = 0, omega = 0;  // A, heading, nu
-  double phi_left = 0, phi_right = 0;                // wheel angles [rad]
+  double x = 0, y = 0, theta = 0, v = 0, omega = 0;     // A, heading, nu
+  double phi_left = 0, phi_right = 0;                   // wheel angles [rad]
   void step(double dt, double u_left, double u_right);  // RK4, volts held over dt
   int32_t counts_left() const;
   int32_t counts_right() const;
@@ -93,9 +94,9 @@ class Harness {
   std::function<void(const std::vector<uint8_t>&)> tap;
   rl_decoder dec{};
 
-  uint16_t send(const rl_msg& msg);                // returns the header seq used
+  uint16_t send(const rl_msg& msg);  // returns the header seq used
   void send_bytes(const std::vector<uint8_t>& bytes);
-  void service();                                  // one fw_service at the current time
+  void service();                                     // one fw_service at the current time
   void run_us(uint32_t us, uint32_t step_us = 1000);  // advance, plant, service every step
   void run_ms(uint32_t ms) { run_us(ms * 1000u); }
   // 1 ms steps until the robot has read every byte sent (it reads at most 512 per service).
@@ -117,7 +118,7 @@ class Harness {
 
   // Streaming a trajectory by the credit in telemetry (or, before any telemetry, from 0).
   void set_trajectory(Trajectory t, uint16_t period_ms, uint32_t samples);
-  void top_up();  // send what the last telemetry's credit allows
+  void top_up();                       // send what the last telemetry's credit allows
   void run_streaming_ms(uint32_t ms);  // run_ms in 1 ms steps, top_up after each telemetry
 
   // Look-ups in received.

@@ -43,9 +43,12 @@ fwtest::Trajectory circle(double lookahead, double rho, double speed) {
     double phi, phid, phidd;
     ramp(t, 1.0, speed / rho, phi, phid, phidd);
     const double c = std::cos(phi), s = std::sin(phi);
-    return RefPoint{lookahead + rho * s,        rho * (1 - c),
-                    rho * phid * c,             rho * phid * s,
-                    rho * (phidd * c - phid * phid * s), rho * (phidd * s + phid * phid * c)};
+    return RefPoint{lookahead + rho * s,
+                    rho * (1 - c),
+                    rho * phid * c,
+                    rho * phid * s,
+                    rho * (phidd * c - phid * phid * s),
+                    rho * (phidd * s + phid * phid * c)};
   };
 }
 

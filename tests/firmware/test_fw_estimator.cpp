@@ -15,7 +15,9 @@ fw_model est_model() {
   return m;
 }
 
-fw_ins_reading no_ins() { return fw_ins_reading{0, 0, 0, 0, 0}; }
+fw_ins_reading no_ins() {
+  return fw_ins_reading{0, 0, 0, 0, 0};
+}
 
 }  // namespace
 

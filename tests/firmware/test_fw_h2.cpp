@@ -134,8 +134,12 @@ M2 mul(M2 x, M2 y) {
   return {x.a * y.a + x.b * y.c, x.a * y.b + x.b * y.d, x.c * y.a + x.d * y.c,
           x.c * y.b + x.d * y.d};
 }
-M2 tr(M2 x) { return {x.a, x.c, x.b, x.d}; }
-M2 add(M2 x, M2 y) { return {x.a + y.a, x.b + y.b, x.c + y.c, x.d + y.d}; }
+M2 tr(M2 x) {
+  return {x.a, x.c, x.b, x.d};
+}
+M2 add(M2 x, M2 y) {
+  return {x.a + y.a, x.b + y.b, x.c + y.c, x.d + y.d};
+}
 M2 kmat(double th, double l) {
   return {std::cos(th), std::sin(th), -std::sin(th) / l, std::cos(th) / l};
 }

@@ -47,14 +47,15 @@ void configured(Harness& h) {
 TEST(FwLink, StaticRamWithinBudget) {
   // Host figures (8-byte pointers; the dsPIC's are 2 bytes, so this is conservative).
   std::cout << "sizeof(fw_state) = " << sizeof(fw_state) << " of " << FW_STATIC_RAM_BUDGET
-            << "\n  setpoint ring " << sizeof(fw_setpoints) << " (" << FW_SETPOINT_CAPACITY
-            << " x " << sizeof(rl_setpoint) << " + indices)"
+            << "\n  setpoint ring " << sizeof(fw_setpoints) << " (" << FW_SETPOINT_CAPACITY << " x "
+            << sizeof(rl_setpoint) << " + indices)"
             << "\n  rx decoder    " << sizeof(rl_decoder) << "\n  tx queue      " << sizeof(fw_txq)
             << "\n  estimator     " << sizeof(fw_estimator) << "\n  model         "
-            << sizeof(fw_model) << "\n  gains         " << sizeof(fw_h2_gains) + sizeof(fw_kan_gains)
-            << "\n  kanayama st.  " << sizeof(fw_kan_state) << "\n  run           "
-            << sizeof(fw_run) << "\n  event queue   " << sizeof(fw_event_queue)
-            << "\n  stats         " << sizeof(fw_stats) << "\n  other         "
+            << sizeof(fw_model) << "\n  gains         "
+            << sizeof(fw_h2_gains) + sizeof(fw_kan_gains) << "\n  kanayama st.  "
+            << sizeof(fw_kan_state) << "\n  run           " << sizeof(fw_run)
+            << "\n  event queue   " << sizeof(fw_event_queue) << "\n  stats         "
+            << sizeof(fw_stats) << "\n  other         "
             << sizeof(fw_state) - sizeof(fw_setpoints) - sizeof(rl_decoder) - sizeof(fw_txq) -
                    sizeof(fw_estimator) - sizeof(fw_model) - sizeof(fw_h2_gains) -
                    sizeof(fw_kan_gains) - sizeof(fw_kan_state) - sizeof(fw_run) -
@@ -94,8 +95,8 @@ TEST(FwLink, HelloAckAndTelemetryAtFiftyHertz) {
   EXPECT_EQ(a.fw_major, FW_VERSION_MAJOR);
   EXPECT_EQ(a.robot_id, 0xC0FFEEu);
   EXPECT_EQ(a.session_id, 0xABCD1234u);
-  EXPECT_EQ(a.capabilities, RL_CAP_H2 | RL_CAP_KANAYAMA_PI | RL_CAP_INS | RL_CAP_ENCODERS |
-                                RL_CAP_STOP_ALONG_PATH);
+  EXPECT_EQ(a.capabilities,
+            RL_CAP_H2 | RL_CAP_KANAYAMA_PI | RL_CAP_INS | RL_CAP_ENCODERS | RL_CAP_STOP_ALONG_PATH);
   EXPECT_EQ(a.setpoint_capacity, FW_SETPOINT_CAPACITY);
   EXPECT_EQ(a.max_setpoints_per_frame, RL_SETPOINTS_MAX);
   EXPECT_EQ(a.control_rate_hz, 100);
@@ -152,7 +153,7 @@ TEST(FwLink, VersionNegotiation) {
   ASSERT_TRUE(h.nack_for(too_old));
   EXPECT_EQ(h.nack_for(too_old)->reason, RL_NACK_VERSION);
   EXPECT_EQ(h.count_type(RL_MSG_TELEMETRY), 0u);  // no session
-  h.hello(0, 9);  // a range containing our version is accepted
+  h.hello(0, 9);                                  // a range containing our version is accepted
   h.run_ms(30);
   EXPECT_EQ(h.count_type(RL_MSG_HELLO_ACK), 1u);
   EXPECT_GE(h.count_type(RL_MSG_TELEMETRY), 1u);
@@ -166,9 +167,15 @@ template <class T>
 bool make_out(T& field, double lo, double hi, int which) {
   if constexpr (std::is_floating_point_v<T>) {
     switch (which) {
-      case 0: field = static_cast<T>(lo - std::max(std::abs(lo) * 0.5, 1e-3)); return true;
-      case 1: field = static_cast<T>(hi + std::max(std::abs(hi) * 0.5, 1.0)); return true;
-      default: field = std::numeric_limits<T>::quiet_NaN(); return true;
+      case 0:
+        field = static_cast<T>(lo - std::max(std::abs(lo) * 0.5, 1e-3));
+        return true;
+      case 1:
+        field = static_cast<T>(hi + std::max(std::abs(hi) * 0.5, 1.0));
+        return true;
+      default:
+        field = std::numeric_limits<T>::quiet_NaN();
+        return true;
     }
   } else {
     switch (which) {
@@ -180,7 +187,8 @@ bool make_out(T& field, double lo, double hi, int which) {
         if (hi >= static_cast<double>(std::numeric_limits<T>::max())) return false;
         field = static_cast<T>(hi + 1);
         return true;
-      default: return false;
+      default:
+        return false;
     }
   }
 }
@@ -210,8 +218,19 @@ std::vector<GainsMutator> gains_mutators() {
 // would show in the model.
 rl_set_params other_params() {
   fwtest::Robot r;
-  r.m *= 1.1; r.ic *= 1.1; r.d *= 1.1; r.lookahead *= 1.1; r.r *= 1.1; r.half_track *= 1.1;
-  r.jm *= 1.1; r.ra *= 1.1; r.kt *= 1.1; r.kb *= 1.1; r.n *= 1.1; r.v_supply *= 1.1; r.cpr += 1;
+  r.m *= 1.1;
+  r.ic *= 1.1;
+  r.d *= 1.1;
+  r.lookahead *= 1.1;
+  r.r *= 1.1;
+  r.half_track *= 1.1;
+  r.jm *= 1.1;
+  r.ra *= 1.1;
+  r.kt *= 1.1;
+  r.kb *= 1.1;
+  r.n *= 1.1;
+  r.v_supply *= 1.1;
+  r.cpr += 1;
   return fwtest::make_params(r, 30, 600);
 }
 
@@ -232,7 +251,8 @@ TEST(FwLink, EveryParamsFieldOutOfRangeIsNackedWithItsIndexAndNothingApplied) {
       const uint16_t seq = h.set_params(bad);
       h.run_ms(1);
       const auto n = h.nack_for(seq);
-      ASSERT_TRUE(n) << "field " << rl_params_field_name(static_cast<uint8_t>(i)) << " case " << which;
+      ASSERT_TRUE(n) << "field " << rl_params_field_name(static_cast<uint8_t>(i)) << " case "
+                     << which;
       EXPECT_EQ(n->reason, RL_NACK_OUT_OF_RANGE) << rl_params_field_name(static_cast<uint8_t>(i));
       EXPECT_EQ(n->field, i) << rl_params_field_name(static_cast<uint8_t>(i));
       EXPECT_EQ(n->acked_type, RL_MSG_SET_PARAMS);
@@ -630,7 +650,7 @@ TEST(FwLink, SchedulesSurviveTheUint32ClockWrap) {
   const uint32_t ticks0 = h.fw.stats.control_ticks;
   const size_t tel0 = h.count_type(RL_MSG_TELEMETRY);
   h.run_ms(1000);
-  EXPECT_EQ(h.fw.stats.control_ticks - ticks0, 100u);  // 1000 ms / 10 ms
+  EXPECT_EQ(h.fw.stats.control_ticks - ticks0, 100u);     // 1000 ms / 10 ms
   EXPECT_EQ(h.count_type(RL_MSG_TELEMETRY) - tel0, 50u);  // 1000 ms / 20 ms
   EXPECT_EQ(h.fw.stats.control_overruns, 0u);
   // Watchdog across the wrap: START 200 ms before the wrap, then no frames; it must fire

@@ -21,14 +21,14 @@ TEST(FwMath, WireScalesMatchTheCodecHeader) {
 
 TEST(FwMath, WrapAngleIntoHalfOpenInterval) {
   EXPECT_FLOAT_EQ(fw_wrap_angle(0.5f), 0.5f);
-  EXPECT_FLOAT_EQ(fw_wrap_angle(FW_PI), FW_PI);          // pi stays (interval is (-pi, pi])
-  EXPECT_FLOAT_EQ(fw_wrap_angle(-FW_PI), FW_PI);         // -pi maps to pi
+  EXPECT_FLOAT_EQ(fw_wrap_angle(FW_PI), FW_PI);              // pi stays (interval is (-pi, pi])
+  EXPECT_FLOAT_EQ(fw_wrap_angle(-FW_PI), FW_PI);             // -pi maps to pi
   EXPECT_NEAR(fw_wrap_angle(4.0f), 4.0f - FW_TWO_PI, 1e-6);  // 4 - 2 pi = -2.2832
   EXPECT_NEAR(fw_wrap_angle(-10.0f), -10.0f + 2 * FW_TWO_PI, 1e-5);  // 2.5664
 }
 
 TEST(FwMath, SaturatingRoundingConversions) {
-  EXPECT_EQ(fw_to_i16(1.5f), 2);    // half away from zero
+  EXPECT_EQ(fw_to_i16(1.5f), 2);  // half away from zero
   EXPECT_EQ(fw_to_i16(-1.5f), -2);
   EXPECT_EQ(fw_to_i16(1.49f), 1);
   EXPECT_EQ(fw_to_i16(40000.0f), 32767);
@@ -52,8 +52,10 @@ TEST(FwMath, SaturateFlagsClipping) {
 
 TEST(FwMath, CounterDifferenceAcrossInt32Wrap) {
   // INT32_MIN is one count after INT32_MAX on a wrapping quadrature counter.
-  EXPECT_EQ(fw_diff_i32(std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max()), 1);
-  EXPECT_EQ(fw_diff_i32(std::numeric_limits<int32_t>::max(), std::numeric_limits<int32_t>::min()), -1);
+  EXPECT_EQ(fw_diff_i32(std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max()),
+            1);
+  EXPECT_EQ(fw_diff_i32(std::numeric_limits<int32_t>::max(), std::numeric_limits<int32_t>::min()),
+            -1);
   EXPECT_EQ(fw_diff_i32(100, 250), -150);
 }
 

@@ -1,4 +1,5 @@
-// Setpoint store (credit, holes and the held mask, overlap, END, release) and Hermite interpolation.
+// Setpoint store (credit, holes and the held mask, overlap, END, release) and Hermite
+// interpolation.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -29,7 +30,8 @@ struct Push {
   uint8_t stored;
   uint32_t hole;
 };
-Push push(fw_setpoints& sp, uint32_t first, uint8_t count, uint16_t period = 10, uint8_t flags = 0) {
+Push push(fw_setpoints& sp, uint32_t first, uint8_t count, uint16_t period = 10,
+          uint8_t flags = 0) {
   const rl_setpoints m = frame(first, count, period, flags);
   Push p{};
   p.result = fw_sp_push(&sp, &m, &p.stored, &p.hole);
@@ -215,7 +217,8 @@ TEST(FwSetpoints, RandomArrivalOrderEndsWithEverySampleOnce) {
   while (read < 200) {
     const uint32_t window_end = fw_sp_next_index(&sp) + fw_sp_free_slots(&sp);
     while (sent < 200 && sent < window_end) {
-      const auto n = static_cast<uint8_t>(std::min<uint32_t>({static_cast<uint32_t>(1u + rng() % 10u), 200u - sent, window_end - sent}));
+      const auto n = static_cast<uint8_t>(std::min<uint32_t>(
+          {static_cast<uint32_t>(1u + rng() % 10u), 200u - sent, window_end - sent}));
       pending.emplace_back(sent, n);
       sent += n;
     }
@@ -223,7 +226,8 @@ TEST(FwSetpoints, RandomArrivalOrderEndsWithEverySampleOnce) {
     const std::size_t pick = rng() % pending.size();
     const auto [first, n] = pending[pick];
     push(sp, first, n);
-    if (rng() % 4u != 0u) pending.erase(pending.begin() + static_cast<std::ptrdiff_t>(pick));  // else: again later
+    if (rng() % 4u != 0u)
+      pending.erase(pending.begin() + static_cast<std::ptrdiff_t>(pick));  // else: again later
     while (read < fw_sp_next_index(&sp)) {
       ASSERT_NE(fw_sp_get(&sp, read), nullptr);
       ASSERT_EQ(fw_sp_get(&sp, read)->x, static_cast<int32_t>(read));
@@ -258,7 +262,8 @@ TEST(FwHermite, ExactForCubics) {
     for (double u = 0.0; u <= 1.0; u += 0.125) {
       float off = 0, vel = 0;
       fw_hermite(static_cast<float>(p(h) - p(0)), static_cast<float>(v(0)),
-                 static_cast<float>(v(h)), static_cast<float>(h), static_cast<float>(u), &off, &vel);
+                 static_cast<float>(v(h)), static_cast<float>(h), static_cast<float>(u), &off,
+                 &vel);
       EXPECT_NEAR(p(0) + off, p(u * h), 2e-6) << "trial " << trial << " u " << u;
       EXPECT_NEAR(vel, v(u * h), 2e-5) << "trial " << trial << " u " << u;
     }

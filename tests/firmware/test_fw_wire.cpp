@@ -46,7 +46,8 @@ struct Ground {
   uint16_t seq = 100;
   explicit Ground(Harness& hh) : h(hh) {
     h.tap = [this](const std::vector<uint8_t>& bytes) {
-      dec.feed(std::span<const uint8_t>(bytes), [this](const wire::Frame& f) { frames.push_back(f); });
+      dec.feed(std::span<const uint8_t>(bytes),
+               [this](const wire::Frame& f) { frames.push_back(f); });
     };
   }
   uint16_t send(const wire::Message& m) {

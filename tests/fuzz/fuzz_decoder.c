@@ -8,7 +8,8 @@
  *  - feeding the input in chunks (size from the first byte) gives the same frames and the
  *    same counters as feeding it at once;
  *  - rl_cobs_decode output re-encodes and decodes to itself.
- * Build: -DGROUND_BUILD_FUZZ=ON with clang; run: build/tests/fuzz/fuzz_decoder -max_total_time=60 */
+ * Build: -DGROUND_BUILD_FUZZ=ON with clang; run: build/tests/fuzz/fuzz_decoder -max_total_time=60
+ */
 #include <stddef.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -53,7 +54,8 @@ static void check_frame(const rl_frame* f) {
     (void)rl_check_gains(&m.u.set_gains, &field);
   }
   {
-    const size_t n = rl_frame_encode_v(f->version, f->type, f->seq, payload, len, wire, sizeof wire);
+    const size_t n =
+        rl_frame_encode_v(f->version, f->type, f->seq, payload, len, wire, sizeof wire);
     rl_decoder d;
     rl_frame g;
     int got = 0;

@@ -53,12 +53,15 @@ std::vector<std::uint8_t> TestPty::drain() {
       continue;
     }
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0 && errno != EAGAIN && errno != EIO) ADD_FAILURE() << "read master: " << std::strerror(errno);
+    if (n < 0 && errno != EAGAIN && errno != EIO)
+      ADD_FAILURE() << "read master: " << std::strerror(errno);
     return got;
   }
 }
 
-bool TestPty::lock_slave() { return ::flock(slave_, LOCK_EX | LOCK_NB) == 0; }
+bool TestPty::lock_slave() {
+  return ::flock(slave_, LOCK_EX | LOCK_NB) == 0;
+}
 
 Emulator start_emulator(const std::string& dir, const std::vector<std::string>& extra,
                         std::chrono::milliseconds timeout) {
@@ -66,9 +69,12 @@ Emulator start_emulator(const std::string& dir, const std::vector<std::string>& 
   std::vector<std::string> argv{kGround, "emu", "--pty"};
   argv.insert(argv.end(), extra.begin(), extra.end());
   e.proc = Process::spawn(argv, dir + "/emu.out", dir + "/emu.err");
-  const bool up = e.proc.wait_for_out([](const std::string& s) { return s.find('\n') != std::string::npos; }, timeout);
+  const bool up = e.proc.wait_for_out(
+      [](const std::string& s) { return s.find('\n') != std::string::npos; }, timeout);
   if (!up) {
-    ADD_FAILURE() << "ground emu --pty printed no path within " << timeout.count() << " ms; stderr:\n" << e.proc.err();
+    ADD_FAILURE() << "ground emu --pty printed no path within " << timeout.count()
+                  << " ms; stderr:\n"
+                  << e.proc.err();
     return e;
   }
   const std::string out = e.proc.out();
@@ -80,7 +86,8 @@ Emulator start_emulator(const std::string& dir, const std::vector<std::string>& 
 std::uint64_t monotonic_us() {
   timespec ts{};
   ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000u + static_cast<std::uint64_t>(ts.tv_nsec) / 1000u;
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000u +
+         static_cast<std::uint64_t>(ts.tv_nsec) / 1000u;
 }
 
 }  // namespace ground::itest

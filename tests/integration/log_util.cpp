@@ -13,19 +13,23 @@ const nlohmann::json* LogContents::final_summary() const {
 
 bool LogContents::has_note(const std::string& s) const {
   return std::any_of(notes.begin(), notes.end(), [&](const nlohmann::json& n) {
-    return n.contains("text") && n.at("text").is_string() && n.at("text").get<std::string>().find(s) != std::string::npos;
+    return n.contains("text") && n.at("text").is_string() &&
+           n.at("text").get<std::string>().find(s) != std::string::npos;
   });
 }
 
 std::size_t LogContents::tx_count(std::uint8_t type) const {
-  return static_cast<std::size_t>(std::count_if(tx.begin(), tx.end(), [&](const TimedFrame& f) { return f.frame.type == type; }));
+  return static_cast<std::size_t>(std::count_if(
+      tx.begin(), tx.end(), [&](const TimedFrame& f) { return f.frame.type == type; }));
 }
 
 std::size_t LogContents::rx_count(std::uint8_t type) const {
-  return static_cast<std::size_t>(std::count_if(rx.begin(), rx.end(), [&](const TimedFrame& f) { return f.frame.type == type; }));
+  return static_cast<std::size_t>(std::count_if(
+      rx.begin(), rx.end(), [&](const TimedFrame& f) { return f.frame.type == type; }));
 }
 
-LogContents parse_log(const std::vector<std::uint8_t>& bytes, const std::string& name, AnalyzerOptions options) {
+LogContents parse_log(const std::vector<std::uint8_t>& bytes, const std::string& name,
+                      AnalyzerOptions options) {
   LogContents c;
   runlog::Parser parser(bytes, name);
   c.header = parser.header();
@@ -47,7 +51,9 @@ LogContents parse_log(const std::vector<std::uint8_t>& bytes, const std::string&
       case runlog::RecordKind::kNote:
         c.notes.push_back(nlohmann::json::parse(rec->payload.begin(), rec->payload.end()));
         break;
-      case runlog::RecordKind::kTruth: ++c.truth_records; break;
+      case runlog::RecordKind::kTruth:
+        ++c.truth_records;
+        break;
     }
   }
   c.stats = parser.stats();

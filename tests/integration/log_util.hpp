@@ -22,14 +22,14 @@ struct TimedFrame {
 struct LogContents {
   nlohmann::json header;
   runlog::ParseStats stats;
-  std::vector<nlohmann::json> notes;      // every NOTE record's JSON, in order
-  std::vector<TimedFrame> tx, rx;         // frames decoded from TX and RX records
-  rl_decoder_stats rx_decoder{};          // framing counters of the RX stream
+  std::vector<nlohmann::json> notes;  // every NOTE record's JSON, in order
+  std::vector<TimedFrame> tx, rx;     // frames decoded from TX and RX records
+  rl_decoder_stats rx_decoder{};      // framing counters of the RX stream
   std::uint64_t rx_unpack_errors = 0;
   std::uint64_t tx_records = 0, rx_records = 0, truth_records = 0;
-  std::uint64_t last_t_us = 0;            // time of the last record
-  RunSummary summary;                     // RunAnalyzer over the TX and RX records
-  std::vector<TelemetryPoint> points;     // its telemetry points
+  std::uint64_t last_t_us = 0;         // time of the last record
+  RunSummary summary;                  // RunAnalyzer over the TX and RX records
+  std::vector<TelemetryPoint> points;  // its telemetry points
 
   // The NOTE {"summary": ...} written at the end of a run, or null.
   const nlohmann::json* final_summary() const;
@@ -42,6 +42,7 @@ struct LogContents {
 
 // Parses the file. Throws (ConfigError) when it is not a readable run log.
 LogContents read_log(const std::string& path, AnalyzerOptions options = {});
-LogContents parse_log(const std::vector<std::uint8_t>& bytes, const std::string& name, AnalyzerOptions options = {});
+LogContents parse_log(const std::vector<std::uint8_t>& bytes, const std::string& name,
+                      AnalyzerOptions options = {});
 
 }  // namespace ground::itest

@@ -36,8 +36,10 @@ Process Process::spawn(const std::vector<std::string>& argv, const std::string& 
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, err_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
   if (!options.cwd.empty()) posix_spawn_file_actions_addchdir_np(&fa, options.cwd.c_str());
   // The child starts with default signal dispositions and an empty mask, whatever the test
   // runner set (a SIGINT ignored by the parent must still reach ground's handler).
@@ -51,7 +53,8 @@ Process Process::spawn(const std::vector<std::string>& argv, const std::string& 
   posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
 
   pid_t pid = -1;
-  const int rc = ::posix_spawn(&pid, options.exe.empty() ? cargv[0] : options.exe.c_str(), &fa, &attr, cargv.data(), environ);
+  const int rc = ::posix_spawn(&pid, options.exe.empty() ? cargv[0] : options.exe.c_str(), &fa,
+                               &attr, cargv.data(), environ);
   posix_spawn_file_actions_destroy(&fa);
   posix_spawnattr_destroy(&attr);
   if (rc != 0) {
@@ -102,7 +105,9 @@ bool Process::poll() {
   return true;
 }
 
-bool Process::running() { return valid() && !poll(); }
+bool Process::running() {
+  return valid() && !poll();
+}
 
 std::optional<ExitStatus> Process::wait_for(std::chrono::milliseconds timeout) {
   const auto end = std::chrono::steady_clock::now() + timeout;
@@ -124,10 +129,15 @@ void Process::kill9() {
   if (!wait_for(5000ms)) ADD_FAILURE() << "pid " << pid_ << " survived SIGKILL for 5 s";
 }
 
-std::string Process::out() const { return slurp(out_path_); }
-std::string Process::err() const { return slurp(err_path_); }
+std::string Process::out() const {
+  return slurp(out_path_);
+}
+std::string Process::err() const {
+  return slurp(err_path_);
+}
 
-bool Process::wait_for_out(const std::function<bool(const std::string&)>& pred, std::chrono::milliseconds timeout) {
+bool Process::wait_for_out(const std::function<bool(const std::string&)>& pred,
+                           std::chrono::milliseconds timeout) {
   const auto end = std::chrono::steady_clock::now() + timeout;
   for (;;) {
     if (pred(out())) return true;
@@ -137,7 +147,8 @@ bool Process::wait_for_out(const std::function<bool(const std::string&)>& pred, 
   }
 }
 
-bool Process::wait_for_err(const std::function<bool(const std::string&)>& pred, std::chrono::milliseconds timeout) {
+bool Process::wait_for_err(const std::function<bool(const std::string&)>& pred,
+                           std::chrono::milliseconds timeout) {
   const auto end = std::chrono::steady_clock::now() + timeout;
   for (;;) {
     if (pred(err())) return true;
@@ -147,8 +158,9 @@ bool Process::wait_for_err(const std::function<bool(const std::string&)>& pred, 
   }
 }
 
-RunOutput run(const std::vector<std::string>& argv, const std::string& out_path, const std::string& err_path,
-              std::chrono::milliseconds timeout, const SpawnOptions& options) {
+RunOutput run(const std::vector<std::string>& argv, const std::string& out_path,
+              const std::string& err_path, std::chrono::milliseconds timeout,
+              const SpawnOptions& options) {
   Process p = Process::spawn(argv, out_path, err_path, options);
   RunOutput r;
   if (const auto st = p.wait_for(timeout)) {

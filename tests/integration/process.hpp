@@ -21,9 +21,9 @@ using namespace std::chrono_literals;
 
 // How a child ended.
 struct ExitStatus {
-  bool exited = false;  // exit() was called: code is valid
-  int code = -1;        // exit code
-  int signal = 0;       // the terminating signal, when !exited
+  bool exited = false;      // exit() was called: code is valid
+  int code = -1;            // exit code
+  int signal = 0;           // the terminating signal, when !exited
   std::string str() const;  // "exit 3", "signal 9"
 };
 
@@ -70,9 +70,11 @@ class Process {
   const std::string& err_path() const { return err_path_; }
 
   // Polls stdout every 5 ms until pred(stdout) holds, the child ended, or timeout.
-  bool wait_for_out(const std::function<bool(const std::string&)>& pred, std::chrono::milliseconds timeout);
+  bool wait_for_out(const std::function<bool(const std::string&)>& pred,
+                    std::chrono::milliseconds timeout);
   // Same for stderr.
-  bool wait_for_err(const std::function<bool(const std::string&)>& pred, std::chrono::milliseconds timeout);
+  bool wait_for_err(const std::function<bool(const std::string&)>& pred,
+                    std::chrono::milliseconds timeout);
 
  private:
   bool poll();  // reaps with WNOHANG; true when reaped (now or before)
@@ -89,8 +91,9 @@ struct RunOutput {
   bool timed_out = false;
   std::string out, err;
 };
-RunOutput run(const std::vector<std::string>& argv, const std::string& out_path, const std::string& err_path,
-              std::chrono::milliseconds timeout, const SpawnOptions& options = {});
+RunOutput run(const std::vector<std::string>& argv, const std::string& out_path,
+              const std::string& err_path, std::chrono::milliseconds timeout,
+              const SpawnOptions& options = {});
 
 // A fresh, empty directory for one test (under the current directory, named after the running
 // gtest test, so tests run in parallel by ctest do not share files). Returns its path.

@@ -35,11 +35,15 @@ struct GoldenCase {
 // loss, reopen, re-anchoring), the baseline controller, and replay's re-streaming.
 const std::vector<GoldenCase>& cases() {
   static const std::vector<GoldenCase> c{
-      {"circle_reference", {"tx", "--traj", "circle", "--emulate", "--scenario", "reference", "--seed", "5"}},
-      {"square_lossy", {"tx", "--traj", "square", "--emulate", "--scenario", "lossy", "--seed", "3"}},
-      {"circle_outage_resume", {"tx", "--traj", "circle", "--emulate", "--scenario", "outage.json", "--resume"}},
-      {"square_kanayama", {"tx", "--traj", "square", "--emulate", "--scenario", "reference", "--controller",
-                           "kanayama_pi", "--seed", "2"}},
+      {"circle_reference",
+       {"tx", "--traj", "circle", "--emulate", "--scenario", "reference", "--seed", "5"}},
+      {"square_lossy",
+       {"tx", "--traj", "square", "--emulate", "--scenario", "lossy", "--seed", "3"}},
+      {"circle_outage_resume",
+       {"tx", "--traj", "circle", "--emulate", "--scenario", "outage.json", "--resume"}},
+      {"square_kanayama",
+       {"tx", "--traj", "square", "--emulate", "--scenario", "reference", "--controller",
+        "kanayama_pi", "--seed", "2"}},
       {"replay_circle", {"replay", "circle_reference.glog", "--to", "emulate", "--speed", "max"}},
   };
   return c;
@@ -66,7 +70,8 @@ std::map<std::string, std::string> recorded() {
 TEST(GoldenRun, EmulatedRunsWriteTheRecordedLogsByteForByte) {
   const std::string dir = test_dir();
   std::filesystem::copy_file(kGolden + "outage.json", dir + "/outage.json");
-  std::filesystem::copy(kSource + "/config", dir + "/config", std::filesystem::copy_options::recursive);
+  std::filesystem::copy(kSource + "/config", dir + "/config",
+                        std::filesystem::copy_options::recursive);
   ::setenv("SOURCE_DATE_EPOCH", "0", 1);
   ::unsetenv("GROUND_CONFIG_DIR");
   const bool update = std::getenv("GROUND_GOLDEN_UPDATE") != nullptr;
@@ -80,16 +85,19 @@ TEST(GoldenRun, EmulatedRunsWriteTheRecordedLogsByteForByte) {
     SpawnOptions opt;
     opt.exe = kGround;
     opt.cwd = dir;
-    const RunOutput r = run(argv, dir + "/" + c.name + ".out", dir + "/" + c.name + ".err", 60s, opt);
-    ASSERT_TRUE(r.status.exited && r.status.code == 0) << c.name << ": " << r.status.str() << "\n" << r.err;
+    const RunOutput r =
+        run(argv, dir + "/" + c.name + ".out", dir + "/" + c.name + ".err", 60s, opt);
+    ASSERT_TRUE(r.status.exited && r.status.code == 0) << c.name << ": " << r.status.str() << "\n"
+                                                       << r.err;
     const std::string digest = sha256(dir + "/" + log);
     ASSERT_EQ(digest.size(), 64u) << "sha256sum failed on " << log;
     digests << digest << "  " << log << "\n";
     if (update) continue;
     const auto it = want.find(log);
     ASSERT_NE(it, want.end()) << log << " has no recorded digest in golden/runs.sha256";
-    EXPECT_EQ(digest, it->second) << c.name << ": the run log differs from the golden one (kept in " << dir
-                                  << "/" << log << "; compare with `ground replay` of a log written by "
+    EXPECT_EQ(digest, it->second) << c.name << ": the run log differs from the golden one (kept in "
+                                  << dir << "/" << log
+                                  << "; compare with `ground replay` of a log written by "
                                   << "the previous commit)";
   }
   if (update) {

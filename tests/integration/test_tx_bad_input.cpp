@@ -22,7 +22,7 @@ struct Case {
   std::string what;
   std::vector<std::string> args;  // after "tx"
   int code;
-  std::string err;                // expected stderr (substring, or whole with exact)
+  std::string err;  // expected stderr (substring, or whole with exact)
   bool exact = true;
 };
 
@@ -73,32 +73,64 @@ TEST(TxBadInput, NamedErrorsAndNothingSent) {
   unknown.replace(unknown.find("\"mass_kg\""), 9, "\"mas_kg\"");
   write_file(dir + "/robot_unknown.json", unknown);
   // The line of the syntax error: 1 + the newlines before "mass_kg".
-  const auto line = 1 + std::count(robot.begin(), robot.begin() + static_cast<std::ptrdiff_t>(robot.find("\"mass_kg\"")), '\n');
+  const auto line =
+      1 + std::count(robot.begin(),
+                     robot.begin() + static_cast<std::ptrdiff_t>(robot.find("\"mass_kg\"")), '\n');
 
   const std::vector<Case> cases = {
-      {"no port and no --emulate", {"--traj", "circle"}, 2,
+      {"no port and no --emulate",
+       {"--traj", "circle"},
+       2,
        "ground: error: no port: give --port PATH|tcp://HOST:PORT|rfcomm://MAC or --emulate\n"},
-      {"a port that is a regular file", {"--traj", "circle", "--port", dir + "/regular.txt"}, 3,
+      {"a port that is a regular file",
+       {"--traj", "circle", "--port", dir + "/regular.txt"},
+       3,
        "ground: error: serial " + dir +
-           "/regular.txt: not a tty (a regular file); give the device node of a serial port, e.g. /dev/ttyUSB0 or "
+           "/regular.txt: not a tty (a regular file); give the device node of a serial port, e.g. "
+           "/dev/ttyUSB0 or "
            "/dev/rfcomm0\n"},
-      {"unknown --traj", {"--traj", "spiral", "--port", port}, 2,
-       "ground: error: command line: --traj = \"spiral\" is not one of: circle, square, figure8, line, waypoints\n"},
-      {"--radius -1", {"--traj", "circle", "--radius", "-1", "--port", port}, 2,
-       "ground: error: command line: --radius = -1 is out of range [0.01, 1000] m (circle: radius (default 0.5))\n"},
-      {"--lead abc", {"--traj", "circle", "--lead", "abc", "--port", port}, 2,
+      {"unknown --traj",
+       {"--traj", "spiral", "--port", port},
+       2,
+       "ground: error: command line: --traj = \"spiral\" is not one of: circle, square, figure8, "
+       "line, waypoints\n"},
+      {"--radius -1",
+       {"--traj", "circle", "--radius", "-1", "--port", port},
+       2,
+       "ground: error: command line: --radius = -1 is out of range [0.01, 1000] m (circle: radius "
+       "(default 0.5))\n"},
+      {"--lead abc",
+       {"--traj", "circle", "--lead", "abc", "--port", port},
+       2,
        "ground: error: --lead: \"abc\" is not a number\nRun with --help for more information.\n"},
-      {"--lead out of range", {"--traj", "circle", "--lead", "20", "--port", port}, 2,
-       "--lead: Value 20 not in range", false},
-      {"a non-standard baud", {"--traj", "circle", "--baud", "12345", "--port", port}, 2,
-       "baud 12345 is not a standard serial rate; valid rates: 50, 75, 110,", false},
-      {"a port spec that does not parse", {"--traj", "circle", "--port", "tcp://localhost"}, 2,
+      {"--lead out of range",
+       {"--traj", "circle", "--lead", "20", "--port", port},
+       2,
+       "--lead: Value 20 not in range",
+       false},
+      {"a non-standard baud",
+       {"--traj", "circle", "--baud", "12345", "--port", port},
+       2,
+       "baud 12345 is not a standard serial rate; valid rates: 50, 75, 110,",
+       false},
+      {"a port spec that does not parse",
+       {"--traj", "circle", "--port", "tcp://localhost"},
+       2,
        "ground: error: port 'tcp://localhost': missing ':PORT'; expected tcp://HOST:PORT\n"},
-      {"robot file with a syntax error", {"--traj", "circle", "--robot", dir + "/robot_syntax.json", "--port", port}, 2,
-       dir + "/robot_syntax.json: invalid JSON: parse error at line " + std::to_string(line) + ", column ", false},
-      {"robot file with an unknown field", {"--traj", "circle", "--robot", dir + "/robot_unknown.json", "--port", port},
-       2, "ground: error: " + dir + "/robot_unknown.json: unknown field mas_kg; did you mean mass_kg?\n"},
-      {"a robot file that does not exist", {"--traj", "circle", "--robot", dir + "/nope.json", "--port", port}, 2,
+      {"robot file with a syntax error",
+       {"--traj", "circle", "--robot", dir + "/robot_syntax.json", "--port", port},
+       2,
+       dir + "/robot_syntax.json: invalid JSON: parse error at line " + std::to_string(line) +
+           ", column ",
+       false},
+      {"robot file with an unknown field",
+       {"--traj", "circle", "--robot", dir + "/robot_unknown.json", "--port", port},
+       2,
+       "ground: error: " + dir +
+           "/robot_unknown.json: unknown field mas_kg; did you mean mass_kg?\n"},
+      {"a robot file that does not exist",
+       {"--traj", "circle", "--robot", dir + "/nope.json", "--port", port},
+       2,
        "ground: error: " + dir + "/nope.json: cannot read: No such file or directory\n"},
   };
   check_cases(cases, pty, dir);
@@ -113,13 +145,16 @@ TEST(TxBadInput, ControlNoRobotOnThePortHellosAreSeen) {
   const std::string dir = test_dir();
   TestPty pty;
   ASSERT_FALSE(pty.path().empty());
-  const RunOutput r = run({kGround, "tx", "--traj", "circle", "--port", pty.path(), "--no-log", "--quiet"},
-                          dir + "/out.txt", dir + "/err.txt", 20s);
+  const RunOutput r =
+      run({kGround, "tx", "--traj", "circle", "--port", pty.path(), "--no-log", "--quiet"},
+          dir + "/out.txt", dir + "/err.txt", 20s);
   ASSERT_FALSE(r.timed_out);
   EXPECT_EQ(r.status.code, 3) << r.status.str() << "\n" << r.err;
   // 5 tries 300 ms apart (PROTOCOL.md 8.6 and SessionConfig::hello_tries).
-  EXPECT_THAT(r.err, HasSubstr("no HELLO_ACK from the robot after 5 tries (1.5 s): is it powered and is this its "
-                               "port?"));
+  EXPECT_THAT(
+      r.err,
+      HasSubstr("no HELLO_ACK from the robot after 5 tries (1.5 s): is it powered and is this its "
+                "port?"));
   const std::vector<std::uint8_t> got = pty.drain();
   wire::Decoder dec;
   int hellos = 0;
@@ -135,8 +170,11 @@ TEST(TxBadInput, BusyPortIsRefusedAndNothingSent) {
   // Another holder with an exclusive lock, as a running `ground tx` (or minicom) would have.
   ASSERT_TRUE(pty.lock_slave());
   const std::vector<Case> cases = {
-      {"busy port", {"--traj", "circle", "--radius", "0.3", "--port", pty.path()}, 3,
-       "ground: error: serial " + pty.path() + ": busy: another process has it open exclusively (held by pid " +
+      {"busy port",
+       {"--traj", "circle", "--radius", "0.3", "--port", pty.path()},
+       3,
+       "ground: error: serial " + pty.path() +
+           ": busy: another process has it open exclusively (held by pid " +
            std::to_string(::getpid()),
        false},
   };

@@ -35,7 +35,8 @@ struct TxRun {
 };
 
 // `ground tx --emulate --json <args>`.
-TxRun tx_emulate(const std::string& dir, const std::vector<std::string>& args, const std::string& name = "tx") {
+TxRun tx_emulate(const std::string& dir, const std::vector<std::string>& args,
+                 const std::string& name = "tx") {
   std::vector<std::string> argv{kGround, "tx", "--emulate", "--json"};
   argv.insert(argv.end(), args.begin(), args.end());
   TxRun r;
@@ -51,8 +52,8 @@ TxRun tx_emulate(const std::string& dir, const std::vector<std::string>& args, c
 
 struct Expect {
   double traj_duration_s;
-  std::uint64_t samples;     // setpoint samples
-  double rms_m, max_m;       // bounds after settling, recomputed from the pose estimate
+  std::uint64_t samples;  // setpoint samples
+  double rms_m, max_m;    // bounds after settling, recomputed from the pose estimate
   double true_rms_m, true_max_m;
 };
 
@@ -92,10 +93,12 @@ void check_completed(const TxRun& r, const Expect& e) {
   EXPECT_LE(t.at("true_max_err_m").get<double>(), e.true_max_m);
   // The robot's own report and the recomputation from its pose agree to a fraction of a mm.
   EXPECT_NEAR(t.at("rms_err_robot_m").get<double>(), t.at("rms_err_m").get<double>(), 0.1e-3);
-  std::printf("[ figures  ] rms %.3f mm, max %.3f mm, true rms %.3f mm, max %.3f mm, peak %.2f V, saturated %.2f %%\n",
-              t.at("rms_err_m").get<double>() * 1e3, t.at("max_err_m").get<double>() * 1e3,
-              t.at("true_rms_err_m").get<double>() * 1e3, t.at("true_max_err_m").get<double>() * 1e3,
-              robot.at("peak_volts").get<double>(), robot.at("saturated_pct").get<double>());
+  std::printf(
+      "[ figures  ] rms %.3f mm, max %.3f mm, true rms %.3f mm, max %.3f mm, peak %.2f V, "
+      "saturated %.2f %%\n",
+      t.at("rms_err_m").get<double>() * 1e3, t.at("max_err_m").get<double>() * 1e3,
+      t.at("true_rms_err_m").get<double>() * 1e3, t.at("true_max_err_m").get<double>() * 1e3,
+      robot.at("peak_volts").get<double>(), robot.at("saturated_pct").get<double>());
 }
 
 // ---- 2. nominal runs --------------------------------------------------------------------------
@@ -130,11 +133,13 @@ TEST(TxEmulate, SquareH2) {
 // little looser than H2 on the circle (seen: rms 0.19 mm, max 1.0 mm; square rms 1.0, max 4.8).
 TEST(TxEmulate, KanayamaPiCircleAndSquare) {
   const std::string dir = test_dir();
-  const TxRun c = tx_emulate(dir, {"--traj", "circle", "--controller", "kanayama_pi", "--log", dir + "/circle.glog"});
+  const TxRun c = tx_emulate(
+      dir, {"--traj", "circle", "--controller", "kanayama_pi", "--log", dir + "/circle.glog"});
   check_completed(c, {16.92, 847, 1.0e-3, 3.0e-3, 1.5e-3, 3.0e-3});
   EXPECT_EQ(c.summary.at("controller"), "kanayama_pi");
   // No H2 cost for a run without the H2 law.
-  EXPECT_FALSE(c.summary.at("tracking").contains("h2_cost") && !c.summary.at("tracking").at("h2_cost").is_null());
+  EXPECT_FALSE(c.summary.at("tracking").contains("h2_cost") &&
+               !c.summary.at("tracking").at("h2_cost").is_null());
   const LogContents log = read_log(dir + "/circle.glog");
   ASSERT_EQ(log.tx_count(RL_MSG_SET_GAINS), 1u);
   for (const auto& f : log.tx) {
@@ -152,7 +157,8 @@ TEST(TxEmulate, KanayamaPiCircleAndSquare) {
   EXPECT_EQ(kanayama, running);
   EXPECT_EQ(log.final_summary() ? *log.final_summary() : nlohmann::json(), c.summary);
 
-  const TxRun s = tx_emulate(dir, {"--traj", "square", "--controller", "kanayama_pi", "--no-log"}, "square");
+  const TxRun s =
+      tx_emulate(dir, {"--traj", "square", "--controller", "kanayama_pi", "--no-log"}, "square");
   check_completed(s, {21.2, 1061, 3.0e-3, 12.0e-3, 3.5e-3, 14.0e-3});
 }
 
@@ -178,15 +184,16 @@ struct TapRun {
   emu::Scenario scenario;
   std::unique_ptr<Session> session;
   std::unique_ptr<emu::EmuRobot> emu;
-  std::vector<std::uint8_t> robot_raw;   // every byte the firmware wrote
-  std::vector<std::uint8_t> ground_rx;   // every byte delivered to the session
-  std::vector<std::uint8_t> ground_tx;   // every byte the session sent
-  std::vector<wire::Frame> accepted;     // frames the session accepted
-  std::vector<PlantState> world;         // the true world pose every 10 ms
+  std::vector<std::uint8_t> robot_raw;  // every byte the firmware wrote
+  std::vector<std::uint8_t> ground_rx;  // every byte delivered to the session
+  std::vector<std::uint8_t> ground_tx;  // every byte the session sent
+  std::vector<wire::Frame> accepted;    // frames the session accepted
+  std::vector<PlantState> world;        // the true world pose every 10 ms
   Micros end_us = 0;
 
   // As cmd_tx.cpp builds it for `--traj <spec> --emulate --scenario <scenario>`.
-  TapRun(const std::string& scenario_path, const std::string& name, const TrajectorySpec& spec, bool resume = false) {
+  TapRun(const std::string& scenario_path, const std::string& name, const TrajectorySpec& spec,
+         bool resume = false) {
     scenario = emu::load_scenario(scenario_path, name, robot);
     SessionConfig cfg;
     cfg.params = to_wire(robot);
@@ -247,7 +254,8 @@ struct TapRun {
   }
 };
 
-std::vector<std::uint8_t> concat(const LogContents&, const std::string& path, runlog::RecordKind kind) {
+std::vector<std::uint8_t> concat(const LogContents&, const std::string& path,
+                                 runlog::RecordKind kind) {
   std::vector<std::uint8_t> out;
   const std::vector<std::uint8_t> bytes = runlog::read_file(path);
   runlog::Parser p(bytes, path);
@@ -277,7 +285,8 @@ TEST(TxEmulateFaults, LossyLinkAcceptsNoWrongFrame) {
     prev = f.seq;
     sent.emplace(f.seq, f);
   });
-  EXPECT_EQ(robot_dec.stats().crc_errors + robot_dec.stats().cobs_errors + robot_dec.unpack_errors(), 0u);
+  EXPECT_EQ(
+      robot_dec.stats().crc_errors + robot_dec.stats().cobs_errors + robot_dec.unpack_errors(), 0u);
   ASSERT_GT(sent.size(), 50u);
   ASSERT_LT(sent.size(), 65536u);  // no sequence wrap: the seq identifies the frame
 
@@ -316,8 +325,10 @@ TEST(TxEmulateFaults, LossyLinkAcceptsNoWrongFrame) {
   EXPECT_EQ(from_log.size(), tap.accepted.size());
   EXPECT_GT(log.rx_decoder.crc_errors, 0u);
   EXPECT_EQ(r.summary.at("link").at("crc_errors"), log.rx_decoder.crc_errors);
-  std::printf("[ figures  ] robot sent %zu frames, ground accepted %zu, CRC errors %u, COBS errors %u, 0 wrong\n",
-              sent.size(), from_log.size(), log.rx_decoder.crc_errors, log.rx_decoder.cobs_errors);
+  std::printf(
+      "[ figures  ] robot sent %zu frames, ground accepted %zu, CRC errors %u, COBS errors %u, 0 "
+      "wrong\n",
+      sent.size(), from_log.size(), log.rx_decoder.crc_errors, log.rx_decoder.cobs_errors);
 }
 
 // ---- 7. --resume after the link dropped and came back -------------------------------------------
@@ -335,12 +346,14 @@ const char* kOutageScenario = R"({
 TEST(TxEmulateResume, WithoutResumeTheRunStopsWithExit3) {
   const std::string dir = test_dir();
   write_file(dir + "/outage.json", kOutageScenario);
-  const TxRun r = tx_emulate(dir, {"--traj", "circle", "--scenario", dir + "/outage.json", "--no-log"});
+  const TxRun r =
+      tx_emulate(dir, {"--traj", "circle", "--scenario", dir + "/outage.json", "--no-log"});
   EXPECT_EQ(r.out.status.code, 3) << r.out.err;
   EXPECT_THAT(r.out.err, HasSubstr("link lost: no frames from the robot for 1.0 s"));
   ASSERT_TRUE(r.summary.is_object());
   EXPECT_EQ(r.summary.at("outcome"), "link lost");
-  EXPECT_EQ(r.summary.at("outcome_text"), "link was lost; the robot is stopped (use --resume to continue)");
+  EXPECT_EQ(r.summary.at("outcome_text"),
+            "link was lost; the robot is stopped (use --resume to continue)");
   // The robot was stopped (by the HELLO that found it running) short of the end.
   EXPECT_EQ(r.summary.at("robot").at("traj_done"), false);
 }
@@ -348,7 +361,8 @@ TEST(TxEmulateResume, WithoutResumeTheRunStopsWithExit3) {
 TEST(TxEmulateResume, ResumeContinuesTheReference) {
   const std::string dir = test_dir();
   write_file(dir + "/outage.json", kOutageScenario);
-  const TxRun r = tx_emulate(dir, {"--traj", "circle", "--scenario", dir + "/outage.json", "--resume", "--no-log"});
+  const TxRun r = tx_emulate(
+      dir, {"--traj", "circle", "--scenario", dir + "/outage.json", "--resume", "--no-log"});
   EXPECT_EQ(r.out.status.code, 0) << r.out.err;
   EXPECT_THAT(r.out.err, HasSubstr("link lost: no frames from the robot for 1.0 s"));
   EXPECT_THAT(r.out.err, HasSubstr("link reopened: handshake again"));
@@ -385,18 +399,23 @@ TEST(TxEmulateResume, ResumeContinuesTheReference) {
     if (prev) arc += (c - *prev).norm();
     prev = c;
   }
-  EXPECT_LT(worst, 0.010) << "C left the circle by " << worst * 1e3 << " mm at t = " << worst_t << " s";
+  EXPECT_LT(worst, 0.010) << "C left the circle by " << worst * 1e3 << " mm at t = " << worst_t
+                          << " s";
   // It went round once and ended where the reference ends, at rest at its start (L, 0): the
   // stop and the restart happen along the path, so nothing is driven twice or skipped. The
   // uninterrupted run travels 2 pi 0.5 = 3.142 m; 3 cm allows for the stop and the re-ramp.
   ASSERT_FALSE(tap.world.empty());
   const PlantState& end = tap.world.back();
-  const Eigen::Vector2d c_end(end.x_m + L * std::cos(end.theta_rad), end.y_m + L * std::sin(end.theta_rad));
+  const Eigen::Vector2d c_end(end.x_m + L * std::cos(end.theta_rad),
+                              end.y_m + L * std::sin(end.theta_rad));
   EXPECT_LT((c_end - Eigen::Vector2d(L, 0.0)).norm(), 0.01)
-      << "the run ended at (" << c_end.x() << ", " << c_end.y() << "), not at the end of the circle (" << L << ", 0)";
+      << "the run ended at (" << c_end.x() << ", " << c_end.y()
+      << "), not at the end of the circle (" << L << ", 0)";
   EXPECT_NEAR(arc, 2 * M_PI * 0.5, 0.03);
-  std::printf("[ figures  ] resumed run: C within %.2f mm of the circle, arc %.3f m, ends %.1f mm from the end\n",
-              worst * 1e3, arc, (c_end - Eigen::Vector2d(L, 0.0)).norm() * 1e3);
+  std::printf(
+      "[ figures  ] resumed run: C within %.2f mm of the circle, arc %.3f m, ends %.1f mm from the "
+      "end\n",
+      worst * 1e3, arc, (c_end - Eigen::Vector2d(L, 0.0)).norm() * 1e3);
 }
 
 // ---- Ctrl-C in virtual time: the signal reaches the run on the io_context ----------------------

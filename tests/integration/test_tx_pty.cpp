@@ -28,7 +28,8 @@ using ::testing::HasSubstr;
 const std::vector<std::string> kCircle = {"--traj", "circle", "--radius", "0.3", "--speed", "0.25"};
 constexpr double kCircleDuration = 9.04;  // [s] see above
 
-std::vector<std::string> tx_args(const std::string& port, const std::string& log, std::vector<std::string> extra = {}) {
+std::vector<std::string> tx_args(const std::string& port, const std::string& log,
+                                 std::vector<std::string> extra = {}) {
   std::vector<std::string> a{kGround, "tx"};
   a.insert(a.end(), kCircle.begin(), kCircle.end());
   a.insert(a.end(), {"--port", port, "--log", log});
@@ -36,7 +37,9 @@ std::vector<std::string> tx_args(const std::string& port, const std::string& log
   return a;
 }
 
-bool contains(const std::string& s, const std::string& what) { return s.find(what) != std::string::npos; }
+bool contains(const std::string& s, const std::string& what) {
+  return s.find(what) != std::string::npos;
+}
 
 // Waits for a line on tx's stderr (session notes are plain lines when stderr is not a tty).
 bool wait_err(Process& p, const std::string& what, std::chrono::milliseconds timeout = 10s) {
@@ -101,7 +104,8 @@ TEST(TxOverPty, CircleCompletesWithSmallErrorAndCleanLink) {
   Emulator emu = start_emulator(dir, {"--truth-log", dir + "/truth.glog"});
   ASSERT_FALSE(emu.pty.empty());
   const std::string log_path = dir + "/run.glog";
-  Process tx = Process::spawn(tx_args(emu.pty, log_path, {"--json"}), dir + "/tx.out", dir + "/tx.err");
+  Process tx =
+      Process::spawn(tx_args(emu.pty, log_path, {"--json"}), dir + "/tx.out", dir + "/tx.err");
 
   // While it runs, a second tx on the same port is refused (busy, naming the holder) and
   // sends nothing: the first run's link stays clean (checked below: no CRC errors, and the
@@ -110,7 +114,8 @@ TEST(TxOverPty, CircleCompletesWithSmallErrorAndCleanLink) {
   const RunOutput second =
       run(tx_args(emu.pty, dir + "/second.glog"), dir + "/second.out", dir + "/second.err", 10s);
   EXPECT_EQ(second.status.code, 3) << second.status.str() << "\n" << second.err;
-  EXPECT_THAT(second.err, HasSubstr("ground: error: serial " + emu.pty + ": busy: another process has it open exclusively"));
+  EXPECT_THAT(second.err, HasSubstr("ground: error: serial " + emu.pty +
+                                    ": busy: another process has it open exclusively"));
   EXPECT_THAT(second.err, HasSubstr("pid " + std::to_string(tx.pid()) + " (ground)"));
 
   const auto st = tx.wait_for(30s);
@@ -153,9 +158,10 @@ TEST(TxOverPty, CircleCompletesWithSmallErrorAndCleanLink) {
   // the count is the robot-clock span / period + 1 exactly, and the robot clock (the emulator's
   // real-time clock) spans the host-clock span within 2 %.
   ASSERT_GE(log.tx_count(RL_MSG_SET_PARAMS), 1u);
-  const auto& params = std::get<wire::SetParams>(
-      std::find_if(log.tx.begin(), log.tx.end(), [](const TimedFrame& f) { return f.frame.type == RL_MSG_SET_PARAMS; })
-          ->frame.msg);
+  const auto& params =
+      std::get<wire::SetParams>(std::find_if(log.tx.begin(), log.tx.end(), [](const TimedFrame& f) {
+                                  return f.frame.type == RL_MSG_SET_PARAMS;
+                                })->frame.msg);
   const double period_s = params.raw.telemetry_period_ms / 1000.0;
   EXPECT_EQ(params.raw.telemetry_period_ms, 20);
   std::vector<const TimedFrame*> tm;
@@ -212,9 +218,11 @@ TEST(TxOverPty, CircleCompletesWithSmallErrorAndCleanLink) {
   ASSERT_FALSE(truth.empty());
   EXPECT_LT(std::abs(truth.back().v), FW_REST_SPEED_MPS);
   EXPECT_LT(std::abs(truth.back().omega), FW_REST_RATE_RADPS);
-  std::printf("[ figures  ] rms %.3f mm, max %.3f mm (true rms %.3f mm, max %.3f mm), %llu telemetry, rtt p50 %.1f ms\n",
-              s.rms_err_m * 1e3, s.max_err_m * 1e3, true_err.rms() * 1e3, true_err.max() * 1e3,
-              static_cast<unsigned long long>(s.telemetry), s.rtt_p50_ms);
+  std::printf(
+      "[ figures  ] rms %.3f mm, max %.3f mm (true rms %.3f mm, max %.3f mm), %llu telemetry, rtt "
+      "p50 %.1f ms\n",
+      s.rms_err_m * 1e3, s.max_err_m * 1e3, true_err.rms() * 1e3, true_err.max() * 1e3,
+      static_cast<unsigned long long>(s.telemetry), s.rtt_p50_ms);
 }
 
 // ---- 3b. the emulator killed mid-run ------------------------------------------------------------
@@ -224,7 +232,8 @@ TEST(TxOverPty, EmulatorKilledMidRunExits3WithAClosedLog) {
   Emulator emu = start_emulator(dir);
   ASSERT_FALSE(emu.pty.empty());
   const std::string log_path = dir + "/run.glog";
-  Process tx = Process::spawn(tx_args(emu.pty, log_path, {"--reopen-for", "0.5"}), dir + "/tx.out", dir + "/tx.err");
+  Process tx = Process::spawn(tx_args(emu.pty, log_path, {"--reopen-for", "0.5"}), dir + "/tx.out",
+                              dir + "/tx.err");
   ASSERT_TRUE(wait_err(tx, "robot event: started")) << tx.err();
   std::this_thread::sleep_for(1s);
   ASSERT_TRUE(tx.running());
@@ -234,7 +243,8 @@ TEST(TxOverPty, EmulatorKilledMidRunExits3WithAClosedLog) {
   // Within its timeout: the link timeout (1 s; here the pty hangs up at once) plus
   // --reopen-for 0.5 s, plus 1 s for a loaded host.
   const auto st = tx.wait_for(10s);
-  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_kill).count();
+  const double took_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_kill).count();
   ASSERT_TRUE(st.has_value()) << tx.err();
   EXPECT_TRUE(st->exited && st->code == 3) << st->str() << "\n" << tx.err();
   EXPECT_LT(took_s, 1.0 + 0.5 + 1.0);
@@ -256,7 +266,8 @@ TEST(TxOverPty, EmulatorKilledMidRunExits3WithAClosedLog) {
   std::printf("[ figures  ] tx exited %.3f s after the emulator was killed\n", took_s);
 }
 
-// ---- 3c. Ctrl-C: STOP, exit 130; a second Ctrl-C: ESTOP ------------------------------------------
+// ---- 3c. Ctrl-C: STOP, exit 130; a second Ctrl-C: ESTOP
+// ------------------------------------------
 
 TEST(TxOverPty, SigintStopsTheRobotAndExits130) {
   const std::string dir = test_dir();
@@ -280,7 +291,8 @@ TEST(TxOverPty, SigintStopsTheRobotAndExits130) {
   const LogContents log = read_log(log_path);
   EXPECT_FALSE(log.stats.torn_tail);
   // tx sent STOP after the interrupt, and no ESTOP.
-  const auto stop = std::find_if(log.tx.begin(), log.tx.end(), [](const TimedFrame& f) { return f.frame.type == RL_MSG_STOP; });
+  const auto stop = std::find_if(log.tx.begin(), log.tx.end(),
+                                 [](const TimedFrame& f) { return f.frame.type == RL_MSG_STOP; });
   ASSERT_NE(stop, log.tx.end());
   EXPECT_GE(stop->t_us, t_int);
   EXPECT_EQ(log.tx_count(RL_MSG_ESTOP), 0u);
@@ -293,7 +305,9 @@ TEST(TxOverPty, SigintStopsTheRobotAndExits130) {
   });
   EXPECT_TRUE(acked);
   const auto ev = events(log);
-  const bool stopped = std::any_of(ev.begin(), ev.end(), [](const wire::Event& e) { return e.code == RL_EV_STOPPED && e.arg == 0; });
+  const bool stopped = std::any_of(ev.begin(), ev.end(), [](const wire::Event& e) {
+    return e.code == RL_EV_STOPPED && e.arg == 0;
+  });
   EXPECT_TRUE(stopped);
   const auto last = last_telemetry(log);
   ASSERT_TRUE(last.has_value());
@@ -320,7 +334,8 @@ TEST(TxOverPty, SecondSigintSendsEstop) {
   ASSERT_FALSE(emu.pty.empty());
   const std::string log_path = dir + "/run.glog";
   // A slow STOP (0.1 m/s^2: 2.5 s to rest from 0.25 m/s) leaves time for the second Ctrl-C.
-  Process tx = Process::spawn(tx_args(emu.pty, log_path, {"--stop-decel", "0.1"}), dir + "/tx.out", dir + "/tx.err");
+  Process tx = Process::spawn(tx_args(emu.pty, log_path, {"--stop-decel", "0.1"}), dir + "/tx.out",
+                              dir + "/tx.err");
   ASSERT_TRUE(wait_err(tx, "robot event: started")) << tx.err();
   std::this_thread::sleep_for(1500ms);
   tx.signal(SIGINT);
@@ -368,10 +383,12 @@ struct OwnedRecord {
   bool operator==(const OwnedRecord&) const = default;
 };
 
-std::vector<OwnedRecord> all_records(std::span<const std::uint8_t> bytes, runlog::ParseStats* stats) {
+std::vector<OwnedRecord> all_records(std::span<const std::uint8_t> bytes,
+                                     runlog::ParseStats* stats) {
   std::vector<OwnedRecord> out;
   runlog::Parser p(bytes, "log");
-  while (const auto r = p.next()) out.push_back({r->kind, r->t_us, {r->payload.begin(), r->payload.end()}, r->offset});
+  while (const auto r = p.next())
+    out.push_back({r->kind, r->t_us, {r->payload.begin(), r->payload.end()}, r->offset});
   if (stats) *stats = p.stats();
   return out;
 }
@@ -405,15 +422,17 @@ TEST(TxOverPty, KillMinus9LeavesALogReadableToTheLastFlush) {
   // so the newest record is at most ~120 ms older than the kill; 300 ms allows for a loaded host.
   const std::uint64_t newest = recs.back().t_us;
   EXPECT_LE(newest, t_kill);
-  EXPECT_LT(t_kill - newest, 300'000u) << "newest record " << (t_kill - newest) / 1000 << " ms before the kill";
+  EXPECT_LT(t_kill - newest, 300'000u)
+      << "newest record " << (t_kill - newest) / 1000 << " ms before the kill";
   // Everything up to then decodes: the handshake, START, telemetry of about 1.5 s, no summary.
   const LogContents log = parse_log(bytes, log_path);
   EXPECT_EQ(log.tx_count(RL_MSG_START), 1u);
   EXPECT_GT(log.summary.telemetry, 60u);
   EXPECT_EQ(log.summary.rx_decoder.crc_errors, 0u);
   EXPECT_EQ(log.final_summary(), nullptr);
-  std::printf("[ figures  ] after kill -9 the newest record is %.1f ms older than the kill (%zu records)\n",
-              static_cast<double>(t_kill - newest) / 1000.0, recs.size());
+  std::printf(
+      "[ figures  ] after kill -9 the newest record is %.1f ms older than the kill (%zu records)\n",
+      static_cast<double>(t_kill - newest) / 1000.0, recs.size());
 
   // A torn final record is detected and never misread: cut the real file at every byte of its
   // last three records. The parser must deliver exactly the whole records before the cut,

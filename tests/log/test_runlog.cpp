@@ -12,14 +12,18 @@ namespace gl = ground::runlog;
 
 namespace {
 
-std::vector<std::uint8_t> bytes(std::string_view s) { return {s.begin(), s.end()}; }
+std::vector<std::uint8_t> bytes(std::string_view s) {
+  return {s.begin(), s.end()};
+}
 
 std::vector<std::uint8_t> sample_log(int records) {
   std::vector<std::uint8_t> out;
   gl::append_header(out, {{"tool", "ground"}, {"port", "test"}});
   for (int i = 0; i < records; ++i) {
-    const std::vector<std::uint8_t> payload(static_cast<std::size_t>(i % 7 + 1), static_cast<std::uint8_t>(i));
-    gl::append_record(out, i % 2 ? gl::RecordKind::kRx : gl::RecordKind::kTx, 1000u * static_cast<unsigned>(i), payload);
+    const std::vector<std::uint8_t> payload(static_cast<std::size_t>(i % 7 + 1),
+                                            static_cast<std::uint8_t>(i));
+    gl::append_record(out, i % 2 ? gl::RecordKind::kRx : gl::RecordKind::kTx,
+                      1000u * static_cast<unsigned>(i), payload);
   }
   return out;
 }
@@ -48,7 +52,8 @@ TEST(RunLog, RoundTrip) {
   ASSERT_EQ(recs.size(), 50u);
   for (int i = 0; i < 50; ++i) {
     EXPECT_EQ(recs[static_cast<std::size_t>(i)].t_us, 1000u * static_cast<unsigned>(i));
-    EXPECT_EQ(recs[static_cast<std::size_t>(i)].payload.size(), static_cast<std::size_t>(i % 7 + 1));
+    EXPECT_EQ(recs[static_cast<std::size_t>(i)].payload.size(),
+              static_cast<std::size_t>(i % 7 + 1));
     EXPECT_EQ(recs[static_cast<std::size_t>(i)].payload[0], static_cast<std::uint8_t>(i));
   }
   EXPECT_FALSE(p.stats().torn_tail);
@@ -93,7 +98,8 @@ TEST(RunLog, TornTailAtEveryCutIsDetectedNotMisread) {
     EXPECT_TRUE(p.stats().torn_tail) << "cut at " << cut;
   }
   // Cut exactly at a record boundary: nothing is torn.
-  std::vector<std::uint8_t> data(full.begin(), full.begin() + static_cast<std::ptrdiff_t>(last_start));
+  std::vector<std::uint8_t> data(full.begin(),
+                                 full.begin() + static_cast<std::ptrdiff_t>(last_start));
   gl::Parser p(data, "mem");
   EXPECT_EQ(all(p).size(), 9u);
   EXPECT_FALSE(p.stats().torn_tail);
@@ -134,8 +140,9 @@ TEST(RunLog, NewerVersionIsANamedError) {
     gl::Parser p(data, "future.glog");
     FAIL();
   } catch (const ground::ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("format version 2 is newer than this tool reads (up to 1)"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("format version 2 is newer than this tool reads (up to 1)"),
+        std::string::npos)
         << e.what();
   }
 }

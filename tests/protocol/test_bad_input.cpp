@@ -48,7 +48,8 @@ DecodeRun decode(const Bytes& data, size_t chunk = 0) {
       n -= used;
       if (got) {
         EXPECT_LE(f.payload_len, RL_MAX_PAYLOAD);
-        run.frames.push_back({f.version, f.type, f.seq, Bytes(f.payload, f.payload + f.payload_len)});
+        run.frames.push_back(
+            {f.version, f.type, f.seq, Bytes(f.payload, f.payload + f.payload_len)});
       }
     }
   }
@@ -118,7 +119,7 @@ TEST(BadInput, RandomBytesAreAccountedForAndNeverDelivered) {
   EXPECT_TRUE(run.frames.empty());
   EXPECT_EQ(run.stats.frames_ok + rejected(run.stats), seg.count);
   EXPECT_EQ(run.stats.bytes_dropped, seg.bytes);
-  EXPECT_GT(run.stats.oversize, 0u);     // 2^20 bytes, ~4096 zeros: some segments > 174
+  EXPECT_GT(run.stats.oversize, 0u);  // 2^20 bytes, ~4096 zeros: some segments > 174
   EXPECT_GT(run.stats.crc_errors, 0u);
   EXPECT_GT(run.stats.cobs_errors, 0u);
 }
@@ -171,7 +172,9 @@ TEST(BadInput, EverySingleAndDoubleBitErrorInTheBodyIsCaughtByTheCrc) {
     const size_t bits = body.size() * 8;
     const uint16_t good = rl_crc16(body.data(), body.size() - 2);
     ASSERT_EQ(good, static_cast<uint16_t>(body[body.size() - 2] | body.back() << 8));
-    auto flip = [](Bytes& b, size_t i) { b[i / 8] = static_cast<uint8_t>(b[i / 8] ^ (1u << (i % 8))); };
+    auto flip = [](Bytes& b, size_t i) {
+      b[i / 8] = static_cast<uint8_t>(b[i / 8] ^ (1u << (i % 8)));
+    };
     auto accepted = [](const Bytes& b) {
       const uint16_t rx = static_cast<uint16_t>(b[b.size() - 2] | b.back() << 8);
       return rl_crc16(b.data(), b.size() - 2) == rx;
@@ -234,8 +237,8 @@ TEST(BadInput, EveryBodyLengthUpToAndPastTheMaximum) {
 TEST(BadInput, BadVersionAndUnknownTypeAreCountedNotDelivered_ExceptHello) {
   auto frame = [](uint8_t version, uint8_t type, const Bytes& payload) {
     Bytes out(RL_MAX_FRAME);
-    const size_t n = rl_frame_encode_v(version, type, 9, payload.data(), payload.size(),
-                                       out.data(), out.size());
+    const size_t n =
+        rl_frame_encode_v(version, type, 9, payload.data(), payload.size(), out.data(), out.size());
     out.resize(n);
     return out;
   };

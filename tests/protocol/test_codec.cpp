@@ -101,7 +101,8 @@ TEST(Frame, EncodeRefusesOversizePayloadAndShortBuffers) {
   uint8_t payload[RL_MAX_PAYLOAD + 1] = {};
   uint8_t out[RL_MAX_FRAME + 8];
   EXPECT_EQ(rl_frame_encode(RL_MSG_SETPOINTS, 1, payload, RL_MAX_PAYLOAD + 1, out, sizeof out), 0u);
-  const size_t full = rl_frame_encode(RL_MSG_SETPOINTS, 1, payload, RL_MAX_PAYLOAD, out, sizeof out);
+  const size_t full =
+      rl_frame_encode(RL_MSG_SETPOINTS, 1, payload, RL_MAX_PAYLOAD, out, sizeof out);
   ASSERT_GT(full, 0u);
   EXPECT_LE(full, RL_MAX_FRAME);
   // Every capacity short of the frame is refused, the exact one accepted.
@@ -119,7 +120,8 @@ TEST(Frame, MaxFrameIsTheWorstCase) {
   uint8_t payload[RL_MAX_PAYLOAD];
   std::memset(payload, 0x55, sizeof payload);
   uint8_t out[RL_MAX_FRAME];
-  const size_t n = rl_frame_encode(RL_MSG_SETPOINTS, 0x0101, payload, sizeof payload, out, sizeof out);
+  const size_t n =
+      rl_frame_encode(RL_MSG_SETPOINTS, 0x0101, payload, sizeof payload, out, sizeof out);
   EXPECT_GE(n, RL_MAX_BODY + 2u);
   EXPECT_LE(n, RL_MAX_FRAME);
 }
@@ -127,10 +129,10 @@ TEST(Frame, MaxFrameIsTheWorstCase) {
 // Payload size of every type, worked from messages.h.
 TEST(Messages, PayloadSizes) {
   const std::vector<std::pair<uint8_t, size_t>> sizes = {
-      {RL_MSG_HELLO, 8},      {RL_MSG_HELLO_ACK, 20}, {RL_MSG_ACK, 3},        {RL_MSG_NACK, 5},
-      {RL_MSG_SET_PARAMS, 56}, {RL_MSG_SET_GAINS, 41}, {RL_MSG_START, 3},     {RL_MSG_STOP, 2},
-      {RL_MSG_ESTOP, 0},      {RL_MSG_PING, 8},       {RL_MSG_PONG, 16},     {RL_MSG_HEARTBEAT, 4},
-      {RL_MSG_TELEMETRY, 62}, {RL_MSG_EVENT, 8}};
+      {RL_MSG_HELLO, 8},       {RL_MSG_HELLO_ACK, 20}, {RL_MSG_ACK, 3},   {RL_MSG_NACK, 5},
+      {RL_MSG_SET_PARAMS, 56}, {RL_MSG_SET_GAINS, 41}, {RL_MSG_START, 3}, {RL_MSG_STOP, 2},
+      {RL_MSG_ESTOP, 0},       {RL_MSG_PING, 8},       {RL_MSG_PONG, 16}, {RL_MSG_HEARTBEAT, 4},
+      {RL_MSG_TELEMETRY, 62},  {RL_MSG_EVENT, 8}};
   for (const auto& [type, size] : sizes) {
     rl_msg m{};
     m.type = type;

@@ -3,9 +3,9 @@
 // SI values (raw * LSB) and, through to_rl, the raw values.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstring>
-#include <cctype>
 #include <fstream>
 #include <functional>
 #include <set>
@@ -26,10 +26,10 @@ struct Spec {
 };
 
 // SI member: value = raw / scale (scale = counts per SI unit).
-#define SI_FIELD(T, member, key, scale)                                             \
-  Spec {                                                                            \
-    key, [](Message& m, double r) { std::get<T>(m).member = r / (scale); },         \
-        [](const Message& m) { return std::get<T>(m).member * (scale); }            \
+#define SI_FIELD(T, member, key, scale)                                     \
+  Spec {                                                                    \
+    key, [](Message& m, double r) { std::get<T>(m).member = r / (scale); }, \
+        [](const Message& m) { return std::get<T>(m).member * (scale); }    \
   }
 // Integer member: value = raw.
 #define INT_FIELD(T, member, key)                                                   \
@@ -134,22 +134,23 @@ std::vector<Spec> specs_for(const std::string& type) {
                return static_cast<double>(std::get<Setpoints>(m).samples.size());
              }},
         Spec{"flags",
-             [](Message& m, double r) { std::get<Setpoints>(m).end = (static_cast<int>(r) & 1) != 0; },
+             [](Message& m, double r) {
+               std::get<Setpoints>(m).end = (static_cast<int>(r) & 1) != 0;
+             },
              [](const Message& m) { return std::get<Setpoints>(m).end ? 1.0 : 0.0; }}};
     for (size_t i = 0; i < RL_SETPOINTS_MAX; ++i) {
       const std::string p = "samples[" + std::to_string(i) + "].";
       auto add = [&](const char* name, double Setpoint::*member, double scale) {
-        s.push_back(Spec{
-            p + name,
-            [i, member, scale](Message& m, double r) {
-              auto& v = std::get<Setpoints>(m).samples;
-              ASSERT_LT(i, v.size()) << "count must come before the samples";
-              v[i].*member = r / scale;
-            },
-            [i, member, scale](const Message& m) {
-              const auto& v = std::get<Setpoints>(m).samples;
-              return i < v.size() ? v[i].*member * scale : std::nan("");
-            }});
+        s.push_back(Spec{p + name,
+                         [i, member, scale](Message& m, double r) {
+                           auto& v = std::get<Setpoints>(m).samples;
+                           ASSERT_LT(i, v.size()) << "count must come before the samples";
+                           v[i].*member = r / scale;
+                         },
+                         [i, member, scale](const Message& m) {
+                           const auto& v = std::get<Setpoints>(m).samples;
+                           return i < v.size() ? v[i].*member * scale : std::nan("");
+                         }});
       };
       add("x", &Setpoint::x, pos_counts_per_m);
       add("y", &Setpoint::y, pos_counts_per_m);
@@ -191,16 +192,16 @@ void set_raw_fields(Raw& raw, const VectorFile& v, std::set<std::string>& used);
 
 template <>
 void set_raw_fields(rl_set_params& raw, const VectorFile& v, std::set<std::string>& used) {
-#define X_SET(ctype, name, unit, lo, hi, doc)                                             \
-  raw.name = std::is_same_v<ctype, float> ? static_cast<ctype>(v.f32(#name))              \
-                                          : static_cast<ctype>(v.integer(#name));         \
+#define X_SET(ctype, name, unit, lo, hi, doc)                                     \
+  raw.name = std::is_same_v<ctype, float> ? static_cast<ctype>(v.f32(#name))      \
+                                          : static_cast<ctype>(v.integer(#name)); \
   used.insert(#name);
   RL_PARAMS_FIELDS(X_SET)
 }
 
 template <>
-void set_raw_fields(rl_set_gains& raw, const VectorFile& v, std::set<std::string>& used) {
-  RL_GAINS_FIELDS(X_SET)
+void set_raw_fields(rl_set_gains& raw, const VectorFile& v,
+                    std::set<std::string>& used){RL_GAINS_FIELDS(X_SET)
 #undef X_SET
 }
 
@@ -381,13 +382,16 @@ TEST(ProtocolDoc, ParamsAndGainsTablesMatchTheXMacros) {
     const std::string t = ctype;
     return t == "float" ? "f32" : t == "uint32_t" ? "u32" : t == "uint16_t" ? "u16" : "u8";
   };
-  auto size_of = [](const std::string& t) { return t == "f32" || t == "u32" ? 4u : t == "u16" ? 2u : 1u; };
+  auto size_of = [](const std::string& t) {
+    return t == "f32" || t == "u32" ? 4u : t == "u16" ? 2u : 1u;
+  };
   auto strip = [](std::string s) {
     while (!s.empty() && (s.back() == 'f' || s.back() == 'u')) s.pop_back();
     return s;
   };
   std::vector<Row> want_params, want_gains;
-#define X_ROW(ctype, name, unit, lo, hi, doc) rows.push_back({#name, type_name(#ctype), strip(#lo), strip(#hi), 0});
+#define X_ROW(ctype, name, unit, lo, hi, doc) \
+  rows.push_back({#name, type_name(#ctype), strip(#lo), strip(#hi), 0});
   {
     auto& rows = want_params;
     RL_PARAMS_FIELDS(X_ROW)

@@ -30,14 +30,14 @@
 
 static int failures = 0;
 
-#define CHECK(cond, ...)                                   \
-  do {                                                     \
-    if (!(cond)) {                                         \
-      ++failures;                                          \
+#define CHECK(cond, ...)                                                \
+  do {                                                                  \
+    if (!(cond)) {                                                      \
+      ++failures;                                                       \
       fprintf(stderr, "%s:%d: FAILED %s: ", __FILE__, __LINE__, #cond); \
-      fprintf(stderr, __VA_ARGS__);                        \
-      fprintf(stderr, "\n");                               \
-    }                                                      \
+      fprintf(stderr, __VA_ARGS__);                                     \
+      fprintf(stderr, "\n");                                            \
+    }                                                                   \
   } while (0)
 
 /* ---- field descriptors: name -> member of rl_msg ------------------------------------- */
@@ -54,16 +54,21 @@ typedef struct field_desc {
   kind k;
 } field_desc;
 
-#define FD(T, lower, member, k) {RL_MSG_##T, #member, offsetof(rl_msg, u.lower.member), k}
+#define FD(T, lower, member, k) \
+  { RL_MSG_##T, #member, offsetof(rl_msg, u.lower.member), k }
 #define FD_PARAM(ctype, name, unit, lo, hi, doc) FD(SET_PARAMS, set_params, name, K_##ctype),
 #define FD_GAIN(ctype, name, unit, lo, hi, doc) FD(SET_GAINS, set_gains, name, K_##ctype),
-#define FD_SAMPLE(i)                                                                      \
-  {RL_MSG_SETPOINTS, "samples[" #i "].x", offsetof(rl_msg, u.setpoints.samples[i].x), K_I32}, \
-  {RL_MSG_SETPOINTS, "samples[" #i "].y", offsetof(rl_msg, u.setpoints.samples[i].y), K_I32}, \
-  {RL_MSG_SETPOINTS, "samples[" #i "].vx", offsetof(rl_msg, u.setpoints.samples[i].vx), K_I16}, \
-  {RL_MSG_SETPOINTS, "samples[" #i "].vy", offsetof(rl_msg, u.setpoints.samples[i].vy), K_I16}, \
-  {RL_MSG_SETPOINTS, "samples[" #i "].ax", offsetof(rl_msg, u.setpoints.samples[i].ax), K_I16}, \
-  {RL_MSG_SETPOINTS, "samples[" #i "].ay", offsetof(rl_msg, u.setpoints.samples[i].ay), K_I16},
+#define FD_SAMPLE(i)                                                                              \
+  {RL_MSG_SETPOINTS, "samples[" #i "].x", offsetof(rl_msg, u.setpoints.samples[i].x), K_I32},     \
+      {RL_MSG_SETPOINTS, "samples[" #i "].y", offsetof(rl_msg, u.setpoints.samples[i].y), K_I32}, \
+      {RL_MSG_SETPOINTS, "samples[" #i "].vx", offsetof(rl_msg, u.setpoints.samples[i].vx),       \
+       K_I16},                                                                                    \
+      {RL_MSG_SETPOINTS, "samples[" #i "].vy", offsetof(rl_msg, u.setpoints.samples[i].vy),       \
+       K_I16},                                                                                    \
+      {RL_MSG_SETPOINTS, "samples[" #i "].ax", offsetof(rl_msg, u.setpoints.samples[i].ax),       \
+       K_I16},                                                                                    \
+      {RL_MSG_SETPOINTS, "samples[" #i "].ay", offsetof(rl_msg, u.setpoints.samples[i].ay),       \
+       K_I16},
 
 static const field_desc fields[] = {
     FD(HELLO, hello, min_version, K_U8),
@@ -88,15 +93,13 @@ static const field_desc fields[] = {
     FD(NACK, nack, acked_type, K_U8),
     FD(NACK, nack, reason, K_U8),
     FD(NACK, nack, field, K_U8),
-    RL_PARAMS_FIELDS(FD_PARAM)
-    RL_GAINS_FIELDS(FD_GAIN)
-    FD(SETPOINTS, setpoints, first_index, K_U32),
+    RL_PARAMS_FIELDS(FD_PARAM) RL_GAINS_FIELDS(FD_GAIN)
+        FD(SETPOINTS, setpoints, first_index, K_U32),
     FD(SETPOINTS, setpoints, period_ms, K_U16),
     FD(SETPOINTS, setpoints, count, K_U8),
     FD(SETPOINTS, setpoints, flags, K_U8),
-    FD_SAMPLE(0) FD_SAMPLE(1) FD_SAMPLE(2) FD_SAMPLE(3) FD_SAMPLE(4)
-    FD_SAMPLE(5) FD_SAMPLE(6) FD_SAMPLE(7) FD_SAMPLE(8) FD_SAMPLE(9)
-    FD(START, start, delay_ms, K_U16),
+    FD_SAMPLE(0) FD_SAMPLE(1) FD_SAMPLE(2) FD_SAMPLE(3) FD_SAMPLE(4) FD_SAMPLE(5) FD_SAMPLE(6)
+        FD_SAMPLE(7) FD_SAMPLE(8) FD_SAMPLE(9) FD(START, start, delay_ms, K_U16),
     FD(START, start, flags, K_U8),
     FD(STOP, stop, decel_mm_s2, K_U16),
     FD(PING, ping, id, K_U32),
@@ -146,9 +149,13 @@ static const uint8_t all_types[] = {
 
 static size_t kind_size(kind k) {
   switch (k) {
-    case K_U8: return 1;
-    case K_U16: case K_I16: return 2;
-    default: return 4;
+    case K_U8:
+      return 1;
+    case K_U16:
+    case K_I16:
+      return 2;
+    default:
+      return 4;
   }
 }
 
@@ -227,7 +234,10 @@ static int parse_hex(const char* text, uint8_t* out, size_t cap, size_t* len) {
   *len = 0;
   while (*text) {
     unsigned b;
-    if (*text == ' ') { ++text; continue; }
+    if (*text == ' ') {
+      ++text;
+      continue;
+    }
     if (sscanf(text, "%2x", &b) != 1 || *len >= cap) return 0;
     out[(*len)++] = (uint8_t)b;
     text += 2;
@@ -253,7 +263,10 @@ static int parse_vector(const char* path, vector* v) {
     trim(line);
     if (line[0] == '#' || line[0] == '\0') continue;
     eq = strstr(line, " = ");
-    if (!eq) { CHECK(0, "%s: bad line '%s'", path, line); continue; }
+    if (!eq) {
+      CHECK(0, "%s: bad line '%s'", path, line);
+      continue;
+    }
     *eq = '\0';
     key = line;
     value = eq + 3;
@@ -311,8 +324,9 @@ static void check_vector(const char* path, uint8_t* type_covered) {
   } else {
     n = rl_frame_encode_v(v.version, v.msg.type, v.seq, payload, plen, out, sizeof out);
   }
-  CHECK(n == v.frame_len && memcmp(out, v.frame, n) == 0, "%s: encoded frame differs (%lu vs %lu bytes)",
-        path, (unsigned long)n, (unsigned long)v.frame_len);
+  CHECK(n == v.frame_len && memcmp(out, v.frame, n) == 0,
+        "%s: encoded frame differs (%lu vs %lu bytes)", path, (unsigned long)n,
+        (unsigned long)v.frame_len);
   CHECK(n <= RL_MAX_FRAME, "%s: frame longer than RL_MAX_FRAME", path);
 
   /* bytes -> fields */
@@ -386,8 +400,8 @@ static void check_hand_frames(void) {
 }
 
 /* ---- COBS: Wikipedia's example table ------------------------------------------------- */
-static void check_cobs_case(const uint8_t* raw, size_t raw_len, const uint8_t* enc,
-                            size_t enc_len, int line) {
+static void check_cobs_case(const uint8_t* raw, size_t raw_len, const uint8_t* enc, size_t enc_len,
+                            int line) {
   uint8_t out[600];
   uint8_t back[600];
   size_t n, back_len = 0;
@@ -467,7 +481,11 @@ static void check_cobs(void) {
     CHECK(rl_cobs_decode(trunc, sizeof trunc, out, sizeof out, &len) == RL_COBS_TRUNCATED,
           "truncated");
     CHECK(rl_cobs_decode(enc, 0, out, sizeof out, &len) == RL_COBS_OK && len == 0, "empty");
-    raw[0] = 0x05; raw[1] = 1; raw[2] = 2; raw[3] = 3; raw[4] = 4;
+    raw[0] = 0x05;
+    raw[1] = 1;
+    raw[2] = 2;
+    raw[3] = 3;
+    raw[4] = 4;
     CHECK(rl_cobs_decode(raw, 5, out, 3, &len) == RL_COBS_OVERFLOW, "overflow");
   }
 }
@@ -531,9 +549,18 @@ static rl_nack_reason expect_gains(const uint8_t* g, uint8_t* field, int out_of_
   const double p12 = (double)read_f(g, offsetof(rl_set_gains, h2_phi12));
   const double p22 = (double)read_f(g, offsetof(rl_set_gains, h2_phi22));
   const uint8_t c = g[offsetof(rl_set_gains, controller)];
-  if (c != 1u && c != 2u) { *field = 0; return RL_NACK_BAD_CONTROLLER; }
-  if (out_of_range_index >= 0) { *field = (uint8_t)out_of_range_index; return RL_NACK_OUT_OF_RANGE; }
-  if (p11 * p22 - p12 * p12 <= 0.0) { *field = 4; return RL_NACK_NOT_POSITIVE_DEFINITE; }
+  if (c != 1u && c != 2u) {
+    *field = 0;
+    return RL_NACK_BAD_CONTROLLER;
+  }
+  if (out_of_range_index >= 0) {
+    *field = (uint8_t)out_of_range_index;
+    return RL_NACK_OUT_OF_RANGE;
+  }
+  if (p11 * p22 - p12 * p12 <= 0.0) {
+    *field = 4;
+    return RL_NACK_NOT_POSITIVE_DEFINITE;
+  }
   *field = 0xFF;
   return RL_NACK_NONE;
 }
@@ -596,7 +623,9 @@ static void check_bounds(const char* params_path, const char* gains_path) {
    * field 4 (h2_phi12); [[2, 1.9], [1.9, 2]] has det 4 - 3.61 = 0.39 > 0 -> accepted. */
   {
     rl_set_gains q = g.msg.u.set_gains;
-    q.h2_phi11 = 2.0f; q.h2_phi12 = 2.0f; q.h2_phi22 = 2.0f;
+    q.h2_phi11 = 2.0f;
+    q.h2_phi12 = 2.0f;
+    q.h2_phi22 = 2.0f;
     CHECK(rl_check_gains(&q, &field) == RL_NACK_NOT_POSITIVE_DEFINITE && field == 4u,
           "singular Phi");
     q.h2_phi12 = -2.0f;

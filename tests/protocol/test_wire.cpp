@@ -71,7 +71,8 @@ TEST(Wire, EveryMessageRoundTripsThroughTheDecoder) {
   // Feed in awkward chunks of 7 bytes.
   for (size_t i = 0; i < stream.size(); i += 7) {
     const size_t n = std::min<size_t>(7, stream.size() - i);
-    dec.feed(std::span<const uint8_t>(stream.data() + i, n), [&](const Frame& f) { got.push_back(f); });
+    dec.feed(std::span<const uint8_t>(stream.data() + i, n),
+             [&](const Frame& f) { got.push_back(f); });
   }
   const auto msgs = one_of_each();
   ASSERT_EQ(got.size(), msgs.size());
@@ -110,7 +111,7 @@ TEST(Wire, SaturatesToTheFieldRangeAndMapsNanToZero) {
   EXPECT_EQ(w.ax, 32767);
   EXPECT_EQ(w.ay, 0);
   Telemetry t;
-  t.err_x = 10.0;  // saturating error field: 3.2767 m
+  t.err_x = 10.0;         // saturating error field: 3.2767 m
   t.robot_time_s = -1.0;  // unsigned: 0
   t.volts_left = std::numeric_limits<double>::infinity();
   const rl_telemetry tw = to_wire(t);
@@ -128,11 +129,11 @@ TEST(Wire, AnglesAreWrappedBeforeQuantisation) {
   t.ins_yaw = -std::numbers::pi;           // -31415.93 -> -31416, not wrapped
   EXPECT_EQ(to_wire(t).theta, -15708);
   EXPECT_EQ(to_wire(t).ins_yaw, -31416);
-  t.ins_yaw = 3.1416;                      // the wire's +pi, 31416 counts, is not wrapped
+  t.ins_yaw = 3.1416;  // the wire's +pi, 31416 counts, is not wrapped
   EXPECT_EQ(to_wire(t).ins_yaw, 31416);
   t.ins_yaw = 2.0 * std::numbers::pi + 0.1;  // -> 0.1 rad = 1000 counts
   EXPECT_EQ(to_wire(t).ins_yaw, 1000);
-  t.ins_yaw = -7.0;                        // -7 + 2 pi = -0.716815 -> -7168
+  t.ins_yaw = -7.0;  // -7 + 2 pi = -0.716815 -> -7168
   EXPECT_EQ(to_wire(t).ins_yaw, -7168);
 }
 

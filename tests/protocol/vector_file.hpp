@@ -14,7 +14,7 @@ namespace ground::test {
 
 struct VectorFile {
   std::string path;
-  std::string type;        // message name, e.g. "TELEMETRY"
+  std::string type;  // message name, e.g. "TELEMETRY"
   uint16_t seq = 0;
   uint8_t header_version = 1;
   std::map<std::string, std::string> fields;  // raw wire values as written

@@ -34,7 +34,9 @@ using ground::test::ground;
 using ground::test::scratch;
 using ground::test::slurp;
 
-void spit(const std::string& path, const std::string& bytes) { ground::test::write_file(path, bytes); }
+void spit(const std::string& path, const std::string& bytes) {
+  ground::test::write_file(path, bytes);
+}
 
 json parse_json(const Result& r) {
   json j = json::parse(r.out, nullptr, false);

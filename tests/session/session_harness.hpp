@@ -35,7 +35,9 @@
 
 namespace ground::test {
 
-inline std::string config_path(const std::string& rel) { return std::string(GROUND_SOURCE_DIR) + "/config/" + rel; }
+inline std::string config_path(const std::string& rel) {
+  return std::string(GROUND_SOURCE_DIR) + "/config/" + rel;
+}
 
 inline constexpr Micros kMs = 1000;
 inline constexpr Micros kSec = 1'000'000;
@@ -78,7 +80,8 @@ struct Rig {
 
   // A session configured as `ground tx` would be, for the trajectory spec traj_json: anchored
   // at the robot's controlled point from its first telemetry (tx's default --anchor robot).
-  SessionConfig config(const std::string& traj_json = R"({"kind": "circle"})", bool anchored = true) const {
+  SessionConfig config(const std::string& traj_json = R"({"kind": "circle"})",
+                       bool anchored = true) const {
     SessionConfig cfg;
     const TrajectorySpec spec = TrajectorySpec::from_json(nlohmann::json::parse(traj_json), "test");
     cfg.trajectory = make_trajectory(spec, nullptr);
@@ -152,15 +155,17 @@ class Peer {
     a.fw_major = 1;
     a.robot_id = 0x454D5531u;
     a.session_id = session_id;
-    a.capabilities = RL_CAP_H2 | RL_CAP_KANAYAMA_PI | RL_CAP_INS | RL_CAP_ENCODERS | RL_CAP_STOP_ALONG_PATH;
+    a.capabilities =
+        RL_CAP_H2 | RL_CAP_KANAYAMA_PI | RL_CAP_INS | RL_CAP_ENCODERS | RL_CAP_STOP_ALONG_PATH;
     a.setpoint_capacity = 32;
     a.max_setpoints_per_frame = RL_SETPOINTS_MAX;
     a.control_rate_hz = 100;
     a.telemetry_period_ms = 20;
     return a;
   }
-  static wire::Telemetry telemetry(std::uint8_t state, std::uint32_t next_index, std::uint8_t free_slots,
-                                   double traj_time_s = 0, std::uint16_t flags = 0) {
+  static wire::Telemetry telemetry(std::uint8_t state, std::uint32_t next_index,
+                                   std::uint8_t free_slots, double traj_time_s = 0,
+                                   std::uint16_t flags = 0) {
     wire::Telemetry t;
     t.state = state;
     t.next_index = next_index;
@@ -197,10 +202,13 @@ class Loop {
       if (const auto* tel = std::get_if<wire::Telemetry>(&f.msg)) {
         if (tel->state == RL_ST_RUNNING && session_.phase() == Phase::kRunning) {
           // The sample the robot interpolates from now: floor(traj_time / period).
-          const auto current = static_cast<std::uint32_t>(tel->traj_time_s * 1000.0 / session_.config().period_ms + 1e-6);
-          const double n = std::ceil(session_.segment().duration() * 1000.0 / session_.config().period_ms - 1e-9);
+          const auto current = static_cast<std::uint32_t>(
+              tel->traj_time_s * 1000.0 / session_.config().period_ms + 1e-6);
+          const double n = std::ceil(
+              session_.segment().duration() * 1000.0 / session_.config().period_ms - 1e-9);
           // Until the last sample is due in the buffer (after that the buffer empties to the END).
-          if (static_cast<double>(tel->next_index) < n) fill_running_.push_back(tel->next_index - current);
+          if (static_cast<double>(tel->next_index) < n)
+            fill_running_.push_back(tel->next_index - current);
         }
         window_ = tel->next_index + tel->free_slots;
       } else if (const auto* a = std::get_if<wire::HelloAck>(&f.msg)) {
@@ -210,10 +218,10 @@ class Loop {
   }
 
   Filter up_filter, down_filter;
-  std::function<void(Micros)> on_step;  // called at the start of every step
+  std::function<void(Micros)> on_step;              // called at the start of every step
   std::function<void(const emu::Truth&)> on_truth;  // the robot's truth every 10 ms
-  bool auto_reopen = true;              // like InProcessRun: a lost link "comes back" ...
-  Micros reopen_after = 200 * kMs;      // ... after this long
+  bool auto_reopen = true;          // like InProcessRun: a lost link "comes back" ...
+  Micros reopen_after = 200 * kMs;  // ... after this long
 
   // Runs until the session is done or virtual time reaches `limit`; returns the time reached.
   Micros run(Micros limit = 120 * kSec) {
@@ -308,7 +316,8 @@ class Loop {
     robot_.step(t);
     if (robot_.has_tx()) {
       const std::vector<std::uint8_t> out = robot_.take_tx();
-      down_.send(filter(out, robot_split_, down_filter, robot_tx_, nullptr, robot_tx_on_wire_, t), t);
+      down_.send(filter(out, robot_split_, down_filter, robot_tx_, nullptr, robot_tx_on_wire_, t),
+                 t);
     }
     buf_.clear();
     if (down_.receive(t, buf_) > 0) session_.on_bytes(buf_, t);
@@ -322,15 +331,18 @@ class Loop {
     }
     if (session_.has_output()) {
       const std::vector<std::uint8_t> out = session_.take_output();
-      up_.send(filter(out, ground_split_, up_filter, ground_tx_, &ground_tx_dropped_, ground_tx_on_wire_, t), t);
+      up_.send(filter(out, ground_split_, up_filter, ground_tx_, &ground_tx_dropped_,
+                      ground_tx_on_wire_, t),
+               t);
     }
     for (SessionNote& n : session_.take_notes()) notes_.push_back(std::move(n));
     if (on_truth && t % (10 * kMs) == 0) on_truth(robot_.truth());
   }
 
-  std::vector<std::uint8_t> filter(const std::vector<std::uint8_t>& bytes, FrameSplitter& split, const Filter& f,
-                                   std::vector<Logged>& log, std::vector<bool>* dropped,
-                                   std::vector<Logged>& on_wire, Micros t) {
+  std::vector<std::uint8_t> filter(const std::vector<std::uint8_t>& bytes, FrameSplitter& split,
+                                   const Filter& f, std::vector<Logged>& log,
+                                   std::vector<bool>* dropped, std::vector<Logged>& on_wire,
+                                   Micros t) {
     std::vector<std::uint8_t> out;
     const bool from_ground = &log == &ground_tx_;
     split.feed(bytes, [&](std::span<const std::uint8_t> frame) {
@@ -371,7 +383,8 @@ class Loop {
   std::vector<std::uint8_t> buf_;
   FrameSplitter robot_split_, ground_split_;
   wire::Decoder robot_dec_;
-  std::vector<Logged> ground_tx_, robot_tx_, ground_rx_, robot_rx_, ground_tx_on_wire_, robot_tx_on_wire_;
+  std::vector<Logged> ground_tx_, robot_tx_, ground_rx_, robot_rx_, ground_tx_on_wire_,
+      robot_tx_on_wire_;
   std::vector<bool> ground_tx_dropped_;
   std::vector<std::uint32_t> fill_running_;
   std::vector<SessionNote> notes_;
@@ -388,8 +401,10 @@ struct EmuCase {
   std::unique_ptr<emu::EmuRobot> robot;
   std::unique_ptr<Loop> loop;
 
-  explicit EmuCase(const std::string& scenario_name = "nominal", const std::string& traj = R"({"kind": "circle"})")
-      : scenario(scenario_name == "ideal" ? rig.ideal() : rig.scenario(scenario_name)), cfg(rig.config(traj)) {}
+  explicit EmuCase(const std::string& scenario_name = "nominal",
+                   const std::string& traj = R"({"kind": "circle"})")
+      : scenario(scenario_name == "ideal" ? rig.ideal() : rig.scenario(scenario_name)),
+        cfg(rig.config(traj)) {}
   // Builds the session, robot and loop from cfg and scenario (call after adjusting them).
   Loop& make() {
     session = std::make_unique<Session>(cfg);
@@ -408,7 +423,8 @@ struct EmuCase {
   RunningStats truth_error;
   void watch_truth(double after_s) {
     loop->on_truth = [this, after_s](const emu::Truth& t) {
-      if (t.has_ref && t.traj_time_s >= after_s && session->phase() == Phase::kRunning) truth_error.add(t.err_m);
+      if (t.has_ref && t.traj_time_s >= after_s && session->phase() == Phase::kRunning)
+        truth_error.add(t.err_m);
     };
   }
 };

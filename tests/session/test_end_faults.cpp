@@ -27,7 +27,9 @@ bool has_tx_type(const Loop& l, std::uint8_t type) {
 }
 
 // Trajectory time the session last saw, once running, for triggering mid-run faults.
-bool running_past(const Session& s, double t_s) { return s.phase() == Phase::kRunning && s.track().traj_time_s > t_s; }
+bool running_past(const Session& s, double t_s) {
+  return s.phase() == Phase::kRunning && s.track().traj_time_s > t_s;
+}
 
 // World position of the robot's controlled point (the plant's truth, not the odometry frame).
 Eigen::Vector2d world_c(const emu::EmuRobot& r, double lookahead) {
@@ -37,7 +39,8 @@ Eigen::Vector2d world_c(const emu::EmuRobot& r, double lookahead) {
 
 }  // namespace
 
-// ---- the end ---------------------------------------------------------------------------------------
+// ---- the end
+// ---------------------------------------------------------------------------------------
 
 TEST(End, TrajDoneThenStopThenStoppedCompletes) {
   EmuCase c("nominal");
@@ -45,7 +48,8 @@ TEST(End, TrajDoneThenStopThenStoppedCompletes) {
   l.run();
   ASSERT_EQ(c.session->outcome(), Outcome::kCompleted) << c.session->outcome_text();
   EXPECT_EQ(c.session->outcome_text(), "trajectory completed");
-  const Logged* done = first_rx<wire::Telemetry>(l, [](const wire::Telemetry& t) { return (t.flags & RL_TF_TRAJ_DONE) != 0; });
+  const Logged* done = first_rx<wire::Telemetry>(
+      l, [](const wire::Telemetry& t) { return (t.flags & RL_TF_TRAJ_DONE) != 0; });
   ASSERT_NE(done, nullptr);
   // STOP goes in the step the first TRAJ_DONE telemetry arrives, with the configured deceleration.
   const std::vector<Logged> stops = l.ground_tx_of<wire::Stop>();
@@ -54,10 +58,12 @@ TEST(End, TrajDoneThenStopThenStoppedCompletes) {
   EXPECT_DOUBLE_EQ(as<wire::Stop>(stops[0])->decel_mps2, c.cfg.stop_decel_mps2);
   // ACKed on receipt; then the robot, holding the END sample at rest already, reports STOPPED:
   // the session finishes in that step.
-  const Logged* ack = first_rx<wire::Ack>(l, [](const wire::Ack& a) { return a.acked_type == RL_MSG_STOP; });
+  const Logged* ack =
+      first_rx<wire::Ack>(l, [](const wire::Ack& a) { return a.acked_type == RL_MSG_STOP; });
   ASSERT_NE(ack, nullptr);
   EXPECT_EQ(ack->f.msg, wire::Message(wire::Ack{stops[0].f.seq, RL_MSG_STOP}));
-  const Logged* stopped = first_rx<wire::Telemetry>(l, [](const wire::Telemetry& t) { return t.state == RL_ST_STOPPED; });
+  const Logged* stopped = first_rx<wire::Telemetry>(
+      l, [](const wire::Telemetry& t) { return t.state == RL_ST_STOPPED; });
   ASSERT_NE(stopped, nullptr);
   EXPECT_GE(stopped->t, ack->t);
   EXPECT_EQ(l.now(), stopped->t);
@@ -80,7 +86,8 @@ TEST(End, RobotThatNeverReportsStoppedGetsEstop) {
     return Loop::Fate::kKeep;
   };
   l.run();
-  const Logged* ack = first_rx<wire::Ack>(l, [](const wire::Ack& a) { return a.acked_type == RL_MSG_STOP; });
+  const Logged* ack =
+      first_rx<wire::Ack>(l, [](const wire::Ack& a) { return a.acked_type == RL_MSG_STOP; });
   ASSERT_NE(ack, nullptr);
   // ESTOP stop_timeout (5 s) after the STOP was acknowledged; its ACK ends the session.
   const std::vector<Logged> estops = l.ground_tx_of<wire::Estop>();
@@ -117,7 +124,8 @@ TEST(End, SecondRunOnTheSameRobotRunsToTheEnd) {
   EXPECT_NEAR(second.track().progress_s, second.track().duration_s, 0.021);
 }
 
-// ---- robot-side failsafes -------------------------------------------------------------------------
+// ---- robot-side failsafes
+// -------------------------------------------------------------------------
 
 TEST(Faults, WatchdogStopWhenTheUplinkIsCut) {
   EmuCase c("nominal");
@@ -133,7 +141,8 @@ TEST(Faults, WatchdogStopWhenTheUplinkIsCut) {
   ASSERT_GE(cut, 0);
   EXPECT_EQ(c.session->outcome(), Outcome::kFaulted);
   EXPECT_EQ(c.session->outcome_text(), "robot stopped: link watchdog expired");
-  const Logged* ev = first_rx<wire::Event>(l, [](const wire::Event& e) { return e.code == RL_EV_WATCHDOG_STOP; });
+  const Logged* ev =
+      first_rx<wire::Event>(l, [](const wire::Event& e) { return e.code == RL_EV_WATCHDOG_STOP; });
   ASSERT_NE(ev, nullptr);
   EXPECT_EQ(as<wire::Event>(*ev)->detail, 500u);  // the watchdog timeout, ms
   // The last ground frame before the cut (up to a top-up interval earlier) reached the robot one
@@ -168,20 +177,23 @@ TEST(Faults, UnderrunWhenSetpointsAreHeldBack) {
   ASSERT_GE(hold, 0);
   EXPECT_EQ(c.session->outcome(), Outcome::kFaulted);
   EXPECT_EQ(c.session->outcome_text(), "robot stopped: setpoint buffer underrun");
-  const Logged* ev = first_rx<wire::Event>(l, [](const wire::Event& e) { return e.code == RL_EV_UNDERRUN_STOP; });
+  const Logged* ev =
+      first_rx<wire::Event>(l, [](const wire::Event& e) { return e.code == RL_EV_UNDERRUN_STOP; });
   ASSERT_NE(ev, nullptr);
   EXPECT_GE(ev->t - hold, 460 * kMs);
   EXPECT_LE(ev->t - hold, 560 * kMs);
   EXPECT_EQ(l.credit_violations(), 0);
   int beats = 0;
-  for (const Logged& x : l.ground_tx_of<wire::Heartbeat>()) beats += x.t > hold && x.t < ev->t ? 1 : 0;
+  for (const Logged& x : l.ground_tx_of<wire::Heartbeat>())
+    beats += x.t > hold && x.t < ev->t ? 1 : 0;
   EXPECT_GE(beats, 3) << "HEARTBEATs while the credit holds the stream back";
   EXPECT_EQ(c.events(RL_EV_WATCHDOG_STOP), 0u);
   EXPECT_EQ(c.robot_state(), RL_ST_STOPPED);
   EXPECT_NE(c.robot->firmware().latched & RL_TF_UNDERRUN, 0u);
 }
 
-// ---- a lost link -------------------------------------------------------------------------------------
+// ---- a lost link
+// -------------------------------------------------------------------------------------
 
 namespace {
 
@@ -222,7 +234,8 @@ TEST(LinkLoss, NoFramesForASecondThenReopenedWithoutResume) {
   // session, not resuming, finds it at rest and ends the run as lost.
   EXPECT_EQ(l.note_times("link reopened").size(), 1u);
   EXPECT_EQ(c.session->outcome(), Outcome::kLinkLost);
-  EXPECT_EQ(c.session->outcome_text(), "link was lost; the robot is stopped (use --resume to continue)");
+  EXPECT_EQ(c.session->outcome_text(),
+            "link was lost; the robot is stopped (use --resume to continue)");
   EXPECT_NE(c.robot->firmware().latched & RL_TF_WATCHDOG, 0u);
   EXPECT_EQ(c.robot_state(), RL_ST_READY);
   EXPECT_LT(std::fabs(c.robot->plant().state().v_mps), 1e-3);
@@ -295,7 +308,8 @@ TEST(LinkLoss, ResumeContinuesTheRestOfTheReference) {
   l.down_filter = [cut](wire::Frame& f, Micros t) { return (*cut)(f, t); };
   RunningStats after;
   l.on_truth = [&](const emu::Truth& t) {
-    if (t.has_ref && c.session->segment_offset_s() > 0 && c.session->phase() == Phase::kRunning) after.add(t.err_m);
+    if (t.has_ref && c.session->segment_offset_s() > 0 && c.session->phase() == Phase::kRunning)
+      after.add(t.err_m);
   };
   const Eigen::Vector2d start_c = world_c(*c.robot, c.rig.robot.lookahead_m);
   const double duration = c.cfg.trajectory->duration();
@@ -328,7 +342,8 @@ TEST(LinkLoss, ResumeAfterADownlinkOutageWithNoNewsOfTheRobot) {
   Rig rig;
   EmuCase c("ideal");
   c.scenario = emu::make_scenario(
-      nlohmann::json::parse(R"({"seed": 4, "downlink": {"latency_ms": 5, "outage_rate_hz": 0.08, "outage_ms": 1500}})"),
+      nlohmann::json::parse(
+          R"({"seed": 4, "downlink": {"latency_ms": 5, "outage_rate_hz": 0.08, "outage_ms": 1500}})"),
       "downlink outage", rig.robot);
   c.cfg.resume = true;
   Loop& l = c.make();
@@ -348,7 +363,8 @@ TEST(LinkLoss, ResumeAfterADownlinkOutageWithNoNewsOfTheRobot) {
   EXPECT_LT((world_c(*c.robot, rig.robot.lookahead_m) - start_c).norm(), 0.01);
 }
 
-// ---- request_stop / request_estop -----------------------------------------------------------------
+// ---- request_stop / request_estop
+// -----------------------------------------------------------------
 
 TEST(Interrupt, StopMidRunThenStoppedIsInterrupted) {
   EmuCase c("nominal");

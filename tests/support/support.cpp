@@ -26,13 +26,15 @@ void write_file(const std::string& path, const std::string& text) {
 
 std::string scratch(const std::string& name) {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const std::string test = info ? std::string(info->test_suite_name()) + "." + info->name() : "none";
+  const std::string test =
+      info ? std::string(info->test_suite_name()) + "." + info->name() : "none";
   return std::to_string(::getpid()) + "-" + test + "-" + name;
 }
 
 ShellResult ground(const std::string& args) {
   const std::string out = scratch("out.txt"), err = scratch("err.txt");
-  const std::string cmd = std::string("'") + GROUND_BINARY + "' " + args + " >'" + out + "' 2>'" + err + "'";
+  const std::string cmd =
+      std::string("'") + GROUND_BINARY + "' " + args + " >'" + out + "' 2>'" + err + "'";
   const int status = std::system(cmd.c_str());
   ShellResult r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

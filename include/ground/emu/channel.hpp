@@ -28,8 +28,8 @@ struct LinkImpairments {
   unsigned baud = 0;          // [bit/s] 8N1 serialisation (10 bits a byte); 0 = no limit
 
   bool ideal() const {
-    return latency_ms == 0 && jitter_ms == 0 && drop_rate == 0 && flip_rate == 0 && outage_rate_hz == 0 &&
-           baud == 0;
+    return latency_ms == 0 && jitter_ms == 0 && drop_rate == 0 && flip_rate == 0 &&
+           outage_rate_hz == 0 && baud == 0;
   }
   static const jsonconf::Table<LinkImpairments>& table();
 };
@@ -39,7 +39,7 @@ struct ChannelStats {
   std::uint64_t bytes_dropped = 0;  // by drop_rate
   std::uint64_t bytes_lost_in_outage = 0;
   std::uint64_t bytes_flipped = 0;
-  std::uint64_t outages = 0;        // outages that swallowed at least one byte
+  std::uint64_t outages = 0;  // outages that swallowed at least one byte
 };
 
 class ByteChannel {
@@ -63,11 +63,11 @@ class ByteChannel {
   void schedule_outage(Micros from);
 
   LinkImpairments imp_;
-  std::mt19937_64 rng_;  // its sequence is fixed by the C++ standard
+  std::mt19937_64 rng_;                                // its sequence is fixed by the C++ standard
   std::deque<std::pair<Micros, std::uint8_t>> queue_;  // arrival time, byte
-  Micros wire_free_us_ = 0;       // when the transmitter finishes the bytes queued so far
+  Micros wire_free_us_ = 0;  // when the transmitter finishes the bytes queued so far
   Micros last_arrival_us_ = 0;
-  Micros outage_start_us_ = -1;   // current or next outage
+  Micros outage_start_us_ = -1;  // current or next outage
   Micros outage_end_us_ = -1;
   bool outage_hit_ = false;
   ChannelStats stats_;

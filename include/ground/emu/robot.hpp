@@ -36,14 +36,14 @@ using Micros = std::int64_t;
 // pose at the last odometry reset, fw_init or an accepted HELLO), where its estimate and its
 // reference live.
 struct Truth {
-  double t_s = 0;                       // [s]
-  double x = 0, y = 0, theta = 0;       // true axle midpoint A and heading [m], [rad]
-  double v = 0, omega = 0;              // [m/s], [rad/s]
-  double cx = 0, cy = 0;                // true controlled point C [m]
-  bool has_ref = false;                 // the firmware has an active reference
-  double ref_x = 0, ref_y = 0;          // the firmware's reference of C [m]
-  double traj_time_s = 0;               // its trajectory time [s]
-  double err_m = 0;                     // |C_true - p_ref| [m] (valid with has_ref)
+  double t_s = 0;                          // [s]
+  double x = 0, y = 0, theta = 0;          // true axle midpoint A and heading [m], [rad]
+  double v = 0, omega = 0;                 // [m/s], [rad/s]
+  double cx = 0, cy = 0;                   // true controlled point C [m]
+  bool has_ref = false;                    // the firmware has an active reference
+  double ref_x = 0, ref_y = 0;             // the firmware's reference of C [m]
+  double traj_time_s = 0;                  // its trajectory time [s]
+  double err_m = 0;                        // |C_true - p_ref| [m] (valid with has_ref)
   double volts_left = 0, volts_right = 0;  // [V]
 };
 
@@ -94,17 +94,17 @@ class EmuRobot {
   fw_hal hal_{};
   std::unique_ptr<fw_state> fw_;
   Micros now_ = 0;
-  Pose2 odom_origin_;                  // true pose where the firmware's odometry is (0, 0, 0)
+  Pose2 odom_origin_;  // true pose where the firmware's odometry is (0, 0, 0)
   std::uint16_t pose_resets_ = 0;
-  double volts_[2] = {0, 0};           // left, right [V] as commanded
+  double volts_[2] = {0, 0};  // left, right [V] as commanded
   struct Command {
     Micros due;  // [us] when it reaches the plant
     double left, right;
   };
-  Micros delay_us_ = 0;                // actuation delay (0: none)
-  std::deque<Command> pending_;        // commanded, not yet at the plant (delay only)
-  double applied_[2] = {0, 0};         // left, right [V] at the plant's input (delay only)
-  std::vector<std::uint8_t> rx_;       // bytes waiting in the UART receive buffer
+  Micros delay_us_ = 0;           // actuation delay (0: none)
+  std::deque<Command> pending_;   // commanded, not yet at the plant (delay only)
+  double applied_[2] = {0, 0};    // left, right [V] at the plant's input (delay only)
+  std::vector<std::uint8_t> rx_;  // bytes waiting in the UART receive buffer
   std::size_t rx_pos_ = 0;
   std::vector<std::uint8_t> tx_;
 };

@@ -96,14 +96,14 @@ struct ScenarioFile {
 };
 
 struct Scenario {
-  std::string name;          // "nominal", "reference", or the file's path
-  ScenarioFile file;         // as written (drawn values for a population's draw)
-  PlantParams plant;         // the true plant: file.plant applied to the robot model
+  std::string name;               // "nominal", "reference", or the file's path
+  ScenarioFile file;              // as written (drawn values for a population's draw)
+  PlantParams plant;              // the true plant: file.plant applied to the robot model
   std::uint32_t encoder_cpr = 0;  // [counts/rev] true encoder resolution
   double actuation_delay_ms = 0;  // [ms] command -> plant latency
   InsParams ins;
   LinkImpairments uplink, downlink;
-  Pose2 start;               // true initial pose of A
+  Pose2 start;  // true initial pose of A
   std::uint64_t seed = 1;
 
   nlohmann::json to_json() const;  // for run-log headers

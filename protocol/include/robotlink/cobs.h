@@ -22,9 +22,9 @@ size_t rl_cobs_encode(const uint8_t* in, size_t len, uint8_t* out, size_t cap);
 
 typedef enum rl_cobs_status {
   RL_COBS_OK = 0,
-  RL_COBS_ZERO_BYTE = 1,  /* a 0x00 inside the encoded data */
-  RL_COBS_TRUNCATED = 2,  /* a code byte announces more bytes than remain */
-  RL_COBS_OVERFLOW = 3    /* decoded data does not fit in cap */
+  RL_COBS_ZERO_BYTE = 1, /* a 0x00 inside the encoded data */
+  RL_COBS_TRUNCATED = 2, /* a code byte announces more bytes than remain */
+  RL_COBS_OVERFLOW = 3   /* decoded data does not fit in cap */
 } rl_cobs_status;
 
 /* Decode len bytes (without the delimiter) into out (capacity cap); *out_len receives the

@@ -50,14 +50,14 @@ size_t rl_frame_encode_v(uint8_t version, uint8_t type, uint16_t seq, const uint
 
 /* Counters kept by the streaming decoder. All saturate at UINT32_MAX. */
 typedef struct rl_decoder_stats {
-  uint32_t frames_ok;      /* frames delivered */
-  uint32_t crc_errors;     /* CRC mismatch */
-  uint32_t cobs_errors;    /* malformed COBS (truncated block) */
-  uint32_t short_frames;   /* decoded body shorter than header + CRC */
-  uint32_t oversize;       /* body longer than RL_MAX_BODY, discarded up to the next 0x00 */
-  uint32_t bad_version;    /* header version byte != RL_PROTOCOL_VERSION */
-  uint32_t unknown_type;   /* type not defined in messages.h */
-  uint32_t bytes_dropped;  /* bytes that were part of a rejected frame */
+  uint32_t frames_ok;     /* frames delivered */
+  uint32_t crc_errors;    /* CRC mismatch */
+  uint32_t cobs_errors;   /* malformed COBS (truncated block) */
+  uint32_t short_frames;  /* decoded body shorter than header + CRC */
+  uint32_t oversize;      /* body longer than RL_MAX_BODY, discarded up to the next 0x00 */
+  uint32_t bad_version;   /* header version byte != RL_PROTOCOL_VERSION */
+  uint32_t unknown_type;  /* type not defined in messages.h */
+  uint32_t bytes_dropped; /* bytes that were part of a rejected frame */
 } rl_decoder_stats;
 
 /* Streaming decoder: feed bytes in chunks of any size. Decodes COBS on the fly into a
@@ -65,11 +65,11 @@ typedef struct rl_decoder_stats {
  * delivered or counted as an error. After any garbage it resynchronises at the next 0x00. */
 typedef struct rl_decoder {
   uint8_t body[RL_MAX_BODY];
-  uint16_t len;       /* decoded bytes so far */
-  uint16_t raw_len;   /* raw bytes since the last delimiter (for bytes_dropped) */
-  uint8_t code;       /* code byte of the current COBS block, 0 before the first one */
-  uint8_t remaining;  /* data bytes left in the current block, 0 = next byte is a code byte */
-  uint8_t overflow;   /* 1 while discarding an oversize frame */
+  uint16_t len;      /* decoded bytes so far */
+  uint16_t raw_len;  /* raw bytes since the last delimiter (for bytes_dropped) */
+  uint8_t code;      /* code byte of the current COBS block, 0 before the first one */
+  uint8_t remaining; /* data bytes left in the current block, 0 = next byte is a code byte */
+  uint8_t overflow;  /* 1 while discarding an oversize frame */
   rl_decoder_stats stats;
 } rl_decoder;
 

@@ -13,8 +13,8 @@
  *     buffer until it returns fewer than 32 (at most 16 calls: 512 bytes per service);
  *     on a control tick read_encoders(), read_ins() and set_motor_volts() once each, the
  *     motors at 0 V in every state but ARMED/RUNNING/STOPPING; set_motor_volts(0, 0) at
- *     once when an ESTOP is handled or a run ends (STOPPED); uart_write() at most twice when bytes are queued (it
- *     may take fewer bytes than offered; the rest waits for the next service). Nothing
+ *     once when an ESTOP is handled or a run ends (STOPPED); uart_write() at most twice when bytes
+ * are queued (it may take fewer bytes than offered; the rest waits for the next service). Nothing
  *     blocks; no HAL call is made from anywhere else.
  * Timing: a control tick runs at the first fw_service at or after each 10 ms deadline; dt
  *   is measured from the HAL clock (clamped to 50 ms), and a schedule more than a period

@@ -13,9 +13,10 @@
 
 #define FW_CONTROL_PERIOD_US 10000u /* 100 Hz control */
 #define FW_CONTROL_RATE_HZ 100u     /* reported in HELLO_ACK: 1e6 / FW_CONTROL_PERIOD_US */
-#define FW_SETPOINT_CAPACITY 32u    /* samples in the window, reported in HELLO_ACK; <= 32
-                                       (the held bitmap and TELEMETRY held_mask) */
-#define FW_STATIC_RAM_BUDGET 1536u  /* bytes: sizeof(fw_state) must not exceed this */
+#define FW_SETPOINT_CAPACITY                                                              \
+  32u                              /* samples in the window, reported in HELLO_ACK; <= 32 \
+                                      (the held bitmap and TELEMETRY held_mask) */
+#define FW_STATIC_RAM_BUDGET 1536u /* bytes: sizeof(fw_state) must not exceed this */
 
 /* Link. */
 #define FW_DEFAULT_TELEMETRY_MS 20u /* 50 Hz until SET_PARAMS says otherwise */
@@ -26,28 +27,30 @@
 /* Bytes of the TX ring that telemetry may not use, so that ACK/NACK/EVENT/HELLO_ACK/PONG
  * (at most 28 bytes each on the wire) always find room behind two queued telemetry frames. */
 #define FW_TXQ_CONTROL_RESERVE 60u
-#define FW_EVENT_QUEUE 8u           /* EVENTs raised within one fw_service call, sent at its end */
-#define FW_TELEMETRY_PAYLOAD 62u    /* rl_telemetry on the wire (checked by a test) */
+#define FW_EVENT_QUEUE 8u        /* EVENTs raised within one fw_service call, sent at its end */
+#define FW_TELEMETRY_PAYLOAD 62u /* rl_telemetry on the wire (checked by a test) */
 /* Largest frame the robot sends (TELEMETRY): COBS(body) + delimiter. */
-#define FW_TX_MAX_FRAME (RL_COBS_MAX_ENCODED(RL_HEADER_SIZE + FW_TELEMETRY_PAYLOAD + RL_CRC_SIZE) + 1u)
+#define FW_TX_MAX_FRAME \
+  (RL_COBS_MAX_ENCODED(RL_HEADER_SIZE + FW_TELEMETRY_PAYLOAD + RL_CRC_SIZE) + 1u)
 
 /* Stops. */
-#define FW_DEFAULT_DECEL_MPS2 1.0f  /* watchdog, underrun and HELLO-while-running stops */
+#define FW_DEFAULT_DECEL_MPS2 1.0f /* watchdog, underrun and HELLO-while-running stops */
 #define FW_STOP_MIN_DECEL_MM_S2 50u
 #define FW_STOP_MAX_DECEL_MM_S2 10000u
-#define FW_STOP_TIMEOUT_US ((uint32_t)3000000ul) /* a stop still unfinished after 3 s ends at 0 V anyway */
-#define FW_REST_SPEED_MPS 0.02f      /* at rest: |v| below this ... */
-#define FW_REST_RATE_RADPS 0.2f      /* ... and |omega| below this */
+#define FW_STOP_TIMEOUT_US \
+  ((uint32_t)3000000ul)         /* a stop still unfinished after 3 s ends at 0 V anyway */
+#define FW_REST_SPEED_MPS 0.02f /* at rest: |v| below this ... */
+#define FW_REST_RATE_RADPS 0.2f /* ... and |omega| below this */
 
 /* Control tick: a dt beyond this (a stalled main loop) is clamped, so that one late tick
  * cannot integrate a huge step into the estimator or the PI loops. */
 #define FW_MAX_TICK_DT_US ((uint32_t)50000ul)
 
 /* Estimator. */
-#define FW_VEL_LPF_HZ 15.0f        /* first-order low-pass cut-off of v, omega, wheel rates */
-#define FW_HEADING_CROSSOVER 1.0f  /* rad/s: complementary filter crossover gyro / wheels */
-#define FW_REST_TICKS 10u          /* ticks without an encoder count: at rest */
-#define FW_REST_BIAS_TAU_S 0.1f    /* [s] gyro bias learning at rest */
-#define FW_GYRO_BIAS_MAX 0.5f      /* rad/s: clamp of the gyro bias estimate */
+#define FW_VEL_LPF_HZ 15.0f       /* first-order low-pass cut-off of v, omega, wheel rates */
+#define FW_HEADING_CROSSOVER 1.0f /* rad/s: complementary filter crossover gyro / wheels */
+#define FW_REST_TICKS 10u         /* ticks without an encoder count: at rest */
+#define FW_REST_BIAS_TAU_S 0.1f   /* [s] gyro bias learning at rest */
+#define FW_GYRO_BIAS_MAX 0.5f     /* rad/s: clamp of the gyro bias estimate */
 
 #endif

@@ -41,13 +41,13 @@ extern "C" {
 #endif
 
 typedef struct fw_estimator {
-  fw_kin kin;              /* pose of A and filtered v [m/s], omega [rad/s] */
-  float wheel_rate[2];     /* filtered wheel rates, left, right [rad/s] */
-  float gyro_bias;         /* [rad/s] */
-  float theta_odo;         /* odometric heading (wheels only) [rad], wrapped */
-  int32_t enc[2];          /* last encoder counts, left, right */
-  fw_ins_reading ins;      /* last INS reading (for telemetry) */
-  uint8_t rest_ticks;      /* consecutive ticks without an encoder count (saturates) */
+  fw_kin kin;          /* pose of A and filtered v [m/s], omega [rad/s] */
+  float wheel_rate[2]; /* filtered wheel rates, left, right [rad/s] */
+  float gyro_bias;     /* [rad/s] */
+  float theta_odo;     /* odometric heading (wheels only) [rad], wrapped */
+  int32_t enc[2];      /* last encoder counts, left, right */
+  fw_ins_reading ins;  /* last INS reading (for telemetry) */
+  uint8_t rest_ticks;  /* consecutive ticks without an encoder count (saturates) */
 } fw_estimator;
 
 void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right);
@@ -58,8 +58,8 @@ void fw_est_reset_pose(fw_estimator* est);
 
 /* One step of dt seconds (dt > 0). model may be null (no SET_PARAMS yet): then only the
  * encoder counts and the heading from the INS are tracked. */
-void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left,
-                   int32_t enc_right, const fw_ins_reading* ins, float dt);
+void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left, int32_t enc_right,
+                   const fw_ins_reading* ins, float dt);
 
 #ifdef __cplusplus
 }

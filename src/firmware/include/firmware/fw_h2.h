@@ -24,16 +24,16 @@ extern "C" {
 #endif
 
 typedef struct fw_h2_gains {
-  float alpha2;               /* alpha_2 (U_2 = alpha_2^2 I) */
-  float eta;                  /* eta = alpha_2 g_211 */
-  float phi11, phi12, phi22;  /* Phi = alpha_2 G_222, symmetric positive definite */
+  float alpha2;              /* alpha_2 (U_2 = alpha_2^2 I) */
+  float eta;                 /* eta = alpha_2 g_211 */
+  float phi11, phi12, phi22; /* Phi = alpha_2 G_222, symmetric positive definite */
 } fw_h2_gains;
 
 typedef struct fw_h2_out {
-  float p[2], pdot[2];    /* controlled point and its velocity [m], [m/s] */
-  float pt[2], ptd[2];    /* p - p_r [m], pdot - pdot_r [m/s] */
-  float s[2];             /* filtered error eta ptd + Phi pt */
-  float force[2];         /* F [N] */
+  float p[2], pdot[2];           /* controlled point and its velocity [m], [m/s] */
+  float pt[2], ptd[2];           /* p - p_r [m], pdot - pdot_r [m/s] */
+  float s[2];                    /* filtered error eta ptd + Phi pt */
+  float force[2];                /* F [N] */
   float tau_right, tau_left;     /* wheel torques [N m] */
   float omega_right, omega_left; /* wheel rates from (v, omega) [rad/s] */
   float u_right, u_left;         /* motor volts before saturation [V] */

@@ -34,22 +34,22 @@ typedef struct fw_kan_gains {
 } fw_kan_gains;
 
 typedef struct fw_kan_state {
-  float theta_star;  /* ideal heading theta* [rad] */
-  float integ[2];    /* PI integrators, left, right [rad] */
+  float theta_star; /* ideal heading theta* [rad] */
+  float integ[2];   /* PI integrators, left, right [rad] */
 } fw_kan_state;
 
 typedef struct fw_kan_axle_ref {
-  float x, y, theta;  /* q_r [m], theta_r [rad] */
-  float v, omega;     /* v_r [m/s], omega_r = d(theta*)/dt [rad/s] */
+  float x, y, theta; /* q_r [m], theta_r [rad] */
+  float v, omega;    /* v_r [m/s], omega_r = d(theta*)/dt [rad/s] */
 } fw_kan_axle_ref;
 
 typedef struct fw_kan_out {
-  fw_kan_axle_ref axle;          /* axle reference of this tick */
-  float e[3];                    /* e_x, e_y [m], e_th [rad] */
-  float v_cmd, omega_cmd;        /* Kanayama output [m/s], [rad/s] */
+  fw_kan_axle_ref axle;            /* axle reference of this tick */
+  float e[3];                      /* e_x, e_y [m], e_th [rad] */
+  float v_cmd, omega_cmd;          /* Kanayama output [m/s], [rad/s] */
   float target_left, target_right; /* wheel-rate targets [rad/s] */
-  float u_left, u_right;         /* PI output before saturation [V] */
-  float volts_left, volts_right; /* commanded [V] */
+  float u_left, u_right;           /* PI output before saturation [V] */
+  float volts_left, volts_right;   /* commanded [V] */
   uint8_t saturated;
 } fw_kan_out;
 
@@ -60,8 +60,8 @@ void fw_kan_axle_reference(float lookahead, float theta_star, const fw_ref* ref,
                            fw_kan_axle_ref* out);
 
 /* Kanayama's law: v, omega and the robot-frame errors e[3]. */
-void fw_kan_velocity(const fw_kan_gains* g, const fw_kin* x, const fw_kan_axle_ref* r,
-                     float* v, float* omega, float e[3]);
+void fw_kan_velocity(const fw_kan_gains* g, const fw_kin* x, const fw_kan_axle_ref* r, float* v,
+                     float* omega, float e[3]);
 
 /* One control step of dt seconds: reference, law, PI loops; advances theta* and the
  * integrators in st. wheel_rate[2] = measured left, right [rad/s]. */

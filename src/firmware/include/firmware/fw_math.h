@@ -39,10 +39,10 @@ typedef struct fw_ref {
 
 /* Estimated configuration and velocities of the axle midpoint A. */
 typedef struct fw_kin {
-  float x, y;   /* [m] */
-  float theta;  /* [rad] */
-  float v;      /* forward speed of A [m/s] */
-  float omega;  /* yaw rate [rad/s] */
+  float x, y;  /* [m] */
+  float theta; /* [rad] */
+  float v;     /* forward speed of A [m/s] */
+  float omega; /* yaw rate [rad/s] */
 } fw_kin;
 
 /* Angle wrapped to (-pi, pi]; inputs within a few turns (bounded: no loop). */
@@ -67,13 +67,13 @@ int fw_time_reached(uint32_t now, uint32_t deadline);
 
 /* 2x2 algebra through pointers (no struct copies on a small stack). out may alias an
  * input in every function. */
-void fw_mat2_mul(const fw_mat2* a, const fw_mat2* b, fw_mat2* out);     /* a b */
-void fw_mat2_tmul(const fw_mat2* a, const fw_mat2* b, fw_mat2* out);    /* a^T b */
+void fw_mat2_mul(const fw_mat2* a, const fw_mat2* b, fw_mat2* out);  /* a b */
+void fw_mat2_tmul(const fw_mat2* a, const fw_mat2* b, fw_mat2* out); /* a^T b */
 void fw_mat2_transpose(const fw_mat2* a, fw_mat2* out);
 void fw_mat2_add(const fw_mat2* a, const fw_mat2* b, fw_mat2* out);
 void fw_mat2_scale(const fw_mat2* a, float k, fw_mat2* out);
-void fw_mat2_vec(const fw_mat2* a, const float x[2], float out[2]);       /* a x */
-void fw_mat2_tvec(const fw_mat2* a, const float x[2], float out[2]);      /* a^T x */
+void fw_mat2_vec(const fw_mat2* a, const float x[2], float out[2]);  /* a x */
+void fw_mat2_tvec(const fw_mat2* a, const float x[2], float out[2]); /* a^T x */
 
 #ifdef __cplusplus
 }

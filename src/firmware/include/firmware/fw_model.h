@@ -16,17 +16,17 @@ extern "C" {
 #endif
 
 typedef struct fw_model {
-  float mass;             /* m [kg] */
-  float mass_d;           /* m d [kg m] (Vbar) */
-  float mbar_v;           /* Mbar(1,1) [kg] */
-  float mbar_w;           /* Mbar(2,2) [kg m^2] */
-  float lookahead;        /* L [m] */
-  float wheel_radius;     /* r [m] */
-  float half_track;       /* R [m] */
-  float volts_per_nm;     /* R_a / (N K_T) [V/(N m)], wheel torque -> volts */
-  float volts_per_radps;  /* N K_b [V s/rad], wheel rate -> back-emf volts */
-  float v_supply;         /* [V] */
-  float rad_per_count;    /* 2 pi / encoder_cpr [rad] */
+  float mass;            /* m [kg] */
+  float mass_d;          /* m d [kg m] (Vbar) */
+  float mbar_v;          /* Mbar(1,1) [kg] */
+  float mbar_w;          /* Mbar(2,2) [kg m^2] */
+  float lookahead;       /* L [m] */
+  float wheel_radius;    /* r [m] */
+  float half_track;      /* R [m] */
+  float volts_per_nm;    /* R_a / (N K_T) [V/(N m)], wheel torque -> volts */
+  float volts_per_radps; /* N K_b [V s/rad], wheel rate -> back-emf volts */
+  float v_supply;        /* [V] */
+  float rad_per_count;   /* 2 pi / encoder_cpr [rad] */
 } fw_model;
 
 /* The model of a parameter set that rl_check_params accepted (within its bounds every

@@ -35,7 +35,8 @@ extern "C" {
 #endif
 
 /* The held bitmap is one uint32_t: one bit per slot of the window. */
-typedef char fw_sp_capacity_check[(FW_SETPOINT_CAPACITY >= 2u && FW_SETPOINT_CAPACITY <= 32u) ? 1 : -1];
+typedef char
+    fw_sp_capacity_check[(FW_SETPOINT_CAPACITY >= 2u && FW_SETPOINT_CAPACITY <= 32u) ? 1 : -1];
 
 typedef struct fw_setpoints {
   rl_setpoint ring[FW_SETPOINT_CAPACITY];
@@ -50,10 +51,10 @@ typedef struct fw_setpoints {
 } fw_setpoints;
 
 typedef enum fw_sp_result {
-  FW_SP_OK = 0,         /* stored (possibly partly: duplicates, samples outside the window or
-                           beyond the END sample ignored) */
-  FW_SP_GAP = 1,        /* stored, and a new hole opened before it: samples sent earlier were lost */
-  FW_SP_BAD_PERIOD = 2  /* period outside 1..1000 ms or not the run's period: dropped */
+  FW_SP_OK = 0,        /* stored (possibly partly: duplicates, samples outside the window or
+                          beyond the END sample ignored) */
+  FW_SP_GAP = 1,       /* stored, and a new hole opened before it: samples sent earlier were lost */
+  FW_SP_BAD_PERIOD = 2 /* period outside 1..1000 ms or not the run's period: dropped */
 } fw_sp_result;
 
 void fw_sp_reset(fw_setpoints* sp);

@@ -60,44 +60,44 @@ typedef struct fw_event_queue {
 
 /* The current run: trajectory clock, time scaling, last reference and command. */
 typedef struct fw_run {
-  uint32_t t0_us;          /* HAL time of trajectory time 0 (set at START) */
-  uint32_t traj_index;     /* trajectory time = traj_index * period + traj_sub_us */
-  uint32_t traj_sub_us;    /* [us], < period */
-  uint32_t stop_start_us;  /* HAL time the stop began */
-  float sigma;             /* dtau/dt in [0, 1]: 1 while RUNNING, falls while STOPPING */
-  float stop_speed;        /* reference speed the stop allows now [m/s] */
-  float decel;             /* stop deceleration [m/s^2] */
-  float ref_speed;         /* |reference velocity| at the last tick [m/s] */
-  float traj_time_s;       /* trajectory time at the last tick [s] (negative while ARMED) */
-  float ref_p[2];          /* reference of C at the last tick [m] */
-  float err[2];            /* p - p_r of C at the last tick [m] */
-  float volts[2];          /* last motor command, left, right [V] */
-  uint8_t stop_cause;      /* FW_STOP_CAUSE_* */
-  uint8_t holding;         /* reference frozen at rest (trajectory end, underrun, sigma = 0) */
-  uint8_t saturated;       /* a command was clipped since the last telemetry */
-  uint8_t sat_event_sent;  /* EVENT SATURATION already sent in this run */
+  uint32_t t0_us;         /* HAL time of trajectory time 0 (set at START) */
+  uint32_t traj_index;    /* trajectory time = traj_index * period + traj_sub_us */
+  uint32_t traj_sub_us;   /* [us], < period */
+  uint32_t stop_start_us; /* HAL time the stop began */
+  float sigma;            /* dtau/dt in [0, 1]: 1 while RUNNING, falls while STOPPING */
+  float stop_speed;       /* reference speed the stop allows now [m/s] */
+  float decel;            /* stop deceleration [m/s^2] */
+  float ref_speed;        /* |reference velocity| at the last tick [m/s] */
+  float traj_time_s;      /* trajectory time at the last tick [s] (negative while ARMED) */
+  float ref_p[2];         /* reference of C at the last tick [m] */
+  float err[2];           /* p - p_r of C at the last tick [m] */
+  float volts[2];         /* last motor command, left, right [V] */
+  uint8_t stop_cause;     /* FW_STOP_CAUSE_* */
+  uint8_t holding;        /* reference frozen at rest (trajectory end, underrun, sigma = 0) */
+  uint8_t saturated;      /* a command was clipped since the last telemetry */
+  uint8_t sat_event_sent; /* EVENT SATURATION already sent in this run */
 } fw_run;
 
 typedef struct fw_state {
-  const fw_hal* hal;       /* not owned; must outlive the state */
+  const fw_hal* hal; /* not owned; must outlive the state */
   uint32_t robot_id;
-  uint32_t session_id;     /* from the last accepted HELLO */
-  uint32_t last_tick_us;   /* HAL time of the last control tick */
-  uint32_t next_tick_us;   /* HAL time the next control tick is due */
-  uint32_t next_telem_us;  /* HAL time the next telemetry is due */
-  uint32_t last_rx_us;     /* HAL time of the last valid frame (watchdog) */
-  uint32_t ms_ref_us;      /* HAL time that corresponds to time_ms */
-  uint32_t time_ms;        /* robot time [ms], wraps after 49.7 days */
+  uint32_t session_id;    /* from the last accepted HELLO */
+  uint32_t last_tick_us;  /* HAL time of the last control tick */
+  uint32_t next_tick_us;  /* HAL time the next control tick is due */
+  uint32_t next_telem_us; /* HAL time the next telemetry is due */
+  uint32_t last_rx_us;    /* HAL time of the last valid frame (watchdog) */
+  uint32_t ms_ref_us;     /* HAL time that corresponds to time_ms */
+  uint32_t time_ms;       /* robot time [ms], wraps after 49.7 days */
   uint16_t telemetry_period_ms;
   uint16_t watchdog_ms;
-  uint16_t tx_seq;         /* header seq of the next frame sent */
-  uint16_t latched;        /* RL_TF_UNDERRUN | RL_TF_WATCHDOG | RL_TF_TRAJ_DONE */
-  uint8_t state;           /* rl_robot_state */
-  uint8_t session;         /* a HELLO has been accepted */
+  uint16_t tx_seq;  /* header seq of the next frame sent */
+  uint16_t latched; /* RL_TF_UNDERRUN | RL_TF_WATCHDOG | RL_TF_TRAJ_DONE */
+  uint8_t state;    /* rl_robot_state */
+  uint8_t session;  /* a HELLO has been accepted */
   uint8_t params_ok;
   uint8_t gains_ok;
-  uint8_t controller;      /* rl_controller */
-  uint8_t ticked;          /* at least one control tick since fw_init */
+  uint8_t controller; /* rl_controller */
+  uint8_t ticked;     /* at least one control tick since fw_init */
   fw_model model;
   fw_h2_gains h2;
   fw_kan_gains kan;
