@@ -436,6 +436,11 @@ void interrupt_tx(const std::string& dir, const std::vector<std::string>& args, 
   argv.insert(argv.end(), args.begin(), args.end());
   Process tx = Process::spawn(argv, dir + "/tx.out", dir + "/tx.err");
   ASSERT_TRUE(wait_err(tx, "robot event: started", 20s)) << tx.err();
+  // Let the robot get up to speed first (with --realtime: 1 s of the 1.2 s ramp, 0.18 m/s),
+  // so that a STOP at 0.1 m/s^2 takes ~2 s and the second signal finds it still stopping. Sent
+  // just after "started", on a loaded host the STOP found the robot at rest at once, the run
+  // ended, and the second signal reached a process already past its handler.
+  std::this_thread::sleep_for(1s);
   tx.signal(SIGINT);
   if (twice) {
     ASSERT_TRUE(wait_err(tx, "STOP acknowledged", 5s)) << tx.err();
