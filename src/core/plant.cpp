@@ -9,6 +9,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "ground/metrics.hpp"
 #include "plant_model.hpp"
 
 namespace ground {
@@ -27,6 +28,28 @@ void effect(jsonconf::Table<T>& t, const char* name, M T::*member, const char* u
             jsonconf::Range range, double off, const char* doc) {
   auto& f = t.field(name, member).unit(unit).range(range).doc(doc);
   if constexpr (!kIsOptional<M>) f.def(off);
+}
+
+// The wheel friction, declared once for both tables (the same fields in PlantParams and
+// PlantDeviations: the deviations give the plant's friction, the model has none).
+template <class T>
+void friction_fields(jsonconf::Table<T>& t) {
+  t.field("coulomb_friction_nm", &T::coulomb_friction_nm)
+      .unit("N m")
+      .range(0, 100)
+      .def()
+      .doc("Coulomb friction torque per wheel");
+  t.field("viscous_friction_nms", &T::viscous_friction_nms)
+      .unit("N m s/rad")
+      .range(0, 100)
+      .def()
+      .doc("viscous friction per wheel");
+  t.field("coulomb_smoothing_radps", &T::coulomb_smoothing_radps)
+      .unit("rad/s")
+      .positive()
+      .max(100)
+      .def()
+      .doc("tanh width of the Coulomb friction");
 }
 
 // The effects (plant.hpp, "Effects"), declared once for both tables.
@@ -128,22 +151,7 @@ const jsonconf::Table<PlantParams>& PlantParams::table() {
         .max(10)
         .def()
         .doc("scale of the right motor's K_T and K_b");
-    r.field("coulomb_friction_nm", &P::coulomb_friction_nm)
-        .unit("N m")
-        .range(0, 100)
-        .def()
-        .doc("Coulomb friction torque per wheel");
-    r.field("viscous_friction_nms", &P::viscous_friction_nms)
-        .unit("N m s/rad")
-        .range(0, 100)
-        .def()
-        .doc("viscous friction per wheel");
-    r.field("coulomb_smoothing_radps", &P::coulomb_smoothing_radps)
-        .unit("rad/s")
-        .positive()
-        .max(100)
-        .def()
-        .doc("tanh width of the Coulomb friction");
+    friction_fields(r);
     effect_fields(r);
     r.check([](const P& p, const jsonconf::Where& w) { p.check_effects(w); });
     return r;
@@ -270,22 +278,7 @@ const jsonconf::Table<PlantDeviations>& PlantDeviations::table() {
     scale("left_motor_scale", &D::left_motor_scale, "extra scale of the left motor's K_T and K_b");
     scale("right_motor_scale", &D::right_motor_scale,
           "extra scale of the right motor's K_T and K_b");
-    r.field("coulomb_friction_nm", &D::coulomb_friction_nm)
-        .unit("N m")
-        .range(0, 100)
-        .def()
-        .doc("Coulomb friction torque per wheel");
-    r.field("viscous_friction_nms", &D::viscous_friction_nms)
-        .unit("N m s/rad")
-        .range(0, 100)
-        .def()
-        .doc("viscous friction per wheel");
-    r.field("coulomb_smoothing_radps", &D::coulomb_smoothing_radps)
-        .unit("rad/s")
-        .positive()
-        .max(100)
-        .def()
-        .doc("tanh width of the Coulomb friction");
+    friction_fields(r);
     effect_fields(r);
     return r;
   }();
@@ -506,7 +499,7 @@ double Plant::applied_right_v() const {
 }
 
 Eigen::Vector2d Plant::controlled_point(double L) const {
-  return {state_.x_m + L * std::cos(state_.theta_rad), state_.y_m + L * std::sin(state_.theta_rad)};
+  return ground::controlled_point(state_.x_m, state_.y_m, state_.theta_rad, L);
 }
 
 namespace {

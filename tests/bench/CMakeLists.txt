@@ -32,7 +32,7 @@ function(ground_add_bench)
 endfunction()
 
 ground_add_bench(NAME bench_codec SOURCES bench_codec.cpp LIBS ground::core ground::robotlink)
-ground_add_bench(NAME bench_plant SOURCES bench_plant.cpp LIBS ground::core)
+ground_add_bench(NAME bench_plant SOURCES bench_plant.cpp LIBS ground::core test_support)
 ground_add_bench(NAME bench_emulator SOURCES bench_emulator.cpp LIBS ground::emu ground::core PLAIN)
 if(TARGET bench_emulator)
   target_compile_definitions(bench_emulator PRIVATE GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

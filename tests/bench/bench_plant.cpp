@@ -6,24 +6,14 @@
 #include "ground/plant.hpp"
 #include "ground/sensors.hpp"
 #include "ground/trajectory_spec.hpp"
+#include "plant_params.hpp"
 
 namespace {
 
+// The plant tests' robot with its centre of mass 1 cm ahead of the axle.
 ground::PlantParams params() {
-  ground::PlantParams p;
-  p.mass_kg = 1.5;
-  p.inertia_kgm2 = 0.01;
+  ground::PlantParams p = ground::test::test_params();
   p.com_offset_m = 0.01;
-  p.wheel_radius_m = 0.035;
-  p.half_track_m = 0.1;
-  p.rotor_inertia_kgm2 = 5e-7;
-  p.gear_ratio = 30;
-  p.motor_resistance_ohm = 5;
-  p.torque_constant_nm_a = 0.01;
-  p.backemf_constant_vs_rad = 0.01;
-  p.supply_voltage_v = 12;
-  p.coulomb_friction_nm = 0.01;
-  p.viscous_friction_nms = 0.001;
   return p;
 }
 

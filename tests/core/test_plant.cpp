@@ -1,6 +1,7 @@
 // Plant: energy balance, the rolling constraints, a straight line and a spin in place worked
 // by hand, the CoM-offset coupling, saturation, parameters and deviations.
 #include "ground/plant.hpp"
+#include "plant_params.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -11,27 +12,9 @@
 namespace ground {
 namespace {
 
-using ::testing::HasSubstr;
+using test::test_params;
 
-// The numbers the hand calculations below use.
-PlantParams test_params() {
-  PlantParams p;
-  p.mass_kg = 1.5;
-  p.inertia_kgm2 = 0.01;
-  p.com_offset_m = 0.0;
-  p.wheel_radius_m = 0.035;
-  p.half_track_m = 0.1;
-  p.rotor_inertia_kgm2 = 5e-7;
-  p.gear_ratio = 30;
-  p.motor_resistance_ohm = 5;
-  p.torque_constant_nm_a = 0.01;
-  p.backemf_constant_vs_rad = 0.01;
-  p.supply_voltage_v = 12;
-  p.coulomb_friction_nm = 0.01;
-  p.viscous_friction_nms = 0.001;
-  p.coulomb_smoothing_radps = 0.05;
-  return p;
-}
+using ::testing::HasSubstr;
 
 // Motor constants: k_u = N K_T / R_a = 30 * 0.01 / 5 = 0.06 N m/V,
 // k_w = N^2 K_T K_b / R_a = 900 * 1e-4 / 5 = 0.018 N m s/rad.

@@ -1,5 +1,6 @@
 // Sensors: the portable generator, exact encoder quantisation, the INS model and its layout.
 #include "ground/sensors.hpp"
+#include "plant_params.hpp"
 
 #include <gtest/gtest.h>
 
@@ -101,18 +102,11 @@ TEST(Encoder, QuantisesExactly) {
   EXPECT_THROW(QuadratureEncoder(100, 1.0), ConfigError);
 }
 
+// The plant tests' robot without friction.
 PlantParams params() {
-  PlantParams p;
-  p.mass_kg = 1.5;
-  p.inertia_kgm2 = 0.01;
-  p.wheel_radius_m = 0.035;
-  p.half_track_m = 0.1;
-  p.rotor_inertia_kgm2 = 5e-7;
-  p.gear_ratio = 30;
-  p.motor_resistance_ohm = 5;
-  p.torque_constant_nm_a = 0.01;
-  p.backemf_constant_vs_rad = 0.01;
-  p.supply_voltage_v = 12;
+  PlantParams p = test::test_params();
+  p.coulomb_friction_nm = 0;
+  p.viscous_friction_nms = 0;
   return p;
 }
 
