@@ -12,6 +12,7 @@ ground_library(ground_core ALIAS ground::core
     path_trajectory.cpp
     plant.cpp
     plant_hybrid.cpp
+    plant_hybrid_events.cpp
     plant_reduced.cpp
     runlog.cpp
     sensors.cpp
