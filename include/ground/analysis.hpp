@@ -161,5 +161,10 @@ AnalyzerOptions analyzer_options_for(const nlohmann::json& header);
 // @throws ConfigError as runlog::Parser (not a log, newer format version, corrupt header).
 LogAnalysis analyze_log(std::span<const std::uint8_t> data, const std::string& name,
                         const AnalyzerOptions& options);
+// The same over a parser whose header was read (e.g. one streaming a file: bounded memory
+// unless options.keep_points). A NOTE {"summary": x} whose x is not an object is an error.
+// @throws ConfigError naming `name` and the record's byte offset.
+LogAnalysis analyze_log(runlog::Parser& parser, const std::string& name,
+                        const AnalyzerOptions& options);
 
 }  // namespace ground

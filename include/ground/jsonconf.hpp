@@ -46,6 +46,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -67,13 +68,29 @@ struct Source {
   bool cli = false;  // name fields by their command-line option (--radius) where they have one
 };
 
-// Parses JSON text, comments allowed.
-// @throws ConfigError "<source>: invalid JSON: <parser message with line and column>"
+// Objects and arrays nest at most this deep (a config nests 3 or 4 levels).
+inline constexpr std::size_t kMaxDepth = 64;
+
+// Parses JSON text, comments allowed. Nesting is bounded (kMaxDepth) and a key given twice in
+// one object is refused, both while parsing, before anything recurses over the value.
+// @throws ConfigError "<source>: invalid JSON: <parser message with line and column>",
+// "<source>: invalid JSON: nested deeper than 64 levels (at <field>)", "<source>: <field>:
+// duplicate key ...", "<source>: invalid JSON: number overflow parsing '1e309' (out of the
+// range of a double) (at <field>)".
 json parse(std::string_view text, const std::string& source);
 
-// Reads and parses a JSON file (comments allowed).
-// @throws ConfigError "<path>: cannot read: <reason>" or the errors of parse().
+// Reads and parses a JSON file (comments allowed): a regular file of at most kMaxConfigBytes
+// (ground/input_file.hpp).
+// @throws ConfigError "<path>: cannot read: <reason>", "<path>: not a regular file (a FIFO)",
+// "<path>: too large (...)" or the errors of parse().
 json load_file(const std::string& path);
+
+// The one parser of numbers given as text (command-line options, waypoint files, --speed):
+// decimal only, "[+-]digits[.digits][e[+-]digits]", finite. NaN, infinities, hex ("0x10"),
+// empty text and values beyond a double's range are refused: nullopt.
+std::optional<double> parse_decimal(std::string_view text);
+// An unsigned integer in decimal digits (no sign, no hex) within [0, 2^64 - 1]; else nullopt.
+std::optional<std::uint64_t> parse_unsigned(std::string_view text);
 
 // Interval of allowed values; each end inclusive unless marked open.
 struct Range {

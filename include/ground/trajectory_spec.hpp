@@ -31,6 +31,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "ground/jsonconf.hpp"
@@ -71,13 +72,23 @@ struct TrajectorySpec {
   static TrajectorySpec load(const std::string& path);
   static TrajectorySpec from_json(const jsonconf::json& j, const std::string& source);
   jsonconf::json to_json() const;
+  // What a run log's header records: to_json() with a waypoint file replaced by its points
+  // (points_m), so that from_json() and make_trajectory() rebuild the same reference from the
+  // log alone. Absent parameters take their defaults (those of the log's tool_version).
+  // @throws ConfigError when the waypoint file cannot be read.
+  jsonconf::json to_log_json() const;
 };
+
+// Trajectories last at most this long [s]: the robot's trajectory clock (int32 ms) wraps after
+// 24.8 days and a reference is sampled and checked whole before a run, so the bound keeps that
+// check short (about a second for 6 h) and a run log of reasonable size.
+inline constexpr double kMaxTrajectoryDurationS = 6 * 3600.0;
 
 // Builds the trajectory; anchor (may be null) places its own frame in the world (see above).
 // Errors name `source` ("command line" names --options): a parameter that does not apply to
 // the kind, both period and speed, a corner radius that does not fit, a waypoint file that
 // cannot be read or parsed (file:line), fewer than two distinct waypoints, a turn sharper
-// than 170 deg at a waypoint.
+// than 170 deg at a waypoint, a duration over kMaxTrajectoryDurationS.
 // @throws ConfigError
 std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Pose2* anchor,
                                             const jsonconf::Source& source = {"trajectory"});
@@ -85,6 +96,12 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
 // Reads waypoints: CSV with one "x,y" pair [m] per line (an optional header line, blank lines
 // and lines starting with # are skipped) or JSON ([[x, y], ...] or {"points_m": [[x, y], ...]}),
 // chosen by the .json extension. @throws ConfigError "<path>:<line>: ..."
+// A CSV file must be a regular file of at most kMaxConfigBytes (ground/input_file.hpp).
 std::vector<Eigen::Vector2d> load_waypoints(const std::string& path);
+// The CSV form from text (`name` names it in errors): an optional UTF-8 byte order mark; blank
+// lines and # comments skipped; one header line only as the first line and only when none of
+// its fields starts like a number ("x_m,y_m"); every other line two numbers "x,y" within
+// +-10000 m, else "<name>:<line>: expected two numbers x_m,y_m, got ...".
+std::vector<Eigen::Vector2d> parse_waypoints_csv(std::string_view text, const std::string& name);
 
 }  // namespace ground

@@ -10,6 +10,7 @@ add_executable(ground
   cmd_traj.cpp
   cmd_tx.cpp
   options.cpp         # the options several subcommands share, one definition each
+  output_file.cpp     # --csv, --svg, --plot: temporary file and rename
   resolve.cpp         # config files and scenario names, found from any directory
   replay_plot.cpp
   replay_report.cpp

@@ -113,8 +113,13 @@ void run_emu(const EmuArgs& a, Context& ctx) {
     accept_next = [&] {
       acceptor->async_accept([&](std::error_code aec, std::unique_ptr<io::Link> link) {
         if (aec) return;
-        say("client connected");
-        server.serve(wrap(std::move(link)));
+        if (server.connected()) {
+          say("refused a second client: one is connected (one robot, one ground station)");
+          server.serve(std::move(link));  // closes it
+        } else {
+          say("client connected");
+          server.serve(wrap(std::move(link)));
+        }
         accept_next();
       });
     };
@@ -151,12 +156,13 @@ void run_emu(const EmuArgs& a, Context& ctx) {
   if (truth) truth->close();
   const auto& st = server.stats();
   say(
-      fmt::format("stopped{}: {:.1f} s emulated, {} client(s), rx {} B, tx {} B, late ticks {}, "
+      fmt::format("stopped{}: {:.1f} s emulated, {} client(s) ({} refused), rx {} B, tx {} B, "
+                  "late ticks {}, "
                   "true error rms {:.2f} mm "
                   "max {:.2f} mm while a reference was active",
                   signal_number ? fmt::format(" by signal {}", signal_number) : std::string(),
-                  static_cast<double>(st.steps) / 1000.0, st.clients, st.rx_bytes, st.tx_bytes,
-                  st.late_ticks, err.rms() * 1e3, err.max() * 1e3));
+                  static_cast<double>(st.steps) / 1000.0, st.clients, st.refused, st.rx_bytes,
+                  st.tx_bytes, st.late_ticks, err.rms() * 1e3, err.max() * 1e3));
   ctx.exit_code = kExitOk;
 }
 

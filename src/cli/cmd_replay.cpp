@@ -13,6 +13,7 @@
 #include <fstream>
 #include <iostream>
 #include <random>
+#include <sstream>
 
 #include "command.hpp"
 #include "ground/config.hpp"
@@ -24,6 +25,7 @@
 #include "ground/session.hpp"
 #include "ground/version.hpp"
 #include "options.hpp"
+#include "output_file.hpp"
 #include "replay_plot.hpp"
 #include "replay_report.hpp"
 #include "replay_stream.hpp"
@@ -48,11 +50,7 @@ struct ReplayArgs {
 };
 
 void write_text_file(const std::string& path, const std::string& text, const char* what) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw Exit(kExitUsage, fmt::format("{} {}: cannot create the file", what, path));
-  out << text;
-  out.close();
-  if (!out) throw Exit(kExitFailure, fmt::format("{} {}: write failed", what, path));
+  write_output_file(path, text, what);
 }
 
 // Fails before anything is written when an output file cannot be created (its directory is
@@ -93,11 +91,9 @@ void run_summary(const ReplayArgs& a) {
       rows = replay::write_csv(std::cout, log.analysis);
       std::cout.flush();
     } else {
-      std::ofstream out(a.csv, std::ios::binary | std::ios::trunc);
-      if (!out) throw Exit(kExitUsage, fmt::format("--csv {}: cannot create the file", a.csv));
+      std::ostringstream out;
       rows = replay::write_csv(out, log.analysis);
-      out.close();
-      if (!out) throw Exit(kExitFailure, fmt::format("--csv {}: write failed", a.csv));
+      write_output_file(a.csv, out.str(), "--csv");
       if (!a.out.json)
         fmt::print(text, "  {:<10} {} ({} rows, one per telemetry frame)\n", "csv", a.csv, rows);
     }
@@ -158,7 +154,8 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
   }
   const replay::LoadedLog original = replay::load_log(a.log, a.settle_s, !a.plot.empty());
   const nlohmann::json& oh = original.analysis.header;
-  const replay::RecordedCommands rec = replay::recorded_commands(original.bytes, a.log);
+  runlog::Parser again(a.log);  // streamed a second time: the TX records
+  const replay::RecordedCommands rec = replay::recorded_commands(again);
   if (const std::string why = replay::restream_problem(rec); !why.empty()) {
     throw ConfigError(fmt::format("{}: cannot re-stream: {}", a.log, why));
   }
@@ -316,9 +313,20 @@ void setup(CLI::App& app, Context& ctx) {
       "  ground replay runs/run.glog --emulate --speed max   re-stream to the emulator\n"
       "  ground replay runs/run.glog --to /dev/rfcomm0 --speed 0.5\n"
       "Exit codes: 0 done, 2 usage error, missing file, not a run log, newer log format, bad "
-      "--speed; "
-      "with --to as ground tx (3 link, 4 robot, 130 interrupted).");
-  cmd->callback([a, &ctx] { run_replay(*a, ctx); });
+      "--speed; 1 an output (--csv, --plot) could not be written; "
+      "with --to as ground tx (3 link, 4 robot, 5 log incomplete, 130 interrupted).");
+  cmd->callback([a, &ctx] {
+    try {
+      run_replay(*a, ctx);
+    } catch (const nlohmann::json::exception& e) {
+      // A header value of the wrong type (a CRC-valid header some other tool wrote): a
+      // configuration error naming the log, exit 2, never a raw exception.
+      std::string m = e.what();
+      if (const auto p = m.find("] "); p != std::string::npos) m = m.substr(p + 2);
+      const std::string& log = a->log.empty() && !a->compare.empty() ? a->compare[0] : a->log;
+      throw ConfigError(fmt::format("{}: header: unexpected value: {}", log, m));
+    }
+  });
 }
 
 GROUND_COMMAND("replay", setup);

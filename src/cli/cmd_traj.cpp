@@ -17,6 +17,7 @@
 #include "ground/trajectory_checks.hpp"
 #include "ground/trajectory_spec.hpp"
 #include "options.hpp"
+#include "output_file.hpp"
 #include "resolve.hpp"
 #include "traj_options.hpp"
 
@@ -31,11 +32,8 @@ struct TrajArgs {
   std::optional<Pose2> anchor;
 };
 
-void write_file(const std::string& path, const std::string& content) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (out) out << content;
-  if (!out)
-    throw Exit(kExitFailure, fmt::format("cannot write {}: {}", path, std::strerror(errno)));
+void write_file(const std::string& path, const std::string& content, const char* option) {
+  write_output_file(path, content, option);
 }
 
 // Samples every dt from 0 to the end (the end sample included).
@@ -113,13 +111,23 @@ void run(TrajArgs& a, Context& ctx) {
   fmt::print("end            ({:.4f}, {:.4f}) m\n", end.p.x(), end.p.y());
 
   std::vector<std::pair<double, RefSample>> s;
-  if (!a.csv.empty() || !a.svg.empty()) s = samples(*traj, a.dt_s);
+  if (!a.csv.empty() || !a.svg.empty()) {
+    // Bounded output: the CSV of 10 M samples is about 1 GB.
+    constexpr double kMaxSamples = 1e7;
+    if (traj->duration() / a.dt_s > kMaxSamples) {
+      throw Exit(kExitUsage,
+                 fmt::format("--dt {} s: {:.4g} samples over the {:.4g} s trajectory, more than "
+                             "the limit of {:.0f}; give a larger --dt",
+                             a.dt_s, traj->duration() / a.dt_s, traj->duration(), kMaxSamples));
+    }
+    s = samples(*traj, a.dt_s);
+  }
   if (!a.csv.empty()) {
-    write_file(a.csv, csv_text(s));
+    write_file(a.csv, csv_text(s), "--csv");
     fmt::print("csv            {} ({} samples every {} s)\n", a.csv, s.size(), a.dt_s);
   }
   if (!a.svg.empty()) {
-    write_file(a.svg, svg_text(*traj, a.spec, s));
+    write_file(a.svg, svg_text(*traj, a.spec, s), "--svg");
     fmt::print("svg            {}\n", a.svg);
   }
   if (!a.robot.robot_file.empty()) {

@@ -111,7 +111,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
   header["robot_file"] = rs.robot_path;
   header["gains"] = gains.to_json();
   header["gains_file"] = rs.gains_path;
-  header["trajectory"] = a.traj.to_json();
+  header["trajectory"] = a.traj.to_log_json();
   header["trajectory_text"] = traj->describe();
   header["session"] = session_header(cfg, a.anchor, a.link_timeout_s);
 
@@ -156,7 +156,8 @@ void setup(CLI::App& app, Context& ctx) {
   add_output_options(*cmd, a->out, {});
   cmd->footer(
       "Exit codes: 0 done, 2 usage or configuration error (nothing opened or sent), 3 link error "
-      "or link lost, 4 robot refused or faulted, 130 interrupted (Ctrl-C: STOP; again: ESTOP).");
+      "or link lost, 4 robot refused or faulted, 5 completed but the log is incomplete (a write "
+      "error), 130 interrupted (Ctrl-C: STOP; again: ESTOP).");
   cmd->callback([a, &ctx] { run_tx(*a, ctx); });
 }
 

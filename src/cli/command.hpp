@@ -13,11 +13,13 @@ namespace ground::cli {
 // Process exit codes, documented in the README and `ground --help`.
 enum ExitCode : int {
   kExitOk = 0,
-  kExitFailure = 1,  // a check the command performs failed (e.g. `ground gains` on bad weights)
+  kExitFailure = 1,  // a check the command performs failed (e.g. `ground gains` on bad weights),
+                     // or an output file (--csv, --svg, --plot) could not be written
   kExitUsage = 2,    // command line or configuration invalid; nothing was opened or sent
   kExitLink = 3,     // the link could not be opened or was lost
   kExitRobot = 4,    // the robot refused (NACK) or faulted
-  kExitInterrupted = 130  // SIGINT
+  kExitLogIncomplete = 5,  // the run completed but its log could not be written whole
+  kExitInterrupted = 130   // SIGINT
 };
 
 // Shared between main and the subcommand callbacks.

@@ -1,6 +1,7 @@
 // ground: command-line ground station for a two-wheeled robot tracking trajectories with a
 // nonlinear H2 law. Subcommands live in cmd_*.cpp, one file each.
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <exception>
 
@@ -19,6 +20,8 @@ std::vector<Registration>& registry() {
 }  // namespace ground::cli
 
 int main(int argc, char** argv) {
+  // A file size limit (RLIMIT_FSIZE) is then a write error (EFBIG), reported, not a kill.
+  std::signal(SIGXFSZ, SIG_IGN);
   using namespace ground::cli;
   Context ctx;
   ctx.argv.assign(argv, argv + argc);
@@ -29,8 +32,9 @@ int main(int argc, char** argv) {
   app.formatter(section_formatter());
   app.require_subcommand(1);
   app.footer(
-      "Exit codes: 0 done, 1 a check failed, 2 usage or configuration error (nothing opened or "
-      "sent), 3 link error or link lost, 4 robot refused or faulted, 130 interrupted.");
+      "Exit codes: 0 done, 1 a check failed or an output could not be written, 2 usage or "
+      "configuration error (nothing opened or sent), 3 link error or link lost, 4 robot refused "
+      "or faulted, 5 run completed but its log is incomplete, 130 interrupted.");
 
   auto& commands = registry();
   std::sort(commands.begin(), commands.end(),

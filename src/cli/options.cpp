@@ -6,6 +6,7 @@
 
 #include "command.hpp"
 #include "ground/io/runlog_writer.hpp"
+#include "ground/jsonconf.hpp"
 
 namespace ground::cli {
 
@@ -41,12 +42,32 @@ std::shared_ptr<CLI::Formatter> section_formatter() {
 }
 
 const CLI::Validator& number_check() {
+  // jsonconf::parse_decimal, the one number parser: no NaN, infinity, hex or overflow.
   static const CLI::Validator v(
       [](std::string& s) {
-        double x = 0;
-        return CLI::detail::lexical_cast(s, x) ? std::string() : "\"" + s + "\" is not a number";
+        return jsonconf::parse_decimal(s) ? std::string() : "\"" + s + "\" is not a number";
       },
       /*validator_desc=*/"", "NUMBER");
+  return v;
+}
+
+const CLI::Validator& unsigned_check() {
+  static const CLI::Validator v(
+      [](std::string& s) {
+        return jsonconf::parse_unsigned(s)
+                   ? std::string()
+                   : "\"" + s + "\" is not an integer in [0, 18446744073709551615]";
+      },
+      /*validator_desc=*/"", "UINT");
+  return v;
+}
+
+const CLI::Validator& path_check() {
+  static const CLI::Validator v(
+      [](std::string& s) {
+        return s.empty() ? std::string("an empty path: give a file name") : std::string();
+      },
+      /*validator_desc=*/"", "FILE");
   return v;
 }
 
@@ -113,20 +134,48 @@ CLI::App& add_log_options(CLI::App& app, LogArgs& args) {
   CLI::App& g = section(app, "Log");
   g.add_option("--log", args.path,
                "Run log file (default <log dir>/<UTC time>-<trajectory>.glog; never "
-               "overwritten)");
-  g.add_option("--log-dir", args.dir, "Directory of default log files")->default_val("runs");
+               "overwritten; its directory must exist)")
+      ->check(path_check());
+  g.add_option("--log-dir", args.dir,
+               "Directory of default log files (created when it is the default, runs/; any other "
+               "must exist)")
+      ->default_val("runs")
+      ->check(path_check());
   g.add_flag("--no-log", args.none, "Do not write a run log");
   return g;
 }
 
+namespace {
+
+// The directory a new file goes in must exist (a typo never creates directories).
+void check_parent_dir(const std::string& path, const char* what) {
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  if (!dir.empty() && !std::filesystem::is_directory(dir)) {
+    throw Exit(kExitUsage,
+               fmt::format("{} {}: directory {} does not exist", what, path, dir.string()));
+  }
+}
+
+}  // namespace
+
 std::string run_log_path(const LogArgs& args, const std::string& what) {
   if (args.none) return {};
+  if (args.path.empty()) {
+    if (args.dir == LogArgs{}.dir) {
+      std::error_code ec;  // the default runs/ is created (one level, in the current directory)
+      std::filesystem::create_directory(args.dir, ec);
+    } else if (!std::filesystem::is_directory(args.dir)) {
+      throw Exit(kExitUsage,
+                 fmt::format("--log-dir {}: directory {} does not exist", args.dir, args.dir));
+    }
+  }
   const std::string path = args.path.empty() ? io::default_log_path(args.dir, what) : args.path;
   if (std::filesystem::exists(path)) {
     throw Exit(kExitUsage, fmt::format("log file {} already exists; it is never overwritten "
                                        "(choose another --log)",
                                        path));
   }
+  check_parent_dir(path, "--log");
   return path;
 }
 
@@ -147,13 +196,15 @@ CLI::App& add_emulator_options(CLI::App& app, EmulatorArgs& args, const Emulator
   } else {
     g.add_option("--scenario", args.scenario, scenario_help)->default_val(args.scenario);
   }
-  if (which.seed) g.add_option("--seed", args.seed, "Seed (overrides the scenario's)");
+  if (which.seed)
+    g.add_option("--seed", args.seed, "Seed (overrides the scenario's)")->check(unsigned_check());
   if (which.realtime) {
     g.add_flag("--realtime", args.realtime, "With --emulate: run at wall-clock speed");
   }
   if (which.truth_log) {
     g.add_option("--truth-log", args.truth_log,
-                 "Write the emulator's true pose and error (TRUTH records) here");
+                 "Write the emulator's true pose and error (TRUTH records) here")
+        ->check(path_check());
   }
   return g;
 }
@@ -163,6 +214,7 @@ void check_truth_log(const std::string& path) {
     throw Exit(kExitUsage,
                fmt::format("truth log {} already exists; it is never overwritten", path));
   }
+  if (!path.empty()) check_parent_dir(path, "--truth-log");
 }
 
 CLI::App& add_output_options(CLI::App& app, OutputArgs& args, const OutputOptions& which) {

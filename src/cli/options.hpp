@@ -23,7 +23,13 @@ std::shared_ptr<CLI::Formatter> section_formatter();
 
 // A check for numeric options, to run before CLI::Range: CLI::Range alone reports "abc" as
 // "Value abc not in range"; this says '"abc" is not a number'.
+// Numbers are parsed by jsonconf::parse_decimal(), the parser of every numeric option and
+// field: NaN, infinities, hex and overflow are refused, naming the option.
 const CLI::Validator& number_check();
+// Unsigned integers (--seed): decimal digits within [0, 2^64 - 1].
+const CLI::Validator& unsigned_check();
+// A path option given as '' is an error (not silently the default).
+const CLI::Validator& path_check();
 // A numeric option with its default and its range [lo, hi], checked in that order.
 template <class T, class R>
 CLI::Option* add_number_option(CLI::App& app, const std::string& name, T& value,

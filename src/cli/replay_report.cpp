@@ -87,13 +87,12 @@ std::string controller_title(const std::string& controller) {
 LoadedLog load_log(const std::string& path, std::optional<double> settle_s, bool keep_points) {
   LoadedLog log;
   log.path = path;
-  log.bytes = runlog::read_file(path);
-  // The options come from the header, which the analysis itself parses: peek at it first.
-  const runlog::Parser peek(log.bytes, path);
-  log.options = analyzer_options_for(peek.header());
+  // Streamed: the file is never held whole in memory. The options come from the header.
+  runlog::Parser parser(path);
+  log.options = analyzer_options_for(parser.header());
   if (settle_s) log.options.settle_s = *settle_s;
   log.options.keep_points = keep_points;
-  log.analysis = analyze_log(log.bytes, path, log.options);
+  log.analysis = analyze_log(parser, path, log.options);
   return log;
 }
 

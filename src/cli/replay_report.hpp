@@ -18,8 +18,7 @@ namespace ground::cli::replay {
 
 struct LoadedLog {
   std::string path;
-  std::vector<std::uint8_t> bytes;  // the whole file (re-streaming decodes its TX records again)
-  AnalyzerOptions options;          // as the run used them (header), settle_s maybe overridden
+  AnalyzerOptions options;  // as the run used them (header), settle_s maybe overridden
   LogAnalysis analysis;
 };
 

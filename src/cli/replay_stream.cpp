@@ -8,12 +8,17 @@
 #include <fmt/core.h>
 
 #include "ground/error.hpp"
+#include "ground/jsonconf.hpp"
 #include "ground/runlog.hpp"
 
 namespace ground::cli::replay {
 
 RecordedCommands recorded_commands(std::span<const std::uint8_t> data, const std::string& name) {
   runlog::Parser parser(data, name);
+  return recorded_commands(parser);
+}
+
+RecordedCommands recorded_commands(runlog::Parser& parser) {
   RecordedCommands rec;
   wire::Decoder dec;
   std::vector<bool> sent;  // first segment: which indices were sent
@@ -135,14 +140,13 @@ void check_restream_limits(const Trajectory& traj, double speed_factor, const Ro
 
 std::optional<double> parse_speed(const std::string& text) {
   if (text == "max") return std::nullopt;
-  errno = 0;
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end == text.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v)) {
+  const std::optional<double> parsed = jsonconf::parse_decimal(text);
+  if (!parsed) {
     throw ConfigError(fmt::format(
         "--speed: '{}' is not a speed: give a factor in (0, 100] (1 = as recorded) or 'max'",
         text));
   }
+  const double v = *parsed;
   if (!(v > 0 && v <= 100)) {
     throw ConfigError(fmt::format(
         "--speed: {} is out of range: the factor must be in (0, 100] (1 = as recorded)", text));

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "ground/config.hpp"
+#include "ground/runlog.hpp"
 #include "ground/trajectory.hpp"
 #include "ground/wire.hpp"
 
@@ -30,6 +31,8 @@ struct RecordedCommands {
 // Decodes every TX record of the log in `data` (a whole file; `name` for errors).
 // @throws ConfigError as runlog::Parser.
 RecordedCommands recorded_commands(std::span<const std::uint8_t> data, const std::string& name);
+// The same, streamed from a parser whose header was read.
+RecordedCommands recorded_commands(runlog::Parser& parser);
 
 // What makes a recording unusable for re-streaming, or "" when it is usable: no SET_PARAMS,
 // no SET_GAINS, no setpoints, or a reference not streamed to its end.

@@ -179,19 +179,44 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   // driver's clock starts), virtual time for the in-process emulator.
   std::int64_t epoch_us = 0;
   std::unique_ptr<io::RunLogWriter> log;
-  // Opened once the port is open (a port that cannot be opened leaves no empty log behind)
-  // and before the first byte is sent.
-  auto open_log = [&] {
+  // The file is created before the port is touched (a log that cannot be created is a usage
+  // error with nothing opened); its header, which holds the port's clock, is written once the
+  // port is open, before the first byte is sent. A port that cannot be opened leaves no empty
+  // log behind.
+  auto create_log = [&] {
     if (ui.log_path.empty()) return;
+    std::error_code ec;
+    std::string why;
+    log = io::RunLogWriter::create_file(ui.log_path, ec, why);
+    if (!log) throw Exit(kExitUsage, why);
+  };
+  auto open_log = [&] {
+    if (!log) return;
     header["monotonic_start_us"] = epoch_us;
     std::error_code ec;
     std::string why;
-    log = io::RunLogWriter::create(ui.log_path, header, ec, why);
-    if (!log) throw Exit(kExitUsage, why);
+    if (!log->write_header(header, ec, why)) {
+      log->discard();
+      throw Exit(kExitUsage, why);
+    }
+  };
+  // A write error on the log (a full disk) is said at once, and once.
+  bool log_error_said = false;
+  auto check_log = [&] {
+    if (!log || !log->error() || log_error_said) return;
+    log_error_said = true;
+    display.clear();
+    fmt::print(stderr,
+               "ground: warning: cannot write the run log {}: {}; the run goes on, the log "
+               "is incomplete\n",
+               log->path(), log->error().message());
   };
 
   auto on_bytes = [&](runlog::RecordKind kind, Micros t, std::span<const std::uint8_t> bytes) {
-    if (log) log->record(kind, static_cast<std::uint64_t>(epoch_us + t), bytes);
+    if (log) {
+      log->record(kind, static_cast<std::uint64_t>(epoch_us + t), bytes);
+      check_log();
+    }
     if (kind == runlog::RecordKind::kTx) {
       analyzer.tx(epoch_us + t, bytes);
     } else {
@@ -200,12 +225,15 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   };
   auto on_note = [&](const SessionNote& n) {
     display.note(n);
-    if (log)
+    if (log) {
       log->note(static_cast<std::uint64_t>(epoch_us + n.t_us),
                 {{"level", level_name(n.level)}, {"text", n.text}});
+      check_log();
+    }
   };
 
   io::asio::io_context io;
+  create_log();
   if (target.emulate) {
     open_log();
     emu::EmuRobot robot(*target.scenario);
@@ -254,7 +282,11 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     std::error_code ec;
     std::string why;
     std::unique_ptr<io::Link> link = io::open_link(io, target.port, target.link, ec, why);
-    if (!link) throw Exit(kExitLink, why);
+    if (!link) {
+      if (log) log->discard();
+      // A device that is not a tty (/dev/null) is a usage error: no byte was sent.
+      throw Exit(ec == std::errc::inappropriate_io_control_operation ? kExitUsage : kExitLink, why);
+    }
     io::DriverOptions dopt;
     dopt.spec = target.port;
     dopt.link = target.link;
@@ -269,6 +301,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     driver.on_status = [&](Micros t) {
       display.status(session, analyzer, static_cast<double>(t) / 1e6);
       if (log) log->flush_if_due();
+      check_log();
     };
     Interrupts interrupts(
         io, [&] { driver.request_stop(); }, [&] { driver.request_estop(); });
@@ -304,12 +337,29 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     summary["tracking"]["true_rms_err_m"] = *result.true_rms_m;
     summary["tracking"]["true_max_err_m"] = *result.true_max_m;
   }
+  std::string log_text;
   if (log) {
     summary["log"] = log->path();
     log->note(static_cast<std::uint64_t>(epoch_us) +
                   static_cast<std::uint64_t>(result.summary.duration_s * 1e6),
               {{"summary", summary}});
     log->close();
+    check_log();
+    log_text = log->path();
+    if (log->error()) {
+      // The log stops at its last whole record: say where, and exit 5 if the run itself
+      // succeeded (a run that failed keeps its own code; the warning said it all the same).
+      const auto last = log->last_whole_t_us();
+      log_text = fmt::format(
+          "{} INCOMPLETE ({}): {} records, up to t = {}", log->path(), log->error().message(),
+          log->records_written(),
+          last ? fmt::format("{:.3f} s",
+                             static_cast<double>(static_cast<std::int64_t>(*last) - epoch_us) / 1e6)
+               : std::string("(no record)"));
+      summary["log_incomplete"] = log_text;
+      if (result.exit_code == kExitOk) result.exit_code = kExitLogIncomplete;
+      summary["exit_code"] = result.exit_code;
+    }
   }
 
   if (ui.json) {
@@ -326,7 +376,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
             fmt::format("rms {}, max {}", format_length(*result.true_rms_m),
                         format_length(*result.true_max_m)));
     }
-    if (log) r.add("log", log->path());
+    if (log) r.add("log", log_text);
     fmt::print("{}", r.str());
   }
   return result;

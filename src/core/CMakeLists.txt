@@ -5,6 +5,7 @@ ground_library(ground_core ALIAS ground::core
     config.cpp
     derived_trajectory.cpp
     gains.cpp
+    input_file.cpp
     jsonconf.cpp
     metrics.cpp
     motor_driver.cpp

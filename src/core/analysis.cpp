@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include <fmt/core.h>
+
 #include "ground/derived_trajectory.hpp"
+#include "ground/error.hpp"
 #include "ground/gains.hpp"
+#include "ground/jsonconf.hpp"
 #include "ground/metrics.hpp"
 
 namespace ground {
@@ -267,13 +271,18 @@ AnalyzerOptions analyzer_options_for(const nlohmann::json& header) {
 LogAnalysis analyze_log(std::span<const std::uint8_t> data, const std::string& name,
                         const AnalyzerOptions& options) {
   runlog::Parser parser(data, name);
+  return analyze_log(parser, name, options);
+}
+
+LogAnalysis analyze_log(runlog::Parser& parser, const std::string& name,
+                        const AnalyzerOptions& options) {
   LogAnalysis out;
   out.header = parser.header();
   out.format_version = parser.version();
   RunAnalyzer analyzer(options);
   std::optional<std::uint64_t> t0_us;  // first TX/RX record, the analyzer's origin too
   while (const std::optional<runlog::Record> r = parser.next()) {
-    // The analyzer takes signed time; record times are u64 host microseconds (far below 2^63).
+    // The parser bounds record times (runlog::kMaxRecordTimeUs, 2^53): they fit signed time.
     const auto t_us = static_cast<std::int64_t>(r->t_us);
     switch (r->kind) {
       case runlog::RecordKind::kTx:
@@ -289,9 +298,21 @@ LogAnalysis analyze_log(std::span<const std::uint8_t> data, const std::string& n
       case runlog::RecordKind::kNote: {
         ++out.note_records;
         const auto* text = reinterpret_cast<const char*>(r->payload.data());
-        nlohmann::json j = nlohmann::json::parse(text, text + r->payload.size(), nullptr, false);
-        if (j.is_discarded() || !j.is_object()) break;  // a valid CRC over bad JSON: ignore it
+        nlohmann::json j;
+        try {
+          // Bounded nesting (a NOTE is at most 64 KiB, enough for 32 k brackets).
+          j = jsonconf::parse(std::string_view(text, r->payload.size()), name);
+        } catch (const ConfigError&) {
+          break;  // a valid CRC over bad JSON: ignore it
+        }
+        if (!j.is_object()) break;
         if (const auto s = j.find("summary"); s != j.end()) {
+          if (!s->is_object()) {
+            throw ConfigError(fmt::format(
+                "{}: NOTE record at byte {}: summary = {} is not an object (a summary NOTE is "
+                "{{\"summary\": {{...}}}}, protocol/LOGFORMAT.md)",
+                name, r->offset, jsonconf::detail::show(*s)));
+          }
           out.recorded_summary = *s;
         } else {
           const double rel =

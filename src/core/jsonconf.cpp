@@ -1,6 +1,8 @@
 // jsonconf: the non-template parts (parsing, messages, scalar checks, text parsing).
 #include "ground/jsonconf.hpp"
 
+#include "ground/input_file.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -13,26 +15,140 @@
 
 namespace ground::jsonconf {
 
+namespace {
+
+// Tracks where the parser is (the keys of the open objects) to refuse duplicate keys and nesting
+// deeper than kMaxDepth before anything recurses over the value, and to name the field an
+// error is about.
+class ParseGuard {
+ public:
+  explicit ParseGuard(const std::string& source) : source_(source) {}
+
+  bool event(int depth, json::parse_event_t ev, json& parsed) {
+    using E = json::parse_event_t;
+    if (depth > static_cast<int>(kMaxDepth)) {
+      throw ConfigError(fmt::format("{}: invalid JSON: nested deeper than {} levels{}", source_,
+                                    kMaxDepth, at()));
+    }
+    switch (ev) {
+      case E::object_start:
+        frames_.push_back({true, {}, {}});
+        break;
+      case E::array_start:
+        frames_.push_back({false, {}, {}});
+        break;
+      case E::object_end:
+      case E::array_end:
+        if (!frames_.empty()) frames_.pop_back();
+        break;
+      case E::key: {
+        Frame& f = frames_.back();
+        f.key = parsed.get<std::string>();
+        if (std::find(f.keys.begin(), f.keys.end(), f.key) != f.keys.end()) {
+          throw ConfigError(
+              fmt::format("{}: {}: duplicate key (each field may be given once)", source_, path()));
+        }
+        f.keys.push_back(f.key);
+        break;
+      }
+      case E::value:
+        break;
+    }
+    return true;
+  }
+
+  // "motor.resistance_ohm": the keys of the open objects down to the current one.
+  std::string path() const {
+    std::string p;
+    for (const Frame& f : frames_) {
+      if (!f.object || f.key.empty()) continue;
+      if (!p.empty()) p += '.';
+      p += f.key;
+    }
+    return p;
+  }
+  std::string at() const {
+    const std::string p = path();
+    return p.empty() ? std::string() : " (at " + p + ")";
+  }
+
+ private:
+  struct Frame {
+    bool object;
+    std::string key;                // the last key read in this object
+    std::vector<std::string> keys;  // every key so far
+  };
+  const std::string& source_;
+  std::vector<Frame> frames_;
+};
+
+}  // namespace
+
 json parse(std::string_view text, const std::string& source) {
+  ParseGuard guard(source);
   try {
     // allow_exceptions = true, ignore_comments = true.
-    return json::parse(text.begin(), text.end(), nullptr, true, true);
+    return json::parse(
+        text.begin(), text.end(),
+        [&](int depth, json::parse_event_t ev, json& parsed) {
+          return guard.event(depth, ev, parsed);
+        },
+        true, true);
   } catch (const json::parse_error& e) {
     // nlohmann's message reads "[json.exception.parse_error.101] parse error at line 3,
     // column 7: syntax error ..."; keep the part after the bracketed id.
     std::string m = e.what();
     if (const auto p = m.find("] "); p != std::string::npos) m = m.substr(p + 2);
     throw ConfigError(source + ": invalid JSON: " + m);
+  } catch (const json::exception& e) {
+    // A number too large for a double (1e309: "number overflow parsing '1e309'"), named with the
+    // field it was given for.
+    std::string m = e.what();
+    if (const auto p = m.find("] "); p != std::string::npos) m = m.substr(p + 2);
+    if (e.id == 406) m += " (out of the range of a double)";
+    throw ConfigError(source + ": invalid JSON: " + m + guard.at());
   }
 }
 
 json load_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
-  return parse(ss.str(), path);
+  return parse(read_regular_file(path), path);
+}
+
+std::optional<double> parse_decimal(std::string_view t) {
+  std::size_t i = 0;
+  if (i < t.size() && (t[i] == '+' || t[i] == '-')) ++i;
+  std::size_t digits = 0;
+  for (; i < t.size() && std::isdigit(static_cast<unsigned char>(t[i])); ++i) ++digits;
+  if (i < t.size() && t[i] == '.') {
+    ++i;
+    for (; i < t.size() && std::isdigit(static_cast<unsigned char>(t[i])); ++i) ++digits;
+  }
+  if (digits == 0) return std::nullopt;
+  if (i < t.size() && (t[i] == 'e' || t[i] == 'E')) {
+    ++i;
+    if (i < t.size() && (t[i] == '+' || t[i] == '-')) ++i;
+    std::size_t exp_digits = 0;
+    for (; i < t.size() && std::isdigit(static_cast<unsigned char>(t[i])); ++i) ++exp_digits;
+    if (exp_digits == 0) return std::nullopt;
+  }
+  if (i != t.size()) return std::nullopt;
+  double v = 0;
+  const char* first = t.data() + (t[0] == '+' ? 1 : 0);
+  const auto [ptr, ec] = std::from_chars(first, t.data() + t.size(), v);
+  if (ec != std::errc() || ptr != t.data() + t.size() || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+std::optional<std::uint64_t> parse_unsigned(std::string_view t) {
+  if (t.empty() || !std::all_of(t.begin(), t.end(), [](char c) {
+        return std::isdigit(static_cast<unsigned char>(c)) != 0;
+      })) {
+    return std::nullopt;
+  }
+  std::uint64_t v = 0;
+  const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+  if (ec != std::errc() || ptr != t.data() + t.size()) return std::nullopt;
+  return v;
 }
 
 bool Range::contains(double v) const {
@@ -249,19 +365,13 @@ std::string_view trim(std::string_view s) {
 
 json number_from_text(std::string_view text, const FieldInfo& info, const Where& w) {
   const std::string_view t = trim(text);
-  double v = 0;
-  const char* first = t.data();
-  const char* last = t.data() + t.size();
-  if (!t.empty() && *first == '+') ++first;
-  const auto [ptr, ec] = std::from_chars(first, last, v);
-  if (t.empty() || ec == std::errc::invalid_argument || ptr != last) {
+  const std::optional<double> parsed = parse_decimal(t);
+  if (!parsed) {
     w.fail_value(
         json(std::string(text)),
         "is not a number; expected " + number_description(info, info.kind == Kind::kInteger));
   }
-  if (ec == std::errc::result_out_of_range) {
-    w.fail_value(json(std::string(text)), "is out of the range of a double");
-  }
+  const double v = *parsed;
   // Integers stay integers in JSON so that integer fields accept them as such.
   if (info.kind == Kind::kInteger && v == std::floor(v) && std::fabs(v) < 9.0e15) {
     return json(static_cast<long long>(v));

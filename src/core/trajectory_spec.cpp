@@ -6,14 +6,16 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
+#include "ground/input_file.hpp"
 #include "path.hpp"
 #include "path_trajectory.hpp"
 #include "robotlink/messages.h"  // RL_VEL_LSB_MPS, RL_ACC_LSB_MPS2: the setpoint's fixed point
@@ -33,13 +35,11 @@ std::string trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
+// jsonconf::parse_decimal, the one number parser (no NaN, infinity or hex).
 bool parse_double(const std::string& text, double& out) {
-  const std::string t = trim(text);
-  if (t.empty()) return false;
-  const char* first = t.data();
-  if (*first == '+') ++first;
-  const auto [ptr, ec] = std::from_chars(first, t.data() + t.size(), out);
-  return ec == std::errc() && ptr == t.data() + t.size() && std::isfinite(out);
+  const std::optional<double> v = jsonconf::parse_decimal(trim(text));
+  if (v) out = *v;
+  return v.has_value();
 }
 
 // The given value, else the default declared in the table.
@@ -192,6 +192,14 @@ jsonconf::json TrajectorySpec::to_json() const {
   return j;
 }
 
+jsonconf::json TrajectorySpec::to_log_json() const {
+  if (!file) return to_json();
+  TrajectorySpec s = *this;
+  s.points_m = load_waypoints(*file);
+  s.file.reset();
+  return s.to_json();
+}
+
 std::vector<Eigen::Vector2d> load_waypoints(const std::string& path) {
   if (std::filesystem::path(path).extension() == ".json") {
     const jsonconf::json j = jsonconf::load_file(path);
@@ -214,12 +222,18 @@ std::vector<Eigen::Vector2d> load_waypoints(const std::string& path) {
     }
     return jsonconf::Codec<std::vector<Eigen::Vector2d>>::read(j, info, jsonconf::Where(src));
   }
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
+  return parse_waypoints_csv(read_regular_file(path, kMaxConfigBytes, "a waypoint file"), path);
+}
+
+std::vector<Eigen::Vector2d> parse_waypoints_csv(std::string_view text_in,
+                                                 const std::string& path) {
+  std::string_view text = text_in;
+  if (text.starts_with("\xEF\xBB\xBF")) text.remove_prefix(3);  // a UTF-8 byte order mark
+  std::istringstream in{std::string(text)};
   std::vector<Eigen::Vector2d> pts;
   std::string line;
   int number = 0;
-  bool header_seen = false;
+  bool first = true;
   while (std::getline(in, line)) {
     ++number;
     const std::string t = trim(line);
@@ -233,11 +247,21 @@ std::vector<Eigen::Vector2d> load_waypoints(const std::string& path) {
             fmt::format("{}:{}: waypoint ({}, {}) is outside +-10000 m", path, number, x, y));
       }
       pts.emplace_back(x, y);
+      first = false;
       continue;
     }
-    if (pts.empty() && !header_seen) {  // one header line ("x_m,y_m") before the data
-      header_seen = true;
-      continue;
+    // One header line ("x_m,y_m") before the data: a first line none of whose fields starts like
+    // a number. Anything else ("0,0x", "1;2") is a typo, never silently dropped.
+    if (first) {
+      first = false;
+      bool header = true;
+      std::istringstream fields(t);
+      for (std::string f; std::getline(fields, f, ',');) {
+        const std::string ft = trim(f);
+        const char c = ft.empty() ? '0' : ft[0];
+        header = header && (std::isalpha(static_cast<unsigned char>(c)) || c == '_' || c == '"');
+      }
+      if (header) continue;
     }
     throw ConfigError(
         fmt::format("{}:{}: expected two numbers x_m,y_m, got \"{}\"", path, number, t));
@@ -372,7 +396,16 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
     what += fmt::format(", anchored at ({:.4g}, {:.4g}, {:.4g} rad)", anchor->x, anchor->y,
                         anchor->theta);
   }
-  return std::make_unique<detail::PathTrajectory>(path, laps, periodic, speed, accel, frame, what);
+  auto traj =
+      std::make_unique<detail::PathTrajectory>(path, laps, periodic, speed, accel, frame, what);
+  if (!(traj->duration() <= kMaxTrajectoryDurationS)) {
+    top.fail(fmt::format(
+        "the trajectory's duration of {:.4g} s ({:.4g} m at {:.4g} m/s) is longer than the limit "
+        "of {:.0f} s ({:.0f} h): make it shorter or faster",
+        traj->duration(), traj->length(), speed, kMaxTrajectoryDurationS,
+        kMaxTrajectoryDurationS / 3600));
+  }
+  return traj;
 }
 
 }  // namespace ground

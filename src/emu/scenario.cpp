@@ -89,6 +89,7 @@ Scenario ideal_scenario(const RobotConfig& robot, std::uint64_t seed) {
 
 nlohmann::json Scenario::to_json() const {
   nlohmann::json j = ScenarioFile::table().to_json(file);
+  j["seed"] = seed;  // the seed the run uses (--seed overrides the file's)
   j["name"] = name;
   return j;
 }

@@ -31,12 +31,18 @@ void EmuServer::stop() {
   link_.reset();
 }
 
-void EmuServer::serve(std::unique_ptr<io::Link> link) {
-  if (link_) link_->close();
+bool EmuServer::serve(std::unique_ptr<io::Link> link) {
+  if (link_) {
+    // One robot, one ground: a second client would take the session over.
+    ++stats_.refused;
+    link->close();
+    return false;
+  }
   link_ = std::move(link);
   ++generation_;
   ++stats_.clients;
   read_loop();
+  return true;
 }
 
 void EmuServer::read_loop() {

@@ -2,6 +2,8 @@
 // the in-memory pair and UniqueFd.
 #include "ground/io/link.hpp"
 
+#include <sys/stat.h>
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -190,6 +192,16 @@ std::pair<std::string, std::uint16_t> parse_host_port(std::string_view spec, std
     }
   }
   if (host.empty()) bad_spec(spec, "missing host; expected tcp://HOST:PORT");
+  // Digits and dots only: an IPv4 address (never looked up as a host name), so it must be one.
+  if (host.find_first_not_of("0123456789.") == std::string_view::npos) {
+    boost::system::error_code aec;
+    (void)boost::asio::ip::make_address_v4(std::string(host), aec);
+    if (aec) {
+      bad_spec(spec, fmt::format("'{}' is not an IPv4 address (four numbers 0..255 separated by "
+                                 "'.')",
+                                 host));
+    }
+  }
   const auto p = parse_uint(port, min_port, 65535);
   if (!p) bad_spec(spec, fmt::format("port number '{}' is not in {}..65535", port, min_port));
   return {std::string(host), static_cast<std::uint16_t>(*p)};
@@ -225,6 +237,20 @@ void validate_link_spec(std::string_view spec, const LinkOptions& options) {
   const LinkSpec s = parse_link_spec(spec);
   if (s.kind == LinkKind::kSerial && !is_standard_baud(options.baud)) {
     throw ConfigError(baud_error_text(options.baud));
+  }
+  // A path that exists but is no device at all (a regular file, a directory) is a usage error,
+  // found before anything is opened. A device that is not a tty (/dev/null) is found at open.
+  if (struct stat st{};
+      s.kind == LinkKind::kSerial && ::stat(s.path.c_str(), &st) == 0 && !S_ISCHR(st.st_mode)) {
+    const char* kind = S_ISREG(st.st_mode)    ? "a regular file"
+                       : S_ISDIR(st.st_mode)  ? "a directory"
+                       : S_ISFIFO(st.st_mode) ? "a FIFO"
+                       : S_ISSOCK(st.st_mode) ? "a socket"
+                                              : "a block device";
+    throw ConfigError(
+        fmt::format("serial {}: not a tty ({}); give the device node of a serial "
+                    "port, e.g. /dev/ttyUSB0 or /dev/rfcomm0",
+                    s.path, kind));
   }
   if (options.connect_timeout.count() <= 0 && s.kind != LinkKind::kSerial) {
     throw ConfigError(

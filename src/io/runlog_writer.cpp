@@ -15,36 +15,50 @@ namespace ground::io {
 std::unique_ptr<RunLogWriter> RunLogWriter::create(const std::string& path,
                                                    const nlohmann::json& header,
                                                    std::error_code& ec, std::string& why) {
+  std::unique_ptr<RunLogWriter> w = create_file(path, ec, why);
+  if (w && !w->write_header(header, ec, why)) w.reset();
+  return w;
+}
+
+std::unique_ptr<RunLogWriter> RunLogWriter::create_file(const std::string& path,
+                                                        std::error_code& ec, std::string& why) {
   ec.clear();
-  const std::filesystem::path p(path);
-  if (p.has_parent_path()) {
-    std::error_code dir_ec;
-    std::filesystem::create_directories(p.parent_path(), dir_ec);
-    if (dir_ec) {
-      ec = dir_ec;
-      why = fmt::format("cannot create the log directory {}: {}", p.parent_path().string(),
-                        dir_ec.message());
-      return nullptr;
-    }
-  }
+  // The parent directory must exist: a typo in --log never creates directories (the CLI
+  // creates the default runs/ itself).
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) {
-    ec = std::error_code(errno, std::system_category());
-    why = errno == EEXIST
+    const int e = errno;
+    ec = std::error_code(e, std::system_category());
+    const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+    why = e == EEXIST
               ? fmt::format(
                     "log file {} already exists; it is never overwritten (choose another --log)",
                     path)
-              : fmt::format("cannot create log file {}: {}", path, std::strerror(errno));
+          : e == ENOENT && !parent.empty() && !std::filesystem::is_directory(parent)
+              ? fmt::format("cannot create log file {}: directory {} does not exist", path,
+                            parent.string())
+              : fmt::format("cannot create log file {}: {}", path, std::strerror(e));
     return nullptr;
   }
-  std::unique_ptr<RunLogWriter> w(new RunLogWriter(fd, path));
-  runlog::append_header(w->buf_, header);
-  if (!w->flush()) {
-    ec = w->error_;
-    why = fmt::format("cannot write log file {}: {}", path, ec.message());
-    return nullptr;
+  return std::unique_ptr<RunLogWriter>(new RunLogWriter(fd, path));
+}
+
+bool RunLogWriter::write_header(const nlohmann::json& header, std::error_code& ec,
+                                std::string& why) {
+  runlog::append_header(buf_, header);
+  if (!flush()) {
+    ec = error_;
+    why = fmt::format("cannot write log file {}: {}", path_, ec.message());
+    return false;
   }
-  return w;
+  return true;
+}
+
+void RunLogWriter::discard() {
+  if (fd_ < 0) return;
+  ::close(fd_);
+  fd_ = -1;
+  ::unlink(path_.c_str());
 }
 
 RunLogWriter::RunLogWriter(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
@@ -56,8 +70,10 @@ RunLogWriter::~RunLogWriter() {
 void RunLogWriter::record(runlog::RecordKind kind, std::uint64_t t_us,
                           std::span<const std::uint8_t> payload) {
   if (fd_ < 0) return;
+  if (error_) return;  // the log stops at the first write error (last_whole_t_us())
   if (buf_.empty()) oldest_ = std::chrono::steady_clock::now();
   runlog::append_record(buf_, kind, t_us, payload);
+  marks_.push_back({buf_.size(), t_us});
   if (buf_.size() >= (64u << 10)) {
     flush();
   } else {
@@ -72,7 +88,11 @@ void RunLogWriter::note(std::uint64_t t_us, const nlohmann::json& note) {
 }
 
 bool RunLogWriter::flush() {
-  if (fd_ < 0 || buf_.empty()) return !error_;
+  if (fd_ < 0 || buf_.empty() || error_) {
+    buf_.clear();
+    marks_.clear();
+    return !error_;
+  }
   std::size_t off = 0;
   while (off < buf_.size()) {
     const ssize_t n = ::write(fd_, buf_.data() + off, buf_.size() - off);
@@ -83,8 +103,15 @@ bool RunLogWriter::flush() {
     }
     off += static_cast<std::size_t>(n);
   }
+  // The records written whole: the file is complete up to the last of them.
+  for (const auto& [end, t] : marks_) {
+    if (end > off) break;
+    last_whole_t_us_ = t;
+    ++records_;
+  }
   written_ += off;
   buf_.clear();
+  marks_.clear();
   return !error_;
 }
 

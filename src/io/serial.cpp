@@ -164,7 +164,7 @@ std::unique_ptr<Link> open_serial(asio::io_context& io, const std::string& path,
   }
   const auto no_device = [&] {
     return fmt::format(
-        "serial {}: no such device (nothing at that path: is the adapter plugged in, the "
+        "serial {}: no such file or device (nothing at that path: is the adapter plugged in, the "
         "Bluetooth device bound? `ground ports` lists candidates)",
         path);
   };
@@ -189,8 +189,12 @@ std::unique_ptr<Link> open_serial(asio::io_context& io, const std::string& path,
     switch (e) {
       case ENOENT:
       case ENODEV:
-      case ENXIO:
         return fail(e, no_device());
+      case ENXIO:  // the node exists, its device does not answer (/dev/tty without a terminal)
+        return fail(e, fmt::format("serial {}: cannot open: {} (the device node exists but no "
+                                   "device answers: unplugged, or /dev/tty without a "
+                                   "controlling terminal)",
+                                   path, detail::errno_text(e)));
       case EACCES:
       case EPERM:
         return fail(EACCES, permission_text(path));

@@ -389,5 +389,47 @@ TEST(JsonConf, DuplicateDeclarationIsAProgrammingError) {
   EXPECT_THROW(t.field("a", &Motor::resistance_ohm), ConfigError);
 }
 
+// Issue 10 items 5, 8, 13: parse() bounds nesting, refuses duplicate keys and names the field
+// of a number a double cannot hold; one number parser for text.
+std::string parse_error(const std::string& text) {
+  try {
+    (void)parse(text, "f.json");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+
+TEST(JsonConf, ParseBoundsNestingAndRefusesDuplicatesAndOverflow) {
+  // 64 levels are allowed, 65 are not: [[...]] nested k deep has depth k.
+  EXPECT_EQ(parse_error(std::string(64, '[') + std::string(64, ']')), "(accepted)");
+  EXPECT_EQ(parse_error(std::string(65, '[') + std::string(65, ']')),
+            "f.json: invalid JSON: nested deeper than 64 levels");
+  // 100 000 deep (the crash of the issue): the same named error, no recursion.
+  EXPECT_THAT(parse_error(R"({"a": {"b": )" + std::string(100000, '[')),
+              HasSubstr("f.json: invalid JSON: nested deeper than 64 levels (at a.b)"));
+  EXPECT_EQ(parse_error(R"({"motor": {"r": 1, "r": 2}})"),
+            "f.json: motor.r: duplicate key (each field may be given once)");
+  EXPECT_EQ(parse_error(R"({"r": 1, "s": {"r": 2}})"), "(accepted)");  // other objects
+  EXPECT_EQ(parse_error(R"({"motor": {"mass_kg": 1e309}})"),
+            "f.json: invalid JSON: number overflow parsing '1e309' (out of the range of a "
+            "double) (at motor.mass_kg)");
+}
+
+TEST(JsonConf, ParseDecimalIsStrict) {
+  EXPECT_EQ(parse_decimal("1.5"), 1.5);
+  EXPECT_EQ(parse_decimal("-2e3"), -2000.0);
+  EXPECT_EQ(parse_decimal("+.5"), 0.5);
+  EXPECT_EQ(parse_decimal("7."), 7.0);
+  for (const char* bad : {"", "nan", "NaN", "inf", "-inf", "infinity", "0x10", "0x1", "1e309", "1e",
+                          ".", "-", "1.5x", " 1", "1,5", "e5"}) {
+    EXPECT_FALSE(parse_decimal(bad).has_value()) << bad;
+  }
+  EXPECT_EQ(parse_unsigned("18446744073709551615"), 18446744073709551615ull);
+  for (const char* bad : {"18446744073709551616", "-1", "+1", "0x10", "", "1.0"}) {
+    EXPECT_FALSE(parse_unsigned(bad).has_value()) << bad;
+  }
+}
+
 }  // namespace
 }  // namespace ground::jsonconf

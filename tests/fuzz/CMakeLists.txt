@@ -27,3 +27,20 @@ add_custom_target(fuzz_corpus
   COMMAND fuzz_make_corpus ${FUZZ_CORPUS} ${GROUND_PROTOCOL_VECTORS}
   DEPENDS fuzz_make_corpus fuzz_decoder
   COMMENT "fuzz seed corpus in ${FUZZ_CORPUS}")
+
+# C++ targets over the core (and the emulator's scenario loader). In the `fuzz` preset every
+# library is compiled with -fsanitize=fuzzer-no-link (coverage) and ASan+UBSan, so linking
+# ground::core gives instrumented code; each target adds the libFuzzer main.
+#   cmake --preset fuzz && cmake --build build-fuzz --target fuzz_all
+#   scripts/fuzz [seconds | -runs=N]      (seed corpora in tests/fuzz/corpus/<target>/)
+set(GROUND_FUZZ_TARGETS fuzz_decoder)
+foreach(t fuzz_runlog fuzz_config fuzz_waypoints fuzz_session)
+  add_executable(${t} ${t}.cpp)
+  target_link_libraries(${t} PRIVATE ground::core ground::emu)
+  target_compile_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined
+                         -fno-sanitize-recover=undefined)
+  target_link_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined)
+  ground_cxx_target(${t})
+  list(APPEND GROUND_FUZZ_TARGETS ${t})
+endforeach()
+add_custom_target(fuzz_all DEPENDS ${GROUND_FUZZ_TARGETS})

@@ -44,3 +44,9 @@ ground_add_test(NAME test_integration_golden SOURCES test_golden_run.cpp
   LIBS itest_support LABELS integration TIMEOUT 120)
 ground_cxx_target(test_integration_golden)
 add_dependencies(test_integration_golden ground)
+
+# The bad-input table of issue 10 (one row per case, the real binary, the port held untouched).
+ground_add_test(NAME test_integration_bad_input_table SOURCES test_bad_input_table.cpp
+  LIBS itest_support LABELS integration TIMEOUT 120)
+ground_cxx_target(test_integration_bad_input_table)
+add_dependencies(test_integration_bad_input_table ground)

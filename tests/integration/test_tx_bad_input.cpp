@@ -82,9 +82,9 @@ TEST(TxBadInput, NamedErrorsAndNothingSent) {
        {"--traj", "circle"},
        2,
        "ground: error: no port: give --port PATH|tcp://HOST:PORT|rfcomm://MAC or --emulate\n"},
-      {"a port that is a regular file",
+      {"a port that is a regular file (a usage error: found before anything is opened)",
        {"--traj", "circle", "--port", dir + "/regular.txt"},
-       3,
+       2,
        "ground: error: serial " + dir +
            "/regular.txt: not a tty (a regular file); give the device node of a serial port, e.g. "
            "/dev/ttyUSB0 or "

@@ -379,7 +379,8 @@ struct OwnedRecord {
   runlog::RecordKind kind;
   std::uint64_t t_us;
   std::vector<std::uint8_t> payload;
-  std::size_t offset;
+  std::uint64_t offset;
+  std::size_t size;
   bool operator==(const OwnedRecord&) const = default;
 };
 
@@ -388,7 +389,7 @@ std::vector<OwnedRecord> all_records(std::span<const std::uint8_t> bytes,
   std::vector<OwnedRecord> out;
   runlog::Parser p(bytes, "log");
   while (const auto r = p.next())
-    out.push_back({r->kind, r->t_us, {r->payload.begin(), r->payload.end()}, r->offset});
+    out.push_back({r->kind, r->t_us, {r->payload.begin(), r->payload.end()}, r->offset, r->size});
   if (stats) *stats = p.stats();
   return out;
 }
@@ -444,7 +445,7 @@ TEST(TxOverPty, KillMinus9LeavesALogReadableToTheLastFlush) {
     const std::vector<OwnedRecord> got = all_records(std::span(bytes).first(cut), &cs);
     std::size_t whole = 0, end_of_whole = 0;
     for (const auto& r : recs) {
-      const std::size_t end = r.offset + runlog::kRecordOverhead + r.payload.size();
+      const std::size_t end = r.offset + r.size;
       if (end <= cut) {
         ++whole;
         end_of_whole = end;

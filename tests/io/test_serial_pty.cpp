@@ -275,9 +275,10 @@ TEST(Serial, MissingPathIsNoSuchDevice) {
   std::string why;
   EXPECT_EQ(open_link(io, "/dev/ttyUSB_ground_missing", {}, ec, why), nullptr);
   EXPECT_EQ(ec, std::errc::no_such_file_or_directory);
-  EXPECT_EQ(why,
-            "serial /dev/ttyUSB_ground_missing: no such device (nothing at that path: is the "
-            "adapter plugged in, the Bluetooth device bound? `ground ports` lists candidates)");
+  EXPECT_EQ(
+      why,
+      "serial /dev/ttyUSB_ground_missing: no such file or device (nothing at that path: is the "
+      "adapter plugged in, the Bluetooth device bound? `ground ports` lists candidates)");
 }
 
 TEST_F(SerialPty, ClosingTheMasterIsADisconnectForTheClient) {

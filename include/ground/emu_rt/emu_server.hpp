@@ -5,8 +5,9 @@
 // clock: a Clocked on a wall-clock io::Executor, woken at each plant step and advanced to the
 // clock's reading. Bytes from the link reach the robot through the scenario's uplink
 // impairments, the robot's bytes leave through the downlink impairments. The link is normally a
-// PacedLink, so bytes take their wire time at the baud rate. Clients may come and go (serve()
-// replaces the link); while none is connected the robot's bytes go nowhere, like a UART's.
+// PacedLink, so bytes take their wire time at the baud rate. Clients may come and go, one at a
+// time (serve() refuses a second while one is connected); while none is connected the robot's
+// bytes go nowhere, like a UART's.
 #pragma once
 
 #include <cstdint>
@@ -30,6 +31,7 @@ struct EmuServerStats {
   std::uint64_t skipped_ms = 0;  // virtual ms skipped after a stall longer than 2 s
   std::uint64_t rx_bytes = 0, tx_bytes = 0;
   std::uint64_t clients = 0;
+  std::uint64_t refused = 0;  // clients refused while another was connected
 };
 
 class EmuServer : private Clocked {
@@ -39,8 +41,11 @@ class EmuServer : private Clocked {
 
   // Starts the plant clock.
   void start();
-  // Serves a (new) client link; the previous one, if any, is closed.
-  void serve(std::unique_ptr<io::Link> link);
+  // Serves a client link. While one is connected another is refused: closed at once, false
+  // (counted in stats().refused). A client whose link failed (on_client_gone) is no longer
+  // connected.
+  bool serve(std::unique_ptr<io::Link> link);
+  bool connected() const { return link_ != nullptr; }
   // Stops the clock and closes the link.
   void stop();
   // Called when the current client's link fails (EOF, reset): the server keeps running.

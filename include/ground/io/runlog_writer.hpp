@@ -10,9 +10,11 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <system_error>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -23,13 +25,21 @@ namespace ground::io {
 
 class RunLogWriter {
  public:
-  // Creates the file (and its parent directories) and writes the header.
+  // Creates the file (never its parent directory) and writes the header.
   // On failure returns nullptr and sets ec; why names the path and the reason.
   static std::unique_ptr<RunLogWriter> create(const std::string& path, const nlohmann::json& header,
                                               std::error_code& ec, std::string& why);
+  // The two steps of create() apart, so that the file is proven creatable before a port is
+  // opened and its header (which holds the port's clock) is written after.
+  static std::unique_ptr<RunLogWriter> create_file(const std::string& path, std::error_code& ec,
+                                                   std::string& why);
+  bool write_header(const nlohmann::json& header, std::error_code& ec, std::string& why);
+  // Closes and removes a file created by create_file() (the port could not be opened).
+  void discard();
   ~RunLogWriter();
 
-  // Appends one record; flushes when the buffer is older than the flush interval.
+  // Appends one record; flushes when the buffer is older than the flush interval. After a
+  // write error (error() set) records are dropped: the file ends at last_whole_t_us().
   void record(runlog::RecordKind kind, std::uint64_t t_us, std::span<const std::uint8_t> payload);
   void note(std::uint64_t t_us, const nlohmann::json& note);
   // Writes everything buffered. Returns false (and remembers the error) on a write failure.
@@ -42,6 +52,9 @@ class RunLogWriter {
   const std::string& path() const { return path_; }
   std::error_code error() const { return error_; }
   std::uint64_t bytes_written() const { return written_; }
+  // The time of the last record written whole, and how many were (after the header).
+  std::optional<std::uint64_t> last_whole_t_us() const { return last_whole_t_us_; }
+  std::uint64_t records_written() const { return records_; }
   std::chrono::milliseconds flush_interval{100};
 
  private:
@@ -53,6 +66,9 @@ class RunLogWriter {
   std::chrono::steady_clock::time_point oldest_{};
   std::error_code error_;
   std::uint64_t written_ = 0;
+  std::vector<std::pair<std::size_t, std::uint64_t>> marks_;  // buffered records: end, t_us
+  std::optional<std::uint64_t> last_whole_t_us_;
+  std::uint64_t records_ = 0;
 };
 
 // runs/<UTC time>-<traj>.glog, e.g. runs/2026-12-12T10-00-00Z-circle.glog.
