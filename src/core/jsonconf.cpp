@@ -26,7 +26,7 @@ class ParseGuard {
 
   bool event(int depth, json::parse_event_t ev, json& parsed) {
     using E = json::parse_event_t;
-    if (depth > static_cast<int>(kMaxDepth)) {
+    if (depth >= static_cast<int>(kMaxDepth)) {
       throw ConfigError(fmt::format("{}: invalid JSON: nested deeper than {} levels{}", source_,
                                     kMaxDepth, at()));
     }

@@ -270,6 +270,12 @@ std::optional<Record> Parser::next_v2() {
     const std::size_t n = static_cast<std::size_t>(zero - p);
     const std::uint64_t offset = base_ + pos_;
     pos_ += n + 1;
+    if (n == 0) {
+      // Two delimiters in a row: a damaged byte turned 0x00 (the damaged record after it is
+      // the one counted as corrupt).
+      ++stats_.skipped_bytes;
+      continue;
+    }
     const bool decoded = n > 0 && cobs_decode(std::span(p, n), rec_);
     if (!decoded || rec_.size() < kRecordFields ||
         get_u16(&rec_[1]) != rec_.size() - kRecordFields ||

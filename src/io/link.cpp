@@ -233,11 +233,23 @@ LinkSpec parse_link_spec(std::string_view spec) {
   return out;
 }
 
-void validate_link_spec(std::string_view spec, const LinkOptions& options) {
-  const LinkSpec s = parse_link_spec(spec);
+namespace {
+
+void validate_spec(const LinkSpec& s, const LinkOptions& options) {
   if (s.kind == LinkKind::kSerial && !is_standard_baud(options.baud)) {
     throw ConfigError(baud_error_text(options.baud));
   }
+  if (options.connect_timeout.count() <= 0 && s.kind != LinkKind::kSerial) {
+    throw ConfigError(
+        fmt::format("connect timeout {} ms is not positive", options.connect_timeout.count()));
+  }
+}
+
+}  // namespace
+
+void validate_link_spec(std::string_view spec, const LinkOptions& options) {
+  const LinkSpec s = parse_link_spec(spec);
+  validate_spec(s, options);
   // A path that exists but is no device at all (a regular file, a directory) is a usage error,
   // found before anything is opened. A device that is not a tty (/dev/null) is found at open.
   if (struct stat st{};
@@ -252,10 +264,6 @@ void validate_link_spec(std::string_view spec, const LinkOptions& options) {
                     "port, e.g. /dev/ttyUSB0 or /dev/rfcomm0",
                     s.path, kind));
   }
-  if (options.connect_timeout.count() <= 0 && s.kind != LinkKind::kSerial) {
-    throw ConfigError(
-        fmt::format("connect timeout {} ms is not positive", options.connect_timeout.count()));
-  }
 }
 
 // ---- open -------------------------------------------------------------------------------------
@@ -266,8 +274,8 @@ std::unique_ptr<Link> open_link(asio::io_context& io, std::string_view spec,
   why.clear();
   LinkSpec s;
   try {
-    validate_link_spec(spec, options);
     s = parse_link_spec(spec);
+    validate_spec(s, options);  // a path that is no tty: open_serial's ENOTTY
   } catch (const ConfigError& e) {
     ec = std::make_error_code(std::errc::invalid_argument);
     why = e.what();
@@ -290,8 +298,8 @@ void async_open_link(asio::io_context& io, std::string_view spec, const LinkOpti
                      OpenHandler handler) {
   LinkSpec s;
   try {
-    validate_link_spec(spec, options);
     s = parse_link_spec(spec);
+    validate_spec(s, options);  // a path that is no tty: open_serial's ENOTTY
   } catch (const ConfigError& e) {
     asio::post(io, [h = std::move(handler), why = std::string(e.what())]() mutable {
       h(std::make_error_code(std::errc::invalid_argument), std::move(why), nullptr);

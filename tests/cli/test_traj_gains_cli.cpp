@@ -107,7 +107,7 @@ TEST(TrajCli, BadInputNamesTheProblem) {
        "ground: error: command line: --radius = 100000 is out of range [0.01, 1000] m (circle: "
        "radius (default 0.5))\n"},
       {"traj circle --speed nan",
-       "ground: error: command line: --speed = nan is not a finite number; expected a number in "
+       "ground: error: command line: --speed = \"nan\" is not a number; expected a number in "
        "(0, 3.2767] m/s\n"},
       {"traj circle --side 1",
        "ground: error: command line: --side: does not apply to kind circle (only to: square)\n"},

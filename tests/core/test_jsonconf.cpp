@@ -283,7 +283,7 @@ TEST(JsonConf, CommandLineTextIsParsedAndNamedByOption) {
   EXPECT_EQ(err("mass", "1.5x"),
             "command line: --mass = \"1.5x\" is not a number; expected a number in (0, 200] kg");
   EXPECT_EQ(err("mass", "nan"),
-            "command line: --mass = nan is not a finite number; expected a number in (0, 200] kg");
+            "command line: --mass = \"nan\" is not a number; expected a number in (0, 200] kg");
   EXPECT_EQ(err("mass", "300"),
             "command line: --mass = 300 is out of range (0, 200] kg (robot mass m)");
   EXPECT_EQ(err("centre", "1"), "command line: --centre: expected 2 elements, got 1: [1.0]");

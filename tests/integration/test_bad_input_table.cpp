@@ -292,7 +292,7 @@ TEST_F(BadInputTable, EveryItem) {
       {"8: 1e309 in a config",
        {"tx", circle, "--robot", "{d}/robot_1e309.json", "--port", "{pty}"},
        2,
-       {"{d}/robot_1e309.json", "1e309", "line"},
+       {"{d}/robot_1e309.json", "1e309", "mass_kg"},
        {"json.exception"}},
       {"8: a NOTE {\"summary\": 5}",
        {"replay", "{d}/summary5.glog"},

@@ -28,9 +28,20 @@ std::vector<std::uint8_t> sample_log(int records) {
   return out;
 }
 
-std::vector<gl::Record> all(gl::Parser& p) {
-  std::vector<gl::Record> r;
-  while (auto rec = p.next()) r.push_back(*rec);
+// A record with its payload copied (a Record's payload is valid until the next next()).
+struct Owned {
+  gl::RecordKind kind;
+  std::uint64_t t_us;
+  std::vector<std::uint8_t> payload;
+  std::uint64_t offset;
+  std::size_t size;
+};
+
+std::vector<Owned> all(gl::Parser& p) {
+  std::vector<Owned> r;
+  while (auto rec = p.next())
+    r.push_back(
+        {rec->kind, rec->t_us, {rec->payload.begin(), rec->payload.end()}, rec->offset, rec->size});
   return r;
 }
 
@@ -155,7 +166,9 @@ TEST(RunLog, ForgedRecordInsideAPayloadIsNeverDelivered) {
         ASSERT_NE(r->kind, gl::RecordKind::kRx) << "a damaged record delivered";
         genuine = genuine || text.find("genuine") != std::string::npos;
       }
-      EXPECT_TRUE(genuine) << "byte " << at << " bit " << bit;
+      // Damage to the RX record's delimiter merges it with the next record: both are lost
+      // (one corrupt block); anywhere else the genuine NOTE after it survives.
+      if (at != rx_end - 1) EXPECT_TRUE(genuine) << "byte " << at << " bit " << bit;
       ++tried;
     }
   }

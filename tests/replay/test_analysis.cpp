@@ -178,14 +178,14 @@ TEST(AnalyzeLog, NamedErrorsForWhatIsNotALog) {
     EXPECT_THAT(e.what(), HasSubstr("notes.txt: not a ground run log (bad magic)"));
   }
   std::vector<std::uint8_t> newer = synth_line_run(hand_run());
-  newer[8] = 2;  // version 2, little-endian at offset 8
+  newer[8] = 3;  // version 3, little-endian at offset 8
   try {
     analyze_log(newer, "new.glog", {});
     FAIL() << "no error";
   } catch (const ConfigError& e) {
     EXPECT_THAT(
         e.what(),
-        HasSubstr("new.glog: run log format version 2 is newer than this tool reads (up to 1)"));
+        HasSubstr("new.glog: run log format version 3 is newer than this tool reads (up to 2)"));
   }
 }
 

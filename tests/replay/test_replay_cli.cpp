@@ -513,7 +513,7 @@ TEST_F(ReplayCli, BadInputGetsNamedErrorsAndExit2) {
   Result r = ground("replay '" + missing + "'");
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err,
-              HasSubstr("ground: error: " + missing + ": cannot open: No such file or directory"));
+              HasSubstr("ground: error: " + missing + ": cannot read: No such file or directory"));
 
   spit(file("notes.txt"), "t_s,x_m\n0,0\n");
   r = ground("replay '" + file("notes.txt") + "'");
@@ -524,13 +524,13 @@ TEST_F(ReplayCli, BadInputGetsNamedErrorsAndExit2) {
   record(log, "--traj circle");
   std::string bytes = slurp(log);
   std::string newer = bytes;
-  newer[8] = 2;  // format version 2 (u16 little-endian at offset 8)
-  spit(file("v2.glog"), newer);
-  r = ground("replay '" + file("v2.glog") + "'");
+  newer[8] = 3;  // format version 3 (u16 little-endian at offset 8)
+  spit(file("v3.glog"), newer);
+  r = ground("replay '" + file("v3.glog") + "'");
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err,
-              HasSubstr(file("v2.glog") +
-                        ": run log format version 2 is newer than this tool reads (up to 1); "
+              HasSubstr(file("v3.glog") +
+                        ": run log format version 3 is newer than this tool reads (up to 2); "
                         "upgrade ground"));
 
   std::string header = bytes;
