@@ -19,6 +19,7 @@ EmuRobot::EmuRobot(const Scenario& scenario, std::uint32_t robot_id)
       enc_right_(scenario.encoder_cpr, 0.75),
       ins_(scenario.ins, scenario.seed * 0x9E3779B97F4A7C15ull + 3),
       fw_(std::make_unique<fw_state>()),
+      at_now_(plant_.state()),
       delay_us_(std::llround(scenario.actuation_delay_ms * 1000.0)) {
   if (const double dt = static_cast<double>(kPlantPeriodUs) * 1e-6;
       plant_.max_stable_step_s() < dt) {
@@ -59,6 +60,9 @@ void EmuRobot::step(Micros now) {
     const PlantState& s = plant_.state();
     odom_origin_ = Pose2{s.x_m, s.y_m, s.theta_rad};
   }
+  // The truth of `now`: the state the firmware's sensors read and its reference was computed
+  // for, before the plant moves on to now + 1 ms.
+  at_now_ = plant_.state();
   if (delay_us_ == 0) {
     plant_.step(static_cast<double>(kPlantPeriodUs) * 1e-6, volts_[0], volts_[1]);
     return;
@@ -87,7 +91,7 @@ std::vector<std::uint8_t> EmuRobot::take_tx() {
 
 Truth EmuRobot::truth() const {
   Truth t;
-  const PlantState& s = plant_.state();
+  const PlantState& s = at_now_;
   t.t_s = static_cast<double>(now_) / 1e6;
   // World -> odometry frame: q = R(-theta0) (w - A0).
   const double c0 = std::cos(odom_origin_.theta), s0 = std::sin(odom_origin_.theta);
@@ -103,7 +107,10 @@ Truth EmuRobot::truth() const {
   t.cy = c.y();
   float p[2] = {0, 0};
   float tt = 0;
-  if (fw_current_reference(fw_.get(), p, &tt) != 0) {
+  // The firmware's reference is that of its last control tick: it pairs with the state only at
+  // that instant (between ticks there is no reference of this instant).
+  if (fw_->last_tick_us == static_cast<std::uint32_t>(now_) &&
+      fw_current_reference(fw_.get(), p, &tt) != 0) {
     t.has_ref = true;
     t.ref_x = p[0];
     t.ref_y = p[1];

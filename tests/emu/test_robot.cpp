@@ -125,5 +125,43 @@ TEST(EmuRobot, PopulationDrawZeroCompletes) {
               r.truth_after_settle.rms() * 1e3, res.speedup());
 }
 
+TEST(EmuRobot, TruthPairsStateAndReferenceOfTheSameInstant) {
+  // An exact model (nominal: plant = robot.json), an ideal plant and ideal sensors (the robot
+  // told the same 1e6-count encoders the plant has: 0.2 um of wheel travel a count, a
+  // noiseless INS), on a straight line at constant speed V = 0.3 m/s. At constant speed on a
+  // line the held volts of each 10 ms tick are exactly the steady-state ones, so the law sits
+  // at numerical zero. A truth that pairs the plant state of t + 1 ms with the reference of t
+  // shows an along-track error of V x 1 ms = 0.3 mm; the same instant shows < 0.01 mm.
+  EmuRun r("nominal", R"({"kind": "line", "length_m": 3.0, "speed_mps": 0.3})");
+  r.robot.encoder_cpr = 1'000'000;
+  nlohmann::json j = jsonconf::load_file(config_path("scenarios/nominal.json"));
+  j["encoder_cpr"] = 1'000'000;
+  r.scenario = emu::make_scenario(j, "nominal+fine-encoders", r.robot);
+  r.cfg.params = to_wire(r.robot);
+  r.start();
+  RunningStats cruise;
+  std::size_t with_ref = 0;
+  const auto& traj = *r.cfg.trajectory;
+  r.run->on_truth = [&](const emu::Truth& t) {
+    if (!t.has_ref || r.session->phase() != Phase::kRunning) return;
+    ++with_ref;
+    // Cruise: the reference at full speed and not accelerating (the ramps excluded), 1 s after
+    // the ramp up ended so the start transient has died out.
+    const RefSample s = traj.sample(t.traj_time_s);
+    const RefSample before = traj.sample(t.traj_time_s - 1.0);
+    if (std::abs(s.v.norm() - 0.3) < 1e-9 && std::abs(before.v.norm() - 0.3) < 1e-9 &&
+        s.a.norm() < 1e-9)
+      cruise.add(t.err_m);
+  };
+  r.go();
+  ASSERT_EQ(r.session->outcome(), Outcome::kCompleted) << r.session->outcome_text();
+  EXPECT_GT(with_ref, 500u);
+  ASSERT_GT(cruise.count(), 200u);  // 3 m at 0.3 m/s: ~8 s of cruise, 1 s of it skipped
+  EXPECT_LT(cruise.max(), 1e-5) << "true error on the cruise: max " << cruise.max() * 1e3
+                                << " mm, rms " << cruise.rms() * 1e3 << " mm";
+  std::printf("line at 0.3 m/s, exact model and sensors: true error max %.4f mm rms %.4f mm\n",
+              cruise.max() * 1e3, cruise.rms() * 1e3);
+}
+
 }  // namespace
 }  // namespace ground

@@ -7,6 +7,11 @@
 // the plant period (1 ms), so calling it every millisecond gives a 1 kHz plant and the
 // firmware's own 100 Hz control tick.
 //
+// Truth pairs the plant state and the firmware's reference of the same instant: truth() after
+// step(now) is the plant state at `now` (the one the firmware's sensors read, kept before the
+// plant moves on to now + 1 ms), and it holds the firmware's reference only when the firmware
+// ran a control tick at `now` (the reference is computed on the ticks, DESIGN.md section 3).
+//
 // Actuation delay (scenario actuation_delay_ms, D): the volts the firmware commands at t reach
 // the plant at t + D exactly (the plant step is split at that instant). It lives here, between
 // hal_set_motor_volts and the plant, not in the plant: it is the timing of the robot's computer
@@ -40,7 +45,7 @@ struct Truth {
   double x = 0, y = 0, theta = 0;          // true axle midpoint A and heading [m], [rad]
   double v = 0, omega = 0;                 // [m/s], [rad/s]
   double cx = 0, cy = 0;                   // true controlled point C [m]
-  bool has_ref = false;                    // the firmware has an active reference
+  bool has_ref = false;                    // the firmware has an active reference of t_s
   double ref_x = 0, ref_y = 0;             // the firmware's reference of C [m]
   double traj_time_s = 0;                  // its trajectory time [s]
   double err_m = 0;                        // |C_true - p_ref| [m] (valid with has_ref)
@@ -75,6 +80,8 @@ class EmuRobot {
   std::vector<std::uint8_t> take_tx();
   bool has_tx() const { return !tx_.empty(); }
 
+  // The truth at now() (see the header comment): state at now(), reference when a control tick
+  // ran at now().
   Truth truth() const;
   const fw_state& firmware() const { return *fw_; }
   const Plant& plant() const { return plant_; }
@@ -94,6 +101,7 @@ class EmuRobot {
   fw_hal hal_{};
   std::unique_ptr<fw_state> fw_;
   Micros now_ = 0;
+  PlantState at_now_;  // the plant state at now_ (before the step to now_ + 1 ms)
   Pose2 odom_origin_;  // true pose where the firmware's odometry is (0, 0, 0)
   std::uint16_t pose_resets_ = 0;
   double volts_[2] = {0, 0};  // left, right [V] as commanded
