@@ -60,7 +60,8 @@ struct RunSummary {
   double rms_err_robot_m = 0, max_err_robot_m = 0;  // as the robot reports it, same window
   std::optional<double> converge_s;  // trajectory time after which err stays < threshold
   // H2 cost J of paper eq. 3.1 over the running part (trapezoid over telemetry), with the
-  // gains from SET_GAINS (and options.g212); absent when the H2 law was not running.
+  // H2 weights SET_GAINS carries (and options.g212), whichever controller ran; absent without
+  // SET_GAINS or running telemetry.
   std::optional<double> h2_cost;
   std::string controller;  // "h2", "kanayama_pi" or "" when no SET_GAINS
   double lookahead_m = 0;

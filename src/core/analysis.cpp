@@ -147,9 +147,10 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
 }
 
 std::optional<double> RunAnalyzer::cost() const {
-  if (!gains_ || gains_->raw.controller != RL_CTRL_H2 || track_.empty()) return std::nullopt;
+  if (!gains_ || track_.empty() || !(gains_->raw.h2_alpha2 > 0)) return std::nullopt;
   // The weights behind the gains SET_GAINS carried (eq. 3.16-3.19): g211 = eta / alpha2,
-  // G222 = Phi / alpha2; the cross weight G212 is not on the wire (options).
+  // G222 = Phi / alpha2; the cross weight G212 is not on the wire (options). SET_GAINS carries
+  // them whichever controller runs, so every controller is scored on the paper's own cost.
   H2Weights w;
   w.alpha2 = gains_->raw.h2_alpha2;
   w.g211 = gains_->raw.h2_eta / w.alpha2;

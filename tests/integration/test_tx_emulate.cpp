@@ -137,9 +137,12 @@ TEST(TxEmulate, KanayamaPiCircleAndSquare) {
       dir, {"--traj", "circle", "--controller", "kanayama_pi", "--log", dir + "/circle.glog"});
   check_completed(c, {16.92, 847, 1.0e-3, 3.0e-3, 1.5e-3, 3.0e-3});
   EXPECT_EQ(c.summary.at("controller"), "kanayama_pi");
-  // No H2 cost for a run without the H2 law.
-  EXPECT_FALSE(c.summary.at("tracking").contains("h2_cost") &&
-               !c.summary.at("tracking").at("h2_cost").is_null());
+  // The paper's cost J for the baseline too (the H2 weights SET_GAINS carries): a number, and
+  // small on a circle tracked to a millimetre.
+  ASSERT_TRUE(c.summary.at("tracking").contains("h2_cost"));
+  ASSERT_TRUE(c.summary.at("tracking").at("h2_cost").is_number());
+  EXPECT_GT(c.summary.at("tracking").at("h2_cost").get<double>(), 0.0);
+  EXPECT_LT(c.summary.at("tracking").at("h2_cost").get<double>(), 1.0);
   const LogContents log = read_log(dir + "/circle.glog");
   ASSERT_EQ(log.tx_count(RL_MSG_SET_GAINS), 1u);
   for (const auto& f : log.tx) {
