@@ -3,6 +3,8 @@
 add_executable(ground
   main.cpp
   cmd_bench.cpp
+  bench_mc.cpp        # ground bench --monte-carlo, --merge
+  bench_run.cpp       # one bench run on the emulator's truth
   cmd_emu.cpp
   cmd_gains.cpp
   cmd_ports.cpp

@@ -72,6 +72,9 @@ void run_tx(const TxArgs& a, Context& ctx) {
     if (!a.emu.truth_log.empty()) throw Exit(kExitUsage, "--truth-log needs --emulate");
   } else {
     target.scenario = resolve_scenario(a.emu.scenario, robot, a.emu.seed);
+    // Allowed (a real mistake to reproduce), but said before anything starts.
+    for (const std::string& w : emu::told_mismatches(*target.scenario, robot))
+      fmt::print(stderr, "ground: warning: {}\n", w);
   }
 
   RunUi ui;

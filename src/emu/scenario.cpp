@@ -81,6 +81,18 @@ Scenario load_scenario(const std::string& path, const std::string& name, const R
   return make_scenario(jsonconf::load_file(path), name.empty() ? path : name, robot);
 }
 
+std::vector<std::string> told_mismatches(const Scenario& scenario, const RobotConfig& robot) {
+  std::vector<std::string> out;
+  if (scenario.encoder_cpr != robot.encoder_cpr) {
+    out.push_back(fmt::format(
+        "scenario {}: the emulated encoders have encoder_cpr {} counts/rev but the robot is "
+        "told {} (robot config): its odometry will read {:.6g} times the true wheel travel",
+        scenario.name, scenario.encoder_cpr, robot.encoder_cpr,
+        static_cast<double>(scenario.encoder_cpr) / static_cast<double>(robot.encoder_cpr)));
+  }
+  return out;
+}
+
 Scenario ideal_scenario(const RobotConfig& robot, std::uint64_t seed) {
   nlohmann::json j = {{"description", "ideal: plant = model, exact sensors, ideal link"},
                       {"seed", seed}};

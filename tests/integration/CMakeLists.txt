@@ -44,3 +44,10 @@ ground_add_test(NAME test_integration_golden SOURCES test_golden_run.cpp
   LIBS itest_support LABELS integration TIMEOUT 120)
 ground_cxx_target(test_integration_golden)
 add_dependencies(test_integration_golden ground)
+
+# `ground bench --monte-carlo` (jobs, shards, merge, bad arguments) and tx's told-parameter
+# warning, with the real binary (in virtual time: a few seconds of runs).
+ground_add_test(NAME test_integration_bench SOURCES test_bench_cli.cpp
+  LIBS itest_support LABELS integration TIMEOUT 120)
+ground_cxx_target(test_integration_bench)
+add_dependencies(test_integration_bench ground)

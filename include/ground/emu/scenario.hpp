@@ -117,6 +117,14 @@ Scenario make_scenario(const nlohmann::json& j, const std::string& name, const R
 // The ideal scenario: plant = model, perfect sensors (robot's encoder resolution), ideal link.
 Scenario ideal_scenario(const RobotConfig& robot, std::uint64_t seed = 1);
 
+// What the scenario makes true on the emulated robot that the robot is told otherwise (the
+// robot config it is sent): today the encoder resolution, when the scenario's encoder_cpr
+// differs from robot.encoder_cpr (a real mistake a scenario may reproduce: the run's odometry
+// is then wrong by their ratio). One sentence per mismatch, naming both values; empty when none.
+// The plant deviations are not mismatches of this kind: a true plant that differs from the
+// model is what scenarios are for, and the robot is never told it.
+std::vector<std::string> told_mismatches(const Scenario& scenario, const RobotConfig& robot);
+
 // One field drawn from a distribution.
 struct FieldDistribution {
   enum class Kind { kUniform, kNormal };
