@@ -68,6 +68,18 @@ struct SessionConfig {
   Micros send_interval_us = 50'000;    // at most this long between setpoint top-ups
   Micros stop_timeout_us = 5'000'000;  // wait this long for STOPPED after STOP is ACKed
   Micros done_timeout_us = 3'000'000;  // after the reference ends, wait this long for TRAJ_DONE
+  // Every phase has a deadline (PROTOCOL.md 8.6): the prefill must be confirmed and a resync
+  // (the robot at rest after a reopen) seen within phase_timeout; a run must report TRAJ_DONE
+  // within start_delay + the reference's duration + done_timeout of START's ACK, on the
+  // ground's clock, whatever trajectory time the robot reports.
+  Micros phase_timeout_us = 5'000'000;
+  // After a lost link, a robot that does not answer HELLO on the reopened link is given this
+  // long from the loss (the link is reopened again and HELLO tried again meanwhile), then the
+  // run ends as link lost. The driver's --reopen-for.
+  Micros reopen_window_us = 5'000'000;
+  // With no frame from the robot for this long [µs], a user's interrupt ends the session at once
+  // (exit 130): the robot's own watchdog stops it. 0 = the robot's watchdog_ms.
+  Micros silent_interrupt_us = 0;
   // [s] the run's error statistics count from this trajectory time on. Not used by the session:
   // it is the run's setting, written to the log header for the analyzer (ground/analysis.hpp).
   double settle_s = 2.0;
@@ -192,6 +204,7 @@ class Session {
   void enter_stopping(Micros now, Outcome outcome, std::string why);
   void finish(Micros now, Outcome outcome, std::string why);
   void stop_timed_out(Micros now);                            // Timer::kStopTimeout, no request
+  void phase_deadline(Micros now);                            // Timer::kPhaseDeadline
   void stop_not_acknowledged(std::uint8_t type, Micros now);  // STOP or ESTOP given up on
   void robot_stopped_itself(const wire::Telemetry& t, Micros now);  // while kRunning
   void stopping(const wire::Telemetry& t, Micros now);              // telemetry in kStopping
@@ -230,6 +243,9 @@ class Session {
   bool resuming_ = false;
   detail::PoseBeforeHello before_hello_;  // the robot in the old odometry frame at the re-HELLO
   Micros lost_at_us_ = 0;                 // when the link was last lost
+  Micros outage_since_us_ = -1;           // first loss not yet followed by a HELLO_ACK; -1 none
+  bool hello_acked_ = false;              // the current link's HELLO was acknowledged
+  std::uint16_t run_first_seq_ = 0;       // the first frame of this session's HELLO
   Micros lost_last_tx_us_ = 0;            // the last frame sent before that
   Micros reopened_us_ = 0;                // when it was reopened (the first new HELLO)
 

@@ -228,6 +228,8 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
   cfg.settle_s = original.options.settle_s;
   cfg.link_timeout_us =
       static_cast<Micros>(header_value(oh, "session", "link_timeout_s", 1.0) * 1e6);
+  cfg.reopen_window_us =
+      std::chrono::duration_cast<std::chrono::microseconds>(target.reopen_for).count();
   cfg.resume = false;  // the recorded reference is re-sent as it was, never re-anchored
   cfg.tool_major = static_cast<std::uint8_t>(kVersionMajor);
   cfg.tool_minor = static_cast<std::uint8_t>(kVersionMinor);

@@ -17,6 +17,7 @@
 #include "ground/io/link.hpp"
 #include "ground/io/runlog_writer.hpp"
 #include "ground/session.hpp"
+#include "ground/session/budget.hpp"
 #include "ground/trajectory_checks.hpp"
 #include "ground/trajectory_spec.hpp"
 #include "ground/version.hpp"
@@ -42,8 +43,36 @@ struct TxArgs {
   double stop_decel = 1.0;
   double settle_s = 2.0;
   double link_timeout_s = 1.0;
+  unsigned link_rate_bps = 0;  // --link-rate [bit/s], 0 = the tty's baud, else 115200
   bool resume = false;
 };
+
+// The line's byte rate each way [B/s]: --link-rate, else a tty's baud, the emulated link's
+// (the slower direction), or that of a 115200 baud serial line (TCP, RFCOMM, an unlimited
+// emulated link). 8N1: 10 bit times per byte.
+double link_byte_rate(const TxArgs& a, const RunTarget& target, std::string& source) {
+  if (a.link_rate_bps > 0) {
+    source = fmt::format("--link-rate {}", a.link_rate_bps);
+    return detail::serial_byte_rate(a.link_rate_bps);
+  }
+  if (target.emulate && target.scenario) {
+    unsigned baud = 0;
+    for (unsigned b : {target.scenario->uplink.baud, target.scenario->downlink.baud})
+      if (b > 0 && (baud == 0 || b < baud)) baud = b;
+    if (baud > 0) {
+      source = fmt::format("the emulated link's {} baud", baud);
+      return detail::serial_byte_rate(baud);
+    }
+    source = "an unlimited emulated link, taken as 115200 baud";
+    return detail::serial_byte_rate(115200);
+  }
+  if (!target.emulate && io::parse_link_spec(a.link.port).kind == io::LinkKind::kSerial) {
+    source = fmt::format("--baud {}", target.link.baud);
+    return detail::serial_byte_rate(target.link.baud);
+  }
+  source = "no --link-rate: taken as a 115200 baud serial line";
+  return detail::serial_byte_rate(115200);
+}
 
 void run_tx(const TxArgs& a, Context& ctx) {
   // ---- validate everything first ----
@@ -96,10 +125,35 @@ void run_tx(const TxArgs& a, Context& ctx) {
   }
   cfg.period_ms = static_cast<std::uint16_t>(a.period_ms);
   cfg.lead_s = a.lead_s;
+  // The link plan (PROTOCOL.md 9): periods and frames so that each direction stays within half
+  // the line; refused before anything is opened when no allowed choice fits.
+  std::string rate_source;
+  detail::PlanRequest pr;
+  pr.byte_rate = link_byte_rate(a, target, rate_source);
+  pr.telemetry_period_ms = cfg.params.telemetry_period_ms;
+  pr.sample_period_ms = cfg.period_ms;
+  pr.samples_per_frame = cfg.samples_per_frame;
+  pr.send_interval_s = static_cast<double>(cfg.send_interval_us) / 1e6;
+  pr.max_sample_period_ms = std::max(100u, a.period_ms);
+  std::string why;
+  const std::optional<detail::LinkPlan> plan = detail::plan_link(pr, why);
+  if (!plan) throw Exit(kExitUsage, fmt::format("link budget ({}): {}", rate_source, why));
+  cfg.params.telemetry_period_ms = static_cast<std::uint16_t>(plan->traffic.telemetry_period_ms);
+  cfg.period_ms = static_cast<std::uint16_t>(plan->traffic.sample_period_ms);
+  cfg.samples_per_frame = plan->traffic.samples_per_frame;
+  cfg.send_interval_us = static_cast<Micros>(plan->traffic.send_interval_s * 1e6);
+  if (plan->changed) {
+    // A lost sample must be found (two telemetry periods) and resent (a frame's time) before
+    // the robot needs it.
+    cfg.lead_s = std::max(a.lead_s, 2.0 * plan->traffic.telemetry_period_ms / 1000.0 +
+                                        plan->traffic.send_interval_s + 0.2);
+  }
   cfg.start_delay_ms = static_cast<std::uint16_t>(a.start_delay_ms);
   cfg.stop_decel_mps2 = a.stop_decel;
   cfg.settle_s = a.settle_s;
   cfg.link_timeout_us = static_cast<Micros>(a.link_timeout_s * 1e6);
+  cfg.reopen_window_us =
+      std::chrono::duration_cast<std::chrono::microseconds>(target.reopen_for).count();
   cfg.resume = a.resume;
   cfg.tool_major = static_cast<std::uint8_t>(kVersionMajor);
   cfg.tool_minor = static_cast<std::uint8_t>(kVersionMinor);
@@ -114,6 +168,22 @@ void run_tx(const TxArgs& a, Context& ctx) {
   header["trajectory"] = a.traj.to_json();
   header["trajectory_text"] = traj->describe();
   header["session"] = session_header(cfg, a.anchor, a.link_timeout_s);
+  header["link_plan"] = {{"byte_rate_Bps", plan->byte_rate},
+                         {"rate_from", rate_source},
+                         {"telemetry_period_ms", plan->traffic.telemetry_period_ms},
+                         {"sample_period_ms", plan->traffic.sample_period_ms},
+                         {"samples_per_frame", plan->traffic.samples_per_frame},
+                         {"send_interval_ms", static_cast<double>(cfg.send_interval_us) / 1e3},
+                         {"lead_s", cfg.lead_s},
+                         {"robot_to_ground_Bps", plan->budget.down.bytes_per_s},
+                         {"ground_to_robot_Bps", plan->budget.up.bytes_per_s},
+                         {"robot_to_ground_fraction", plan->down_fraction},
+                         {"ground_to_robot_fraction", plan->up_fraction},
+                         {"changed", plan->changed}};
+  if (!a.out.quiet) {
+    fmt::print(stderr, "ground: link plan ({}): {}{}\n", rate_source, plan->describe(),
+               plan->changed ? fmt::format("; lead {:.2f} s", cfg.lead_s) : "");
+  }
 
   AnalyzerOptions analysis;
   analysis.settle_s = a.settle_s;
@@ -150,6 +220,11 @@ void setup(CLI::App& app, Context& ctx) {
   CLI::App& link = add_link_options(*cmd, a->link, LinkUse::kDrive);
   add_number_option(link, "--link-timeout", a->link_timeout_s,
                     "No frame from the robot this long is a lost link [s]", 1.0, 0.1, 60.0);
+  link.add_option("--link-rate", a->link_rate_bps,
+                  "The line's rate each way [bit/s, 8N1: bytes = bits / 10] for the link budget "
+                  "(default: a tty's --baud, an emulated link's baud, else 115200)")
+      ->check(number_check())
+      ->check(CLI::Range(300u, 100000000u));
   add_emulator_options(*cmd, a->emu, {.emulate = true, .realtime = true});
   cmd->get_option("--port")->excludes(cmd->get_option("--emulate"));
   add_log_options(*cmd, a->log);

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <functional>
+#include <string>
 
 #include <fmt/core.h>
 
@@ -59,7 +60,11 @@ class Display {
       std::fflush(stderr);
       shown_ = true;
     } else if (t_s - last_plain_s_ >= 2.0) {
-      fmt::print(stderr, "ground: {}\n", status_line(s, a));
+      // A line that says nothing new (the link lost, waiting to reopen: nothing moves) is
+      // printed once.
+      std::string line = status_line(s, a);
+      if (line != last_plain_) fmt::print(stderr, "ground: {}\n", line);
+      last_plain_ = std::move(line);
       last_plain_s_ = t_s;
     }
   }
@@ -84,6 +89,7 @@ class Display {
   bool tty_;
   bool shown_ = false;
   double last_plain_s_ = -1e9;
+  std::string last_plain_;
 };
 
 const char* level_name(SessionNote::Level l) {

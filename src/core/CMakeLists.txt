@@ -18,6 +18,7 @@ ground_library(ground_core ALIAS ground::core
     sensors.cpp
     session.cpp
     session_config.cpp
+    session_budget.cpp
     session_link_meter.cpp
     session_output.cpp
     session_requests.cpp

@@ -33,6 +33,10 @@ void Session::begin_hello(Micros now) {
   last_rx_us_ = now;
   timers_.set(Timer::kLinkTimeout, now + cfg_.link_timeout_us);
   phase_ = Phase::kHello;
+  // Nothing is agreed on this link until its HELLO is acknowledged (no HEARTBEAT or PING
+  // before: they would feed the watchdog of a robot that has not accepted this session).
+  hello_acked_ = false;
+  run_first_seq_ = tx_seq_;
   tx_.push_back(0x00);  // flush any partial frame the robot's decoder holds
   link_.on_tx(1, false);
   wire::Hello hello;
@@ -60,6 +64,7 @@ void Session::begin_prefill(Micros now) {
   phase_ = Phase::kPrefill;
   stream_.restart(track_.buffer_capacity);
   traj_done_ = false;
+  timers_.set(Timer::kPhaseDeadline, now + cfg_.phase_timeout_us);
   top_up(now, true);
 }
 
@@ -75,7 +80,17 @@ void Session::link_reopened(Micros now) {
 
 void Session::link_failed(Micros now, const std::string& why) {
   if (phase_ == Phase::kDone || phase_ == Phase::kLinkLost || phase_ == Phase::kIdle) return;
+  if (phase_ == Phase::kStopping && stop_outcome_ == Outcome::kInterrupted) {
+    // The user asked to stop and the link died on the way: no reopening, no new HELLO; the
+    // robot's watchdog stops it.
+    finish(now, Outcome::kInterrupted,
+           "interrupted by the user; link lost (" + why +
+               ") before the robot confirmed the stop: "
+               "its watchdog stops it");
+    return;
+  }
   ++link_.stats().link_losses;
+  if (outage_since_us_ < 0) outage_since_us_ = now;
   requests_.clear();
   lost_at_us_ = now;
   lost_last_tx_us_ = last_tx_us_;
@@ -123,7 +138,10 @@ void Session::handle_hello_ack(const wire::HelloAck& ack, Micros now) {
   if (ack.session_id != cfg_.session_id) return;  // a stale reply from another session
   requests_.clear();
   hello_ack_ = ack;
+  hello_acked_ = true;
+  outage_since_us_ = -1;
   track_.buffer_capacity = ack.setpoint_capacity;
+  stream_.set_robot_limits(ack.max_setpoints_per_frame, ack.setpoint_capacity);
   note(
       now, SessionNote::Level::kInfo,
       fmt::format("robot {:#010x} firmware {}.{}.{}, protocol v{}, buffer {} samples", ack.robot_id,
@@ -137,8 +155,12 @@ void Session::handle_hello_ack(const wire::HelloAck& ack, Micros now) {
     before_hello_ = detail::pose_before_hello(track_.last, track_.last_rx_us, last_traj_rx_us_,
                                               cfg_.params.lookahead_m);
     phase_ = Phase::kResync;
+    timers_.set(Timer::kPhaseDeadline, now + cfg_.phase_timeout_us);
     return;
   }
+  // Telemetry from before the HELLO_ACK is another session's (an earlier run's tail queued in
+  // the port) or in the odometry frame the HELLO just reset: not the robot of this session.
+  track_.last.reset();
   phase_ = Phase::kParams;
   send_acked(wire::SetParams{cfg_.params}, now);
 }
@@ -164,6 +186,11 @@ void Session::handle_ack(std::uint16_t seq, std::uint8_t type, Micros now) {
       phase_ = Phase::kRunning;
       last_traj_time_s_ = -cfg_.start_delay_ms / 1000.0;
       last_traj_rx_us_ = now;
+      // TRAJ_DONE's own deadline, on this clock: the robot's trajectory time may stall.
+      timers_.set(Timer::kPhaseDeadline,
+                  now + Micros{cfg_.start_delay_ms} * 1000 +
+                      static_cast<Micros>(stream_.reference()->duration() * 1e6) +
+                      cfg_.done_timeout_us);
       break;
     case RL_MSG_STOP:
       note(now, SessionNote::Level::kInfo, "STOP acknowledged");
@@ -180,6 +207,29 @@ void Session::handle_ack(std::uint16_t seq, std::uint8_t type, Micros now) {
 
 void Session::handle_nack(const wire::Nack& n, Micros now) {
   using Route = detail::RequestTracker::NackRoute;
+  if (n.acked_type == RL_MSG_SETPOINTS) {
+    // SETPOINTS is never ACKed; a NACK of one sent on this link (PROTOCOL.md 8.4) means the
+    // robot refuses the stream: the run cannot go on. Stale NACKs (of an earlier link) are news
+    // only.
+    const bool ours = static_cast<std::uint16_t>(n.acked_seq - run_first_seq_) <
+                      static_cast<std::uint16_t>(tx_seq_ - run_first_seq_);
+    const std::string why = detail::refusal_text(n);
+    if (!ours || !(streaming() || phase_ == Phase::kStopping)) {
+      note(now, SessionNote::Level::kWarn, why + " (not of this run: ignored)");
+      return;
+    }
+    if (phase_ == Phase::kStopping) {
+      note(now, SessionNote::Level::kWarn, why);
+      return;
+    }
+    note(now, SessionNote::Level::kError, why);
+    if (robot_moving()) {
+      enter_stopping(now, Outcome::kRefused, why);
+    } else {
+      finish(now, Outcome::kRefused, why);
+    }
+    return;
+  }
   switch (requests_.route(n, track_.last && moving_state(track_.last->state))) {
     case Route::kIgnore:
       return;
@@ -343,11 +393,13 @@ bool Session::live(Timer t) const {
     case Timer::kLinkTimeout:  // until the robot answers HELLO, silence is no loss
       return phase_ != Phase::kHello;
     case Timer::kPing:
-      return hello_ack_ && phase_ != Phase::kHello;
+      return hello_acked_ && phase_ != Phase::kHello;
     case Timer::kHeartbeat:
-      return hello_ack_.has_value();
-    case Timer::kStopTimeout:
-      return phase_ == Phase::kStopping;
+      return hello_acked_;
+    case Timer::kStopTimeout:  // runs once STOP (or ESTOP) is acknowledged, not while retried
+      return phase_ == Phase::kStopping && !requests_.pending();
+    case Timer::kPhaseDeadline:
+      return phase_ == Phase::kPrefill || phase_ == Phase::kResync || phase_ == Phase::kRunning;
     case Timer::kTopUp:
     case Timer::kBlindResend:
       return streaming();
@@ -368,6 +420,14 @@ void Session::retry(Micros now) {
     timers_.set(Timer::kRetry, now + cfg_.retry_interval_us);
   } else if (r.type == RL_MSG_STOP || r.type == RL_MSG_ESTOP) {
     stop_not_acknowledged(r.type, now);
+  } else if (r.type == RL_MSG_HELLO && outage_since_us_ >= 0 &&
+             now - outage_since_us_ < cfg_.reopen_window_us) {
+    // A reopened port with a silent robot (RFCOMM, TCP: the device stays): the link is lost
+    // again; the driver reopens it and the HELLOs start over, until the reopen window ends.
+    link_failed(now, fmt::format("the robot does not answer HELLO on the reopened link ({:.1f} s "
+                                 "of {:.1f} s)",
+                                 static_cast<double>(now - outage_since_us_) / 1e6,
+                                 static_cast<double>(cfg_.reopen_window_us) / 1e6));
   } else {
     finish(now, Outcome::kLinkLost, detail::give_up_text(r, cfg_.retry_interval_us));
   }
@@ -391,8 +451,12 @@ void Session::on_timer(Micros now) {
             stream_.reference()->duration() + static_cast<double>(cfg_.done_timeout_us) / 1e6) {
       enter_stopping(now, Outcome::kFaulted, "robot did not report the end of the trajectory");
     }
-    if (!requests_.pending() && due(Timer::kStopTimeout, now)) {
+    if (due(Timer::kStopTimeout, now)) {
       stop_timed_out(now);
+      if (phase_ == Phase::kDone) return;
+    }
+    if (due(Timer::kPhaseDeadline, now)) {
+      phase_deadline(now);
       if (phase_ == Phase::kDone) return;
     }
     if (due(Timer::kPing, now)) {

@@ -102,18 +102,42 @@ std::optional<std::string> hello_ack_refusal(const wire::HelloAck& ack, std::uin
     return fmt::format("robot firmware has no {} controller", h2 ? "H2" : "Kanayama+PI");
   if (ack.setpoint_capacity < 2)
     return fmt::format("robot setpoint buffer of {} samples is too small", ack.setpoint_capacity);
+  if (ack.max_setpoints_per_frame < 1 || ack.max_setpoints_per_frame > RL_SETPOINTS_MAX) {
+    return fmt::format("robot accepts {} setpoints per frame (PROTOCOL.md 7.2: 1..{})",
+                       ack.max_setpoints_per_frame, RL_SETPOINTS_MAX);
+  }
   return std::nullopt;
+}
+
+std::string nack_field_text(const wire::Nack& n) {
+  // PROTOCOL.md 7.4: what `field` indexes depends on the type and, for SET_GAINS'
+  // NOT_POSITIVE_DEFINITE, on the reason: field 4 there is the determinant test, not phi12.
+  switch (n.acked_type) {
+    case RL_MSG_SET_PARAMS:
+      return rl_params_field_name(n.field);
+    case RL_MSG_SET_GAINS:
+      if (n.reason == RL_NACK_NOT_POSITIVE_DEFINITE) {
+        if (n.field == 3) return "h2_phi11 <= 0";
+        if (n.field == 4) return "h2_phi11 * h2_phi22 - h2_phi12^2 <= 0";
+      }
+      return rl_gains_field_name(n.field);
+    case RL_MSG_SETPOINTS: {
+      static constexpr const char* kNames[] = {"first_index", "period_ms", "count", "flags"};
+      return n.field < 4 ? kNames[n.field] : "?";
+    }
+    case RL_MSG_START:
+      return n.field == 0 ? "delay_ms" : "?";
+    case RL_MSG_STOP:
+      return n.field == 0 ? "decel_mm_s2" : "?";
+    default:
+      return "?";
+  }
 }
 
 std::string refusal_text(const wire::Nack& n) {
   std::string text = fmt::format("robot refused {}: {}", rl_type_name(n.acked_type),
                                  rl_nack_reason_text(n.reason));
-  if (n.field != 0xFF) {
-    const char* field = n.acked_type == RL_MSG_SET_PARAMS  ? rl_params_field_name(n.field)
-                        : n.acked_type == RL_MSG_SET_GAINS ? rl_gains_field_name(n.field)
-                                                           : "?";
-    text += fmt::format(" (field {} '{}')", n.field, field);
-  }
+  if (n.field != 0xFF) text += fmt::format(" (field {} '{}')", n.field, nack_field_text(n));
   return text;
 }
 

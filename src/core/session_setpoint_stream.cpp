@@ -27,13 +27,22 @@ void SetpointStream::set_reference(std::shared_ptr<const Trajectory> reference) 
   sample_count_ = detail::sample_count(reference_->duration(), cfg_.period_ms);
 }
 
+void SetpointStream::set_robot_limits(unsigned max_per_frame, unsigned capacity) {
+  robot_max_per_frame_ = std::clamp<unsigned>(max_per_frame, 1u, RL_SETPOINTS_MAX);
+  robot_capacity_ = capacity;
+}
+
 void SetpointStream::restart(unsigned window) {
   sent_upto_ = 0;
   robot_next_ = 0;
-  robot_window_ = window;
+  robot_window_ = std::min(window, robot_capacity_);
   out_.clear();
   out_base_ = 0;
   send_order_ = 0;
+  // Nothing of the last run's pacing carries over: its top-up interval and its "blind resend
+  // said" belong to samples that are gone.
+  next_topup_us_ = 0;
+  blind_noted_ = false;
 }
 
 void SetpointStream::on_telemetry(const wire::Telemetry& t) {
@@ -46,7 +55,10 @@ void SetpointStream::on_telemetry(const wire::Telemetry& t) {
       if (SampleTx* r = sample_tx(t.next_index + 1 + i)) r->held = true;
     }
   }
-  robot_window_ = t.next_index + t.free_slots;
+  // A credit beyond the advertised capacity is a robot's error: the capacity is the limit.
+  const std::uint64_t window =
+      std::uint64_t{t.next_index} + std::min<unsigned>(t.free_slots, robot_capacity_);
+  robot_window_ = static_cast<std::uint32_t>(std::min<std::uint64_t>(window, 0xFFFFFFFFu));
 }
 
 wire::Setpoint SetpointStream::sample_at(std::uint32_t index) const {
@@ -77,7 +89,7 @@ unsigned SetpointStream::frame_samples(const StreamConditions& c) const {
   // on a link losing a fraction e of its bytes, so a delivered sample costs
   // (16 n + 16) / (n (1 - e)^(16 n + 16)) bytes: least at the default 5 down to e ~ 0.2 %, at 2
   // for e = 1 % (39 bytes a sample instead of 50 with 5).
-  const unsigned most = std::clamp<unsigned>(cfg_.samples_per_frame, 1u, RL_SETPOINTS_MAX);
+  const unsigned most = std::clamp<unsigned>(cfg_.samples_per_frame, 1u, robot_max_per_frame_);
   const double e = c.byte_loss;
   if (e <= 0.0) return most;
   unsigned best = most;
@@ -159,6 +171,13 @@ void SetpointStream::send_samples(std::uint32_t from, std::uint32_t to, Micros n
 std::optional<Resent> SetpointStream::resend(const std::vector<std::uint32_t>& indices, Micros now,
                                              const char* why, bool say, const StreamConditions& c,
                                              Frames& out) {
+  // Never beyond the credit, even for a sample sent before it shrank (a robot whose telemetry
+  // moved next_index back, or a lying free_slots).
+  std::vector<std::uint32_t> kept;
+  kept.reserve(indices.size());
+  for (std::uint32_t k : indices)
+    if (k < robot_window_) kept.push_back(k);
+  if (kept.size() != indices.size()) return resend(kept, now, why, say, c, out);
   if (indices.empty()) return std::nullopt;
   // Runs of consecutive indices go out together.
   for (std::size_t i = 0; i < indices.size();) {
@@ -189,7 +208,7 @@ std::optional<Resent> SetpointStream::resend_lost(Micros now, const StreamCondit
   }
   const Micros rto = c.timeout_us;
   std::vector<std::uint32_t> lost;
-  for (std::uint32_t k = robot_next_; k < sent_upto_; ++k) {
+  for (std::uint32_t k = robot_next_; k < resendable_end(); ++k) {
     const SampleTx* r = sample_tx(k);
     if (!r || r->held || r->sends == 0) continue;
     const Micros age = now - r->last_us;
@@ -208,7 +227,7 @@ std::optional<Resent> SetpointStream::resend_blind(Micros now, const StreamCondi
   // would flood the status display.
   const Micros rto = c.timeout_us;
   std::vector<std::uint32_t> due;
-  for (std::uint32_t k = robot_next_; k < sent_upto_; ++k) {
+  for (std::uint32_t k = robot_next_; k < resendable_end(); ++k) {
     const SampleTx* r = sample_tx(k);
     if (r && !r->held && r->sends > 0 && now - r->last_us >= rto) due.push_back(k);
   }
@@ -245,7 +264,7 @@ std::optional<Resent> SetpointStream::on_gap(std::uint16_t detail, Micros now,
 std::optional<Resent> SetpointStream::top_up(Micros now, bool force, const StreamConditions& c,
                                              Frames& out) {
   std::optional<Resent> said;
-  if (robot_next_ < sent_upto_ && now - c.last_telemetry_us >= c.timeout_us)
+  if (robot_next_ < resendable_end() && now - c.last_telemetry_us >= c.timeout_us)
     said = resend_blind(now, c, out);
   const double period_s = cfg_.period_ms / 1000.0;
   double horizon_s;  // trajectory time up to which the robot should hold samples
@@ -273,9 +292,9 @@ std::optional<Micros> SetpointStream::next_top_up(Micros now) const {
 }
 
 std::optional<Micros> SetpointStream::next_blind_resend(const StreamConditions& c) const {
-  if (robot_next_ >= sent_upto_) return std::nullopt;
+  if (robot_next_ >= resendable_end()) return std::nullopt;
   std::optional<Micros> oldest;
-  for (std::uint32_t k = robot_next_; k < sent_upto_; ++k) {
+  for (std::uint32_t k = robot_next_; k < resendable_end(); ++k) {
     const SampleTx* r = sample_tx(k);
     if (r && !r->held && r->sends > 0 && (!oldest || r->last_us < *oldest)) oldest = r->last_us;
   }

@@ -36,7 +36,45 @@ void Session::finish(Micros now, Outcome outcome, std::string why) {
   wakeup_ = kNever;
 }
 
+void Session::phase_deadline(Micros now) {
+  const double waited_s = static_cast<double>(cfg_.phase_timeout_us) / 1e6;
+  switch (phase_) {
+    case Phase::kPrefill:
+      finish(now, Outcome::kFaulted,
+             fmt::format("robot did not confirm the prefill within {:.1f} s (it holds samples "
+                         "below {} of the {} sent)",
+                         waited_s, stream_.robot_next(), stream_.sent_upto()));
+      return;
+    case Phase::kResync:
+      finish(now, Outcome::kFaulted,
+             fmt::format("robot did not report being at rest within {:.1f} s of the new HELLO_ACK",
+                         waited_s));
+      return;
+    case Phase::kRunning:
+      if (!traj_done_) {
+        enter_stopping(now, Outcome::kFaulted,
+                       "robot did not report the end of the trajectory in time");
+      }
+      return;
+    default:
+      return;
+  }
+}
+
 void Session::request_stop(Micros now) {
+  const Micros silent_limit = cfg_.silent_interrupt_us > 0
+                                  ? cfg_.silent_interrupt_us
+                                  : Micros{cfg_.params.watchdog_ms} * 1000;  // the watchdog
+  if ((phase_ == Phase::kStart || phase_ == Phase::kRunning || phase_ == Phase::kStopping) &&
+      now - last_rx_us_ >= silent_limit) {
+    // Nothing heard for as long as the robot's watchdog: a STOP would only be retried into
+    // a dead link. The robot's watchdog stops it; the user gets the exit at once.
+    finish(now, Outcome::kInterrupted,
+           fmt::format("interrupted by the user; nothing heard from the robot for {:.1f} s: its "
+                       "watchdog stops it",
+                       static_cast<double>(now - last_rx_us_) / 1e6));
+    return;
+  }
   switch (phase_) {
     case Phase::kDone:
       return;

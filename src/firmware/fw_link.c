@@ -310,11 +310,13 @@ void fw_handle_frame(fw_state* fw, const rl_frame* f, uint32_t now) {
   }
   st = rl_msg_unpack(f->type, f->payload, f->payload_len, &m);
   if (st != RL_OK) {
+    /* RL_E_VALUE is a SETPOINTS count outside 1..RL_SETPOINTS_MAX (this robot's advertised
+     * max_setpoints_per_frame): NACK OUT_OF_RANGE naming field 2, `count` (PROTOCOL.md 7.7). */
     fw_send_nack(fw, &m, f,
                  (uint8_t)(st == RL_E_LENGTH
                                ? RL_NACK_BAD_LENGTH
                                : (st == RL_E_VALUE ? RL_NACK_OUT_OF_RANGE : RL_NACK_UNSUPPORTED)),
-                 0xFFu);
+                 st == RL_E_VALUE ? 2u : 0xFFu);
     return;
   }
   ++fw->stats.rx_frames;

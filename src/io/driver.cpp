@@ -110,6 +110,8 @@ void SessionDriver::pump() {
     finish();
     return;
   }
+  if (outage_ && session_.phase() != Phase::kHello && session_.phase() != Phase::kLinkLost)
+    outage_ = false;  // the robot answered on the reopened link
   if (session_.phase() == Phase::kLinkLost && !reopening_) {
     lost("");
     return;
@@ -148,9 +150,12 @@ void SessionDriver::lost(const std::string& why) {
   ++link_generation_;
   writes_in_flight_ = 0;
   reopening_ = true;
-  reopen_deadline_ =
-      now() + std::chrono::duration_cast<std::chrono::microseconds>(opt_.reopen_for).count();
-  backoff_ = std::chrono::milliseconds(100);
+  if (!outage_) {
+    outage_ = true;
+    reopen_deadline_ =
+        now() + std::chrono::duration_cast<std::chrono::microseconds>(opt_.reopen_for).count();
+    backoff_ = std::chrono::milliseconds(100);
+  }
   disarm_timer();
   try_reopen();
 }

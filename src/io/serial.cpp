@@ -231,8 +231,12 @@ std::unique_ptr<Link> open_serial(asio::io_context& io, const std::string& path,
     return fail(cerr.value(), fmt::format("serial {}: cannot configure raw 8N1 at {} baud: {}",
                                           path, options.baud, cerr.message()));
   }
-  // Bytes queued before we came (an earlier session's tail) are not ours.
-  ::tcflush(fd.get(), TCIOFLUSH);
+  // Output an earlier holder queued and never sent is not ours to send. Input already waiting
+  // is kept (PROTOCOL.md 8.1): it may hold the robot's boot EVENT RESET (the open itself can
+  // reset a board through DTR), and flushing it could cut a frame in two. An earlier session's
+  // tail is harmless: the session ignores telemetry before its HELLO_ACK, and a frame cut by
+  // the open is one framing error, counted.
+  ::tcflush(fd.get(), TCOFLUSH);
   return make_fd_link(io, std::move(fd), fmt::format("serial {} @{}", path, options.baud));
 }
 

@@ -409,6 +409,35 @@ TEST(FwLink, BadPayloadLengthIsNacked) {
   EXPECT_EQ(h.nack_for(77)->reason, RL_NACK_BAD_LENGTH);
 }
 
+TEST(FwLink, SetpointCountAboveTheAdvertisedMaximumIsNackedNamingCount) {
+  // PROTOCOL.md 7.7: a SETPOINTS count outside 1..max_setpoints_per_frame (this firmware
+  // advertises RL_SETPOINTS_MAX = 10) is NACK OUT_OF_RANGE with field 2 (`count`); nothing is
+  // stored. Built by hand (the codec refuses to pack them): count 11 in the largest payload
+  // (8 + 16 x 10 = 168 bytes), and count 0 in a header alone.
+  Harness h;
+  configured(h);
+  uint8_t buf[RL_MAX_FRAME];
+  std::vector<uint8_t> eleven(8 + 16 * 10, 0);
+  eleven[4] = 20;  // period_ms
+  eleven[6] = 11;  // count
+  const size_t n =
+      rl_frame_encode(RL_MSG_SETPOINTS, 91, eleven.data(), eleven.size(), buf, sizeof buf);
+  ASSERT_GT(n, 0u);
+  h.send_bytes(std::vector<uint8_t>(buf, buf + n));
+  std::vector<uint8_t> zero(8, 0);
+  zero[4] = 20;
+  const size_t m = rl_frame_encode(RL_MSG_SETPOINTS, 92, zero.data(), zero.size(), buf, sizeof buf);
+  ASSERT_GT(m, 0u);
+  h.send_bytes(std::vector<uint8_t>(buf, buf + m));
+  h.run_ms(1);
+  for (const uint16_t seq : {91, 92}) {
+    ASSERT_TRUE(h.nack_for(seq)) << seq;
+    EXPECT_EQ(h.nack_for(seq)->reason, RL_NACK_OUT_OF_RANGE) << seq;
+    EXPECT_EQ(h.nack_for(seq)->field, 2) << seq;  // count
+  }
+  EXPECT_EQ(fw_sp_next_index(&h.fw.sp), 0u);
+}
+
 TEST(FwLink, CreditGapAndOverlapInTelemetry) {
   Harness h;
   configured(h);

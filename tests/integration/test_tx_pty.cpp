@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <regex>
+#include <sstream>
 #include <thread>
 
 #include "firmware/fw_config.h"
@@ -152,6 +153,13 @@ TEST(TxOverPty, CircleCompletesWithSmallErrorAndCleanLink) {
   EXPECT_EQ(s.rx_unpack_errors, 0u);
   EXPECT_EQ(s.rx_seq_gaps, 0u);
   EXPECT_EQ(log.rx_count(RL_MSG_NACK), 0u);
+  // The emulator's boot EVENT RESET, sent before tx opened the pty, is kept (PROTOCOL.md 8.1):
+  // it is the first frame of the log, whole (before, the open flushed it, sometimes half of it,
+  // which was one COBS error).
+  ASSERT_FALSE(log.rx.empty());
+  const auto* boot = std::get_if<wire::Event>(&log.rx.front().frame.msg);
+  ASSERT_NE(boot, nullptr) << "first frame received is not an EVENT";
+  EXPECT_EQ(boot->code, RL_EV_RESET);
 
   // Telemetry count: the robot sends one every telemetry_period_ms (robot.json: 20 ms, as
   // uploaded in SET_PARAMS) of its clock, from one period after the HELLO_ACK. None lost, so
@@ -264,6 +272,83 @@ TEST(TxOverPty, EmulatorKilledMidRunExits3WithAClosedLog) {
   EXPECT_GT(log.summary.telemetry, 40u);  // > 1 s of running at 50 Hz
   EXPECT_FALSE(log.summary.traj_done);
   std::printf("[ figures  ] tx exited %.3f s after the emulator was killed\n", took_s);
+}
+
+// ---- 3b. a silent robot behind a port that stays: --reopen-for honoured; Ctrl-C meanwhile -----
+
+TEST(TxOverPty, SilentRobotIsTriedForTheWholeReopenWindow) {
+  // The emulator stopped (SIGSTOP): its pty stays, so every reopen succeeds, but nothing
+  // answers. With --reopen-for 4 tx keeps reopening and saying HELLO until 4 s after the loss
+  // (1 s of link timeout after the stop): it exits 3 no earlier than 1 + 4 s after SIGSTOP, and
+  // no later than 1 + 4 + 1.5 (one more round of HELLOs) + 1 s for a loaded host. Before, it gave
+  // up after the first 1.5 s of HELLOs, 2.7 s after the stop.
+  const std::string dir = test_dir();
+  Emulator emu = start_emulator(dir);
+  ASSERT_FALSE(emu.pty.empty());
+  Process tx = Process::spawn(tx_args(emu.pty, dir + "/run.glog", {"--reopen-for", "4"}),
+                              dir + "/tx.out", dir + "/tx.err");
+  ASSERT_TRUE(wait_err(tx, "robot event: started")) << tx.err();
+  const auto t_stop = std::chrono::steady_clock::now();
+  emu.proc.signal(SIGSTOP);
+  const auto st = tx.wait_for(15s);
+  const double took_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_stop).count();
+  emu.proc.signal(SIGCONT);
+  ASSERT_TRUE(st.has_value()) << tx.err();
+  EXPECT_TRUE(st->exited && st->code == 3) << st->str() << "\n" << tx.err();
+  EXPECT_GE(took_s, 1.0 + 4.0 - 0.1) << tx.err();
+  EXPECT_LE(took_s, 1.0 + 4.0 + 1.5 + 1.0) << tx.err();
+  EXPECT_THAT(tx.err(), HasSubstr("the robot does not answer HELLO on the reopened link"));
+  stop_emulator(emu);
+  std::printf("[ figures  ] silent robot: tx exited %.3f s after SIGSTOP (--reopen-for 4)\n",
+              took_s);
+}
+
+TEST(TxOverPty, LinkLostStatusLineOnceWhileWaitingToReopen) {
+  // The emulator killed: its pty is gone, every reopen fails for --reopen-for 5 s. tx's plain
+  // status line (stderr not a tty: one every 2 s) says nothing new meanwhile ("link lost", the
+  // same figures): it is printed once, not every 2 s.
+  const std::string dir = test_dir();
+  Emulator emu = start_emulator(dir);
+  ASSERT_FALSE(emu.pty.empty());
+  Process tx = Process::spawn(tx_args(emu.pty, dir + "/run.glog", {"--reopen-for", "5"}),
+                              dir + "/tx.out", dir + "/tx.err");
+  ASSERT_TRUE(wait_err(tx, "robot event: started")) << tx.err();
+  emu.proc.kill9();
+  const auto st = tx.wait_for(15s);
+  ASSERT_TRUE(st.has_value()) << tx.err();
+  EXPECT_TRUE(st->exited && st->code == 3) << st->str();
+  std::size_t lines = 0;
+  std::istringstream err(tx.err());
+  for (std::string line; std::getline(err, line);)
+    if (line.rfind("ground: link lost ", 0) == 0) ++lines;
+  EXPECT_EQ(lines, 1u) << tx.err();
+}
+
+TEST(TxOverPty, CtrlCWhileTheLinkIsDeadExits130Promptly) {
+  // The robot silent for 0.7 s (more than its 0.5 s watchdog), then Ctrl-C: exit 130 at once
+  // (within 1 s on a loaded host). Before: STOP retried, the link reopened, HELLO, exit 3 after
+  // 2.4 s.
+  const std::string dir = test_dir();
+  Emulator emu = start_emulator(dir);
+  ASSERT_FALSE(emu.pty.empty());
+  Process tx =
+      Process::spawn(tx_args(emu.pty, dir + "/run.glog"), dir + "/tx.out", dir + "/tx.err");
+  ASSERT_TRUE(wait_err(tx, "robot event: started")) << tx.err();
+  emu.proc.signal(SIGSTOP);
+  std::this_thread::sleep_for(700ms);
+  const auto t_int = std::chrono::steady_clock::now();
+  tx.signal(SIGINT);
+  const auto st = tx.wait_for(10s);
+  const double took_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_int).count();
+  emu.proc.signal(SIGCONT);
+  ASSERT_TRUE(st.has_value()) << tx.err();
+  EXPECT_TRUE(st->exited && st->code == 130) << st->str() << "\n" << tx.err();
+  EXPECT_LT(took_s, 1.0) << tx.err();
+  EXPECT_THAT(tx.err(), HasSubstr("nothing heard from the robot for"));
+  stop_emulator(emu);
+  std::printf("[ figures  ] Ctrl-C with the robot silent: exit 130 after %.3f s\n", took_s);
 }
 
 // ---- 3c. Ctrl-C: STOP, exit 130; a second Ctrl-C: ESTOP

@@ -173,7 +173,8 @@ TEST(ConfigAcks, FirmwareNacksIndefinitePhiNamingTheField) {
   l.run(5 * kSec);
   EXPECT_EQ(c.session->outcome(), Outcome::kRefused);
   EXPECT_EQ(c.session->outcome_text(),
-            "robot refused SET_GAINS: Phi not positive definite (field 4 'h2_phi12')");
+            "robot refused SET_GAINS: Phi not positive definite (field 4 "
+            "'h2_phi11 * h2_phi22 - h2_phi12^2 <= 0')");
   EXPECT_EQ(c.robot->firmware().gains_ok, 0u);
   EXPECT_EQ(c.robot->firmware().params_ok, 1u);
   EXPECT_EQ(c.robot_state(), RL_ST_IDLE);

@@ -178,6 +178,12 @@ TEST(HelloAckRefusal, VersionControllerAndBuffer) {
   ack.version = RL_PROTOCOL_VERSION;
   ack.capabilities = RL_CAP_H2;
   ack.setpoint_capacity = 32;
+  ack.max_setpoints_per_frame = 0;  // PROTOCOL.md 7.2: 1..10
+  EXPECT_EQ(hello_ack_refusal(ack, RL_CTRL_H2),
+            "robot accepts 0 setpoints per frame (PROTOCOL.md 7.2: 1..10)");
+  ack.max_setpoints_per_frame = 11;
+  EXPECT_TRUE(hello_ack_refusal(ack, RL_CTRL_H2));
+  ack.max_setpoints_per_frame = 1;
   EXPECT_FALSE(hello_ack_refusal(ack, RL_CTRL_H2));
   EXPECT_EQ(hello_ack_refusal(ack, RL_CTRL_KANAYAMA_PI),
             "robot firmware has no Kanayama+PI controller");

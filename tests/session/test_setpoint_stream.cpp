@@ -285,9 +285,70 @@ TEST(SetpointStream, RestartForgetsTheTransmitState) {
   s.restart(32);
   EXPECT_EQ(s.sent_upto(), 0u);
   EXPECT_FALSE(s.next_blind_resend(at_rest()));
-  // Not before the send interval since the last top-up (at 0: 50 ms), nor one period from now.
-  EXPECT_EQ(s.next_top_up(0), 50 * kMs);
+  // The last run's send interval is forgotten too (the last top-up at 0 would have made it
+  // 50 ms): not before one period from now.
+  EXPECT_EQ(s.next_top_up(0), 20 * kMs);
   EXPECT_EQ(s.next_top_up(40 * kMs), 60 * kMs);
   // Counters run over the whole session.
   EXPECT_EQ(s.samples_sent(), 27u);
+}
+
+// ---- the robot's advertised limits (HELLO_ACK) ------------------------------------------------
+
+TEST(SetpointStream, FramesNeverExceedTheRobotsMaxSamplesPerFrame) {
+  // A robot that accepts at most 2 samples per SETPOINTS (max_setpoints_per_frame = 2) gets
+  // frames of 2, although the session would batch 5: the prefill's 27 samples are 13 x 2 + 1.
+  SetpointStream s(config(), straight(2.0, 0.2));
+  s.set_robot_limits(2, 32);
+  s.restart(32);
+  SetpointStream::Frames out;
+  s.top_up(0, true, at_rest(), out);
+  ASSERT_EQ(out.size(), 14u);
+  for (const auto& f : out) EXPECT_LE(f.samples.size(), 2u);
+  EXPECT_EQ(s.sent_upto(), 27u);
+}
+
+TEST(SetpointStream, CreditBeyondTheAdvertisedCapacityIsNotUsed) {
+  // Capacity 8: telemetry that claims 200 free slots past next_index 0 still allows samples
+  // 0..7 only (the prefill would want 27).
+  SetpointStream s(config(), straight(2.0, 0.2));
+  s.set_robot_limits(10, 8);
+  s.restart(32);  // a window larger than the capacity is cut too
+  SetpointStream::Frames out;
+  s.top_up(0, true, at_rest(), out);
+  EXPECT_EQ(s.sent_upto(), 8u);
+  s.on_telemetry(credit(0, 200));
+  out.clear();
+  s.top_up(60 * kMs, true, at_rest(), out);
+  EXPECT_EQ(s.sent_upto(), 8u);
+  EXPECT_TRUE(out.empty());
+}
+
+TEST(SetpointStream, RestartForgetsTheLastRunsTopUpInterval) {
+  // Run 1: a window of 3 (less than a frame of 5) sent at t = 0; its next top-up would be
+  // due at 50 ms. Run 2 (a resume) restarts at 10 ms with a window of 3: its first non-forced
+  // top-up is due at once (nothing was sent in this run), not at the old run's 50 ms.
+  SetpointStream s(config(), straight(2.0, 0.2));
+  s.restart(3);
+  SetpointStream::Frames out;
+  s.top_up(0, true, at_rest(), out);
+  s.restart(3);
+  out.clear();
+  s.top_up(10 * kMs, false, at_rest(), out);
+  EXPECT_EQ(s.sent_upto(), 3u);
+  EXPECT_EQ(out.size(), 1u);
+}
+
+TEST(SetpointStream, RestartForgetsTheLastRunsBlindResendNote) {
+  // Run 1: no telemetry for a timeout (100 ms): the blind resend at 200 ms is said, the next
+  // one (310 ms) not. Run 2 restarts at 320 ms: its first blind resend (430 ms) is said again.
+  SetpointStream s(config(), straight(2.0, 0.2));
+  s.restart(3);
+  SetpointStream::Frames out;
+  s.top_up(0, true, at_rest(), out);
+  EXPECT_TRUE(s.top_up(200 * kMs, false, at_rest(), out).has_value());
+  EXPECT_FALSE(s.top_up(310 * kMs, false, at_rest(), out).has_value()) << "said once";
+  s.restart(3);
+  s.top_up(320 * kMs, true, at_rest(), out);
+  EXPECT_TRUE(s.top_up(430 * kMs, false, at_rest(), out).has_value());
 }

@@ -89,6 +89,9 @@ class SessionDriver : private Clocked {
   bool reopening_ = false;
   std::size_t writes_in_flight_ = 0;
   Micros reopen_deadline_ = 0;
+  // Within one outage: lost, reopened, and the robot has not answered HELLO since. A loss in
+  // an outage keeps its reopen deadline (--reopen-for counts from the first loss).
+  bool outage_ = false;
   std::chrono::milliseconds backoff_{100};
   std::uint64_t reopen_attempts_ = 0;
 };

@@ -94,6 +94,9 @@ std::string give_up_text(const RequestTracker::Retry& r, Micros retry_interval_u
 std::string busy_text(Micros retry_interval_us);
 // kRefused: "robot refused SET_GAINS: value out of range (field 3 'h2_eta')".
 std::string refusal_text(const wire::Nack& n);
+// The NACK's `field` named for its type and reason (PROTOCOL.md 7.4), e.g. "h2_eta",
+// "period_ms", or "h2_phi11 * h2_phi22 - h2_phi12^2 <= 0" for NOT_POSITIVE_DEFINITE field 4.
+std::string nack_field_text(const wire::Nack& n);
 // Why the session cannot go on with a robot that answered HELLO with `ack`: a protocol version
 // other than this tool's, no `controller` (RL_CTRL_*), a buffer of less than 2 samples. Empty when
 // it can.

@@ -9,6 +9,7 @@
 // several times appears as many times), and returns what it resent when that is worth a note.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <deque>
 #include <memory>
@@ -66,6 +67,10 @@ class SetpointStream {
 
   // A new run of the reference: nothing sent, the robot holds nothing and has `window` slots.
   void restart(unsigned window);
+  // The limits the robot advertised in HELLO_ACK (PROTOCOL.md 7.2): the largest SETPOINTS count
+  // it accepts and its setpoint capacity. Frames never carry more samples than the first, and the
+  // window never extends more than `capacity` beyond next_index, whatever free_slots says.
+  void set_robot_limits(unsigned max_per_frame, unsigned capacity);
   // Telemetry: the credit (next_index, free_slots) and the held mask.
   void on_telemetry(const wire::Telemetry& t);
 
@@ -111,6 +116,9 @@ class SetpointStream {
   SampleTx* sample_tx(std::uint32_t index);  // null outside [out_base_, out_base_ + size)
   const SampleTx* sample_tx(std::uint32_t index) const;
   void forget_before(std::uint32_t index);
+  // One past the last sample that may be resent: sent, and within the credit now (a window that
+  // shrank leaves samples sent earlier out of it).
+  std::uint32_t resendable_end() const { return std::min(sent_upto_, robot_window_); }
   wire::Setpoint sample_at(std::uint32_t index) const;
   void send_samples(std::uint32_t from, std::uint32_t to, Micros now, int copies,
                     const StreamConditions& c, Frames& out);
@@ -121,14 +129,16 @@ class SetpointStream {
   Config cfg_;
   std::shared_ptr<const Trajectory> reference_;
   std::uint32_t sample_count_ = 0;
-  std::uint32_t sent_upto_ = 0;     // samples [0, sent_upto_) sent at least once
-  std::uint32_t robot_next_ = 0;    // robot's next_index, last reported
-  std::uint32_t robot_window_ = 0;  // robot_next_ + free_slots, last reported
-  std::deque<SampleTx> out_;        // samples [out_base_, out_base_ + size) sent, not yet below
-  std::uint32_t out_base_ = 0;      // next_index
-  std::uint32_t send_order_ = 0;    // SETPOINTS frames sent in this run, copies included
-  Micros next_topup_us_ = 0;        // send_interval after the last top-up
-  bool blind_noted_ = false;        // a blind resend was said since the last telemetry
+  std::uint32_t sent_upto_ = 0;                      // samples [0, sent_upto_) sent at least once
+  std::uint32_t robot_next_ = 0;                     // robot's next_index, last reported
+  std::uint32_t robot_window_ = 0;                   // robot_next_ + free_slots, last reported
+  unsigned robot_max_per_frame_ = RL_SETPOINTS_MAX;  // HELLO_ACK max_setpoints_per_frame
+  unsigned robot_capacity_ = 0xFFFF;                 // HELLO_ACK setpoint_capacity
+  std::deque<SampleTx> out_;      // samples [out_base_, out_base_ + size) sent, not yet below
+  std::uint32_t out_base_ = 0;    // next_index
+  std::uint32_t send_order_ = 0;  // SETPOINTS frames sent in this run, copies included
+  Micros next_topup_us_ = 0;      // send_interval after the last top-up
+  bool blind_noted_ = false;      // a blind resend was said since the last telemetry
   std::uint64_t samples_sent_ = 0, samples_resent_ = 0;
 };
 

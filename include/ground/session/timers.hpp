@@ -34,8 +34,9 @@ enum class Timer : std::uint8_t {
   kStopTimeout,  // stop_timeout after STOP (or ESTOP, or the robot stopping by itself)
   kTopUp,        // the setpoint stream's next top-up
   kBlindResend,  // the setpoint stream's next blind resend (no telemetry for a setpoint timeout)
+  kPhaseDeadline,  // the current phase's own deadline (prefill, resync, running)
 };
-inline constexpr std::size_t kTimerCount = 7;
+inline constexpr std::size_t kTimerCount = 8;
 
 class TimerTable {
  public:
