@@ -180,10 +180,8 @@ void run_tx(const TxArgs& a, Context& ctx) {
                          {"robot_to_ground_fraction", plan->down_fraction},
                          {"ground_to_robot_fraction", plan->up_fraction},
                          {"changed", plan->changed}};
-  if (!a.out.quiet) {
-    fmt::print(stderr, "ground: link plan ({}): {}{}\n", rate_source, plan->describe(),
-               plan->changed ? fmt::format("; lead {:.2f} s", cfg.lead_s) : "");
-  }
+  ui.plan_text = fmt::format("link plan ({}): {}{}", rate_source, plan->describe(),
+                             plan->changed ? fmt::format("; lead {:.2f} s", cfg.lead_s) : "");
 
   AnalyzerOptions analysis;
   analysis.settle_s = a.settle_s;

@@ -211,9 +211,16 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
                 {{"level", level_name(n.level)}, {"text", n.text}});
   };
 
+  // Said once the port is open (or the emulator built): a port that cannot be opened says only
+  // that.
+  auto say_plan = [&] {
+    if (!ui.plan_text.empty())
+      display.note(SessionNote{0, SessionNote::Level::kInfo, ui.plan_text});
+  };
   io::asio::io_context io;
   if (target.emulate) {
     open_log();
+    say_plan();
     emu::EmuRobot robot(*target.scenario);
     emu::InProcessRun run(session, robot, *target.scenario);
     run.on_bytes = on_bytes;
@@ -261,6 +268,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     std::string why;
     std::unique_ptr<io::Link> link = io::open_link(io, target.port, target.link, ec, why);
     if (!link) throw Exit(kExitLink, why);
+    say_plan();
     io::DriverOptions dopt;
     dopt.spec = target.port;
     dopt.link = target.link;

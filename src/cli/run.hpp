@@ -28,9 +28,10 @@ struct RunTarget {
 
 struct RunUi {
   bool quiet = false;
-  bool json = false;     // summary as JSON on stdout
-  std::string log_path;  // "" = no log
-  std::string title;     // "circle, H2, emulator (scenario nominal)"
+  bool json = false;      // summary as JSON on stdout
+  std::string log_path;   // "" = no log
+  std::string title;      // "circle, H2, emulator (scenario nominal)"
+  std::string plan_text;  // the link plan, said once the port is open ("" = none)
 };
 
 struct RunResult {

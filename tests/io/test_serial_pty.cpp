@@ -353,14 +353,17 @@ TEST_F(PtyRobotEnd, SurvivesClientsDisconnectingAndReconnecting) {
   EXPECT_EQ(std::string(heard.begin(), heard.end()), expected);
 }
 
-TEST_F(PtyRobotEnd, NewClientDoesNotSeeBytesWrittenWhileNobodyListened) {
-  EXPECT_FALSE(write_all(*robot, bytes("stale telemetry")));
-  auto client = open_client();  // flushes what is queued
+TEST_F(PtyRobotEnd, NewClientSeesBytesQueuedBeforeItOpened) {
+  // PROTOCOL.md 8.1: the ground keeps what waits in the port when it opens it (the robot's boot
+  // EVENT RESET; before, the open flushed it, sometimes half of it). An earlier session's tail is
+  // the session's to ignore (telemetry before its HELLO_ACK).
+  EXPECT_FALSE(write_all(*robot, bytes("boot reset")));
+  auto client = open_client();
   ASSERT_TRUE(client);
-  auto r = Reader::start(*client, 5);
+  auto r = Reader::start(*client, 15);
   EXPECT_FALSE(write_all(*robot, bytes("fresh")));
   ASSERT_TRUE(run_until(io, [&] { return r->done(); }));
-  EXPECT_EQ(std::string(r->got.begin(), r->got.end()), "fresh");
+  EXPECT_EQ(std::string(r->got.begin(), r->got.end()), "boot resetfresh");
 }
 
 TEST_F(PtyRobotEnd, WritesWithNobodyListeningAreDroppedNotStalled) {

@@ -1,0 +1,78 @@
+#!/usr/bin/env python3
+"""Slow-link figures (issue 11): `ground tx --emulate` on the reference scenario with its link set
+to each baud rate, circle and square; per run the outcome, the true RMS error after settling, the
+plan tx chose, and each direction's measured use of the line: the mean over the run and the
+worst 1 s window, from the run log's TX and RX records (LOGFORMAT.md).
+
+usage: tests/bench/link_figures.py BUILD/ground [OUTDIR]
+"""
+import json, os, re, struct, subprocess, sys
+
+GROUND = sys.argv[1]
+OUT = sys.argv[2] if len(sys.argv) > 2 else "/tmp/link_figures"
+SRC = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BAUDS = [9600, 19200, 38400, 57600, 115200]
+TRAJS = ["circle", "square"]
+
+
+def records(path):
+    data = open(path, "rb").read()
+    (jlen,) = struct.unpack_from("<I", data, 12)
+    header = json.loads(data[16:16 + jlen])
+    off = 16 + jlen + 4
+    while off + 12 <= len(data):
+        sync, kind, ln, t = struct.unpack_from("<BBHQ", data, off)
+        if sync != 0xA5 or off + 12 + ln + 4 > len(data):
+            break
+        yield header, kind, t, ln
+        off += 12 + ln + 4
+
+
+def use(path, byte_rate):
+    per = {1: {}, 2: {}}
+    total = {1: 0, 2: 0}
+    t0 = t1 = None
+    for _, kind, t, ln in records(path):
+        if kind not in (1, 2):
+            continue
+        t0 = t if t0 is None else min(t0, t)
+        t1 = t if t1 is None else max(t1, t)
+        per[kind][t // 1_000_000] = per[kind].get(t // 1_000_000, 0) + ln
+        total[kind] += ln
+    dur = (t1 - t0) / 1e6
+    return {k: (total[k] / dur / byte_rate, max(per[k].values()) / byte_rate) for k in (1, 2)}
+
+
+def main():
+    os.makedirs(OUT, exist_ok=True)
+    ref = open(os.path.join(SRC, "config/scenarios/reference.json")).read()
+    rows = []
+    for baud in BAUDS:
+        scen = os.path.join(OUT, f"reference_{baud}.json")
+        open(scen, "w").write(re.sub(r'"baud": *115200', f'"baud": {baud}', ref))
+        for traj in TRAJS:
+            log = os.path.join(OUT, f"{traj}_{baud}.glog")
+            p = subprocess.run([GROUND, "tx", "--traj", traj, "--emulate", "--scenario", scen,
+                                "--log", log, "--json"], capture_output=True, text=True,
+                               cwd=SRC)
+            s = json.loads(p.stdout) if p.stdout.strip().startswith("{") else {}
+            plan = next(records(log))[0].get("link_plan", {}) if os.path.exists(log) else {}
+            u = use(log, baud / 10.0) if os.path.exists(log) else {1: (0, 0), 2: (0, 0)}
+            rows.append((baud, traj, p.returncode, s.get("outcome", "?"),
+                         s.get("tracking", {}).get("true_rms_err_m", float("nan")) * 1e3,
+                         plan.get("telemetry_period_ms"), plan.get("sample_period_ms"),
+                         plan.get("samples_per_frame"), u[1], u[2],
+                         s.get("link", {}).get("retransmitted_samples")))
+    print("| baud | traj | exit | outcome | true RMS [mm] | telemetry [ms] | sample [ms] | per frame "
+          "| ground->robot mean / worst 1 s | robot->ground mean / worst 1 s | resent |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.3f} | {r[5]} | {r[6]} | {r[7]} | "
+              f"{100 * r[8][0]:.1f} % / {100 * r[8][1]:.1f} % | "
+              f"{100 * r[9][0]:.1f} % / {100 * r[9][1]:.1f} % | {r[10]} |")
+    by = {(r[0], r[1]): r[4] for r in rows}
+    for traj in TRAJS:
+        print(f"{traj}: true RMS at 9600 / at 115200 = {by[(9600, traj)] / by[(115200, traj)]:.2f}")
+
+
+main()
