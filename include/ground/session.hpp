@@ -83,6 +83,9 @@ struct SessionConfig {
   // [s] the run's error statistics count from this trajectory time on. Not used by the session:
   // it is the run's setting, written to the log header for the analyzer (ground/analysis.hpp).
   double settle_s = 2.0;
+  // [B/s] the link's byte rate each way (the link plan's): setpoint frames are paced to
+  // kPaceFraction of it, with a burst of 100 ms of the line; 0 = unpaced.
+  double link_byte_rate = 0;
   bool resume = false;         // after a reopened link, re-anchor and continue
   double resume_ramp_s = 1.0;  // [s] speed ramp of a resumed reference
   std::uint32_t session_id = 1;
@@ -257,6 +260,8 @@ class Session {
   std::vector<SessionNote> notes_;
 
   std::uint16_t tx_seq_ = 0;
+  mutable double pace_tokens_ = 0;  // [B] the pacing bucket (link_byte_rate)
+  mutable Micros pace_at_ = 0;      // when it was last filled
   Micros wakeup_ = 0;
   Micros last_tx_us_ = 0;
   Micros last_rx_us_ = 0;  // any valid frame

@@ -145,6 +145,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
   cfg.period_ms = static_cast<std::uint16_t>(plan->traffic.sample_period_ms);
   cfg.samples_per_frame = plan->traffic.samples_per_frame;
   cfg.send_interval_us = static_cast<Micros>(plan->traffic.send_interval_s * 1e6);
+  cfg.link_byte_rate = plan->byte_rate;
   if (plan->changed) {
     // A lost sample must be found (two telemetry periods) and resent (a frame's time) before
     // the robot needs it.

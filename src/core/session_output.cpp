@@ -58,7 +58,9 @@ void Session::note(Micros now, SessionNote::Level level, std::string text) {
 
 std::uint16_t Session::send(const wire::Message& m, Micros now) {
   const std::uint16_t seq = tx_seq_++;
-  link_.on_tx(wire::encode(m, seq, tx_), true);
+  const std::size_t bytes = wire::encode(m, seq, tx_);
+  link_.on_tx(bytes, true);
+  pace_tokens_ -= static_cast<double>(bytes);
   last_tx_us_ = now;
   timers_.set(Timer::kHeartbeat, now + cfg_.heartbeat_idle_us);
   return seq;
@@ -85,6 +87,16 @@ detail::StreamConditions Session::stream_conditions(Micros now) const {
   c.timeout_us = link_.setpoint_timeout(cfg_.params.telemetry_period_ms);
   c.byte_loss = link_.byte_loss();
   c.last_telemetry_us = track_.last_rx_us;
+  if (cfg_.link_byte_rate > 0) {
+    // Pacing (PROTOCOL.md 9.1): setpoints take what the line has left, at kPaceFraction of its
+    // rate, with a burst of 100 ms of the line; what does not fit waits for the next call.
+    constexpr double kPaceFraction = 0.8;
+    const double burst = std::max(0.1 * cfg_.link_byte_rate, 200.0);
+    pace_tokens_ = std::min(burst, pace_tokens_ + kPaceFraction * cfg_.link_byte_rate *
+                                                      static_cast<double>(now - pace_at_) / 1e6);
+    pace_at_ = now;
+    c.byte_allowance = std::max(0.0, pace_tokens_);
+  }
   return c;
 }
 

@@ -139,10 +139,16 @@ int SetpointStream::send_copies(std::uint32_t index, const StreamConditions& c) 
       std::clamp(std::ceil(2.0 * need / (rounds * (rounds + 1.0))), 1.0, double{kMaxCopies}));
 }
 
-void SetpointStream::send_samples(std::uint32_t from, std::uint32_t to, Micros now, int copies,
-                                  const StreamConditions& c, Frames& out) {
+std::uint32_t SetpointStream::send_samples(std::uint32_t from, std::uint32_t to, Micros now,
+                                           int copies, const StreamConditions& c, Frames& out) {
   const unsigned per_frame = frame_samples(c);
   while (from < to) {
+    // Paced: a frame the line cannot take now waits (the first of a call always goes, so that
+    // a full bucket's worth smaller than a frame cannot stall the stream).
+    const double cost =
+        copies * setpoints_frame_bytes(std::min<std::uint32_t>(to - from, per_frame));
+    if (cost > allowance_ && !out.empty()) break;
+    allowance_ -= cost;
     wire::Setpoints sp;
     sp.first_index = from;
     sp.period_ms = cfg_.period_ms;
@@ -166,6 +172,7 @@ void SetpointStream::send_samples(std::uint32_t from, std::uint32_t to, Micros n
     samples_sent_ += static_cast<std::uint64_t>(end - from) * static_cast<std::uint64_t>(copies);
     from = end;
   }
+  return from;
 }
 
 std::optional<Resent> SetpointStream::resend(const std::vector<std::uint32_t>& indices, Micros now,
@@ -184,8 +191,10 @@ std::optional<Resent> SetpointStream::resend(const std::vector<std::uint32_t>& i
     std::size_t j = i + 1;
     while (j < indices.size() && indices[j] == indices[j - 1] + 1) ++j;
     const int copies = send_copies(indices[i], c);
-    send_samples(indices[i], indices[j - 1] + 1, now, copies, c, out);
-    samples_resent_ += static_cast<std::uint64_t>(j - i) * static_cast<std::uint64_t>(copies);
+    const std::uint32_t reached = send_samples(indices[i], indices[j - 1] + 1, now, copies, c, out);
+    samples_resent_ +=
+        static_cast<std::uint64_t>(reached - indices[i]) * static_cast<std::uint64_t>(copies);
+    if (reached <= indices[j - 1]) break;  // paced: the rest waits (its timeouts still run)
     i = j;
   }
   if (!say) return std::nullopt;
@@ -194,6 +203,7 @@ std::optional<Resent> SetpointStream::resend(const std::vector<std::uint32_t>& i
 
 std::optional<Resent> SetpointStream::resend_lost(Micros now, const StreamConditions& c,
                                                   Frames& out) {
+  allowance_ = c.byte_allowance;
   // Selective repeat (PROTOCOL.md 8.5), on each telemetry (now = its arrival). A sample the
   // robot does not hold was lost when
   //  - a sample first sent after its last send is held: that later frame arrived, and the byte
@@ -239,6 +249,7 @@ std::optional<Resent> SetpointStream::resend_blind(Micros now, const StreamCondi
 
 std::optional<Resent> SetpointStream::on_gap(std::uint16_t detail, Micros now,
                                              const StreamConditions& c, Frames& out) {
+  allowance_ = c.byte_allowance;
   // The robot stored a frame beyond a new hole that starts at sample n (detail: its low 16
   // bits): the frame that carried n was lost. Resend what went with n in that frame at once,
   // rather than waiting for telemetry to show it (other lost frames show in telemetry).
@@ -263,6 +274,7 @@ std::optional<Resent> SetpointStream::on_gap(std::uint16_t detail, Micros now,
 
 std::optional<Resent> SetpointStream::top_up(Micros now, bool force, const StreamConditions& c,
                                              Frames& out) {
+  allowance_ = c.byte_allowance;
   std::optional<Resent> said;
   if (robot_next_ < resendable_end() && now - c.last_telemetry_us >= c.timeout_us)
     said = resend_blind(now, c, out);
@@ -279,8 +291,7 @@ std::optional<Resent> SetpointStream::top_up(Micros now, bool force, const Strea
   if (want <= sent_upto_) return said;
   if (force || want - sent_upto_ >= frame_samples(c) || now >= next_topup_us_ ||
       want == sample_count_) {
-    send_samples(sent_upto_, want, now, send_copies(sent_upto_, c), c, out);
-    sent_upto_ = want;
+    sent_upto_ = send_samples(sent_upto_, want, now, send_copies(sent_upto_, c), c, out);
     next_topup_us_ = now + cfg_.send_interval_us;
   }
   return said;

@@ -352,3 +352,22 @@ TEST(SetpointStream, RestartForgetsTheLastRunsBlindResendNote) {
   s.top_up(320 * kMs, true, at_rest(), out);
   EXPECT_TRUE(s.top_up(430 * kMs, false, at_rest(), out).has_value());
 }
+
+TEST(SetpointStream, PacedFramesStopAtTheByteAllowance) {
+  // 200 bytes allowed: frames of 5 are 96 bytes on the wire, so two go (8 bytes left) and the
+  // third waits for the next call (the first frame of a call always goes).
+  SetpointStream s(config(), straight(2.0, 0.2));
+  s.restart(32);
+  StreamConditions c = at_rest();
+  c.byte_allowance = 200;
+  SetpointStream::Frames out;
+  s.top_up(0, true, c, out);
+  EXPECT_EQ(out.size(), 2u);
+  EXPECT_EQ(s.sent_upto(), 10u);
+  // Nothing allowed: still one frame per call.
+  c.byte_allowance = 0;
+  out.clear();
+  s.top_up(20 * kMs, true, c, out);
+  EXPECT_EQ(out.size(), 1u);
+  EXPECT_EQ(s.sent_upto(), 15u);
+}

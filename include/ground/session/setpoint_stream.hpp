@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -39,6 +40,9 @@ struct StreamConditions {
   Micros timeout_us = 0;         // the setpoint timeout (LinkMeter::setpoint_timeout())
   double byte_loss = 0;          // fraction of bytes the link loses (LinkMeter::byte_loss())
   Micros last_telemetry_us = 0;  // when the last telemetry arrived
+  // [B] what the line can take now (the session's pacing by the link's byte rate): frames that
+  // do not fit wait for the next call. Infinite when unpaced.
+  double byte_allowance = std::numeric_limits<double>::infinity();
 };
 
 // Samples resent together, for a note.
@@ -120,8 +124,10 @@ class SetpointStream {
   // shrank leaves samples sent earlier out of it).
   std::uint32_t resendable_end() const { return std::min(sent_upto_, robot_window_); }
   wire::Setpoint sample_at(std::uint32_t index) const;
-  void send_samples(std::uint32_t from, std::uint32_t to, Micros now, int copies,
-                    const StreamConditions& c, Frames& out);
+  // Sends [from, to) in frames, as far as the byte allowance goes; returns one past the last
+  // sample sent.
+  std::uint32_t send_samples(std::uint32_t from, std::uint32_t to, Micros now, int copies,
+                             const StreamConditions& c, Frames& out);
   std::optional<Resent> resend(const std::vector<std::uint32_t>& indices, Micros now,
                                const char* why, bool say, const StreamConditions& c, Frames& out);
   std::optional<Resent> resend_blind(Micros now, const StreamConditions& c, Frames& out);
@@ -139,6 +145,7 @@ class SetpointStream {
   std::uint32_t send_order_ = 0;  // SETPOINTS frames sent in this run, copies included
   Micros next_topup_us_ = 0;      // send_interval after the last top-up
   bool blind_noted_ = false;      // a blind resend was said since the last telemetry
+  double allowance_ = 0;          // [B] left of the call's byte allowance
   std::uint64_t samples_sent_ = 0, samples_resent_ = 0;
 };
 
