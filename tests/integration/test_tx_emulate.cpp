@@ -207,6 +207,12 @@ struct TapRun {
       return make_trajectory(spec, &c);
     };
     cfg.resume = resume;
+    // tx's link plan: the scenario's slower link direction (baud / 10 bytes/s, 115200 when
+    // unlimited); at 57600 baud and up the plan keeps the defaults and only paces setpoints.
+    unsigned baud = 0;
+    for (unsigned bd : {scenario.uplink.baud, scenario.downlink.baud})
+      if (bd > 0 && (baud == 0 || bd < baud)) baud = bd;
+    cfg.link_byte_rate = (baud > 0 ? baud : 115200u) / 10.0;
     cfg.tool_major = static_cast<std::uint8_t>(kVersionMajor);
     cfg.tool_minor = static_cast<std::uint8_t>(kVersionMinor);
     cfg.session_id = 1;
