@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <functional>
+#include <string>
 
 #include <fmt/core.h>
 
@@ -59,7 +60,11 @@ class Display {
       std::fflush(stderr);
       shown_ = true;
     } else if (t_s - last_plain_s_ >= 2.0) {
-      fmt::print(stderr, "ground: {}\n", status_line(s, a));
+      // A line that says nothing new (the link lost, waiting to reopen: nothing moves) is
+      // printed once.
+      std::string line = status_line(s, a);
+      if (line != last_plain_) fmt::print(stderr, "ground: {}\n", line);
+      last_plain_ = std::move(line);
       last_plain_s_ = t_s;
     }
   }
@@ -84,6 +89,7 @@ class Display {
   bool tty_;
   bool shown_ = false;
   double last_plain_s_ = -1e9;
+  std::string last_plain_;
 };
 
 const char* level_name(SessionNote::Level l) {
@@ -232,10 +238,17 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     }
   };
 
+  // Said once the port is open (or the emulator built): a port that cannot be opened says only
+  // that.
+  auto say_plan = [&] {
+    if (!ui.plan_text.empty())
+      display.note(SessionNote{0, SessionNote::Level::kInfo, ui.plan_text});
+  };
   io::asio::io_context io;
   create_log();
   if (target.emulate) {
     open_log();
+    say_plan();
     emu::EmuRobot robot(*target.scenario);
     emu::InProcessRun run(session, robot, *target.scenario);
     run.on_bytes = on_bytes;
@@ -287,6 +300,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
       // A device that is not a tty (/dev/null) is a usage error: no byte was sent.
       throw Exit(ec == std::errc::inappropriate_io_control_operation ? kExitUsage : kExitLink, why);
     }
+    say_plan();
     io::DriverOptions dopt;
     dopt.spec = target.port;
     dopt.link = target.link;
