@@ -40,6 +40,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)       # Eigen3::Eigen
 find_package(fmt REQUIRED)                        # fmt::fmt
 find_package(CLI11 REQUIRED)                      # CLI11::CLI11
 find_package(nlohmann_json 3.10 REQUIRED)         # nlohmann_json::nlohmann_json
+find_package(spdlog 1.9 REQUIRED)                 # spdlog::spdlog (ground::diag; Debian's uses fmt::fmt)
 
 # ground::libm: the C maths library, where the toolchain has it apart from libc.
 add_library(ground_libm INTERFACE)
@@ -70,7 +71,7 @@ function(ground_library name)
   endif()
   add_library(${name} STATIC ${L_SOURCES})
   add_library(${L_ALIAS} ALIAS ${name})
-  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
   target_link_libraries(${name} PUBLIC ${L_DEPS})
   ground_cxx_target(${name})
 endfunction()
@@ -80,7 +81,7 @@ configure_file(${PROJECT_SOURCE_DIR}/include/ground/version.hpp.in
                ${PROJECT_BINARY_DIR}/generated/ground/version.hpp @ONLY)
 add_library(ground_version INTERFACE)
 add_library(ground::version ALIAS ground_version)
-target_include_directories(ground_version INTERFACE ${PROJECT_BINARY_DIR}/generated)
+target_include_directories(ground_version INTERFACE $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>)
 
 # The library graph (each arrow: "links"; no cycles):
 #   ground::robotlink (C99 codec)  <-  ground::firmware (C99)
@@ -88,14 +89,17 @@ target_include_directories(ground_version INTERFACE ${PROJECT_BINARY_DIR}/genera
 #   ground::emu  (plant, firmware on its HAL, in-process run)  ->  ground::core, ground::firmware
 #   ground::io   (Asio transports, executor, session driver, log writer)  ->  ground::core
 #   ground::emu_rt (the emulator served in real time on a link)  ->  ground::emu, ground::io
-#   ground (the CLI)  ->  ground::io, ground::emu_rt, ground::emu, ground::core
+#   ground::diag (diagnostics: ground/diag.hpp over spdlog)  <-  ground::io, the CLI
+#   ground (the CLI)  ->  ground::io, ground::emu_rt, ground::emu, ground::core, ground::diag
 add_subdirectory(protocol)        # ground::robotlink: C99 wire codec
 add_subdirectory(src/firmware)    # ground::firmware: C99 robot program
 add_subdirectory(src/core)        # ground::core: pure C++
+add_subdirectory(src/diag)        # ground::diag: diagnostics through spdlog
 add_subdirectory(src/emu)         # ground::emu: plant + firmware + link impairments
 add_subdirectory(src/io)          # ground::io: Asio transports, executor, driver, log writer
 add_subdirectory(src/emu_rt)      # ground::emu_rt: the real-time emulator server
 add_subdirectory(src/cli)         # the ground executable
+include(cmake/GroundInstall.cmake) # install(), find_package(ground), CPack DEB
 
 if(GROUND_BUILD_TESTS)
   enable_testing()

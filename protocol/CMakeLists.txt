@@ -7,7 +7,7 @@ set(GROUND_ROBOTLINK_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/messages.c)
 add_library(robotlink STATIC ${GROUND_ROBOTLINK_SOURCES})
 add_library(ground::robotlink ALIAS robotlink)
-target_include_directories(robotlink PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(robotlink PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 ground_c_target(robotlink)
 
 # For the tests: the golden vectors (protocol/vectors/gen_vectors.py writes them), and the codec

@@ -5,7 +5,8 @@ include(GoogleTest)
 #   A GoogleTest executable, registered with CTest test by test.
 # ground_add_test(NAME name COMMAND program arg ... [LABELS l ...] [TIMEOUT s])
 #   A test that is one command (a plain C program built beside it, a script).
-# The one way a test is added. TIMEOUT defaults to 120 s.
+# The one way a test is added. TIMEOUT defaults to 120 s. Every test runs with
+# GROUND_CONFIG_DIR=<source>/config: the binary has no compiled-in path to find it by.
 function(ground_add_test)
   cmake_parse_arguments(T "" "NAME;TIMEOUT" "SOURCES;COMMAND;LIBS;LABELS" ${ARGN})
   if(NOT T_NAME OR (NOT T_SOURCES AND NOT T_COMMAND) OR (T_SOURCES AND T_COMMAND))
@@ -16,7 +17,9 @@ function(ground_add_test)
   endif()
   if(T_COMMAND)
     add_test(NAME ${T_NAME} COMMAND ${T_COMMAND})
-    set_tests_properties(${T_NAME} PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+    set_tests_properties(${T_NAME} PROPERTIES
+                         ENVIRONMENT "GROUND_CONFIG_DIR=${PROJECT_SOURCE_DIR}/config"
+                         TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
     return()
   endif()
   add_executable(${T_NAME} ${T_SOURCES})
@@ -26,7 +29,8 @@ function(ground_add_test)
     GROUND_BINARY="$<TARGET_FILE:ground>")
   gtest_discover_tests(${T_NAME}
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
-    PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}"
+    PROPERTIES ENVIRONMENT "GROUND_CONFIG_DIR=${PROJECT_SOURCE_DIR}/config"
+               TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}"
     DISCOVERY_TIMEOUT 30)
 endfunction()
 
@@ -48,3 +52,4 @@ add_subdirectory(replay)
 add_subdirectory(integration)
 add_subdirectory(bench)
 add_subdirectory(fuzz)
+add_subdirectory(install)

@@ -49,7 +49,7 @@ struct TrajectorySpec {
   TrajectoryKind kind = TrajectoryKind::kCircle;  // "kind"
   std::optional<double> radius_m;                 // [m] circle radius [--radius]
   std::optional<Eigen::Vector2d> centre_m;        // [m] circle centre (absolute) [--centre]
-  std::optional<double> period_s;                 // [s] circle lap time (or speed) [--period]
+  std::optional<double> period_s;                 // [s] circle lap time (or speed) [--lap-time]
   std::optional<double> speed_mps;                // [m/s] cruise speed V [--speed]
   std::optional<double> accel_mps2;               // [m/s^2] peak ramp acceleration [--accel]
   std::optional<std::string> direction;           // "ccw" | "cw" [--direction]

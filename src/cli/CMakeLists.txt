@@ -3,6 +3,8 @@
 add_executable(ground
   main.cpp
   cmd_bench.cpp
+  cmd_completion.cpp
+  cmd_config.cpp
   cmd_emu.cpp
   cmd_gains.cpp
   cmd_ports.cpp
@@ -18,9 +20,24 @@ add_executable(ground
   run.cpp
   traj_options.cpp)
 target_link_libraries(ground PRIVATE ground::io ground::emu_rt ground::emu ground::core
-                      ground::version CLI11::CLI11 fmt::fmt)
+                      ground::version ground::diag CLI11::CLI11 fmt::fmt)
 ground_cxx_target(ground)
 set_target_properties(ground PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-# Config files named by their default relative path (config/robot.json) are found in the
-# source tree when the tool runs from elsewhere (resolve.cpp).
-target_compile_definitions(ground PRIVATE GROUND_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+# The config search's last directory, <prefix>/share/ground, relative to the binary's
+# directory (resolve.cpp): no path of the source or build tree is compiled in.
+include(GNUInstallDirs)
+file(RELATIVE_PATH ground_data_from_bin /opt/x/${CMAKE_INSTALL_BINDIR}
+     /opt/x/${CMAKE_INSTALL_DATADIR}/ground)
+target_compile_definitions(ground PRIVATE GROUND_DATA_FROM_BIN="${ground_data_from_bin}")
+
+# build_info.cpp: the git commit and build type for `ground --version`, rewritten at every
+# build only when they change (cmake/build_info.cmake).
+set(ground_build_info ${CMAKE_CURRENT_BINARY_DIR}/build_info.cpp)
+add_custom_target(ground_build_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${ground_build_info}
+          -DBUILD_TYPE=${CMAKE_BUILD_TYPE} -P ${PROJECT_SOURCE_DIR}/cmake/build_info.cmake
+  BYPRODUCTS ${ground_build_info}
+  COMMENT "" VERBATIM)
+target_sources(ground PRIVATE ${ground_build_info})
+target_include_directories(ground PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+add_dependencies(ground ground_build_info)

@@ -168,13 +168,13 @@ void setup(CLI::App& app, Context& ctx) {
   add_robot_options(*cmd, a->robot, {.gains = true});
   add_emulator_options(*cmd, a->emu, {.several = true, .seed = false, .truth_log = false});
   CLI::App& runs = section(*cmd, "Runs");
-  runs.add_option("--traj", a->trajs, "Trajectories")
-      ->check(CLI::IsMember({"circle", "square"}))
+  one_of(runs.add_option("--traj", a->trajs, "Trajectories (default circle square)"),
+         {"circle", "square"})
       ->default_val(std::vector<std::string>{"circle", "square"});
   add_settle_option(runs, a->settle_s);
-  add_number_option(runs, "--threshold", a->threshold_m, "Convergence threshold [m]", 0.005, 1e-6,
+  add_number_option(runs, "--threshold", a->threshold_m, "Convergence threshold", "m", 0.005, 1e-6,
                     10.0);
-  add_output_options(*cmd, a->out, {.quiet = false});
+  add_output_options(*cmd, a->out, {});
   cmd->callback([a, &ctx] { run_bench(*a, ctx); });
 }
 

@@ -32,7 +32,6 @@ struct EmuArgs {
   RobotArgs robot;
   LinkArgs link;
   EmulatorArgs emu;
-  OutputArgs out;
   double duration_s = 0;
 };
 
@@ -42,7 +41,7 @@ void run_emu(const EmuArgs& a, Context& ctx) {
   if (modes != 1)
     throw Exit(kExitUsage, "give exactly one of --pty, --port PATH, --listen tcp://HOST:PORT");
   if (!io::is_standard_baud(a.link.baud)) throw Exit(kExitUsage, io::baud_error_text(a.link.baud));
-  const std::string robot_path = find_config(a.robot.robot_file);
+  const std::string robot_path = find_config(a.robot.robot_file, "robot.json");
   const RobotConfig robot = RobotConfig::load(robot_path);
   emu::Scenario scenario = resolve_scenario(a.emu.scenario, robot, a.emu.seed);
   check_truth_log(a.emu.truth_log);
@@ -78,9 +77,7 @@ void run_emu(const EmuArgs& a, Context& ctx) {
     if (a.link.no_pace) return link;
     return std::make_unique<io::PacedLink>(io, std::move(link), a.link.baud);
   };
-  auto say = [&](const std::string& s) {
-    if (!a.out.quiet) fmt::print(stderr, "ground emu: {}\n", s);
-  };
+  auto say = [](const std::string& s) { diag::info("{}", s); };
 
   std::unique_ptr<io::TcpAcceptor> acceptor;
   std::function<void()> accept_next;
@@ -168,8 +165,7 @@ void setup(CLI::App& app, Context& ctx) {
   add_robot_options(*cmd, a->robot, {});
   CLI::App& emu = add_emulator_options(*cmd, a->emu, {});
   add_number_option(emu, "--duration", a->duration_s,
-                    "Stop after this many seconds (0: until Ctrl-C)", 0.0, 0.0, 1e6);
-  add_output_options(*cmd, a->out, {.json = false});
+                    "Stop after this many seconds (0: until Ctrl-C)", "", 0.0, 0.0, 1e6);
   cmd->callback([a, &ctx] { run_emu(*a, ctx); });
 }
 

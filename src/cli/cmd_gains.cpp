@@ -1,7 +1,8 @@
-// ground gains [FILE] [--robot FILE]: print the derived H2 gains, every design check with
+// ground gains [FILE] [--robot FILE] [--json]: print the derived H2 gains, every design check with
 // pass/fail, the error time constants and stiffness. Exit 1 when a check fails, 2 when the
 // file cannot be read or is invalid.
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <memory>
@@ -18,6 +19,7 @@ namespace {
 
 struct GainsArgs {
   RobotArgs robot;  // robot.gains_file: the FILE argument; robot.robot_file: --robot ("": none)
+  OutputArgs out;
 };
 
 std::string mat(const Eigen::Matrix2d& m) {
@@ -36,13 +38,56 @@ const char* status_text(GainCheck::Status s) {
   return "?";
 }
 
+nlohmann::json mat_json(const Eigen::Matrix2d& m) {
+  return {{m(0, 0), m(0, 1)}, {m(1, 0), m(1, 1)}};
+}
+
+// `ground gains --json`: what the text says, as one object (infinite time constants: null).
+nlohmann::json report_json(const GainsConfig& g, const GainReport& r, const std::string& file,
+                           const std::string& robot_file) {
+  auto finite = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  nlohmann::json j{{"gains", file}, {"controller", controller_name(g.controller)}};
+  if (!robot_file.empty()) j["robot"] = robot_file;
+  if (g.h2_weights) {
+    const H2Weights& w = *g.h2_weights;
+    j["h2_weights"] = {{"alpha2", w.alpha2},
+                       {"g211", w.g211},
+                       {"G222", mat_json(w.G222)},
+                       {"G212", mat_json(w.G212)}};
+    j["X2"] = mat_json(*r.X2);
+  }
+  j["h2"] = {{"alpha2", g.h2.alpha2}, {"eta", g.h2.eta}, {"Phi", mat_json(g.h2.Phi)}};
+  nlohmann::json checks = nlohmann::json::array();
+  for (const auto& c : r.checks) {
+    checks.push_back({{"name", c.name}, {"status", status_text(c.status)}, {"detail", c.detail}});
+  }
+  j["checks"] = checks;
+  j["phi_eigenvalues_1ps"] = {r.phi_eigenvalues(0), r.phi_eigenvalues(1)};
+  j["time_constants_s"] = {finite(r.time_constants_s(0)), finite(r.time_constants_s(1))};
+  j["stiffness_npm"] = {r.stiffness_npm(0), r.stiffness_npm(1)};
+  j["damping_nspm"] = r.damping_nspm;
+  if (r.s_time_constants_s) {
+    j["s_time_constants_s"] = {(*r.s_time_constants_s)(0), (*r.s_time_constants_s)(1)};
+  }
+  j["kanayama"] = {{"kx", g.kanayama.kx}, {"ky", g.kanayama.ky}, {"ktheta", g.kanayama.ktheta}};
+  j["pi"] = {{"kp", g.pi.kp}, {"ki", g.pi.ki}};
+  j["pass"] = r.ok();
+  return j;
+}
+
 void run(const GainsArgs& a, Context& ctx) {
-  const std::string file = find_config(a.robot.gains_file);
-  const std::string robot_file = a.robot.robot_file.empty() ? "" : find_config(a.robot.robot_file);
+  const std::string file = find_config(a.robot.gains_file, "gains.json");
+  const std::string robot_file =
+      a.robot.robot_file.empty() ? "" : find_config(a.robot.robot_file, "robot.json");
   const GainsConfig g = GainsConfig::load(file);  // unreadable/invalid: ConfigError, exit 2
   std::optional<RobotConfig> robot;
   if (!robot_file.empty()) robot = RobotConfig::load(robot_file);
   const GainReport r = design_gains(g, robot ? &*robot : nullptr);
+  ctx.exit_code = r.ok() ? kExitOk : kExitFailure;
+  if (a.out.json) {
+    fmt::print("{}\n", report_json(g, r, file, robot_file).dump(2));
+    return;
+  }
 
   fmt::print("gains: {}\n", file);
   fmt::print("controller: {}\n", controller_name(g.controller));
@@ -104,11 +149,12 @@ void setup(CLI::App& app, Context& ctx) {
   auto args = std::make_shared<GainsArgs>();
   CLI::App* sub = app.add_subcommand(
       "gains", "Check H2 weights, print the derived gains, time constants and stiffness");
-  sub->add_option("file", args->robot.gains_file, "Controller gains (JSON)")
-      ->type_name("FILE")
-      ->default_val("config/gains.json");
+  sub->add_option("file", args->robot.gains_file,
+                  "Controller gains (JSON) (default gains.json of the config search)")
+      ->type_name("FILE");
   add_robot_options(*sub, args->robot,
                     {.optional_robot_use = "also print the s-loop time constants of its model"});
+  add_output_options(*sub, args->out, {});
   sub->callback([args, &ctx] { run(*args, ctx); });
 }
 

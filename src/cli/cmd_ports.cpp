@@ -117,7 +117,7 @@ void setup(CLI::App& app, Context& ctx) {
       "ports",
       "List candidate serial devices (/dev/serial/by-id, ttyUSB, ttyACM, rfcomm) with their "
       "driver, USB ids and names, and whether a process holds them; opens none of them");
-  add_output_options(*cmd, *opts, {.quiet = false});
+  add_output_options(*cmd, *opts, {});
   cmd->callback([opts, &ctx] {
     const auto ports = io::list_ports();
     if (opts->json) {

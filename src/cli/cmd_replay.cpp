@@ -199,7 +199,7 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
   if (target.scenario && a.emu.seed) target.scenario->seed = *a.emu.seed;
 
   RunUi ui;
-  ui.quiet = a.out.quiet;
+  ui.quiet = !diag::enabled(diag::Level::kInfo);
   ui.json = a.out.json;
   const std::string kind = oh.contains("trajectory") && oh["trajectory"].is_object()
                                ? oh["trajectory"].value("kind", std::string("run"))
@@ -288,7 +288,7 @@ void setup(CLI::App& app, Context& ctx) {
   CLI::App* cmd = app.add_subcommand("replay",
                                      "Summarise, export, plot, compare or re-stream recorded runs "
                                      "(.glog files written by ground tx)");
-  cmd->add_option("log", a->log, "Run log (.glog)");
+  cmd->add_option("log", a->log, "Run log (.glog; - reads it from stdin)")->type_name("FILE");
   CLI::App& in = section(*cmd, "Recorded runs");
   in.add_option("--compare", a->compare,
                 "Two run logs side by side (metrics table; overlaid --plot)")

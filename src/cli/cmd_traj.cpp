@@ -1,10 +1,12 @@
-// ground traj KIND [params] [--csv FILE] [--svg FILE]: generate a reference trajectory, print
-// its duration, length and peaks, optionally check it against the robot's limits, write its
-// samples as CSV and an SVG preview.
+// ground traj KIND [params] [--csv FILE|-] [--svg FILE|-] [--json]: generate a reference
+// trajectory, print its duration, length and peaks, optionally check it against the robot's limits,
+// write its samples as CSV and an SVG preview.
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -26,12 +28,20 @@ namespace {
 struct TrajArgs {
   TrajectorySpec spec;
   RobotArgs robot;  // robot.robot_file: --robot ("": none)
-  std::string csv, svg;
+  OutputArgs out;
+  std::string csv, svg;  // "-": stdout
   double dt_s = 0.01;
   std::optional<Pose2> anchor;
 };
 
+// "-" is stdout.
 void write_file(const std::string& path, const std::string& content) {
+  if (path == "-") {
+    fmt::print("{}", content);
+    std::fflush(stdout);
+    if (std::ferror(stdout)) throw Exit(kExitFailure, "cannot write to stdout");
+    return;
+  }
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (out) out << content;
   if (!out)
@@ -89,51 +99,107 @@ std::string svg_text(const Trajectory& traj, const TrajectorySpec& spec,
   return plot.render();
 }
 
+// The result as text (on stdout, or on stderr when a file is written to stdout) or as JSON.
+void print_result(std::FILE* to, const Trajectory& traj, const TrajectoryStats& st) {
+  fmt::print(to, "{}\n", traj.describe());
+  fmt::print(to, "duration       {:.3f} s\n", st.duration_s);
+  fmt::print(to, "length         {:.4f} m\n", st.length_m);
+  fmt::print(to, "peak speed     {:.4f} m/s at t = {:.3f} s\n", st.peak_speed_mps,
+             st.peak_speed_t_s);
+  fmt::print(to, "peak accel     {:.4f} m/s^2 at t = {:.3f} s\n", st.peak_accel_mps2,
+             st.peak_accel_t_s);
+  fmt::print(to, "peak yaw rate  {:.4f} rad/s at t = {:.3f} s\n", st.peak_yaw_rate_radps,
+             st.peak_yaw_rate_t_s);
+  if (st.peak_curvature_1pm > 0) {
+    fmt::print(to, "peak curvature {:.4f} 1/m (radius {:.4f} m) at t = {:.3f} s\n",
+               st.peak_curvature_1pm, 1.0 / st.peak_curvature_1pm, st.peak_curvature_t_s);
+  } else {
+    fmt::print(to, "peak curvature 0 1/m (straight)\n");
+  }
+  const RefSample start = traj.sample(0), end = traj.sample(traj.duration());
+  fmt::print(to, "start          ({:.4f}, {:.4f}) m heading {:.4f} rad\n", start.p.x(), start.p.y(),
+             start.psi);
+  fmt::print(to, "end            ({:.4f}, {:.4f}) m\n", end.p.x(), end.p.y());
+}
+
+nlohmann::json result_json(const Trajectory& traj, const TrajectoryStats& st) {
+  const RefSample start = traj.sample(0), end = traj.sample(traj.duration());
+  return {{"description", traj.describe()},
+          {"duration_s", st.duration_s},
+          {"length_m", st.length_m},
+          {"peak_speed_mps", st.peak_speed_mps},
+          {"peak_speed_t_s", st.peak_speed_t_s},
+          {"peak_accel_mps2", st.peak_accel_mps2},
+          {"peak_accel_t_s", st.peak_accel_t_s},
+          {"peak_yaw_rate_radps", st.peak_yaw_rate_radps},
+          {"peak_yaw_rate_t_s", st.peak_yaw_rate_t_s},
+          {"peak_curvature_1pm", st.peak_curvature_1pm},
+          {"peak_curvature_t_s", st.peak_curvature_t_s},
+          {"start", {{"x_m", start.p.x()}, {"y_m", start.p.y()}, {"psi_rad", start.psi}}},
+          {"end", {{"x_m", end.p.x()}, {"y_m", end.p.y()}}}};
+}
+
 void run(TrajArgs& a, Context& ctx) {
+  // "-" is stdout: the CSV or the SVG goes there, the text result to stderr. One of them only,
+  // and not beside --json (which is stdout's too).
+  const bool csv_out = a.csv == "-", svg_out = a.svg == "-";
+  if (csv_out && svg_out) throw Exit(kExitUsage, "--csv - and --svg -: only one can be stdout");
+  if (a.out.json && (csv_out || svg_out)) {
+    throw Exit(kExitUsage,
+               fmt::format("--json and --{} -: both would be on stdout", csv_out ? "csv" : "svg"));
+  }
+  std::FILE* text = csv_out || svg_out ? stderr : stdout;
   const Pose2* anchor = a.anchor ? &*a.anchor : nullptr;
   const auto traj = make_trajectory(a.spec, anchor, command_line_source());
   const TrajectoryStats st = analyse(*traj, 1e-3);
-  fmt::print("{}\n", traj->describe());
-  fmt::print("duration       {:.3f} s\n", st.duration_s);
-  fmt::print("length         {:.4f} m\n", st.length_m);
-  fmt::print("peak speed     {:.4f} m/s at t = {:.3f} s\n", st.peak_speed_mps, st.peak_speed_t_s);
-  fmt::print("peak accel     {:.4f} m/s^2 at t = {:.3f} s\n", st.peak_accel_mps2,
-             st.peak_accel_t_s);
-  fmt::print("peak yaw rate  {:.4f} rad/s at t = {:.3f} s\n", st.peak_yaw_rate_radps,
-             st.peak_yaw_rate_t_s);
-  if (st.peak_curvature_1pm > 0) {
-    fmt::print("peak curvature {:.4f} 1/m (radius {:.4f} m) at t = {:.3f} s\n",
-               st.peak_curvature_1pm, 1.0 / st.peak_curvature_1pm, st.peak_curvature_t_s);
+  nlohmann::json result;
+  if (a.out.json) {
+    result = result_json(*traj, st);
   } else {
-    fmt::print("peak curvature 0 1/m (straight)\n");
+    print_result(text, *traj, st);
   }
-  const RefSample end = traj->sample(traj->duration());
-  fmt::print("start          ({:.4f}, {:.4f}) m heading {:.4f} rad\n", traj->sample(0).p.x(),
-             traj->sample(0).p.y(), traj->sample(0).psi);
-  fmt::print("end            ({:.4f}, {:.4f}) m\n", end.p.x(), end.p.y());
 
   std::vector<std::pair<double, RefSample>> s;
   if (!a.csv.empty() || !a.svg.empty()) s = samples(*traj, a.dt_s);
   if (!a.csv.empty()) {
     write_file(a.csv, csv_text(s));
-    fmt::print("csv            {} ({} samples every {} s)\n", a.csv, s.size(), a.dt_s);
+    if (a.out.json) {
+      result["csv"] = {{"path", a.csv}, {"samples", s.size()}, {"dt_s", a.dt_s}};
+    } else {
+      fmt::print(text, "csv            {} ({} samples every {} s)\n", csv_out ? "stdout" : a.csv,
+                 s.size(), a.dt_s);
+    }
   }
   if (!a.svg.empty()) {
     write_file(a.svg, svg_text(*traj, a.spec, s));
-    fmt::print("svg            {}\n", a.svg);
-  }
-  if (!a.robot.robot_file.empty()) {
-    const std::string robot_file = find_config(a.robot.robot_file);
-    const RobotConfig robot = RobotConfig::load(robot_file);  // invalid file: ConfigError, exit 2
-    try {
-      check_limits(*traj, robot, robot_file);
-      fmt::print("limits         pass ({})\n", robot_file);
-    } catch (const ConfigError& e) {
-      fmt::print("limits         FAIL ({})\n", robot_file);
-      throw Exit(kExitFailure, e.what());
+    if (a.out.json) {
+      result["svg"] = a.svg;
+    } else {
+      fmt::print(text, "svg            {}\n", svg_out ? "stdout" : a.svg);
     }
   }
   ctx.exit_code = kExitOk;
+  std::string limits_error;
+  if (!a.robot.robot_file.empty()) {
+    const std::string robot_file = find_config(a.robot.robot_file, "robot.json");
+    const RobotConfig robot = RobotConfig::load(robot_file);  // invalid file: ConfigError, exit 2
+    try {
+      check_limits(*traj, robot, robot_file);
+    } catch (const ConfigError& e) {
+      limits_error = e.what();
+    }
+    if (a.out.json) {
+      result["limits"] = {
+          {"robot", robot_file},
+          {"pass", limits_error.empty()},
+          {"error", limits_error.empty() ? nlohmann::json() : nlohmann::json(limits_error)}};
+    } else {
+      fmt::print(text, "limits         {} ({})\n", limits_error.empty() ? "pass" : "FAIL",
+                 robot_file);
+    }
+  }
+  if (a.out.json) fmt::print("{}\n", result.dump(2));
+  if (!limits_error.empty()) throw Exit(kExitFailure, limits_error);
 }
 
 // The field of a command-line option `--name` of `ground traj` alone (not in the trajectory spec).
@@ -166,16 +232,18 @@ void setup(CLI::App& app, Context& ctx) {
   // The trajectory options are this subcommand's own: they stay in its "Options" (and the kind
   // in its usage line).
   add_trajectory_options(*sub, args->spec, "kind")->required();
-  CLI::App& out = section(*sub, "Output");
-  out.add_option("--csv", args->csv, "write the samples (t_s,x_m,y_m,vx_mps,...) to this CSV file")
+  CLI::App& out = add_output_options(*sub, args->out, {});
+  out.add_option("--csv", args->csv,
+                 "Write the samples (t_s,x_m,y_m,vx_mps,...) to this CSV file ('-' for stdout)")
       ->type_name("FILE");
-  out.add_option("--svg", args->svg, "write an SVG preview of the path to this file")
+  out.add_option("--svg", args->svg,
+                 "Write an SVG preview of the path to this file ('-' for stdout)")
       ->type_name("FILE");
   out.add_option_function<std::string>(
          "--dt",
          field_reader<double>(cli_field("dt", "s", {1e-4, 10}),
                               [args](double dt) { args->dt_s = dt; }),
-         "[s] sample period of the CSV and SVG output (default 0.01); [0.0001, 10]")
+         help_text("Sample period of the CSV and SVG output", "s", "0.01", "[0.0001, 10]"))
       ->type_name("FLOAT");
   add_robot_options(*sub, args->robot,
                     {.optional_robot_use = "check the reference against its limits (exit 1 when "
@@ -186,7 +254,8 @@ void setup(CLI::App& app, Context& ctx) {
                                        [args](const Eigen::Vector3d& v) {
                                          args->anchor = Pose2{v.x(), v.y(), v.z()};
                                        }),
-         "start pose X,Y,THETA of the controlled point [m, m, rad] the trajectory is anchored at")
+         help_text("Start pose X,Y,THETA of the controlled point the trajectory is anchored at",
+                   "m, m, rad"))
       ->type_name("X,Y,THETA");
   sub->callback([args, &ctx] { run(*args, ctx); });
 }

@@ -75,7 +75,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
   }
 
   RunUi ui;
-  ui.quiet = a.out.quiet;
+  ui.quiet = !diag::enabled(diag::Level::kInfo);
   ui.json = a.out.json;
   ui.log_path = run_log_path(a.log, kind_name(a.traj.kind));
   check_truth_log(a.emu.truth_log);
@@ -133,23 +133,25 @@ void setup(CLI::App& app, Context& ctx) {
   add_robot_options(*cmd, a->robot, {.gains = true, .controller = true});
 
   CLI::App& run = section(*cmd, "Run");
-  run.add_option("--anchor", a->anchor,
-                 "Where the trajectory starts: at the robot's pose, or at the origin")
-      ->check(CLI::IsMember({"robot", "origin"}))
+  one_of(run.add_option("--anchor", a->anchor,
+                        "Where the trajectory starts: at the robot's pose, or at the origin "
+                        "(default robot)"),
+         {"robot", "origin"})
       ->default_val("robot");
-  add_number_option(run, "--lead", a->lead_s, "Reference kept buffered ahead of the robot [s]", 0.5,
+  add_number_option(run, "--lead", a->lead_s, "Reference kept buffered ahead of the robot", "s",
+                    0.5, 0.05, 10.0);
+  add_number_option(run, "--sample-period-ms", a->period_ms, "Setpoint sample period", "ms", 20u, 5,
+                    200);
+  add_number_option(run, "--start-delay-ms", a->start_delay_ms, "START delay", "ms", 100u, 0, 5000);
+  add_number_option(run, "--stop-decel", a->stop_decel, "Deceleration of a STOP", "m/s^2", 1.0,
                     0.05, 10.0);
-  add_number_option(run, "--period-ms", a->period_ms, "Setpoint sample period [ms]", 20u, 5, 200);
-  add_number_option(run, "--start-delay-ms", a->start_delay_ms, "START delay [ms]", 100u, 0, 5000);
-  add_number_option(run, "--stop-decel", a->stop_decel, "Deceleration of a STOP [m/s^2]", 1.0, 0.05,
-                    10.0);
   add_settle_option(run, a->settle_s);
   run.add_flag("--resume", a->resume,
                "After a reopened link, re-anchor the reference at the robot and continue");
 
   CLI::App& link = add_link_options(*cmd, a->link, LinkUse::kDrive);
   add_number_option(link, "--link-timeout", a->link_timeout_s,
-                    "No frame from the robot this long is a lost link [s]", 1.0, 0.1, 60.0);
+                    "No frame from the robot this long is a lost link", "s", 1.0, 0.1, 60.0);
   add_emulator_options(*cmd, a->emu, {.emulate = true, .realtime = true});
   cmd->get_option("--port")->excludes(cmd->get_option("--emulate"));
   add_log_options(*cmd, a->log);

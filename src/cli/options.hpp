@@ -4,6 +4,7 @@
 // may add options of its own.
 #pragma once
 
+#include <fmt/format.h>
 #include <CLI/CLI.hpp>
 
 #include <chrono>
@@ -13,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "ground/diag.hpp"
+
 namespace ground::cli {
 
 // The section `name` of app's --help (an option group), made on first use.
@@ -21,23 +24,50 @@ CLI::App& section(CLI::App& app, const std::string& name);
 // alone prints "[Option Group: Name]" and indents). Set on the top app before the subcommands.
 std::shared_ptr<CLI::Formatter> section_formatter();
 
+// Shell completion hints of an option (`ground completion`), beside its declaration: the words
+// it takes, whether a file or a directory, or a scenario name of the config search. Options
+// without hints complete files when their type name says FILE, directories when DIR.
+struct Completion {
+  std::vector<std::string> words;
+  bool files = false;
+  bool dirs = false;
+  bool scenarios = false;
+};
+CLI::Option* complete_with(CLI::Option* opt, Completion hints);
+// An option that takes one of `words`: checked (CLI::IsMember) and completed with them.
+CLI::Option* one_of(CLI::Option* opt, const std::vector<std::string>& words);
+const Completion* completion_of(const CLI::Option* opt);
+
+// The one style of every option's help: "Text [unit] (default D, in [lo, hi])", each part only
+// when there is one. Options given a default_val() without "(default" in their text get
+// " (default D)" from the help formatter; CLI11's own "=D" and "FLOAT in [...]" are not shown.
+std::string help_text(const std::string& text, const std::string& unit = "",
+                      const std::string& default_text = "", const std::string& range_text = "");
+
 // A check for numeric options, to run before CLI::Range: CLI::Range alone reports "abc" as
 // "Value abc not in range"; this says '"abc" is not a number'.
 const CLI::Validator& number_check();
 // A numeric option with its default and its range [lo, hi], checked in that order.
+// `unit` "" for none; the help reads "Text [unit] (default D, in [lo, hi])".
 template <class T, class R>
 CLI::Option* add_number_option(CLI::App& app, const std::string& name, T& value,
-                               const std::string& help, T default_value, R lo, R hi) {
-  return app.add_option(name, value, help)
+                               const std::string& help, const std::string& unit, T default_value,
+                               R lo, R hi) {
+  return app
+      .add_option(
+          name, value,
+          help_text(help, unit, fmt::format("{}", default_value), fmt::format("[{}, {}]", lo, hi)))
       ->default_val(default_value)
       ->check(number_check())
-      ->check(CLI::Range(lo, hi));
+      ->check(CLI::Range(lo, hi).description(""));
 }
 
-// ---- Robot: --robot FILE, --gains FILE, --controller ----------------------------------------
+// ---- Robot: --robot FILE, --gains FILE, --controller, --config-dir DIR ----------------------
+// A file not given is "": robot.json / gains.json of the config search (resolve.hpp), or none
+// where the option is optional (RobotOptions::optional_robot_use).
 struct RobotArgs {
-  std::string robot_file = "config/robot.json";  // "" when optional and not given
-  std::string gains_file = "config/gains.json";
+  std::string robot_file;
+  std::string gains_file;
   std::string controller;  // "" = the gains file's
 };
 struct RobotOptions {
@@ -47,10 +77,16 @@ struct RobotOptions {
   const char* optional_robot_use = nullptr;
 };
 CLI::App& add_robot_options(CLI::App& app, RobotArgs& args, const RobotOptions& which);
+// --config-dir DIR in `section` unless `app` has it: the first directory of the config search
+// (resolve.hpp). add_robot_options and add_emulator_options add it, so every subcommand that
+// reads a config file takes it.
+void add_config_dir_option(CLI::App& app, CLI::App& section);
 
 // ---- Link -----------------------------------------------------------------------------------
 struct LinkArgs {
-  std::string port;  // drive: --port SPEC; restream: --to SPEC|emulate; serve: --port PATH
+  // drive: --port SPEC; restream: --to SPEC|emulate; serve: --port PATH. "auto" is replaced
+  // while parsing by the one port `ground ports` finds (resolve_port).
+  std::string port;
   unsigned baud = 115200;
   double reopen_for_s = 5.0;  // drive, restream
   bool pty = false;           // serve: --pty
@@ -102,16 +138,26 @@ CLI::App& add_emulator_options(CLI::App& app, EmulatorArgs& args, const Emulator
 // @throws Exit (usage) when the truth log `path` exists: it is never overwritten.
 void check_truth_log(const std::string& path);
 
-// ---- Output: --json, --quiet ----------------------------------------------------------------
+// ---- Output: --json -------------------------------------------------------------------------
 struct OutputArgs {
   bool json = false;
-  bool quiet = false;
 };
 struct OutputOptions {
   bool json = true;
-  bool quiet = true;
 };
 CLI::App& add_output_options(CLI::App& app, OutputArgs& args, const OutputOptions& which);
+
+// ---- Diagnostics: -v/-vv, -q, --log-level LEVEL, --diag-log FILE ----------------------------
+// On every subcommand (main adds them): what ground/diag.hpp writes. -q also hides the live
+// status line; the result and the summary are never hidden.
+struct DiagArgs {
+  int verbose = 0;  // -v: debug, -vv: trace
+  bool quiet = false;
+  std::string level;  // --log-level: wins over -v and -q
+  std::string json_path;
+};
+CLI::App& add_diag_options(CLI::App& app, DiagArgs& args);
+diag::Settings diag_settings(const DiagArgs& args);
 
 // ---- Analysis: --settle SECONDS -------------------------------------------------------------
 // Tracking error statistics count from this trajectory time; the optional form has no default

@@ -1,12 +1,16 @@
 #include "replay_report.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 
 #include <fmt/core.h>
 #include <fmt/format.h>
 
+#include "ground/error.hpp"
 #include "ground/runlog.hpp"
 
 namespace ground::cli::replay {
@@ -84,16 +88,33 @@ std::string controller_title(const std::string& controller) {
   return "?";
 }
 
+namespace {
+
+// "-": standard input, read to its end (`ground tx ... --log - | ground replay -`).
+std::vector<std::uint8_t> read_stdin() {
+  std::vector<std::uint8_t> data;
+  std::uint8_t buf[1 << 16];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, stdin)) > 0) data.insert(data.end(), buf, buf + n);
+  if (std::ferror(stdin)) {
+    throw ConfigError(fmt::format("stdin: cannot read: {}", std::strerror(errno)));
+  }
+  return data;
+}
+
+}  // namespace
+
 LoadedLog load_log(const std::string& path, std::optional<double> settle_s, bool keep_points) {
   LoadedLog log;
   log.path = path;
-  log.bytes = runlog::read_file(path);
+  const std::string name = path == "-" ? "stdin" : path;  // as messages name it
+  log.bytes = path == "-" ? read_stdin() : runlog::read_file(path);
   // The options come from the header, which the analysis itself parses: peek at it first.
-  const runlog::Parser peek(log.bytes, path);
+  const runlog::Parser peek(log.bytes, name);
   log.options = analyzer_options_for(peek.header());
   if (settle_s) log.options.settle_s = *settle_s;
   log.options.keep_points = keep_points;
-  log.analysis = analyze_log(log.bytes, path, log.options);
+  log.analysis = analyze_log(log.bytes, name, log.options);
   return log;
 }
 

@@ -11,6 +11,7 @@
 #include <fmt/core.h>
 
 #include "command.hpp"
+#include "ground/diag.hpp"
 #include "ground/emu/inprocess.hpp"
 #include "ground/emu/robot.hpp"
 #include "ground/io/asio.hpp"
@@ -64,13 +65,12 @@ class Display {
     }
   }
   void note(const SessionNote& n) {
-    if (ui_.quiet && n.level == SessionNote::Level::kInfo) return;
+    const diag::Level level = n.level == SessionNote::Level::kInfo   ? diag::Level::kInfo
+                              : n.level == SessionNote::Level::kWarn ? diag::Level::kWarn
+                                                                     : diag::Level::kError;
+    if (!diag::enabled(level)) return;
     clear();
-    const char* level = n.level == SessionNote::Level::kInfo   ? ""
-                        : n.level == SessionNote::Level::kWarn ? "warning: "
-                                                               : "error: ";
-    fmt::print(stderr, "ground: [{:7.3f} s] {}{}\n", static_cast<double>(n.t_us) / 1e6, level,
-               n.text);
+    diag::log_at(level, static_cast<double>(n.t_us) / 1e6, n.text);
   }
   void clear() {
     if (shown_) {

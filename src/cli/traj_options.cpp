@@ -3,7 +3,10 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
 #include <cmath>
+
+#include "options.hpp"
 
 namespace ground::cli {
 
@@ -35,14 +38,19 @@ std::string type_name(const jsonconf::FieldInfo& info) {
   }
 }
 
-// "[unit] doc (default X); range": everything from the field's one declaration.
+// "Doc [unit] (default X, in [lo, hi])" (options.hpp's style): everything from the field's one
+// declaration.
 std::string help_text(const jsonconf::FieldInfo& info) {
-  std::string h = info.doc_text();
-  if (!info.unit.empty() && info.unit != "1") h = "[" + info.unit + "] " + h;
-  if (info.range && info.kind != jsonconf::Kind::kString && info.kind != jsonconf::Kind::kBoolean) {
-    h += "; " + info.range->text();
+  std::string doc = info.doc;
+  if (!doc.empty()) doc[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(doc[0])));
+  std::string def;
+  if (info.fallback) {
+    def = info.fallback->is_string() ? info.fallback->get<std::string>()
+                                     : jsonconf::detail::show(*info.fallback);
   }
-  return h;
+  const bool ranged =
+      info.range && info.kind != jsonconf::Kind::kString && info.kind != jsonconf::Kind::kBoolean;
+  return cli::help_text(doc, info.unit, def, ranged ? info.range->text() : "");
 }
 
 }  // namespace
@@ -62,9 +70,10 @@ CLI::Option* add_trajectory_options(CLI::App& app, TrajectorySpec& spec,
         kind_field->read(jsonconf::json(value), spec,
                          jsonconf::Where(command_line_source(), shown));
       },
-      "trajectory kind (" + jsonconf::detail::join(kind_field->info().choices, ", ") +
+      "Trajectory kind (" + jsonconf::detail::join(kind_field->info().choices, ", ") +
           ") or a JSON spec file");
   kind->type_name("KIND|SPEC.json");
+  complete_with(kind, {.words = kind_field->info().choices, .files = true});
 
   for (const auto& f : table.fields()) {
     const jsonconf::FieldInfo& info = f->info();
@@ -87,6 +96,9 @@ CLI::Option* add_trajectory_options(CLI::App& app, TrajectorySpec& spec,
         },
         help_text(info));
     opt->type_name(type_name(info));
+    if (info.kind == jsonconf::Kind::kString && !info.choices.empty()) {
+      complete_with(opt, {.words = info.choices});
+    }
   }
   return kind;
 }

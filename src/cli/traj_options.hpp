@@ -1,7 +1,7 @@
 // Command-line options of a trajectory, shared by `ground traj` and `ground tx --traj`.
 //
 // Built from TrajectorySpec::table(): one option per field that has a command-line name
-// (--radius, --centre X,Y, --period, --speed, --accel, --direction, --laps, --side,
+// (--radius, --centre X,Y, --lap-time, --speed, --accel, --direction, --laps, --side,
 // --corner-radius, --size, --length, --file, --absolute), with the field's unit, range and
 // description in the help. Each value is validated by the same table as it is parsed; errors
 // name the option ("command line: --radius = -1 is out of range [0.01, 1000] m ...") and throw

@@ -102,7 +102,7 @@ const jsonconf::Table<TrajectorySpec>& TrajectorySpec::table() {
         .unit("s")
         .positive()
         .max(1.0e5)
-        .cli("period")
+        .cli("lap-time")
         .doc("circle: time per lap at cruise speed, instead of --speed");
     r.field("speed_mps", &S::speed_mps)
         .unit("m/s")
@@ -293,7 +293,7 @@ std::unique_ptr<Trajectory> make_trajectory(const TrajectorySpec& spec, const Po
     case K::kCircle: {
       const double radius = given_or_default(spec.radius_m, "radius_m");
       if (spec.period_s && spec.speed_mps) {
-        where("period_s").fail("give either the lap time (period) or the speed, not both");
+        where("period_s").fail("give either the lap time or the speed, not both");
       }
       if (spec.period_s) speed = 2.0 * kPi * radius / *spec.period_s;
       // Centre at (0, sigma r): the circle starts at the origin heading +x.

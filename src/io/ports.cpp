@@ -13,6 +13,8 @@
 
 #include <fmt/format.h>
 
+#include "ground/error.hpp"
+
 namespace ground::io {
 
 namespace fs = std::filesystem;
@@ -193,6 +195,30 @@ std::vector<PortInfo> list_ports(const PortScanRoots& roots) {
     out.push_back(std::move(info));
   }
   return out;
+}
+
+std::string auto_port(const std::vector<PortInfo>& ports, const PortScanRoots& roots) {
+  if (ports.size() == 1) return ports.front().path;
+  if (ports.empty()) {
+    throw ConfigError(
+        fmt::format("no serial port found (looked at {}); plug the adapter in, bind the "
+                    "Bluetooth module (rfcomm bind) or give --port rfcomm://MAC",
+                    port_search_description(roots)));
+  }
+  std::string list;
+  for (const PortInfo& p : ports) {
+    std::string what = p.driver;
+    if (p.usb) {
+      what +=
+          fmt::format("{}USB {}:{}", what.empty() ? "" : ", ", p.usb->vendor_id, p.usb->product_id);
+      if (!p.usb->product.empty()) what += " " + p.usb->product;
+    }
+    if (!p.bt_address.empty())
+      what += (what.empty() ? "Bluetooth " : ", Bluetooth ") + p.bt_address;
+    if (p.busy == PortBusy::kBusy) what += what.empty() ? "busy" : ", busy";
+    list += fmt::format("\n  {}{}", p.path, what.empty() ? "" : "  (" + what + ")");
+  }
+  throw ConfigError(fmt::format("{} serial ports found, name one:{}", ports.size(), list));
 }
 
 }  // namespace ground::io

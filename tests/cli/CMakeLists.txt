@@ -1,3 +1,8 @@
 # CLI tests: run the real `ground` binary as a separate process. Add yours to the list.
 ground_add_test(NAME test_traj_gains_cli SOURCES test_traj_gains_cli.cpp LIBS test_support LABELS cli)
 add_dependencies(test_traj_gains_cli ground)
+# The conventions of every subcommand: `-`, --json, --version, "did you mean", exit codes in
+# help, the config search, the diagnostics (-q, --diag-log, colour).
+ground_add_test(NAME test_cli_conventions SOURCES test_cli_conventions.cpp LIBS test_support
+  nlohmann_json::nlohmann_json LABELS cli)
+add_dependencies(test_cli_conventions ground)

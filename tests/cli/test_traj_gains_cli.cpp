@@ -117,8 +117,8 @@ TEST(TrajCli, BadInputNamesTheProblem) {
        "ground: error: command line: --centre: expected 2 elements, got 1: [1.0]\n"},
       {"traj square --side 1 --corner-radius 0.6",
        "ground: error: command line: --corner-radius: 0.6 m is more than half the side (0.5 m)\n"},
-      {"traj circle --period 10 --speed 0.2",
-       "ground: error: command line: --period: give either the lap time (period) or the speed, not "
+      {"traj circle --lap-time 10 --speed 0.2",
+       "ground: error: command line: --lap-time: give either the lap time or the speed, not "
        "both\n"},
       {"traj waypoints --file missing.csv",
        "ground: error: missing.csv: cannot read: No such file or directory\n"},
@@ -144,13 +144,15 @@ TEST(TrajCli, BadInputNamesTheProblem) {
 }
 
 TEST(TrajCli, HelpShowsTheDeclaredDefaults) {
-  // Rendered from the TrajectorySpec table: "[unit] doc (default X); range".
+  // Rendered from the TrajectorySpec table: "Doc [unit] (default X, in range)", the style of
+  // every option (options.hpp help_text).
   const Result r = ground("traj --help");
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_THAT(r.out, HasSubstr("[m] circle: radius (default 0.5); [0.01, 1000]\n"));
-  EXPECT_THAT(r.out,
-              HasSubstr("[m] figure8: length tip to tip, the width is half of it (default 2); "
-                        "[0.05, 1000]\n"));
+  EXPECT_THAT(r.out, HasSubstr("Circle: radius [m] (default 0.5, in [0.01, 1000])\n"));
+  EXPECT_THAT(r.out, HasSubstr("Figure8: length tip to tip, the width is half of it [m] (default "
+                               "2, in [0.05, 1000])\n"));
+  EXPECT_THAT(r.out, HasSubstr("Sample period of the CSV and SVG output [s] (default 0.01, in "
+                               "[0.0001, 10])\n"));
   EXPECT_THAT(r.out, HasSubstr("that of the first lobe (default ccw)\n"));
 }
 

@@ -289,7 +289,7 @@ TEST(Trajectory, SpecErrorsNameTheField) {
   EXPECT_EQ(error_of(R"({"kind": "circle", "side_m": 1})"),
             "trajectory: side_m: does not apply to kind circle (only to: square)");
   EXPECT_EQ(error_of(R"({"kind": "circle", "period_s": 10, "speed_mps": 0.2})"),
-            "trajectory: period_s: give either the lap time (period) or the speed, not both");
+            "trajectory: period_s: give either the lap time or the speed, not both");
   EXPECT_EQ(error_of(R"({"kind": "square", "side_m": 1, "corner_radius_m": 0.6})"),
             "trajectory: corner_radius_m: 0.6 m is more than half the side (0.5 m)");
   EXPECT_EQ(error_of(R"({"kind": "waypoints", "points_m": [[0, 0]]})"),

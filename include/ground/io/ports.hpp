@@ -64,4 +64,9 @@ std::vector<PortInfo> list_ports(const PortScanRoots& roots = {});
 // The patterns list_ports looks at, for messages: "/dev/serial/by-id/*, /dev/ttyUSB*, ...".
 std::string port_search_description(const PortScanRoots& roots = {});
 
+// `--port auto`: the path of the one port in `ports` (list_ports' answer).
+// @throws ConfigError when there is none ("no serial port found (looked at ...); ...") or
+// several ("2 serial ports found, name one:" and a line for each), so that the user names one.
+std::string auto_port(const std::vector<PortInfo>& ports, const PortScanRoots& roots = {});
+
 }  // namespace ground::io
