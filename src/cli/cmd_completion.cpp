@@ -63,8 +63,12 @@ void collect(const CLI::App& app, SubInfo& out) {
     for (const std::string& s : o->get_snames()) info.names.push_back("-" + s);
     for (const std::string& l : o->get_lnames()) info.names.push_back("--" + l);
     if (info.names.empty()) continue;
+    // Each section has its own -h,--help: the subcommand's is listed once.
+    bool seen = false;
+    for (const OptionInfo& x : out.options) seen = seen || x.names == info.names;
+    if (seen) continue;
     info.help = o->get_description();
-    info.takes_value = o->get_type_size() != 0;
+    info.takes_value = o->get_expected_max() > 0;  // flags take none
     info.hint = hint_of(o);
     out.options.push_back(std::move(info));
   }

@@ -81,6 +81,11 @@ seen = send("ground tx --contr\t", 2.0)
 expect("--controller" in seen, "ground tx --contr<TAB> completes --controller", seen)
 send("\x15", 0.5)
 
+# After a flag (no value), options complete again.
+seen = send("ground tx -q --tra\t", 2.0)
+expect("--traj" in seen, "ground tx -q --tra<TAB> completes --traj", seen)
+send("\x15", 0.5)
+
 seen = send("ground tx --controller \t", 2.0)
 words = set(re.findall(r"\b(\w+)\b", seen))
 expect({"h2", "kanayama_pi"} <= words, "ground tx --controller <TAB> lists the controllers", seen)
