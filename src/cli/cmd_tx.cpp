@@ -73,8 +73,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
   } else {
     target.scenario = resolve_scenario(a.emu.scenario, robot, a.emu.seed);
     // Allowed (a real mistake to reproduce), but said before anything starts.
-    for (const std::string& w : emu::told_mismatches(*target.scenario, robot))
-      fmt::print(stderr, "ground: warning: {}\n", w);
+    for (const std::string& w : emu::told_mismatches(*target.scenario, robot)) diag::warn("{}", w);
   }
 
   RunUi ui;
