@@ -27,13 +27,22 @@ void SetpointStream::set_reference(std::shared_ptr<const Trajectory> reference) 
   sample_count_ = detail::sample_count(reference_->duration(), cfg_.period_ms);
 }
 
+void SetpointStream::set_robot_limits(unsigned max_per_frame, unsigned capacity) {
+  robot_max_per_frame_ = std::clamp<unsigned>(max_per_frame, 1u, RL_SETPOINTS_MAX);
+  robot_capacity_ = capacity;
+}
+
 void SetpointStream::restart(unsigned window) {
   sent_upto_ = 0;
   robot_next_ = 0;
-  robot_window_ = window;
+  robot_window_ = std::min(window, robot_capacity_);
   out_.clear();
   out_base_ = 0;
   send_order_ = 0;
+  // Nothing of the last run's pacing carries over: its top-up interval and its "blind resend
+  // said" belong to samples that are gone.
+  next_topup_us_ = 0;
+  blind_noted_ = false;
 }
 
 void SetpointStream::on_telemetry(const wire::Telemetry& t) {
@@ -46,7 +55,10 @@ void SetpointStream::on_telemetry(const wire::Telemetry& t) {
       if (SampleTx* r = sample_tx(t.next_index + 1 + i)) r->held = true;
     }
   }
-  robot_window_ = t.next_index + t.free_slots;
+  // A credit beyond the advertised capacity is a robot's error: the capacity is the limit.
+  const std::uint64_t window =
+      std::uint64_t{t.next_index} + std::min<unsigned>(t.free_slots, robot_capacity_);
+  robot_window_ = static_cast<std::uint32_t>(std::min<std::uint64_t>(window, 0xFFFFFFFFu));
 }
 
 wire::Setpoint SetpointStream::sample_at(std::uint32_t index) const {
@@ -77,7 +89,7 @@ unsigned SetpointStream::frame_samples(const StreamConditions& c) const {
   // on a link losing a fraction e of its bytes, so a delivered sample costs
   // (16 n + 16) / (n (1 - e)^(16 n + 16)) bytes: least at the default 5 down to e ~ 0.2 %, at 2
   // for e = 1 % (39 bytes a sample instead of 50 with 5).
-  const unsigned most = std::clamp<unsigned>(cfg_.samples_per_frame, 1u, RL_SETPOINTS_MAX);
+  const unsigned most = std::clamp<unsigned>(cfg_.samples_per_frame, 1u, robot_max_per_frame_);
   const double e = c.byte_loss;
   if (e <= 0.0) return most;
   unsigned best = most;
@@ -127,10 +139,16 @@ int SetpointStream::send_copies(std::uint32_t index, const StreamConditions& c) 
       std::clamp(std::ceil(2.0 * need / (rounds * (rounds + 1.0))), 1.0, double{kMaxCopies}));
 }
 
-void SetpointStream::send_samples(std::uint32_t from, std::uint32_t to, Micros now, int copies,
-                                  const StreamConditions& c, Frames& out) {
+std::uint32_t SetpointStream::send_samples(std::uint32_t from, std::uint32_t to, Micros now,
+                                           int copies, const StreamConditions& c, Frames& out) {
   const unsigned per_frame = frame_samples(c);
   while (from < to) {
+    // Paced: a frame the line cannot take now waits (the first of a call always goes, so that
+    // a full bucket's worth smaller than a frame cannot stall the stream).
+    const double cost =
+        copies * setpoints_frame_bytes(std::min<std::uint32_t>(to - from, per_frame));
+    if (cost > allowance_ && !out.empty()) break;
+    allowance_ -= cost;
     wire::Setpoints sp;
     sp.first_index = from;
     sp.period_ms = cfg_.period_ms;
@@ -154,19 +172,29 @@ void SetpointStream::send_samples(std::uint32_t from, std::uint32_t to, Micros n
     samples_sent_ += static_cast<std::uint64_t>(end - from) * static_cast<std::uint64_t>(copies);
     from = end;
   }
+  return from;
 }
 
 std::optional<Resent> SetpointStream::resend(const std::vector<std::uint32_t>& indices, Micros now,
                                              const char* why, bool say, const StreamConditions& c,
                                              Frames& out) {
+  // Never beyond the credit, even for a sample sent before it shrank (a robot whose telemetry
+  // moved next_index back, or a lying free_slots).
+  std::vector<std::uint32_t> kept;
+  kept.reserve(indices.size());
+  for (std::uint32_t k : indices)
+    if (k < robot_window_) kept.push_back(k);
+  if (kept.size() != indices.size()) return resend(kept, now, why, say, c, out);
   if (indices.empty()) return std::nullopt;
   // Runs of consecutive indices go out together.
   for (std::size_t i = 0; i < indices.size();) {
     std::size_t j = i + 1;
     while (j < indices.size() && indices[j] == indices[j - 1] + 1) ++j;
     const int copies = send_copies(indices[i], c);
-    send_samples(indices[i], indices[j - 1] + 1, now, copies, c, out);
-    samples_resent_ += static_cast<std::uint64_t>(j - i) * static_cast<std::uint64_t>(copies);
+    const std::uint32_t reached = send_samples(indices[i], indices[j - 1] + 1, now, copies, c, out);
+    samples_resent_ +=
+        static_cast<std::uint64_t>(reached - indices[i]) * static_cast<std::uint64_t>(copies);
+    if (reached <= indices[j - 1]) break;  // paced: the rest waits (its timeouts still run)
     i = j;
   }
   if (!say) return std::nullopt;
@@ -175,6 +203,7 @@ std::optional<Resent> SetpointStream::resend(const std::vector<std::uint32_t>& i
 
 std::optional<Resent> SetpointStream::resend_lost(Micros now, const StreamConditions& c,
                                                   Frames& out) {
+  allowance_ = c.byte_allowance;
   // Selective repeat (PROTOCOL.md 8.5), on each telemetry (now = its arrival). A sample the
   // robot does not hold was lost when
   //  - a sample first sent after its last send is held: that later frame arrived, and the byte
@@ -189,7 +218,7 @@ std::optional<Resent> SetpointStream::resend_lost(Micros now, const StreamCondit
   }
   const Micros rto = c.timeout_us;
   std::vector<std::uint32_t> lost;
-  for (std::uint32_t k = robot_next_; k < sent_upto_; ++k) {
+  for (std::uint32_t k = robot_next_; k < resendable_end(); ++k) {
     const SampleTx* r = sample_tx(k);
     if (!r || r->held || r->sends == 0) continue;
     const Micros age = now - r->last_us;
@@ -208,7 +237,7 @@ std::optional<Resent> SetpointStream::resend_blind(Micros now, const StreamCondi
   // would flood the status display.
   const Micros rto = c.timeout_us;
   std::vector<std::uint32_t> due;
-  for (std::uint32_t k = robot_next_; k < sent_upto_; ++k) {
+  for (std::uint32_t k = robot_next_; k < resendable_end(); ++k) {
     const SampleTx* r = sample_tx(k);
     if (r && !r->held && r->sends > 0 && now - r->last_us >= rto) due.push_back(k);
   }
@@ -220,6 +249,7 @@ std::optional<Resent> SetpointStream::resend_blind(Micros now, const StreamCondi
 
 std::optional<Resent> SetpointStream::on_gap(std::uint16_t detail, Micros now,
                                              const StreamConditions& c, Frames& out) {
+  allowance_ = c.byte_allowance;
   // The robot stored a frame beyond a new hole that starts at sample n (detail: its low 16
   // bits): the frame that carried n was lost. Resend what went with n in that frame at once,
   // rather than waiting for telemetry to show it (other lost frames show in telemetry).
@@ -244,8 +274,9 @@ std::optional<Resent> SetpointStream::on_gap(std::uint16_t detail, Micros now,
 
 std::optional<Resent> SetpointStream::top_up(Micros now, bool force, const StreamConditions& c,
                                              Frames& out) {
+  allowance_ = c.byte_allowance;
   std::optional<Resent> said;
-  if (robot_next_ < sent_upto_ && now - c.last_telemetry_us >= c.timeout_us)
+  if (robot_next_ < resendable_end() && now - c.last_telemetry_us >= c.timeout_us)
     said = resend_blind(now, c, out);
   const double period_s = cfg_.period_ms / 1000.0;
   double horizon_s;  // trajectory time up to which the robot should hold samples
@@ -260,8 +291,7 @@ std::optional<Resent> SetpointStream::top_up(Micros now, bool force, const Strea
   if (want <= sent_upto_) return said;
   if (force || want - sent_upto_ >= frame_samples(c) || now >= next_topup_us_ ||
       want == sample_count_) {
-    send_samples(sent_upto_, want, now, send_copies(sent_upto_, c), c, out);
-    sent_upto_ = want;
+    sent_upto_ = send_samples(sent_upto_, want, now, send_copies(sent_upto_, c), c, out);
     next_topup_us_ = now + cfg_.send_interval_us;
   }
   return said;
@@ -273,9 +303,9 @@ std::optional<Micros> SetpointStream::next_top_up(Micros now) const {
 }
 
 std::optional<Micros> SetpointStream::next_blind_resend(const StreamConditions& c) const {
-  if (robot_next_ >= sent_upto_) return std::nullopt;
+  if (robot_next_ >= resendable_end()) return std::nullopt;
   std::optional<Micros> oldest;
-  for (std::uint32_t k = robot_next_; k < sent_upto_; ++k) {
+  for (std::uint32_t k = robot_next_; k < resendable_end(); ++k) {
     const SampleTx* r = sample_tx(k);
     if (r && !r->held && r->sends > 0 && (!oldest || r->last_us < *oldest)) oldest = r->last_us;
   }
