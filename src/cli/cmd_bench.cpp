@@ -115,11 +115,11 @@ void run_mc(const BenchArgs& a, Context& ctx) {
   // Not in the JSON (it differs with --jobs and between machines): on stderr.
   const double draws = static_cast<double>(r.runs.size()) /
                        static_cast<double>(std::max<std::size_t>(1, r.trajs.size() * 2));
-  std::fprintf(stderr,
-               "%.0f draws x %zu runs in %.2f s wall with %u jobs (%.1f s of virtual time, %.0fx "
-               "real time overall)\n",
-               draws, r.trajs.size() * 2, r.wall_s, a.jobs, r.virtual_s,
-               r.wall_s > 0 ? r.virtual_s / r.wall_s : 0.0);
+  diag::info(
+      "{:.0f} draws x {} runs in {:.2f} s wall with {} jobs ({:.1f} s of virtual time, "
+      "{:.0f}x real time overall)",
+      draws, r.trajs.size() * 2, r.wall_s, a.jobs, r.virtual_s,
+      r.wall_s > 0 ? r.virtual_s / r.wall_s : 0.0);
   ctx.exit_code = kExitOk;
 }
 
@@ -211,11 +211,11 @@ void setup(CLI::App& app, Context& ctx) {
   add_robot_options(*cmd, a->robot, {.gains = true});
   add_emulator_options(*cmd, a->emu, {.several = true, .seed = false, .truth_log = false});
   CLI::App& runs = section(*cmd, "Runs");
-  runs.add_option("--traj", a->trajs, "Trajectories")
-      ->check(CLI::IsMember({"circle", "square"}))
+  one_of(runs.add_option("--traj", a->trajs, "Trajectories (default circle square)"),
+         {"circle", "square"})
       ->default_val(std::vector<std::string>{"circle", "square"});
   add_settle_option(runs, a->settings.settle_s);
-  add_number_option(runs, "--threshold", a->settings.threshold_m, "Convergence threshold [m]",
+  add_number_option(runs, "--threshold", a->settings.threshold_m, "Convergence threshold", "m",
                     0.005, 1e-6, 10.0);
   runs.add_option("--seed", a->seed,
                   "Seed of the scenarios (Monte Carlo: of the population; default: the file's)")
@@ -228,7 +228,7 @@ void setup(CLI::App& app, Context& ctx) {
           ->check(number_check())
           ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{10'000'000}));
   add_number_option(mc, "--jobs", a->jobs,
-                    "Draws run in parallel (results are the same for any value)",
+                    "Draws run in parallel (results are the same for any value)", "",
                     std::max(1u, std::thread::hardware_concurrency()), 1u, 1024u);
   mc.add_option("--shard", a->shard,
                 "K/N: run only the K-th of N disjoint slices of the draws (merge with --merge)");
