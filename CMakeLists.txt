@@ -99,7 +99,7 @@ add_subdirectory(src/emu)         # ground::emu: plant + firmware + link impairm
 add_subdirectory(src/io)          # ground::io: Asio transports, executor, driver, log writer
 add_subdirectory(src/emu_rt)      # ground::emu_rt: the real-time emulator server
 add_subdirectory(src/cli)         # the ground executable
-include(cmake/GroundInstall.cmake) # install(), find_package(ground), CPack DEB
+include(scripts/cmake/GroundInstall.cmake) # install(), find_package(ground), CPack DEB
 
 if(GROUND_BUILD_TESTS)
   enable_testing()

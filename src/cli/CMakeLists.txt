@@ -34,11 +34,11 @@ file(RELATIVE_PATH ground_data_from_bin /opt/x/${CMAKE_INSTALL_BINDIR}
 target_compile_definitions(ground PRIVATE GROUND_DATA_FROM_BIN="${ground_data_from_bin}")
 
 # build_info.cpp: the git commit and build type for `ground --version`, rewritten at every
-# build only when they change (cmake/build_info.cmake).
+# build only when they change (scripts/cmake/build_info.cmake).
 set(ground_build_info ${CMAKE_CURRENT_BINARY_DIR}/build_info.cpp)
 add_custom_target(ground_build_info
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${ground_build_info}
-          -DBUILD_TYPE=${CMAKE_BUILD_TYPE} -P ${PROJECT_SOURCE_DIR}/cmake/build_info.cmake
+          -DBUILD_TYPE=${CMAKE_BUILD_TYPE} -P ${PROJECT_SOURCE_DIR}/scripts/cmake/build_info.cmake
   BYPRODUCTS ${ground_build_info}
   COMMENT "" VERBATIM)
 target_sources(ground PRIVATE ${ground_build_info})

@@ -1,5 +1,6 @@
 // What `ground --version` says beside the version: the git commit the binary was built from
-// and the build type, captured at build time (cmake/build_info.cmake writes build_info.cpp).
+// and the build type, captured at build time (scripts/cmake/build_info.cmake writes
+// build_info.cpp).
 #pragma once
 
 namespace ground::cli {

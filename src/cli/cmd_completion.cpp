@@ -1,7 +1,8 @@
 // ground completion bash|zsh|fish: a completion script made from the CLI definition itself
 // (the subcommands, each one's options, the words an option takes from options.hpp's
 // Completion hints, file and directory arguments), so that it never lists an option that is
-// not there. The build writes all three and the package installs them (cmake/GroundInstall).
+// not there. The build writes all three and the package installs them
+// (scripts/cmake/GroundInstall.cmake).
 #include <fmt/format.h>
 
 #include <map>

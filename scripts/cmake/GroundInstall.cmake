@@ -91,7 +91,7 @@ install(FILES ${PROJECT_BINARY_DIR}/generated/ground/version.hpp
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/ground)
 set(ground_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/ground)
 install(EXPORT groundTargets NAMESPACE ground:: DESTINATION ${ground_cmake_dir})
-configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/groundConfig.cmake.in
+configure_package_config_file(${PROJECT_SOURCE_DIR}/scripts/cmake/groundConfig.cmake.in
                               ${PROJECT_BINARY_DIR}/groundConfig.cmake
                               INSTALL_DESTINATION ${ground_cmake_dir})
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/groundConfigVersion.cmake

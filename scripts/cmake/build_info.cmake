@@ -32,7 +32,7 @@ endif()
 if(NOT BUILD_TYPE)
   set(BUILD_TYPE "unspecified")
 endif()
-set(text "// Generated at build time by cmake/build_info.cmake: do not edit.
+set(text "// Generated at build time by scripts/cmake/build_info.cmake: do not edit.
 #include \"build_info.hpp\"
 
 namespace ground::cli {
