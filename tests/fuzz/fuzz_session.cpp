@@ -8,6 +8,7 @@
 // input the session ends within a bounded amount of further virtual time.
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <span>
@@ -115,11 +116,20 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     drain();
   }
+  // FUZZ_SESSION_REPORT=1 (running one input: `fuzz_session FILE`): the phase the input led
+  // to and the outcome; how the seeds of tests/fuzz/make_seeds.py are checked to reach a run.
+  static const bool report = std::getenv("FUZZ_SESSION_REPORT") != nullptr;
+  const ground::Phase reached = s.phase();
   // Silence from here on: every phase has a deadline, so the session ends.
   run_timers(now + 120'000'000);
   if (!s.done()) {
     s.link_abandoned(now);
     run_timers(now + 10'000'000);
+  }
+  if (report) {
+    std::fprintf(stderr, "fuzz_session: phase at the end of the input %d, outcome %s, %llu frames\n",
+                 static_cast<int>(reached), ground::outcome_name(s.outcome()),
+                 static_cast<unsigned long long>(frames));
   }
   return 0;
 }

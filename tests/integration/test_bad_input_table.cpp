@@ -9,6 +9,7 @@
 // row whose code is 2 (usage or configuration: "nothing opened or sent") must leave the port so.
 //
 // What each bad input gets is written in its row; the item number is that of issue 10.
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -23,7 +24,10 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 
@@ -71,10 +75,19 @@ speed_t pty_speed(int fd) {
   return ::cfgetospeed(&t);
 }
 
+// How long a row may take (GROUND_TABLE_TIMEOUT_S, default 60 s): a row that hangs fails and
+// the table goes on, so one run against an old build shows every row that fails there.
+std::chrono::seconds row_timeout() {
+  const char* s = std::getenv("GROUND_TABLE_TIMEOUT_S");
+  return std::chrono::seconds(s ? std::max(1, std::atoi(s)) : 60);
+}
+
+// Runs the rows in order; prints one line per row that failed and a count, so the table's
+// result reads at a glance (and against GROUND_TABLE_BINARY, which rows an old build fails).
 void run_rows(const std::vector<Row>& rows, const std::string& dir, TestPty& pty) {
   int n = 0;
+  std::vector<std::string> failed;
   for (const Row& row : rows) {
-    SCOPED_TRACE("item " + row.item);
     std::vector<std::string> argv{ground_bin()};
     for (const auto& a : row.args) argv.push_back(subst(a, dir, pty.path()));
     if (!row.shell.empty()) {
@@ -84,16 +97,34 @@ void run_rows(const std::vector<Row>& rows, const std::string& dir, TestPty& pty
     }
     ++n;
     const RunOutput r = run(argv, dir + "/out" + std::to_string(n) + ".txt",
-                            dir + "/err" + std::to_string(n) + ".txt", 60s);
-    ASSERT_FALSE(r.timed_out) << "hangs";
+                            dir + "/err" + std::to_string(n) + ".txt", row_timeout());
+    // Every way the row can fail, each said (the row's output once, at the end).
+    std::string why;
     const std::string all = r.err + r.out;
-    EXPECT_TRUE(r.status.exited) << r.status.str() << "\n" << all;
-    EXPECT_EQ(r.status.code, row.code) << all;
-    for (const auto& w : row.words) EXPECT_THAT(all, HasSubstr(subst(w, dir, pty.path())));
-    for (const auto& w : row.absent) EXPECT_THAT(all, Not(HasSubstr(subst(w, dir, pty.path()))));
-    EXPECT_TRUE(pty.drain().empty()) << "bytes reached the held port";
-    EXPECT_EQ(pty_speed(pty.slave()), B9600) << "the held port's termios was changed";
+    if (r.timed_out) {
+      why += fmt::format("\n  hangs: no exit within {} s", row_timeout().count());
+    } else {
+      if (!r.status.exited) why += "\n  " + r.status.str();
+      if (r.status.code != row.code)
+        why += fmt::format("\n  exit code {}, expected {}", r.status.code, row.code);
+      for (const auto& w : row.words) {
+        const std::string want = subst(w, dir, pty.path());
+        if (all.find(want) == std::string::npos) why += "\n  missing words: \"" + want + "\"";
+      }
+      for (const auto& w : row.absent) {
+        const std::string bad = subst(w, dir, pty.path());
+        if (all.find(bad) != std::string::npos)
+          why += "\n  words that must be absent: \"" + bad + "\"";
+      }
+    }
+    if (!pty.drain().empty()) why += "\n  bytes reached the held port";
+    if (pty_speed(pty.slave()) != B9600) why += "\n  the held port's termios was changed";
+    EXPECT_TRUE(why.empty()) << "item " << row.item << ":" << why << "\n  output:\n" << all;
+    if (!why.empty()) failed.push_back(row.item + ":" + why);
   }
+  std::printf("bad-input table (%s): %zu rows, %zu failed\n", ground_bin().c_str(), rows.size(),
+              failed.size());
+  for (const auto& f : failed) std::printf("FAILED item %s\n", f.c_str());
 }
 
 // A run log made with the project's writer: a header, then the given records.
@@ -126,6 +157,11 @@ class BadInputTable : public ::testing::Test {
     ::cfsetispeed(&t, B9600);
     ::cfsetospeed(&t, B9600);
     ASSERT_EQ(::tcsetattr(pty_.slave(), TCSANOW, &t), 0);
+    // A build from before the config search (GROUND_TABLE_BINARY) reads config/ in its working
+    // directory: give it the shipped one there, so its rows fail for their own item, not for a
+    // missing robot.json. (This build finds ./config first too: the same files either way.)
+    if (std::getenv("GROUND_TABLE_BINARY"))
+      std::filesystem::create_directory_symlink(kConfig, dir_ + "/config");
   }
   std::string dir_;
   TestPty pty_;
