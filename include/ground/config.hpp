@@ -65,6 +65,7 @@ struct RobotConfig {
   std::uint32_t encoder_cpr = 0;          // [counts/rev] per wheel revolution (after quadrature)
   std::uint16_t telemetry_period_ms = 0;  // [ms]
   std::uint16_t watchdog_ms = 0;          // [ms] link watchdog of the robot
+  std::uint16_t control_period_ms = 10;   // [ms] the robot's control tick (5..50; optional)
   RobotLimits limits;
 
   // m + 2 N^2 J_m / r^2: the rotor inertia reflected through the gears adds to the mass.
@@ -75,7 +76,8 @@ struct RobotConfig {
   double no_load_speed_mps() const;
 
   // The declared fields (config/robot.json layout: flat, with "motor" and "limits" objects).
-  // Cross-field check: limits.max_speed_mps below the no-load speed.
+  // Cross-field checks: limits.max_speed_mps below the no-load speed; telemetry_period_ms not
+  // shorter than control_period_ms (the robot refuses it: PROTOCOL.md 7.5).
   static const jsonconf::Table<RobotConfig>& table();
   // @throws ConfigError naming the file and field.
   static RobotConfig load(const std::string& path);

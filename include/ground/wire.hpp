@@ -205,7 +205,7 @@ struct Frame {
   uint8_t type = 0;  // RL_MSG_*, equal to type_of(msg)
   uint16_t seq = 0;  // header sequence number
   Message msg;
-  uint8_t version = RL_PROTOCOL_VERSION;  // header version (differs only for a HELLO)
+  uint8_t version = RL_PROTOCOL_VERSION;  // header version (differs only for a HELLO or NACK)
 };
 
 // Streaming decoder over rl_decoder: feed chunks of any size, in order; on_frame(const

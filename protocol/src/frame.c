@@ -207,9 +207,10 @@ static int rl_dec_finish(rl_decoder* dec, rl_frame* out) {
     if (crc_rx != crc_calc) {
       rl_inc(&dec->stats.crc_errors);
       rl_add(&dec->stats.bytes_dropped, dec->raw_len);
-    } else if (version != RL_PROTOCOL_VERSION && type != (uint8_t)RL_MSG_HELLO) {
-      /* HELLO's layout is frozen across versions: it is delivered whatever the header says
-       * so that the receiver can negotiate (and NACK) the version. */
+    } else if (version != RL_PROTOCOL_VERSION && type != (uint8_t)RL_MSG_HELLO &&
+               type != (uint8_t)RL_MSG_NACK) {
+      /* HELLO's and NACK's layouts are frozen across versions: they are delivered whatever the
+       * header says so that the receiver can negotiate the version and read its refusal. */
       rl_inc(&dec->stats.bad_version);
       rl_add(&dec->stats.bytes_dropped, dec->raw_len);
     } else if (!rl_type_known(type)) {

@@ -108,7 +108,7 @@ static float get_float(rl_r* r) {
 #define RL_SIZE_HELLO_ACK 20u
 #define RL_SIZE_ACK 3u
 #define RL_SIZE_NACK 5u
-#define RL_SIZE_SET_PARAMS 56u
+#define RL_SIZE_SET_PARAMS 58u
 #define RL_SIZE_SET_GAINS 41u
 #define RL_SIZE_START 3u
 #define RL_SIZE_STOP 2u
@@ -515,9 +515,23 @@ static int rl_in_uint8_t(uint8_t v, uint32_t lo, uint32_t hi) {
   }                                                \
   ++index;
 
+/* Index of a params field in RL_PARAMS_FIELDS, for NACK field numbers. */
+enum {
+#define RL_X_INDEX(ctype, name, unit, lo, hi, doc) RL_PARAM_IDX_##name,
+  RL_PARAMS_FIELDS(RL_X_INDEX)
+#undef RL_X_INDEX
+      RL_PARAM_IDX_COUNT_
+};
+
 rl_nack_reason rl_check_params(const rl_set_params* m, uint8_t* field) {
   uint8_t index = 0;
   RL_PARAMS_FIELDS(RL_X_CHECK)
+  /* Telemetry reports the state of the last control tick: faster than the loop it would only
+   * repeat itself. */
+  if (m->telemetry_period_ms < m->control_period_ms) {
+    *field = (uint8_t)RL_PARAM_IDX_telemetry_period_ms;
+    return RL_NACK_OUT_OF_RANGE;
+  }
   *field = 0xFFu;
   return RL_NACK_NONE;
 }

@@ -35,7 +35,7 @@ BenchRun bench_run(const RobotConfig& robot, GainsConfig gains, Controller c,
     anchored = make_trajectory(spec, &p);
     return anchored;
   };
-  cfg.params = to_wire(robot);
+  cfg.params = to_wire(emu::robot_for(sc, robot));  // the scenario's control period, if any
   cfg.gains = to_wire(gains);
   cfg.settle_s = s.settle_s;
   Session session(cfg);

@@ -52,6 +52,7 @@ struct BenchArgs {
 struct Row {
   std::string scenario, traj, controller;
   BenchRun r;
+  unsigned control_period_ms = 0;  // [ms] the robot was told (robot_for the scenario)
 };
 
 // Writes `text` to `path` ("-": stdout). @throws Exit (usage) when the file cannot be written.
@@ -123,6 +124,20 @@ void run_mc(const BenchArgs& a, Context& ctx) {
   ctx.exit_code = kExitOk;
 }
 
+// "10", or "10 (nominal), 20 (ref50.json)" when the scenarios' control periods differ.
+std::string control_periods_text(const RobotConfig& robot,
+                                 const std::vector<emu::Scenario>& scenarios) {
+  std::string all, first;
+  bool same = true;
+  for (const auto& sc : scenarios) {
+    const std::string p = std::to_string(emu::robot_for(sc, robot).control_period_ms);
+    if (first.empty()) first = p;
+    same = same && p == first;
+    all += fmt::format("{}{} ({})", all.empty() ? "" : ", ", p, sc.name);
+  }
+  return same ? (first.empty() ? std::to_string(robot.control_period_ms) : first) : all;
+}
+
 void run_bench(const BenchArgs& a, Context& ctx) {
   if (!a.merge.empty()) return run_merge(a, ctx);
   if (a.monte_carlo > 0) return run_mc(a, ctx);
@@ -138,7 +153,8 @@ void run_bench(const BenchArgs& a, Context& ctx) {
     for (const auto& t : a.trajs) {
       for (Controller c : {Controller::kH2, Controller::kKanayamaPi}) {
         rows.push_back({sc.name, t, bench_controller_name(c),
-                        bench_run(robot, rs.gains, c, sc, t, a.settings)});
+                        bench_run(robot, rs.gains, c, sc, t, a.settings),
+                        emu::robot_for(sc, robot).control_period_ms});
         total_virtual += rows.back().r.virtual_s;
         total_wall += rows.back().r.wall_s;
       }
@@ -165,6 +181,7 @@ void run_bench(const BenchArgs& a, Context& ctx) {
         r.m.convergence_s ? fmt::format("{:.2f}", *r.m.convergence_s) : std::string("never"), r.J,
         r.peak_v, r.sat_pct, r.wall_s > 0 ? r.virtual_s / r.wall_s : 0.0, outcome_name(r.outcome));
     out.push_back({{"scenario", row.scenario},
+                   {"control_period_ms", row.control_period_ms},
                    {"traj", row.traj},
                    {"controller", row.controller},
                    {"rms_m", r.m.rms_m},
@@ -186,8 +203,9 @@ void run_bench(const BenchArgs& a, Context& ctx) {
   }
   table += fmt::format(
       "emulator speed: {:.1f} s of virtual time in {:.3f} s of wall time = {:.0f}x real time (1 "
-      "kHz plant, 100 Hz control)\n",
-      total_virtual, total_wall, total_wall > 0 ? total_virtual / total_wall : 0.0);
+      "kHz plant, control every {} ms)\n",
+      total_virtual, total_wall, total_wall > 0 ? total_virtual / total_wall : 0.0,
+      control_periods_text(robot, scenarios));
   table += h2_ok ? "H2 with these gains is no worse than Kanayama+PI in the reference scenario.\n"
                  : "H2 with these gains is WORSE than Kanayama+PI in the reference scenario (or a "
                    "run failed).\n";

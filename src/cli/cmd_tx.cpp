@@ -82,7 +82,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
                                            "or --emulate");
   }
   const RobotSetup rs = load_robot_setup(a.robot);
-  const RobotConfig& robot = rs.robot;
+  RobotConfig robot = rs.robot;  // as told to the robot (an emulated one: robot_for its scenario)
   const GainsConfig& gains = rs.gains;
 
   const Pose2 origin{};
@@ -101,6 +101,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
     if (!a.emu.truth_log.empty()) throw Exit(kExitUsage, "--truth-log needs --emulate");
   } else {
     target.scenario = resolve_scenario(a.emu.scenario, robot, a.emu.seed);
+    robot = emu::robot_for(*target.scenario, robot);  // its control_period_ms, if it gives one
     // Allowed (a real mistake to reproduce), but said before anything starts.
     for (const std::string& w : emu::told_mismatches(*target.scenario, robot)) diag::warn("{}", w);
   }

@@ -149,9 +149,17 @@ const jsonconf::Table<RobotConfig>& RobotConfig::table() {
     wired_param(r.field("telemetry_period_ms", &RobotConfig::telemetry_period_ms),
                 "telemetry_period_ms");
     wired_param(r.field("watchdog_ms", &RobotConfig::watchdog_ms), "watchdog_ms");
+    wired_param(r.field("control_period_ms", &RobotConfig::control_period_ms), "control_period_ms")
+        .def();
     r.object("limits", &RobotConfig::limits, limits_table())
         .doc("what a reference may ask for, checked before sending");
     r.check([](const RobotConfig& c, const jsonconf::Where& w) {
+      if (c.telemetry_period_ms < c.control_period_ms) {
+        w.child("telemetry_period_ms")
+            .fail(fmt::format("{} ms is shorter than control_period_ms {} ms: telemetry reports "
+                              "the control tick's state and may not be faster than it",
+                              c.telemetry_period_ms, c.control_period_ms));
+      }
       const double v0 = c.no_load_speed_mps();
       if (c.limits.max_speed_mps >= v0) {
         w.child("limits")
@@ -212,6 +220,7 @@ rl_set_params to_wire(const RobotConfig& c) {
   p.encoder_cpr = c.encoder_cpr;
   p.telemetry_period_ms = c.telemetry_period_ms;
   p.watchdog_ms = c.watchdog_ms;
+  p.control_period_ms = c.control_period_ms;
   std::uint8_t field = 0xFF;
   const rl_nack_reason reason = rl_check_params(&p, &field);
   if (reason != RL_NACK_NONE) {

@@ -138,6 +138,9 @@ std::string refusal_text(const wire::Nack& n) {
   std::string text = fmt::format("robot refused {}: {}", rl_type_name(n.acked_type),
                                  rl_nack_reason_text(n.reason));
   if (n.field != 0xFF) text += fmt::format(" (field {} '{}')", n.field, nack_field_text(n));
+  if (n.acked_type == RL_MSG_HELLO && n.reason == RL_NACK_VERSION)
+    text += fmt::format(": this tool speaks protocol version {} only (PROTOCOL.md 8.2)",
+                        RL_PROTOCOL_VERSION);
   return text;
 }
 

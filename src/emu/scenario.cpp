@@ -27,6 +27,10 @@ const jsonconf::Table<ScenarioFile>& ScenarioFile::table() {
         .unit("ms")
         .range(0, 1000)
         .doc("latency from the firmware's motor command to the plant (default: none)");
+    t.field("control_period_ms", &ScenarioFile::control_period_ms)
+        .unit("ms")
+        .range(5, 50)
+        .doc("the robot's control period, sent in SET_PARAMS (default: the robot's)");
     t.object("ins", &ScenarioFile::ins, InsParams::table())
         .optional()
         .doc("INS noise, bias and drift");
@@ -58,6 +62,7 @@ Scenario make_concrete(const nlohmann::json& j, const std::string& source,
   s.plant.validate(source + ": plant");
   s.encoder_cpr = s.file.encoder_cpr.value_or(robot.encoder_cpr);
   s.actuation_delay_ms = s.file.actuation_delay_ms.value_or(0.0);
+  s.control_period_ms = s.file.control_period_ms;
   s.ins = s.file.ins;
   s.uplink = s.file.uplink;
   s.downlink = s.file.downlink;
@@ -79,6 +84,14 @@ Scenario make_scenario(const nlohmann::json& j, const std::string& name, const R
 
 Scenario load_scenario(const std::string& path, const std::string& name, const RobotConfig& robot) {
   return make_scenario(jsonconf::load_file(path), name.empty() ? path : name, robot);
+}
+
+RobotConfig robot_for(const Scenario& scenario, RobotConfig robot) {
+  if (scenario.control_period_ms) {
+    robot.control_period_ms = *scenario.control_period_ms;
+    robot.telemetry_period_ms = std::max(robot.telemetry_period_ms, robot.control_period_ms);
+  }
+  return robot;
 }
 
 std::vector<std::string> told_mismatches(const Scenario& scenario, const RobotConfig& robot) {

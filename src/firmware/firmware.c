@@ -9,15 +9,26 @@
 
 /* The RAM budget, at compile time (C99 has no static_assert: a negative array size). */
 typedef char fw_ram_budget_check[(sizeof(fw_state) <= FW_STATIC_RAM_BUDGET) ? 1 : -1];
-/* The control rate reported in HELLO_ACK is the tick period's. */
-typedef char
-    fw_control_rate_check[(1000000ul / FW_CONTROL_PERIOD_US == FW_CONTROL_RATE_HZ) ? 1 : -1];
+/* The default control period lies in SET_PARAMS's bounds (5..50 ms). */
+typedef char fw_control_period_check
+    [(FW_DEFAULT_CONTROL_PERIOD_MS >= 5u && FW_DEFAULT_CONTROL_PERIOD_MS <= 50u) ? 1 : -1];
 /* The TX reserve must hold at least one of every priority frame the robot can queue in a
  * burst (HELLO_ACK 28, EVENT 16, NACK 13 bytes on the wire). */
 typedef char fw_txq_reserve_check[(FW_TXQ_CONTROL_RESERVE >= 57u &&
                                    FW_TXQ_SIZE >= 2u * FW_TX_MAX_FRAME + FW_TXQ_CONTROL_RESERVE)
                                       ? 1
                                       : -1];
+
+uint32_t fw_control_period_us(const fw_state* fw) {
+  return (uint32_t)fw->control_period_ms * 1000u;
+}
+
+void fw_set_control_period(fw_state* fw, uint16_t period_ms) {
+  /* Only between runs (SET_PARAMS is refused while one is active): the next tick is one new
+   * period after the last one (at once if that is already past). */
+  fw->control_period_ms = period_ms;
+  fw->next_tick_us = fw->last_tick_us + fw_control_period_us(fw);
+}
 
 int fw_run_active(uint8_t state) {
   return state == (uint8_t)RL_ST_ARMED || state == (uint8_t)RL_ST_RUNNING ||
@@ -41,12 +52,13 @@ void fw_init(fw_state* fw, const fw_hal* hal, uint32_t robot_id) {
   fw->controller = (uint8_t)RL_CTRL_H2;
   fw->telemetry_period_ms = FW_DEFAULT_TELEMETRY_MS;
   fw->watchdog_ms = FW_DEFAULT_WATCHDOG_MS;
+  fw->control_period_ms = FW_DEFAULT_CONTROL_PERIOD_MS;
   rl_decoder_init(&fw->dec);
   fw_sp_reset(&fw->sp);
   fw_txq_init(&fw->txq);
   now = hal->micros(hal->ctx);
   fw->last_tick_us = now;
-  fw->next_tick_us = now + FW_CONTROL_PERIOD_US;
+  fw->next_tick_us = now + fw_control_period_us(fw);
   fw->next_telem_us = now + (uint32_t)fw->telemetry_period_ms * 1000u;
   fw->last_rx_us = now;
   fw->ms_ref_us = now;
@@ -303,6 +315,7 @@ static void run_tick(fw_state* fw, uint32_t now, uint32_t dt_us, float dt) {
 
 static void control_tick(fw_state* fw, uint32_t now) {
   const fw_hal* hal = fw->hal;
+  const uint32_t period = fw_control_period_us(fw);
   uint32_t dt_us = (uint32_t)(now - fw->last_tick_us);
   int32_t enc_l = fw->est.enc[0];
   int32_t enc_r = fw->est.enc[1];
@@ -310,15 +323,15 @@ static void control_tick(fw_state* fw, uint32_t now) {
   float dt;
   if (dt_us < 1u) {
     dt_us = 1u;
-  } else if (dt_us > FW_MAX_TICK_DT_US) {
-    dt_us = FW_MAX_TICK_DT_US;
+  } else if (dt_us > FW_MAX_TICK_DT_PERIODS * period) {
+    dt_us = FW_MAX_TICK_DT_PERIODS * period;
   }
   dt = (float)dt_us * 1.0e-6f;
   fw->last_tick_us = now;
-  fw->next_tick_us += FW_CONTROL_PERIOD_US;
+  fw->next_tick_us += period;
   if (fw_time_reached(now, fw->next_tick_us)) {
     /* More than a period late: re-base rather than run a burst of catch-up ticks. */
-    fw->next_tick_us = now + FW_CONTROL_PERIOD_US;
+    fw->next_tick_us = now + period;
     ++fw->stats.control_overruns;
   }
   ++fw->stats.control_ticks;

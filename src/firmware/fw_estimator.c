@@ -21,7 +21,7 @@ void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right) {
   est->ins.ax_mps2 = 0.0f;
   est->ins.ay_mps2 = 0.0f;
   est->ins.valid = 0;
-  est->rest_ticks = 0;
+  est->rest_ms = 0;
 }
 
 void fw_est_reset_pose(fw_estimator* est) {
@@ -68,14 +68,15 @@ void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left, i
 
   est->theta_odo = fw_wrap_angle(est->theta_odo + dth_odo);
   if (dn_l == 0 && dn_r == 0) {
-    if (est->rest_ticks < 255u) {
-      ++est->rest_ticks;
-    }
+    /* Time, not ticks, so that "at rest" means the same at every control period. */
+    const uint32_t dt_ms = (uint32_t)(dt * 1000.0f + 0.5f);
+    const uint32_t rest = (uint32_t)est->rest_ms + dt_ms;
+    est->rest_ms = (uint8_t)(rest < 255u ? rest : 255u);
   } else {
-    est->rest_ticks = 0;
+    est->rest_ms = 0;
   }
 
-  if (ins_ok && est->rest_ticks >= FW_REST_TICKS) {
+  if (ins_ok && est->rest_ms >= FW_REST_MS) {
     /* Standing still: the gyro reads its bias; the heading holds. */
     est->gyro_bias =
         fw_clampf(lowpass(est->gyro_bias, ins->yaw_rate_radps, dt / (dt + FW_REST_BIAS_TAU_S)),

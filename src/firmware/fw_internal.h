@@ -13,6 +13,9 @@ void fw_flush_events(fw_state* fw);
 /* Replies built in the caller's scratch message m (overwritten). */
 void fw_send_ack(fw_state* fw, rl_msg* m, const rl_frame* f);
 void fw_send_nack(fw_state* fw, rl_msg* m, const rl_frame* f, uint8_t reason, uint8_t field);
+/* The same in another header version (the refusal of a HELLO of that version). */
+void fw_send_nack_v(fw_state* fw, rl_msg* m, const rl_frame* f, uint8_t reason, uint8_t field,
+                    uint8_t version);
 
 /* Read the UART (at most FW_RX_MAX_CHUNKS x FW_RX_CHUNK bytes) and handle every frame.
  * In its own translation unit from fw_service on purpose: the compiler cannot inline it
@@ -21,6 +24,11 @@ void fw_link_poll(fw_state* fw, uint32_t now);
 
 /* Queue one TELEMETRY frame (low priority: dropped and counted if the TX ring is full). */
 void fw_send_telemetry(fw_state* fw);
+
+/* The control period [us], and a new one (between runs only: SET_PARAMS) with the next tick
+ * rescheduled one new period after the last. */
+uint32_t fw_control_period_us(const fw_state* fw);
+void fw_set_control_period(fw_state* fw, uint16_t period_ms);
 
 /* 1 in ARMED, RUNNING and STOPPING (a reference is active). */
 int fw_run_active(uint8_t state);

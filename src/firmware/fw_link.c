@@ -10,7 +10,13 @@
 
 /* ---- senders ---------------------------------------------------------------------------- */
 
+static int send_v(fw_state* fw, const rl_msg* msg, int priority, uint8_t version);
+
 int fw_send(fw_state* fw, const rl_msg* msg, int priority) {
+  return send_v(fw, msg, priority, (uint8_t)RL_PROTOCOL_VERSION);
+}
+
+static int send_v(fw_state* fw, const rl_msg* msg, int priority, uint8_t version) {
   /* Pack into a buffer sized for the robot's own messages (not rl_msg_encode's
    * RL_MAX_PAYLOAD one): on the dsPIC every stack byte counts. */
   uint8_t payload[FW_TELEMETRY_PAYLOAD];
@@ -19,7 +25,7 @@ int fw_send(fw_state* fw, const rl_msg* msg, int priority) {
   size_t len = 0;
   size_t n = 0;
   if (rl_msg_pack(msg, payload, sizeof payload, &len) == RL_OK) {
-    n = rl_frame_encode(msg->type, seq, payload, len, frame, sizeof frame);
+    n = rl_frame_encode_v(version, msg->type, seq, payload, len, frame, sizeof frame);
   }
   /* The seq is spent even when the frame is dropped, so that the ground counts the loss. */
   fw->tx_seq = (uint16_t)(seq + 1u);
@@ -69,14 +75,19 @@ void fw_send_ack(fw_state* fw, rl_msg* m, const rl_frame* f) {
   fw_send(fw, m, 1);
 }
 
-void fw_send_nack(fw_state* fw, rl_msg* m, const rl_frame* f, uint8_t reason, uint8_t field) {
+void fw_send_nack_v(fw_state* fw, rl_msg* m, const rl_frame* f, uint8_t reason, uint8_t field,
+                    uint8_t version) {
   m->type = (uint8_t)RL_MSG_NACK;
   m->u.nack.acked_seq = f->seq;
   m->u.nack.acked_type = f->type;
   m->u.nack.reason = reason;
   m->u.nack.field = field;
   ++fw->stats.nacks;
-  fw_send(fw, m, 1);
+  send_v(fw, m, 1, version);
+}
+
+void fw_send_nack(fw_state* fw, rl_msg* m, const rl_frame* f, uint8_t reason, uint8_t field) {
+  fw_send_nack_v(fw, m, f, reason, field, (uint8_t)RL_PROTOCOL_VERSION);
 }
 
 /* ---- helpers ---------------------------------------------------------------------------- */
@@ -109,7 +120,9 @@ static void on_hello(fw_state* fw, const rl_frame* f, rl_msg* m, uint32_t now) {
     return;
   }
   if (h.min_version > RL_PROTOCOL_VERSION || h.max_version < RL_PROTOCOL_VERSION) {
-    fw_send_nack(fw, m, f, (uint8_t)RL_NACK_VERSION, 0xFFu);
+    /* In the HELLO's own header version: the NACK layout is the same in every version, and a
+     * ground that speaks only an older one reads it (PROTOCOL.md 8.2). */
+    fw_send_nack_v(fw, m, f, (uint8_t)RL_NACK_VERSION, 0xFFu, f->version);
     return;
   }
   fw->session = 1u;
@@ -131,7 +144,8 @@ static void on_hello(fw_state* fw, const rl_frame* f, rl_msg* m, uint32_t now) {
                                RL_CAP_STOP_ALONG_PATH);
   a->setpoint_capacity = (uint16_t)FW_SETPOINT_CAPACITY;
   a->max_setpoints_per_frame = (uint8_t)RL_SETPOINTS_MAX;
-  a->control_rate_hz = (uint8_t)FW_CONTROL_RATE_HZ;
+  /* 1000 / (5..50 ms) = 200..20 Hz fits a u8; rounded to the nearest Hz. */
+  a->control_rate_hz = (uint8_t)((2000u / fw->control_period_ms + 1u) / 2u);
   a->telemetry_period_ms = fw->telemetry_period_ms;
   fw_send(fw, m, 1);
   /* First telemetry one period after the HELLO_ACK. */
@@ -156,6 +170,9 @@ static void on_set_params(fw_state* fw, const rl_frame* f, rl_msg* m) {
   fw_model_from_params(p, &fw->model);
   fw->telemetry_period_ms = p->telemetry_period_ms;
   fw->watchdog_ms = p->watchdog_ms;
+  if (p->control_period_ms != fw->control_period_ms) {
+    fw_set_control_period(fw, p->control_period_ms);
+  }
   fw->params_ok = 1u;
   settle_idle_ready(fw);
   fw_send_ack(fw, m, f);

@@ -111,6 +111,35 @@ TEST(RobotConfig, ErrorsNameFileFieldValueAndRange) {
             "|pdot_r| of the controlled point's reference)");
 }
 
+TEST(RobotConfig, ControlPeriodIsOptionalBoundedAndNotSlowerThanTelemetry) {
+  // Absent: 10 ms (100 Hz). The bounds are SET_PARAMS's (5..50 ms), read by the project's number
+  // parser: integers only. Telemetry faster than control is refused as the robot would.
+  json j = jsonconf::load_file(kRobotPath);
+  j.erase("control_period_ms");
+  EXPECT_EQ(RobotConfig::from_json(j, "robot.json").control_period_ms, 10u);
+  EXPECT_EQ(robot_error([](json& j) {
+              j["control_period_ms"] = 20;
+              j["telemetry_period_ms"] = 20;
+            }),
+            "(no error)");
+  EXPECT_EQ(robot_error([](json& j) { j["control_period_ms"] = 4; }),
+            "robot.json: control_period_ms = 4 is out of range [5, 50] ms (control loop period)");
+  EXPECT_EQ(robot_error([](json& j) { j["control_period_ms"] = 51; }),
+            "robot.json: control_period_ms = 51 is out of range [5, 50] ms (control loop period)");
+  EXPECT_EQ(robot_error([](json& j) { j["control_period_ms"] = 12.5; }),
+            "robot.json: control_period_ms = 12.5 is not an integer; expected an integer in "
+            "[5, 50] ms");
+  EXPECT_EQ(robot_error([](json& j) { j["control_period_ms"] = "10"; }),
+            "robot.json: control_period_ms: expected an integer in [5, 50] ms, got \"10\"");
+  EXPECT_EQ(robot_error([](json& j) { j["control_period_ms"] = 40; }),
+            "robot.json: telemetry_period_ms: 20 ms is shorter than control_period_ms 40 ms: "
+            "telemetry reports the control tick's state and may not be faster than it");
+  RobotConfig c = RobotConfig::load(kRobotPath);
+  c.control_period_ms = 25;
+  c.telemetry_period_ms = 25;
+  EXPECT_EQ(to_wire(c).control_period_ms, 25u);
+}
+
 TEST(RobotConfig, MaxSpeedMustStayBelowTheNoLoadSpeed) {
   EXPECT_EQ(robot_error([](json& j) { j["limits"]["max_speed_mps"] = 1.5; }),
             "robot.json: limits.max_speed_mps: 1.5 m/s is not below the no-load speed "
@@ -135,6 +164,7 @@ TEST(RobotConfig, ToWireCopiesEveryField) {
   EXPECT_EQ(p.encoder_cpr, 1440u);
   EXPECT_EQ(p.telemetry_period_ms, 20u);
   EXPECT_EQ(p.watchdog_ms, 500u);
+  EXPECT_EQ(p.control_period_ms, 10u);
   std::uint8_t field = 0;
   EXPECT_EQ(rl_check_params(&p, &field), RL_NACK_NONE);
 }

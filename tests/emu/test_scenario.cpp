@@ -72,6 +72,36 @@ TEST(Scenario, ActuationDelayIsAFieldAndOffByDefault) {
           HasSubstr("s: actuation_delay_ms = 2000 is out of range [0, 1000] ms")));
 }
 
+TEST(Scenario, ControlPeriodOverridesTheRobotsForEmulatedRuns) {
+  // Absent: the robot's (robot.json: 10 ms, telemetry 20 ms) and nothing in the header.
+  const RobotConfig r = robot();
+  const Scenario none = make_scenario(jsonconf::parse("{}", "s"), "s", r);
+  EXPECT_FALSE(none.control_period_ms);
+  EXPECT_FALSE(none.to_json().contains("control_period_ms"));
+  EXPECT_EQ(robot_for(none, r).control_period_ms, 10u);
+  EXPECT_EQ(robot_for(none, r).telemetry_period_ms, 20u);
+  // 20 ms: the telemetry stays at 20 ms; 40 ms: it is raised to 40 ms (never faster than control).
+  const Scenario s20 = make_scenario(jsonconf::parse(R"({"control_period_ms": 20})", "s"), "s", r);
+  EXPECT_EQ(s20.to_json()["control_period_ms"], 20);
+  EXPECT_EQ(robot_for(s20, r).control_period_ms, 20u);
+  EXPECT_EQ(robot_for(s20, r).telemetry_period_ms, 20u);
+  const Scenario s40 = make_scenario(jsonconf::parse(R"({"control_period_ms": 40})", "s"), "s", r);
+  EXPECT_EQ(robot_for(s40, r).control_period_ms, 40u);
+  EXPECT_EQ(robot_for(s40, r).telemetry_period_ms, 40u);
+  EXPECT_EQ(to_wire(robot_for(s40, r)).control_period_ms, 40u);
+  // Bounds 5..50 ms, integers, no distribution.
+  EXPECT_EQ(error_of(R"({"control_period_ms": 4})"),
+            "pop: control_period_ms = 4 is out of range [5, 50] ms (the robot's control period, "
+            "sent in SET_PARAMS (default: the robot's))");
+  EXPECT_EQ(error_of(R"({"control_period_ms": 60})"),
+            "pop: control_period_ms = 60 is out of range [5, 50] ms (the robot's control period, "
+            "sent in SET_PARAMS (default: the robot's))");
+  EXPECT_THAT(error_of(R"({"control_period_ms": 12.5})"), HasSubstr("is not an integer"));
+  EXPECT_EQ(error_of(R"({"control_period_ms": {"uniform": [10, 20]}})"),
+            "pop: control_period_ms: distributions are allowed in plant, ins, uplink, downlink "
+            "and actuation_delay_ms, not here");
+}
+
 TEST(Scenario, ScenariosWithoutTheNewFieldsWriteTheSameHeader) {
   // The run-log header holds Scenario::to_json(): absent effects stay absent.
   const Scenario s = load_scenario(config_path("scenarios/reference.json"), "reference", robot());

@@ -6,7 +6,8 @@
 
 namespace fwtest {
 
-rl_set_params make_params(const Robot& r, uint16_t telemetry_ms, uint16_t watchdog_ms) {
+rl_set_params make_params(const Robot& r, uint16_t telemetry_ms, uint16_t watchdog_ms,
+                          uint16_t control_ms) {
   rl_set_params p{};
   p.mass_kg = static_cast<float>(r.m);
   p.inertia_kgm2 = static_cast<float>(r.ic);
@@ -23,6 +24,7 @@ rl_set_params make_params(const Robot& r, uint16_t telemetry_ms, uint16_t watchd
   p.encoder_cpr = r.cpr;
   p.telemetry_period_ms = telemetry_ms;
   p.watchdog_ms = watchdog_ms;
+  p.control_period_ms = control_ms;
   return p;
 }
 

@@ -35,7 +35,7 @@ struct Robot {
 };
 
 rl_set_params make_params(const Robot& robot, uint16_t telemetry_ms = 20,
-                          uint16_t watchdog_ms = 500);
+                          uint16_t watchdog_ms = 500, uint16_t control_ms = 10);
 rl_set_gains make_h2_gains(float alpha2 = 0.2f, float eta = 1.0f, float phi = 4.0f);
 rl_set_gains make_kanayama_gains();
 

@@ -64,9 +64,9 @@ TEST(FwEstimator, LowPassFirstStepMatchesTheCutOff) {
 
 TEST(FwEstimator, GyroBiasIsLearnedAtRest) {
   // At rest (no encoder counts): the gyro reads a 0.05 rad/s bias, the INS yaw a constant
-  // 0.3 rad. After FW_REST_TICKS ticks the bias is low-passed with tau = 0.1 s: after 1 s it is
-  // 0.05 (1 - (1 - a)^90), a = 0.01/0.11, i.e. within 1e-4; the heading never moves, and the
-  // INS absolute yaw is not used for it.
+  // 0.3 rad. After FW_REST_MS (10 ticks of 10 ms) the bias is low-passed with tau = 0.1 s: after 1
+  // s it is 0.05 (1 - (1 - a)^90), a = 0.01/0.11, i.e. within 1e-4; the heading never moves, and
+  // the INS absolute yaw is not used for it.
   const fw_model m = est_model();
   fw_estimator e;
   fw_est_init(&e, 0, 0);

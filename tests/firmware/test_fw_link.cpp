@@ -152,11 +152,49 @@ TEST(FwLink, VersionNegotiation) {
   EXPECT_EQ(h.nack_for(too_new)->acked_type, RL_MSG_HELLO);
   ASSERT_TRUE(h.nack_for(too_old));
   EXPECT_EQ(h.nack_for(too_old)->reason, RL_NACK_VERSION);
+  EXPECT_EQ(h.fw.session, 0);
   EXPECT_EQ(h.count_type(RL_MSG_TELEMETRY), 0u);  // no session
   h.hello(0, 9);                                  // a range containing our version is accepted
   h.run_ms(30);
   EXPECT_EQ(h.count_type(RL_MSG_HELLO_ACK), 1u);
   EXPECT_GE(h.count_type(RL_MSG_TELEMETRY), 1u);
+}
+
+TEST(FwLink, VersionOneGroundGetsNackVersionInItsOwnHeaderVersion) {
+  // A ground of protocol version 1 (HELLO 1..1, header version 1; hello_v1.txt): the robot,
+  // version 2 only, answers NACK VERSION in header version 1, which that ground's decoder
+  // delivers (PROTOCOL.md 8.2); no session starts.
+  Harness h;
+  std::vector<uint8_t> nack_versions;
+  rl_decoder d;
+  rl_decoder_init(&d);
+  h.tap = [&](const std::vector<uint8_t>& bytes) {
+    size_t off = 0;
+    while (off < bytes.size()) {
+      rl_frame f;
+      int got = 0;
+      off += rl_decoder_feed(&d, bytes.data() + off, bytes.size() - off, &f, &got);
+      if (got && f.type == RL_MSG_NACK) nack_versions.push_back(f.version);
+    }
+  };
+  rl_msg m{};
+  m.type = RL_MSG_HELLO;
+  m.u.hello = rl_hello{1, 1, 0, 1, 0xC0FFEE02u};
+  uint8_t payload[RL_MAX_PAYLOAD];
+  size_t len = 0;
+  ASSERT_EQ(rl_msg_pack(&m, payload, sizeof payload, &len), RL_OK);
+  std::vector<uint8_t> frame(RL_MAX_FRAME);
+  frame.resize(rl_frame_encode_v(1, RL_MSG_HELLO, 77, payload, len, frame.data(), frame.size()));
+  h.send_bytes(frame);
+  h.run_ms(50);
+  const auto n = h.nack_for(77);
+  ASSERT_TRUE(n);
+  EXPECT_EQ(n->reason, RL_NACK_VERSION);
+  EXPECT_EQ(n->field, 0xFF);
+  ASSERT_EQ(nack_versions.size(), 1u);
+  EXPECT_EQ(nack_versions[0], 1u);
+  EXPECT_EQ(h.fw.session, 0);
+  EXPECT_EQ(h.count_type(RL_MSG_TELEMETRY), 0u);
 }
 
 // ---- every bound ---------------------------------------------------------------------------
@@ -231,7 +269,7 @@ rl_set_params other_params() {
   r.n *= 1.1;
   r.v_supply *= 1.1;
   r.cpr += 1;
-  return fwtest::make_params(r, 30, 600);
+  return fwtest::make_params(r, 30, 600, 20);
 }
 
 }  // namespace
@@ -241,7 +279,7 @@ TEST(FwLink, EveryParamsFieldOutOfRangeIsNackedWithItsIndexAndNothingApplied) {
   configured(h);
   const fw_model applied = h.fw.model;
   const auto muts = params_mutators();
-  ASSERT_EQ(muts.size(), 15u);
+  ASSERT_EQ(muts.size(), 16u);
   int cases = 0;
   for (size_t i = 0; i < muts.size(); ++i) {
     for (int which = 0; which < 3; ++which) {
@@ -265,17 +303,107 @@ TEST(FwLink, EveryParamsFieldOutOfRangeIsNackedWithItsIndexAndNothingApplied) {
           << "model changed by a refused " << rl_params_field_name(static_cast<uint8_t>(i));
       EXPECT_EQ(h.fw.telemetry_period_ms, 20);
       EXPECT_EQ(h.fw.watchdog_ms, 500);
+      EXPECT_EQ(h.fw.control_period_ms, 10);
       ++cases;
     }
   }
-  // 12 floats x 3 (below, above, NaN) + cpr, telemetry, watchdog x 2 (below, above) = 42
-  EXPECT_EQ(cases, 42);
+  // 12 floats x 3 (below, above, NaN) + cpr, telemetry, watchdog, control period x 2 (below,
+  // above) = 44
+  EXPECT_EQ(cases, 44);
   // The other set itself is valid and is applied whole.
   const uint16_t ok = h.set_params(other_params());
   h.run_ms(1);
   EXPECT_TRUE(h.ack_for(ok));
   EXPECT_EQ(h.fw.telemetry_period_ms, 30);
+  EXPECT_EQ(h.fw.control_period_ms, 20);
   EXPECT_NEAR(h.fw.model.lookahead, 0.088, 1e-6);
+}
+
+TEST(FwLink, ControlPeriodOutsideFiveToFiftyMsIsNackedNamingIt) {
+  // control_period_ms is SET_PARAMS field 15, bounds 5..50 ms (PROTOCOL.md 7.5): 4 and 51 are
+  // refused with OUT_OF_RANGE naming field 15 and nothing applied; 5 and 50 are accepted.
+  Harness h;
+  configured(h);
+  for (const uint16_t bad : {0, 4, 51, 1000}) {
+    const uint16_t seq = h.set_params(fwtest::make_params(fwtest::Robot{}, 1000, 500, bad));
+    h.run_ms(1);
+    ASSERT_TRUE(h.nack_for(seq)) << bad;
+    EXPECT_EQ(h.nack_for(seq)->reason, RL_NACK_OUT_OF_RANGE) << bad;
+    EXPECT_EQ(h.nack_for(seq)->field, 15) << bad;
+    EXPECT_STREQ(rl_params_field_name(15), "control_period_ms");
+    EXPECT_EQ(h.fw.control_period_ms, 10) << bad;
+    EXPECT_EQ(h.fw.telemetry_period_ms, 20) << bad;  // nothing of it applied
+  }
+  // Telemetry faster than control: OUT_OF_RANGE naming telemetry_period_ms (13).
+  const uint16_t fast = h.set_params(fwtest::make_params(fwtest::Robot{}, 20, 500, 40));
+  h.run_ms(1);
+  ASSERT_TRUE(h.nack_for(fast));
+  EXPECT_EQ(h.nack_for(fast)->reason, RL_NACK_OUT_OF_RANGE);
+  EXPECT_EQ(h.nack_for(fast)->field, 13);
+  EXPECT_EQ(h.fw.control_period_ms, 10);
+  for (const uint16_t good : {5, 50, 10}) {
+    const uint16_t seq = h.set_params(fwtest::make_params(fwtest::Robot{}, 50, 500, good));
+    h.run_ms(1);
+    EXPECT_TRUE(h.ack_for(seq)) << good;
+    EXPECT_EQ(h.fw.control_period_ms, good);
+  }
+}
+
+namespace {
+
+// Control ticks in one second of HAL time with the control period set to period_ms, and the
+// rate HELLO_ACK reports afterwards.
+void ticks_at(uint16_t period_ms, uint32_t want_ticks, uint8_t want_rate_hz) {
+  Harness h;
+  h.configure(
+      fwtest::make_params(fwtest::Robot{}, std::max<uint16_t>(period_ms, 20), 500, period_ms),
+      fwtest::make_h2_gains());
+  h.run_ms(100);  // past the rescheduling at SET_PARAMS
+  const uint32_t before = h.fw.stats.control_ticks;
+  h.run_ms(1000);
+  // Ticks at T0 + k period: a 1 s window holds floor or ceil of 1000 / period of them.
+  const uint32_t ticks = h.fw.stats.control_ticks - before;
+  EXPECT_TRUE(ticks == want_ticks || (1000u % period_ms != 0 && ticks + 1u == want_ticks))
+      << period_ms << " ms: " << ticks << " ticks";
+  EXPECT_EQ(h.fw.stats.control_overruns, 0u);
+  const size_t acks = h.count_type(RL_MSG_HELLO_ACK);
+  h.hello();
+  h.run_ms(1);
+  ASSERT_EQ(h.count_type(RL_MSG_HELLO_ACK), acks + 1);
+  rl_hello_ack a{};
+  for (const auto& f : h.received)
+    if (f.msg.type == RL_MSG_HELLO_ACK) a = f.msg.u.hello_ack;
+  EXPECT_EQ(a.control_rate_hz, want_rate_hz) << period_ms << " ms";
+}
+
+}  // namespace
+
+TEST(FwLink, ControlTicksAtTheSetPeriodAndHelloAckReportsItsRate) {
+  ticks_at(10, 100, 100);  // the default
+  ticks_at(20, 50, 50);    // 1000 ms / 20 ms
+  ticks_at(40, 25, 25);
+  ticks_at(5, 200, 200);
+  ticks_at(50, 20, 20);
+  ticks_at(7, 143, 143);  // 1000 / 7 = 142.9: 142 or 143 ticks in a 1 s window; rate rounded
+}
+
+TEST(FwLink, ControlPeriodCannotChangeDuringARun) {
+  // SET_PARAMS is refused (BAD_STATE) while ARMED, RUNNING or STOPPING: the period of a run is
+  // the one it started with.
+  Harness h;
+  h.configure(fwtest::make_params(fwtest::Robot{}, 40, 500, 20), fwtest::make_h2_gains());
+  stream(h, 0, 20, 20);
+  h.start(100);
+  h.run_ms(1);
+  ASSERT_EQ(fw_robot_state(&h.fw), RL_ST_ARMED);
+  const uint16_t armed = h.set_params(fwtest::make_params(fwtest::Robot{}, 40, 500, 40));
+  h.run_ms(150);
+  ASSERT_EQ(fw_robot_state(&h.fw), RL_ST_RUNNING);
+  const uint16_t running = h.set_params(fwtest::make_params(fwtest::Robot{}, 40, 500, 40));
+  h.run_ms(1);
+  EXPECT_EQ(h.nack_for(armed)->reason, RL_NACK_BAD_STATE);
+  EXPECT_EQ(h.nack_for(running)->reason, RL_NACK_BAD_STATE);
+  EXPECT_EQ(h.fw.control_period_ms, 20);
 }
 
 TEST(FwLink, EveryGainsFieldOutOfRangeIsNackedWithItsIndexAndNothingApplied) {

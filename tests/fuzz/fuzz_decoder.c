@@ -41,7 +41,7 @@ static void check_frame(const rl_frame* f) {
   uint8_t field;
   require(f->payload_len <= RL_MAX_PAYLOAD);
   require(rl_type_known(f->type));
-  require(f->version == RL_PROTOCOL_VERSION || f->type == RL_MSG_HELLO);
+  require(f->version == RL_PROTOCOL_VERSION || f->type == RL_MSG_HELLO || f->type == RL_MSG_NACK);
   if (rl_msg_unpack(f->type, f->payload, f->payload_len, &m) != RL_OK) {
     return;
   }

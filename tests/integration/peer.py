@@ -7,14 +7,19 @@ PING, PONG, SET_PARAMS, NACK, TELEMETRY), with the standard library only. It sta
 
   * its own codec against the document's examples (CRC check value, the ACK, ESTOP and HELLO
     wire frames of section 10);
-  * HELLO -> HELLO_ACK: version 1, our session id echoed, the emulator's robot id "EMU1",
+  * a HELLO of a version-1 ground (versions 1..1, header version 1) -> NACK VERSION, field 0xFF
+    (section 8.2: this robot speaks version 2 only);
+  * HELLO -> HELLO_ACK: version 2, our session id echoed, the emulator's robot id "EMU1",
     the H2 and Kanayama capabilities, a setpoint capacity, <= 10 samples per frame, 100 Hz
-    control, a telemetry period in 10..1000 ms;
+    control (the default 10 ms period), a telemetry period in 10..1000 ms;
   * PING -> PONG: id and ground time echoed, the robot's receive time not after its send time;
   * TELEMETRY: every telemetry_period_ms of robot time, state IDLE, flag SESSION set and
     PARAMS_OK clear, next_index 0 and every slot free;
   * a frame with a bad CRC is ignored (no reply; telemetry goes on);
   * SET_PARAMS with mass 0 (below its 0.05 kg minimum) -> NACK OUT_OF_RANGE, field 0;
+  * SET_PARAMS with control_period_ms 4 and 51 (outside 5..50) -> NACK OUT_OF_RANGE, field 15;
+    with telemetry 20 ms and control 40 ms (telemetry faster than control) -> field 13;
+  * SET_PARAMS with control_period_ms 40 -> ACK; a new HELLO -> HELLO_ACK control rate 25 Hz;
   * the emulator stops cleanly (exit 0) on SIGINT.
 
 Usage: peer.py --ground path/to/ground     (exit 0: all checks passed)
@@ -90,7 +95,7 @@ HELLO, HELLO_ACK, ACK, NACK = 0x01, 0x02, 0x03, 0x04
 SET_PARAMS, ESTOP, PING, PONG, TELEMETRY, EVENT = 0x10, 0x23, 0x30, 0x31, 0x40, 0x41
 
 
-def frame(msg_type: int, seq: int, payload: bytes, version: int = 1) -> bytes:
+def frame(msg_type: int, seq: int, payload: bytes, version: int = 2) -> bytes:
     body = struct.pack('<BBH', version, msg_type, seq) + payload
     body += struct.pack('<H', crc16(body))
     return cobs_encode(body) + b'\x00'
@@ -119,12 +124,12 @@ def check(cond, what):
 
 def self_test():
     check(crc16(b'123456789') == 0x29B1, 'CRC-16/IBM-3740 check value 0x29B1')
-    check(crc16(bytes.fromhex('01030200050010')) == 0x3A0D, 'CRC of the ACK body example is 0x3A0D')
-    check(frame(ACK, 2, bytes.fromhex('050010')) == bytes.fromhex('04010302020504100d3a00'),
+    check(crc16(bytes.fromhex('02030200050010')) == 0xE28F, 'CRC of the ACK body example is 0xE28F')
+    check(frame(ACK, 2, bytes.fromhex('050010')) == bytes.fromhex('04020302020504108fe200'),
           'ACK example frame (section 10)')
-    check(frame(ESTOP, 0x1234, b'') == bytes.fromhex('0701233412c0d600'), 'ESTOP example frame')
-    hello = struct.pack('<BBBBI', 1, 1, 0, 1, 0xC0FFEE01)
-    check(frame(HELLO, 0, hello) == bytes.fromhex('030101010301010801' '01eeffc0111d00'),
+    check(frame(ESTOP, 0x1234, b'') == bytes.fromhex('07022334121c4d00'), 'ESTOP example frame')
+    hello = struct.pack('<BBBBI', 2, 2, 0, 1, 0xC0FFEE01)
+    check(frame(HELLO, 0, hello) == bytes.fromhex('0302010103020208' '0101eeffc0790800'),
           'HELLO example frame')
     check(cobs_encode(bytes(range(1, 255))) == b'\xff' + bytes(range(1, 255)), 'COBS of 01..FE is FF 01..FE')
     check(cobs_decode(cobs_encode(b'\x00\x00ab\x00')) == b'\x00\x00ab\x00', 'COBS round trip with zeros')
@@ -153,8 +158,8 @@ class Link:
         self.seq = 0
         self.bad_frames = 0
 
-    def send(self, msg_type, payload, raw=None):
-        data = raw if raw is not None else frame(msg_type, self.seq, payload)
+    def send(self, msg_type, payload, raw=None, version=2):
+        data = raw if raw is not None else frame(msg_type, self.seq, payload, version)
         seq = self.seq
         self.seq = (self.seq + 1) & 0xFFFF
         view = memoryview(data)
@@ -206,20 +211,26 @@ def run(ground):
         check(path.startswith('/dev/pts/'), 'first stdout line is a pty path: ' + path)
         link = Link(path)
 
+        # A version-1 ground's HELLO (header version 1): NACK VERSION (section 8.2).
+        old_seq = link.send(HELLO, struct.pack('<BBBBI', 1, 1, 0, 0, 0x0BAD0001), version=1)
+        _, _, _, _, nack = link.wait_for(NACK, 2.0, 'NACK of a version-1 HELLO')
+        check(struct.unpack('<HBBB', nack) == (old_seq, HELLO, 9, 0xFF),
+              'a version-1 HELLO gets NACK VERSION (9), field 0xFF')
+
         # HELLO -> HELLO_ACK (section 7.1, 7.2)
         session_id = random.Random(7).getrandbits(32)
-        link.send(HELLO, struct.pack('<BBBBI', 1, 1, 0, 0, session_id))
+        link.send(HELLO, struct.pack('<BBBBI', 2, 2, 0, 0, session_id))
         _, version, _, _, ack = link.wait_for(HELLO_ACK, 2.0, 'HELLO_ACK')
         check(len(ack) == 20, 'HELLO_ACK payload is 20 bytes')
         (ver, fw_major, fw_minor, fw_patch, robot_id, sid, caps, capacity, per_frame, rate_hz,
          tel_ms) = struct.unpack('<BBBBIIHHBBH', ack)
-        check(version == 1 and ver == 1, 'protocol version 1 chosen, in a version-1 frame')
+        check(version == 2 and ver == 2, 'protocol version 2 chosen, in a version-2 frame')
         check(sid == session_id, 'session id 0x%08x echoed' % session_id)
         check(robot_id == 0x454D5531, 'robot id "EMU1" (0x454d5531), got 0x%08x' % robot_id)
         check(caps & 0x0003 == 0x0003, 'capabilities include H2 and Kanayama+PI (0x%04x)' % caps)
         check(capacity >= 2, 'setpoint capacity %d' % capacity)
         check(1 <= per_frame <= 10, 'max setpoints per frame %d in 1..10' % per_frame)
-        check(rate_hz == 100, 'control rate 100 Hz')
+        check(rate_hz == 100, 'control rate 100 Hz (the default 10 ms period)')
         check(10 <= tel_ms <= 1000, 'telemetry period %d ms in 10..1000' % tel_ms)
         print('     firmware %d.%d.%d' % (fw_major, fw_minor, fw_patch))
 
@@ -262,15 +273,32 @@ def run(ground):
         check(not pongs, 'a PING with a bad CRC gets no PONG')
 
         # SET_PARAMS with mass 0 kg (min 0.05): NACK OUT_OF_RANGE naming field 0 (section 7.5).
-        params = struct.pack('<12fIHH', 0.0, 0.01, 0.01, 0.08, 0.035, 0.1, 1e-6, 2.0, 0.01, 0.01, 30.0, 12.0,
-                             1440, 20, 500)
-        check(len(params) == 56, 'SET_PARAMS payload is 56 bytes')
-        seq = link.send(SET_PARAMS, params)
-        _, _, _, _, nack = link.wait_for(NACK, 2.0, 'NACK')
-        acked_seq, acked_type, reason, field = struct.unpack('<HBBB', nack)
-        check((acked_seq, acked_type, reason, field) == (seq, SET_PARAMS, 2, 0),
-              'NACK of our SET_PARAMS: OUT_OF_RANGE, field 0 (got seq %d type 0x%02x reason %d field %d)' %
-              (acked_seq, acked_type, reason, field))
+        def set_params(mass, telemetry_ms, control_ms):
+            p = struct.pack('<12fIHHH', mass, 0.01, 0.01, 0.08, 0.035, 0.1, 1e-6, 2.0, 0.01, 0.01, 30.0,
+                            12.0, 1440, telemetry_ms, 500, control_ms)
+            check(len(p) == 58, 'SET_PARAMS payload is 58 bytes')
+            return link.send(SET_PARAMS, p)
+
+        def nack_of(seq, field, what):
+            _, _, _, _, nack = link.wait_for(NACK, 2.0, 'NACK')
+            acked_seq, acked_type, reason, got = struct.unpack('<HBBB', nack)
+            check((acked_seq, acked_type, reason, got) == (seq, SET_PARAMS, 2, field),
+                  'NACK of SET_PARAMS (%s): OUT_OF_RANGE, field %d (got seq %d type 0x%02x reason %d '
+                  'field %d)' % (what, field, acked_seq, acked_type, reason, got))
+
+        nack_of(set_params(0.0, 20, 10), 0, 'mass 0 kg')
+        # control_period_ms is field 15, bounds 5..50 ms (section 7.5).
+        nack_of(set_params(1.5, 20, 4), 15, 'control period 4 ms')
+        nack_of(set_params(1.5, 60, 51), 15, 'control period 51 ms')
+        nack_of(set_params(1.5, 20, 40), 13, 'telemetry 20 ms faster than control 40 ms')
+        seq = set_params(1.5, 40, 40)
+        _, _, _, _, ack = link.wait_for(ACK, 2.0, 'ACK of SET_PARAMS')
+        check(struct.unpack('<HB', ack) == (seq, SET_PARAMS), 'SET_PARAMS with control 40 ms ACKed')
+        link.send(HELLO, struct.pack('<BBBBI', 2, 2, 0, 0, session_id ^ 1))
+        _, _, _, _, ack = link.wait_for(HELLO_ACK, 2.0, 'HELLO_ACK')
+        rate_hz, tel_ms = struct.unpack_from('<BH', ack, 17)
+        check((rate_hz, tel_ms) == (25, 40), 'HELLO_ACK reports control 25 Hz, telemetry 40 ms '
+              '(got %d Hz, %d ms)' % (rate_hz, tel_ms))
         check(link.bad_frames == 0, 'no bad frame from the robot')
         os.close(link.fd)
     finally:

@@ -234,7 +234,7 @@ TEST(BadInput, EveryBodyLengthUpToAndPastTheMaximum) {
   }
 }
 
-TEST(BadInput, BadVersionAndUnknownTypeAreCountedNotDelivered_ExceptHello) {
+TEST(BadInput, BadVersionAndUnknownTypeAreCountedNotDelivered_ExceptHelloAndNack) {
   auto frame = [](uint8_t version, uint8_t type, const Bytes& payload) {
     Bytes out(RL_MAX_FRAME);
     const size_t n =
@@ -244,18 +244,22 @@ TEST(BadInput, BadVersionAndUnknownTypeAreCountedNotDelivered_ExceptHello) {
   };
   Bytes data;
   auto add = [&](const Bytes& f) { data.insert(data.end(), f.begin(), f.end()); };
-  add(frame(2, RL_MSG_TELEMETRY, Bytes(62)));  // bad version
+  static_assert(RL_PROTOCOL_VERSION == 2);
+  add(frame(1, RL_MSG_TELEMETRY, Bytes(62)));  // bad version (an older robot's telemetry)
   add(frame(0, RL_MSG_ACK, Bytes(3)));         // bad version
-  add(frame(1, 0x7F, Bytes(3)));               // unknown type
-  add(frame(1, 0x00, {}));                     // type 0 (RL_MSG_NONE) is not a message
-  add(frame(2, 0x7F, {}));                     // both: counted once, as a bad version
+  add(frame(2, 0x7F, Bytes(3)));               // unknown type
+  add(frame(2, 0x00, {}));                     // type 0 (RL_MSG_NONE) is not a message
+  add(frame(3, 0x7F, {}));                     // both: counted once, as a bad version
   add(frame(7, RL_MSG_HELLO, Bytes(8)));       // HELLO: delivered whatever its version
+  add(frame(1, RL_MSG_NACK, Bytes(5)));        // NACK too (an older robot refusing a HELLO)
   const DecodeRun run = decode(data);
   EXPECT_EQ(run.stats.bad_version, 3u);
   EXPECT_EQ(run.stats.unknown_type, 2u);
-  ASSERT_EQ(run.frames.size(), 1u);
+  ASSERT_EQ(run.frames.size(), 2u);
   EXPECT_EQ(run.frames[0].type, RL_MSG_HELLO);
   EXPECT_EQ(run.frames[0].version, 7u);
+  EXPECT_EQ(run.frames[1].type, RL_MSG_NACK);
+  EXPECT_EQ(run.frames[1].version, 1u);
 }
 
 // A stream of every vector with garbage between frames (each garbage run ends in 0x00, as

@@ -130,7 +130,7 @@ TEST(Frame, MaxFrameIsTheWorstCase) {
 TEST(Messages, PayloadSizes) {
   const std::vector<std::pair<uint8_t, size_t>> sizes = {
       {RL_MSG_HELLO, 8},       {RL_MSG_HELLO_ACK, 20}, {RL_MSG_ACK, 3},   {RL_MSG_NACK, 5},
-      {RL_MSG_SET_PARAMS, 56}, {RL_MSG_SET_GAINS, 41}, {RL_MSG_START, 3}, {RL_MSG_STOP, 2},
+      {RL_MSG_SET_PARAMS, 58}, {RL_MSG_SET_GAINS, 41}, {RL_MSG_START, 3}, {RL_MSG_STOP, 2},
       {RL_MSG_ESTOP, 0},       {RL_MSG_PING, 8},       {RL_MSG_PONG, 16}, {RL_MSG_HEARTBEAT, 4},
       {RL_MSG_TELEMETRY, 62},  {RL_MSG_EVENT, 8}};
   for (const auto& [type, size] : sizes) {
@@ -223,7 +223,8 @@ TEST(Messages, Names) {
   EXPECT_STREQ(rl_event_text(200), "?");
   EXPECT_STREQ(rl_params_field_name(0), "mass_kg");
   EXPECT_STREQ(rl_params_field_name(14), "watchdog_ms");
-  EXPECT_STREQ(rl_params_field_name(15), "?");
+  EXPECT_STREQ(rl_params_field_name(15), "control_period_ms");
+  EXPECT_STREQ(rl_params_field_name(16), "?");
   EXPECT_STREQ(rl_gains_field_name(4), "h2_phi12");
   EXPECT_STREQ(rl_gains_field_name(11), "?");
   EXPECT_STREQ(rl_state_name(RL_ST_RUNNING), "RUNNING");

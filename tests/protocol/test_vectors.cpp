@@ -243,7 +243,7 @@ TEST(WireVectors, FieldsToBytes) {
   for (const VectorFile& v : test::all_vectors()) {
     SCOPED_TRACE(v.path);
     if (v.header_version != RL_PROTOCOL_VERSION) {
-      continue;  // encode() always writes this version; hello_v2 is checked by the C test
+      continue;  // encode() always writes this version; hello_v1/_v3 are checked by the C test
     }
     const Message m = build(v);
     std::vector<uint8_t> out = {0xAA};  // encode appends

@@ -7,14 +7,14 @@
  * The vectors come from protocol/vectors/gen_vectors.py, an independent implementation.
  * Two frames worked by hand, so that the vectors do not merely agree with themselves:
  *
- *   ACK (ack.txt), seq 2, acked_seq 5, acked_type 0x10:
- *     body    = 01 03 | 02 00 | 05 00 10 | crc     (version, type, seq LE, payload)
- *     crc     = CRC-16/IBM-3740(01 03 02 00 05 00 10) = 0x3A0D -> sent LE as 0d 3a
- *     blocks  = [01 03 02] 00 [05] 00 [10 0d 3a]    -> codes 04, 02, 04
- *     wire    = 04 01 03 02 | 02 05 | 04 10 0d 3a | 00
+ *   ACK (ack.txt), protocol version 2, seq 2, acked_seq 5, acked_type 0x10:
+ *     body    = 02 03 | 02 00 | 05 00 10 | crc     (version, type, seq LE, payload)
+ *     crc     = CRC-16/IBM-3740(02 03 02 00 05 00 10) = 0xE28F -> sent LE as 8f e2
+ *     blocks  = [02 03 02] 00 [05] 00 [10 8f e2]    -> codes 04, 02, 04
+ *     wire    = 04 02 03 02 | 02 05 | 04 10 8f e2 | 00
  *   ESTOP (estop.txt), seq 0x1234, empty payload:
- *     body    = 01 23 34 12 | crc, crc = 0xD6C0 -> c0 d6; no zero in the body: one block
- *     wire    = 07 01 23 34 12 c0 d6 | 00
+ *     body    = 02 23 34 12 | crc, crc = 0x4D1C -> 1c 4d; no zero in the body: one block
+ *     wire    = 07 02 23 34 12 1c 4d | 00
  * Both CRCs are also checked below against a bit-serial long division written here. */
 #include <float.h>
 #include <math.h>
@@ -367,14 +367,14 @@ static uint16_t crc_reference(const uint8_t* data, size_t len) {
 
 static void check_crc(void) {
   const uint8_t check[] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
-  const uint8_t ack_body[] = {0x01, 0x03, 0x02, 0x00, 0x05, 0x00, 0x10};
-  const uint8_t estop_body[] = {0x01, 0x23, 0x34, 0x12};
+  const uint8_t ack_body[] = {0x02, 0x03, 0x02, 0x00, 0x05, 0x00, 0x10};
+  const uint8_t estop_body[] = {0x02, 0x23, 0x34, 0x12};
   CHECK(rl_crc16(check, sizeof check) == 0x29B1u, "check value %04x", rl_crc16(check, 9));
   CHECK(RL_CRC16_CHECK == 0x29B1u, "RL_CRC16_CHECK");
   CHECK(crc_reference(check, sizeof check) == 0x29B1u, "reference check value");
-  CHECK(rl_crc16(ack_body, sizeof ack_body) == 0x3A0Du, "ACK body CRC");
-  CHECK(crc_reference(ack_body, sizeof ack_body) == 0x3A0Du, "ACK body reference CRC");
-  CHECK(rl_crc16(estop_body, sizeof estop_body) == 0xD6C0u, "ESTOP body CRC");
+  CHECK(rl_crc16(ack_body, sizeof ack_body) == 0xE28Fu, "ACK body CRC");
+  CHECK(crc_reference(ack_body, sizeof ack_body) == 0xE28Fu, "ACK body reference CRC");
+  CHECK(rl_crc16(estop_body, sizeof estop_body) == 0x4D1Cu, "ESTOP body CRC");
   /* Incremental == one-shot. */
   CHECK(rl_crc16_update(rl_crc16_update(RL_CRC16_INIT, check, 4), check + 4, 5) == 0x29B1u,
         "incremental CRC");
@@ -382,8 +382,8 @@ static void check_crc(void) {
 
 /* The two frames worked by hand in the header comment, built from their fields. */
 static void check_hand_frames(void) {
-  const uint8_t ack_wire[] = {0x04, 0x01, 0x03, 0x02, 0x02, 0x05, 0x04, 0x10, 0x0d, 0x3a, 0x00};
-  const uint8_t estop_wire[] = {0x07, 0x01, 0x23, 0x34, 0x12, 0xc0, 0xd6, 0x00};
+  const uint8_t ack_wire[] = {0x04, 0x02, 0x03, 0x02, 0x02, 0x05, 0x04, 0x10, 0x8f, 0xe2, 0x00};
+  const uint8_t estop_wire[] = {0x07, 0x02, 0x23, 0x34, 0x12, 0x1c, 0x4d, 0x00};
   uint8_t out[RL_MAX_FRAME];
   rl_msg m;
   size_t n;
@@ -565,6 +565,20 @@ static rl_nack_reason expect_gains(const uint8_t* g, uint8_t* field, int out_of_
   return RL_NACK_NONE;
 }
 
+/* Expected reason for a params message whose fields are all in bounds: the one cross-field rule
+ * of PROTOCOL.md 7.5, telemetry_period_ms >= control_period_ms, else OUT_OF_RANGE field 13. */
+static rl_nack_reason expect_params(const uint8_t* p, uint8_t* field) {
+  uint16_t telemetry, control;
+  memcpy(&telemetry, p + offsetof(rl_set_params, telemetry_period_ms), sizeof telemetry);
+  memcpy(&control, p + offsetof(rl_set_params, control_period_ms), sizeof control);
+  if (telemetry < control) {
+    *field = 13;
+    return RL_NACK_OUT_OF_RANGE;
+  }
+  *field = 0xFF;
+  return RL_NACK_NONE;
+}
+
 static void try_one(const uint8_t* valid, size_t size, const bound_desc* d, uint8_t index,
                     double value, int inside, checker_fn fn, int gains) {
   uint8_t m[64];
@@ -576,6 +590,7 @@ static void try_one(const uint8_t* valid, size_t size, const bound_desc* d, uint
   put_value(m, d, value);
   if (!inside) want_field = index;
   if (gains) want = expect_gains(m, &want_field, inside ? -1 : (int)index);
+  if (!gains && inside) want = expect_params(m, &want_field);
   got = fn(m, &field);
   CHECK(got == want && field == want_field, "%s = %.9g: reason %d field %u, want %d field %u",
         d->name, value, (int)got, (unsigned)field, (int)want, (unsigned)want_field);
@@ -619,6 +634,24 @@ static void check_bounds(const char* params_path, const char* gains_path) {
                sizeof param_bounds / sizeof param_bounds[0], check_p, 0);
   check_fields((const uint8_t*)&g.msg.u.set_gains, sizeof(rl_set_gains), gain_bounds,
                sizeof gain_bounds / sizeof gain_bounds[0], check_g, 1);
+  /* The periods worked by hand: telemetry 20 ms under control 40 ms -> field 13; 40 / 40 and
+   * 1000 / 5 are accepted. */
+  {
+    rl_set_params q = p.msg.u.set_params;
+    q.telemetry_period_ms = 20;
+    q.control_period_ms = 40;
+    CHECK(rl_check_params(&q, &field) == RL_NACK_OUT_OF_RANGE && field == 13u,
+          "telemetry faster than control");
+    q.telemetry_period_ms = 40;
+    CHECK(rl_check_params(&q, &field) == RL_NACK_NONE && field == 0xFFu, "telemetry = control");
+    q.telemetry_period_ms = 1000;
+    q.control_period_ms = 5;
+    CHECK(rl_check_params(&q, &field) == RL_NACK_NONE && field == 0xFFu, "1000 / 5 ms");
+    q.control_period_ms = 4;
+    CHECK(rl_check_params(&q, &field) == RL_NACK_OUT_OF_RANGE && field == 15u, "control 4 ms");
+    q.control_period_ms = 51;
+    CHECK(rl_check_params(&q, &field) == RL_NACK_OUT_OF_RANGE && field == 15u, "control 51 ms");
+  }
   /* Phi cases worked by hand: [[2, 2], [2, 2]] is singular (det 4 - 4 = 0) -> refused,
    * field 4 (h2_phi12); [[2, 1.9], [1.9, 2]] has det 4 - 3.61 = 0.39 > 0 -> accepted. */
   {

@@ -128,13 +128,48 @@ TEST(Handshake, NackVersionRefused) {
          5 * kMs);
   p.send(wire::Nack{hello_seq, RL_MSG_SET_PARAMS, RL_NACK_VERSION, 0xFF}, 6 * kMs);
   EXPECT_EQ(s.phase(), Phase::kHello);
-  // The robot speaks no version in 1..1 (PROTOCOL.md 8.2): refused, the reason named.
+  // The robot speaks no version in 2..2 (PROTOCOL.md 8.2): refused, the reason named.
   p.send(wire::Nack{hello_seq, RL_MSG_HELLO, RL_NACK_VERSION, 0xFF}, 10 * kMs);
   EXPECT_TRUE(s.done());
   EXPECT_EQ(s.outcome(), Outcome::kRefused);
-  EXPECT_EQ(s.outcome_text(), "robot refused HELLO: unsupported protocol version");
+  EXPECT_EQ(s.outcome_text(),
+            "robot refused HELLO: unsupported protocol version: this tool speaks protocol "
+            "version 2 only (PROTOCOL.md 8.2)");
   EXPECT_TRUE(p.drain(10 * kMs).empty());
   EXPECT_EQ(s.link().retries, 0u);
+}
+
+TEST(Handshake, VersionOneRobotsNackInItsOwnHeaderVersionIsRead) {
+  // A version-1 robot refuses our HELLO 2..2 with NACK VERSION in a version-1 frame (PROTOCOL.md
+  // 8.2): the ground delivers a NACK whatever its header version and ends the run as refused
+  // (before version 2 the frame counted as bad_version and the HELLO was retried until the
+  // "no robot answers" give-up).
+  Rig rig;
+  Session s(rig.config());
+  Peer p(s);
+  s.start(0);
+  const std::vector<Logged> out = p.drain(0);
+  ASSERT_EQ(out.size(), 1u);
+  const auto* hello = std::get_if<wire::Hello>(&out[0].f.msg);
+  ASSERT_TRUE(hello);
+  EXPECT_EQ(hello->min_version, 2);
+  EXPECT_EQ(hello->max_version, 2);
+  EXPECT_EQ(out[0].f.version, 2);
+  rl_msg m{};
+  m.type = RL_MSG_NACK;
+  m.u.nack = rl_nack{out[0].f.seq, RL_MSG_HELLO, RL_NACK_VERSION, 0xFF};
+  std::uint8_t payload[RL_MAX_PAYLOAD];
+  std::size_t len = 0;
+  ASSERT_EQ(rl_msg_pack(&m, payload, sizeof payload, &len), RL_OK);
+  std::vector<std::uint8_t> frame(RL_MAX_FRAME);
+  frame.resize(rl_frame_encode_v(1, RL_MSG_NACK, 0, payload, len, frame.data(), frame.size()));
+  s.on_bytes(frame, 20 * kMs);
+  EXPECT_TRUE(s.done());
+  EXPECT_EQ(s.outcome(), Outcome::kRefused);
+  EXPECT_EQ(s.outcome_text(),
+            "robot refused HELLO: unsupported protocol version: this tool speaks protocol "
+            "version 2 only (PROTOCOL.md 8.2)");
+  EXPECT_EQ(s.link().decoder.bad_version, 0u);
 }
 
 TEST(Handshake, HelloAckWithOtherVersionOrNoControllerRefused) {
@@ -144,10 +179,10 @@ TEST(Handshake, HelloAckWithOtherVersionOrNoControllerRefused) {
     Peer p(s);
     s.start(0);
     wire::HelloAck a = Peer::hello_ack(s.config().session_id);
-    a.version = 2;  // a robot that ignores our max_version 1
+    a.version = 3;  // a robot that ignores our max_version 2
     p.send(a, 10 * kMs);
     EXPECT_EQ(s.outcome(), Outcome::kRefused);
-    EXPECT_EQ(s.outcome_text(), "robot chose protocol version 2, this tool speaks 1");
+    EXPECT_EQ(s.outcome_text(), "robot chose protocol version 3, this tool speaks 2");
   }
   {
     Session s(rig.config());  // gains.json selects H2
@@ -323,15 +358,17 @@ TEST(Handshake, FirmwareNacksUnsupportedVersion) {
   Loop& l = c.make();
   l.up_filter = [](wire::Frame& f, Micros) {
     if (auto* h = std::get_if<wire::Hello>(&f.msg)) {
-      h->min_version = 2;
-      h->max_version = 3;
+      h->min_version = RL_PROTOCOL_VERSION + 1;
+      h->max_version = RL_PROTOCOL_VERSION + 2;
       return Loop::Fate::kRewrite;
     }
     return Loop::Fate::kKeep;
   };
   l.run(2 * kSec);
   EXPECT_EQ(c.session->outcome(), Outcome::kRefused);
-  EXPECT_EQ(c.session->outcome_text(), "robot refused HELLO: unsupported protocol version");
+  EXPECT_EQ(c.session->outcome_text(),
+            "robot refused HELLO: unsupported protocol version: this tool speaks protocol "
+            "version 2 only (PROTOCOL.md 8.2)");
   // Answered at once (ideal link): done at the first step.
   EXPECT_LT(l.now(), 5 * kMs);
   EXPECT_EQ(c.robot_state(), RL_ST_IDLE);

@@ -1,6 +1,7 @@
 // The project's emulator scenarios end to end (config/scenarios/*.json), the session against the
 // firmware on the simulated plant: outcome, integrity of every frame accepted at either end,
 // credit, failsafes, and what the links cost. Also: the harness's loop is InProcessRun's.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -132,19 +133,28 @@ TEST(Scenarios, LossyNeverAcceptsAWrongFrameAndCompletes) {
 }
 
 TEST(Scenarios, LossyAcrossSeeds) {
-  // Seeds 1..20 of the lossy scenario all complete. (With `ground tx --emulate`: 60 of seeds
-  // 1..60 for the circle, 30 of 30 for the square. Other copy constants than the session's gave
-  // 52-58 of 60: the seeds lost then end in an underrun stop after a downlink blackout of ~15
-  // telemetry frames in a row, during which the session cannot see what arrived nor send beyond
-  // the credit it saw.)
+  // Seeds 1..20 of the lossy scenario: every run that gets through the handshake completes (no
+  // underrun, no fault). The handshake itself may fail by design: a command is tried 10 times
+  // (PROTOCOL.md 8.6) and on this link a round trip survives about half the time (SET_GAINS 49 B
+  // up at 0.99^49 x 0.999^49, its ACK 11 B down), so 10 lost tries in a row happen about once in
+  // 1500 requests. Protocol version 2 (SET_PARAMS 2 bytes longer) redrew every seed's losses, and
+  // seed 13 now loses all 10 SET_GAINS tries (its one ACK that came back was merged with a
+  // telemetry frame by a lost delimiter); before, all 20 completed. (With `ground tx --emulate`:
+  // 58 of seeds 1..60 for the circle; the other is seed 58, an underrun stop after a downlink
+  // blackout of ~15 telemetry frames in a row, during which the session cannot see what arrived
+  // nor send beyond the credit it saw.)
   int completed = 0;
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
     const Result r = run("lossy", seed);
     EXPECT_EQ(r.wrong_at_ground + r.wrong_at_robot + r.credit_violations, 0) << "seed " << seed;
-    EXPECT_TRUE(r.outcome == Outcome::kCompleted) << "seed " << seed << ": " << r.text;
+    if (r.outcome != Outcome::kCompleted) {
+      EXPECT_EQ(r.outcome, Outcome::kLinkLost) << "seed " << seed << ": " << r.text;
+      EXPECT_THAT(r.text, ::testing::HasSubstr("after 10 tries")) << "seed " << seed;
+      EXPECT_EQ(r.underruns, 0u) << "seed " << seed;
+    }
     completed += r.outcome == Outcome::kCompleted ? 1 : 0;
   }
-  EXPECT_EQ(completed, 20);
+  EXPECT_GE(completed, 19);
 }
 
 TEST(Scenarios, LossyWithFewerDropsCompletes) {

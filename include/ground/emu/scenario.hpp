@@ -7,6 +7,7 @@
 //     "plant": { PlantDeviations (plant.hpp) },   // optional: mass_scale, coulomb_friction_nm, ...
 //     "encoder_cpr": 2048,                        // optional: counts per wheel rev (default:
 //     robot's) "actuation_delay_ms": 10,                   // optional: command -> plant latency
+//     "control_period_ms": 20,                    // optional: the robot's control tick
 //     "ins": { InsParams (sensors.hpp) },         // optional: noise, bias, drift
 //     "uplink": { LinkImpairments },              // ground -> robot, optional
 //     "downlink": { LinkImpairments },            // robot -> ground, optional
@@ -20,6 +21,10 @@
 //     seed                 integer, 1        seeds the sensor noise and the link impairments
 //     encoder_cpr          [counts/rev]      true encoder resolution (absent: the robot's)
 //     actuation_delay_ms   [ms], absent = 0  firmware command -> plant input latency
+//     control_period_ms    [ms] 5..50, absent = the robot's: the control period the ground tells
+//                          the emulated robot in SET_PARAMS (robot_for; in-process runs:
+//                          tx --emulate, bench; a `ground emu` server's robot is told whatever
+//                          its ground's robot.json says)
 //     (emu/robot.hpp) start_pose           [m, m, rad]       true initial pose of the axle
 //     midpoint, [0, 0, 0]
 //   plant (PlantDeviations; the true plant is robot.json changed by these)
@@ -87,7 +92,8 @@ struct ScenarioFile {
   std::uint64_t seed = 1;
   PlantDeviations plant;
   std::optional<std::uint32_t> encoder_cpr;
-  std::optional<double> actuation_delay_ms;  // [ms]
+  std::optional<double> actuation_delay_ms;        // [ms]
+  std::optional<std::uint16_t> control_period_ms;  // [ms]
   InsParams ins;
   LinkImpairments uplink, downlink;
   Eigen::Vector3d start_pose{0, 0, 0};  // [m, m, rad]
@@ -101,6 +107,7 @@ struct Scenario {
   PlantParams plant;              // the true plant: file.plant applied to the robot model
   std::uint32_t encoder_cpr = 0;  // [counts/rev] true encoder resolution
   double actuation_delay_ms = 0;  // [ms] command -> plant latency
+  std::optional<std::uint16_t> control_period_ms;  // [ms] overrides the robot's (robot_for)
   InsParams ins;
   LinkImpairments uplink, downlink;
   Pose2 start;  // true initial pose of A
@@ -116,6 +123,11 @@ Scenario load_scenario(const std::string& path, const std::string& name, const R
 Scenario make_scenario(const nlohmann::json& j, const std::string& name, const RobotConfig& robot);
 // The ideal scenario: plant = model, perfect sensors (robot's encoder resolution), ideal link.
 Scenario ideal_scenario(const RobotConfig& robot, std::uint64_t seed = 1);
+
+// The robot configuration the ground sends the emulated robot of this scenario: `robot` with the
+// scenario's control_period_ms when it gives one, and the telemetry period raised to at least
+// that (the robot refuses telemetry faster than its control loop, PROTOCOL.md 7.5).
+RobotConfig robot_for(const Scenario& scenario, RobotConfig robot);
 
 // What the scenario makes true on the emulated robot that the robot is told otherwise (the
 // robot config it is sent): today the encoder resolution, when the scenario's encoder_cpr

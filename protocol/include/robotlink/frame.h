@@ -17,7 +17,7 @@
 extern "C" {
 #endif
 
-#define RL_PROTOCOL_VERSION 1u
+#define RL_PROTOCOL_VERSION 2u /* 2: SET_PARAMS control_period_ms (PROTOCOL.md 11) */
 #define RL_HEADER_SIZE 4u
 #define RL_CRC_SIZE 2u
 #define RL_MAX_PAYLOAD 168u
@@ -55,7 +55,7 @@ typedef struct rl_decoder_stats {
   uint32_t cobs_errors;   /* malformed COBS (truncated block) */
   uint32_t short_frames;  /* decoded body shorter than header + CRC */
   uint32_t oversize;      /* body longer than RL_MAX_BODY, discarded up to the next 0x00 */
-  uint32_t bad_version;   /* header version byte != RL_PROTOCOL_VERSION */
+  uint32_t bad_version;   /* header version byte != RL_PROTOCOL_VERSION (not HELLO, NACK) */
   uint32_t unknown_type;  /* type not defined in messages.h */
   uint32_t bytes_dropped; /* bytes that were part of a rejected frame */
 } rl_decoder_stats;

@@ -134,7 +134,9 @@ typedef enum rl_event_code {
 /* ---- parameters and gains: one declaration with units and safe bounds ---------------
  * X(ctype, name, unit, min, max, description). Fields go on the wire in this order.
  * The robot NACKs (RL_NACK_OUT_OF_RANGE, field = index in this list) any value outside
- * [min, max] (NaN included) and applies nothing of that message. */
+ * [min, max] (NaN included) and applies nothing of that message. SET_PARAMS has one
+ * cross-field rule: telemetry_period_ms >= control_period_ms (telemetry no faster than the
+ * control loop that produces it), else OUT_OF_RANGE naming telemetry_period_ms. */
 #define RL_PARAMS_FIELDS(X)                                                                     \
   X(float, mass_kg, "kg", 0.05f, 200.0f, "robot mass m")                                        \
   X(float, inertia_kgm2, "kg m^2", 1.0e-6f, 50.0f, "yaw inertia I_c about the centre of mass")  \
@@ -151,7 +153,8 @@ typedef enum rl_event_code {
   X(float, supply_voltage_v, "V", 1.0f, 60.0f, "motor supply voltage, the saturation limit")    \
   X(uint32_t, encoder_cpr, "counts/rev", 16u, 10000000u, "encoder counts per wheel revolution") \
   X(uint16_t, telemetry_period_ms, "ms", 10u, 1000u, "telemetry period")                        \
-  X(uint16_t, watchdog_ms, "ms", 100u, 10000u, "link watchdog timeout")
+  X(uint16_t, watchdog_ms, "ms", 100u, 10000u, "link watchdog timeout")                         \
+  X(uint16_t, control_period_ms, "ms", 5u, 50u, "control loop period")
 
 #define RL_GAINS_FIELDS(X)                                                           \
   X(uint8_t, controller, "1", 1u, 2u, "1 = H2, 2 = Kanayama+PI")                     \
@@ -185,8 +188,8 @@ typedef struct rl_hello_ack { /* robot -> ground, 20 bytes */
   uint16_t capabilities;      /* RL_CAP_* */
   uint16_t setpoint_capacity; /* samples the robot buffers */
   uint8_t max_setpoints_per_frame;
-  uint8_t control_rate_hz;
-  uint16_t telemetry_period_ms;
+  uint8_t control_rate_hz;      /* current control rate, 1000 / control_period_ms rounded */
+  uint16_t telemetry_period_ms; /* current telemetry period [ms] */
 } rl_hello_ack;
 
 typedef struct rl_ack { /* robot -> ground, 3 bytes */
@@ -201,7 +204,7 @@ typedef struct rl_nack { /* robot -> ground, 5 bytes */
   uint8_t field;  /* index of the offending field, 0xFF if none */
 } rl_nack;
 
-typedef struct rl_set_params { /* ground -> robot, 56 bytes */
+typedef struct rl_set_params { /* ground -> robot, 58 bytes */
   RL_PARAMS_FIELDS(RL_X_FIELD)
 } rl_set_params;
 

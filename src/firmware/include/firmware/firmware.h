@@ -2,7 +2,8 @@
  *
  * fw_init() once, then fw_service() as often as the main loop can (the emulator calls it
  * every 1 ms of virtual time). fw_service reads the UART through the HAL, handles frames,
- * runs the control tick every FW_CONTROL_PERIOD_US and sends telemetry at the configured
+ * runs the control tick every control_period_ms (SET_PARAMS; FW_DEFAULT_CONTROL_PERIOD_MS until
+ * then) and sends telemetry at the configured
  * period, all scheduled by the HAL clock. All state lives in one fw_state struct, no heap.
  * The detailed layout of fw_state is given in fw_state.h.
  *
@@ -16,8 +17,8 @@
  *     once when an ESTOP is handled or a run ends (STOPPED); uart_write() at most twice when bytes
  * are queued (it may take fewer bytes than offered; the rest waits for the next service). Nothing
  *     blocks; no HAL call is made from anywhere else.
- * Timing: a control tick runs at the first fw_service at or after each 10 ms deadline; dt
- *   is measured from the HAL clock (clamped to 50 ms), and a schedule more than a period
+ * Timing: a control tick runs at the first fw_service at or after each control-period deadline;
+ *   dt is measured from the HAL clock (clamped to 2 periods), and a schedule more than a period
  *   late is re-based (fw_stats.control_overruns) rather than caught up. Call fw_service at
  *   least every 1 ms for the 1 ms watchdog/PONG resolution the tests assume; anything up to
  *   a few ms works, with that much jitter on ticks and telemetry.
@@ -57,7 +58,7 @@ void fw_estimate(const fw_state* fw, fw_kin* out);
 /* Last motor command [V]. */
 void fw_motor_volts(const fw_state* fw, float* left, float* right);
 
-/* Counters (saturated time = saturated_ticks * FW_CONTROL_PERIOD_US). */
+/* Counters (saturated time = saturated_ticks * the control period). */
 const fw_stats* fw_get_stats(const fw_state* fw);
 
 /* The link decoder's counters (CRC errors, COBS errors, ...). */

@@ -11,8 +11,9 @@
 #define FW_VERSION_MINOR 0
 #define FW_VERSION_PATCH 0
 
-#define FW_CONTROL_PERIOD_US 10000u /* 100 Hz control */
-#define FW_CONTROL_RATE_HZ 100u     /* reported in HELLO_ACK: 1e6 / FW_CONTROL_PERIOD_US */
+/* Control period: SET_PARAMS control_period_ms (5..50 ms) sets it at run time; this until the
+ * first SET_PARAMS. HELLO_ACK reports the current one as a rate, 1000 / period rounded. */
+#define FW_DEFAULT_CONTROL_PERIOD_MS 10u /* 100 Hz control */
 #define FW_SETPOINT_CAPACITY                                                              \
   32u                              /* samples in the window, reported in HELLO_ACK; <= 32 \
                                       (the held bitmap and TELEMETRY held_mask) */
@@ -42,14 +43,15 @@
 #define FW_REST_SPEED_MPS 0.02f /* at rest: |v| below this ... */
 #define FW_REST_RATE_RADPS 0.2f /* ... and |omega| below this */
 
-/* Control tick: a dt beyond this (a stalled main loop) is clamped, so that one late tick
- * cannot integrate a huge step into the estimator or the PI loops. */
-#define FW_MAX_TICK_DT_US ((uint32_t)50000ul)
+/* Control tick: a dt beyond FW_MAX_TICK_DT_PERIODS control periods (a stalled main loop) is
+ * clamped, so that one late tick cannot integrate a huge step into the estimator or the PI
+ * loops. */
+#define FW_MAX_TICK_DT_PERIODS 2u
 
 /* Estimator. */
 #define FW_VEL_LPF_HZ 15.0f       /* first-order low-pass cut-off of v, omega, wheel rates */
 #define FW_HEADING_CROSSOVER 1.0f /* rad/s: complementary filter crossover gyro / wheels */
-#define FW_REST_TICKS 10u         /* ticks without an encoder count: at rest */
+#define FW_REST_MS 100u           /* [ms] without an encoder count: at rest (any period) */
 #define FW_REST_BIAS_TAU_S 0.1f   /* [s] gyro bias learning at rest */
 #define FW_GYRO_BIAS_MAX 0.5f     /* rad/s: clamp of the gyro bias estimate */
 

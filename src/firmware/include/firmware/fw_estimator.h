@@ -14,7 +14,7 @@
  *   theta += (g - b) dt + k1 e dt,   b -= k2 e dt   (g: gyro rate, b: bias estimate)
  * with k1 = 2 wc, k2 = wc^2 (critically damped), wc = FW_HEADING_CROSSOVER: the gyro rules
  * above wc (wheel slip, encoder quantisation), the wheels below it (no drift).
- * At rest (no encoder count for FW_REST_TICKS ticks) the gyro's reading is its bias: b is
+ * At rest (no encoder count for FW_REST_MS of ticks) the gyro's reading is its bias: b is
  * learned with the time constant FW_REST_BIAS_TAU_S and the heading holds, so a robot that
  * stood still starts with its bias known.
  * The INS absolute yaw is not used for the heading, only reported: a magnetometer yaw is
@@ -47,7 +47,7 @@ typedef struct fw_estimator {
   float theta_odo;     /* odometric heading (wheels only) [rad], wrapped */
   int32_t enc[2];      /* last encoder counts, left, right */
   fw_ins_reading ins;  /* last INS reading (for telemetry) */
-  uint8_t rest_ticks;  /* consecutive ticks without an encoder count (saturates) */
+  uint8_t rest_ms;     /* [ms] of consecutive ticks without an encoder count (saturates) */
 } fw_estimator;
 
 void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right);

@@ -90,10 +90,11 @@ typedef struct fw_state {
   uint32_t time_ms;       /* robot time [ms], wraps after 49.7 days */
   uint16_t telemetry_period_ms;
   uint16_t watchdog_ms;
-  uint16_t tx_seq;  /* header seq of the next frame sent */
-  uint16_t latched; /* RL_TF_UNDERRUN | RL_TF_WATCHDOG | RL_TF_TRAJ_DONE */
-  uint8_t state;    /* rl_robot_state */
-  uint8_t session;  /* a HELLO has been accepted */
+  uint16_t control_period_ms; /* [ms] the control tick's period (SET_PARAMS, 5..50) */
+  uint16_t tx_seq;            /* header seq of the next frame sent */
+  uint16_t latched;           /* RL_TF_UNDERRUN | RL_TF_WATCHDOG | RL_TF_TRAJ_DONE */
+  uint8_t state;              /* rl_robot_state */
+  uint8_t session;            /* a HELLO has been accepted */
   uint8_t params_ok;
   uint8_t gains_ok;
   uint8_t controller; /* rl_controller */
