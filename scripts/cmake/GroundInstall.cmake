@@ -39,7 +39,7 @@ install(FILES ${ground_gen}/completions/ground.fish
         DESTINATION ${CMAKE_INSTALL_DATADIR}/fish/vendor_completions.d)
 
 # Man pages: help2man over `ground --help` and `ground SUB --help` (ground(1), ground-tx(1),
-# ...). Without help2man (GROUND_MAN=OFF, or not installed) there are none.
+# ...; each subcommand's NAME line is its description, scripts/cmake/ground_man.cmake). Without help2man (GROUND_MAN=OFF, or not installed) there are none.
 find_program(GROUND_HELP2MAN help2man)
 option(GROUND_MAN "Generate and install man pages (needs help2man)" ON)
 if(GROUND_MAN AND GROUND_HELP2MAN)
@@ -58,11 +58,11 @@ if(GROUND_MAN AND GROUND_HELP2MAN)
     add_custom_command(
       OUTPUT ${ground_gen}/man/ground-${sub}.1
       COMMAND ${CMAKE_COMMAND} -E make_directory ${ground_gen}/man
-      COMMAND ${GROUND_HELP2MAN} --no-info --no-discard-stderr --section=1
-              "--help-option=${sub} --help" "--version-string=ground-${sub} ${PROJECT_VERSION}"
-              "--name=ground ${sub} (see ground(1))" --output=${ground_gen}/man/ground-${sub}.1
-              $<TARGET_FILE:ground>
-      DEPENDS ground
+      COMMAND ${CMAKE_COMMAND} -DGROUND=$<TARGET_FILE:ground> -DSUB=${sub}
+              -DHELP2MAN=${GROUND_HELP2MAN} -DVERSION=${PROJECT_VERSION}
+              -DOUT=${ground_gen}/man/ground-${sub}.1
+              -P ${PROJECT_SOURCE_DIR}/scripts/cmake/ground_man.cmake
+      DEPENDS ground ${PROJECT_SOURCE_DIR}/scripts/cmake/ground_man.cmake
       COMMENT "Man page ground-${sub}(1)" VERBATIM)
   endforeach()
   add_custom_target(ground_man ALL DEPENDS ${ground_pages})

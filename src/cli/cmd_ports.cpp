@@ -35,7 +35,7 @@ std::string holders_text(const std::vector<io::ProcessRef>& holders) {
   return out;
 }
 
-nlohmann::json to_json(const std::vector<io::PortInfo>& ports) {
+nlohmann::json to_json(const std::vector<io::PortInfo>& ports, const io::PortScanRoots& roots) {
   nlohmann::json list = nlohmann::json::array();
   for (const auto& p : ports) {
     nlohmann::json j;
@@ -65,17 +65,17 @@ nlohmann::json to_json(const std::vector<io::PortInfo>& ports) {
     j["holders"] = holders;
     list.push_back(std::move(j));
   }
-  return {{"ports", list}, {"searched", io::port_search_description()}};
+  return {{"ports", list}, {"searched", io::port_search_description(roots)}};
 }
 
-void print_text(const std::vector<io::PortInfo>& ports) {
+void print_text(const std::vector<io::PortInfo>& ports, const io::PortScanRoots& roots) {
   if (ports.empty()) {
     fmt::print(
         "No serial ports found (looked at {}).\n"
         "A USB serial adapter appears as /dev/ttyUSB* or /dev/ttyACM* when plugged in. A "
         "Bluetooth robot needs no binding: --port rfcomm://AA:BB:CC:DD:EE:FF[/CHANNEL]. For the "
         "emulator, run `ground emu --pty` and use the path it prints.\n",
-        io::port_search_description());
+        io::port_search_description(roots));
     return;
   }
   fmt::print("{} serial port{} found:\n", ports.size(), ports.size() == 1 ? "" : "s");
@@ -119,11 +119,12 @@ void setup(CLI::App& app, Context& ctx) {
       "driver, USB ids and names, and whether a process holds them; opens none of them");
   add_output_options(*cmd, *opts, {});
   cmd->callback([opts, &ctx] {
-    const auto ports = io::list_ports();
+    const io::PortScanRoots roots = io::port_scan_roots_from_env();
+    const auto ports = io::list_ports(roots);
     if (opts->json) {
-      fmt::print("{}\n", to_json(ports).dump(2));
+      fmt::print("{}\n", to_json(ports, roots).dump(2));
     } else {
-      print_text(ports);
+      print_text(ports, roots);
     }
     ctx.exit_code = kExitOk;
   });

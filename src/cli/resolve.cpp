@@ -178,7 +178,8 @@ RobotSetup load_robot_setup(const RobotArgs& args) {
 
 std::string resolve_port(const std::string& spec) {
   if (spec != "auto") return spec;
-  return io::auto_port(io::list_ports());
+  const io::PortScanRoots roots = io::port_scan_roots_from_env();
+  return io::auto_port(io::list_ports(roots), roots);
 }
 
 }  // namespace ground::cli

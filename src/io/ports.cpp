@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -145,6 +146,13 @@ void fill_sysfs(const PortScanRoots& roots, PortInfo& info) {
 }
 
 }  // namespace
+
+PortScanRoots port_scan_roots_from_env() {
+  const char* root = std::getenv("GROUND_PORTS_ROOT");
+  if (root == nullptr || *root == '\0') return {};
+  const fs::path r(root);
+  return {(r / "dev").string(), (r / "sys").string(), (r / "proc").string()};
+}
 
 std::string port_search_description(const PortScanRoots& roots) {
   const fs::path dev(roots.dev);

@@ -3,7 +3,8 @@
 # circle and the gains check (install_runs), a consumer project links ground::core and
 # ground::robotlink through find_package(ground) (install_find_package), and bash, on a
 # pseudo-terminal, completes `ground t<TAB>` and `ground tx --traj <TAB>` with the installed
-# completion (install_bash_completion).
+# completion (install_bash_completion), and so do zsh and fish (install_zsh_completion,
+# install_fish_completion).
 set(stage ${CMAKE_CURRENT_BINARY_DIR}/stage)
 ground_add_test(NAME install_stage TIMEOUT 120
   COMMAND bash -c "rm -rf '${stage}' && '${CMAKE_COMMAND}' --install '${PROJECT_BINARY_DIR}' --prefix '${stage}' >/dev/null")
@@ -17,5 +18,13 @@ ground_add_test(NAME install_find_package TIMEOUT 300
 find_package(Python3 COMPONENTS Interpreter)
 ground_add_test(NAME install_bash_completion TIMEOUT 60
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_completion.py ${stage})
-set_tests_properties(install_runs install_find_package install_bash_completion PROPERTIES
+# zsh (interactive, on a pty, TAB) and fish (complete -C) with the installed scripts; skipped
+# (exit 77, saying so) only when the shell is not installed (scripts/setup installs both).
+foreach(sh zsh fish)
+  ground_add_test(NAME install_${sh}_completion TIMEOUT 60
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_shell_completion.py ${sh} ${stage})
+  set_tests_properties(install_${sh}_completion PROPERTIES SKIP_RETURN_CODE 77)
+endforeach()
+set_tests_properties(install_runs install_find_package install_bash_completion
+  install_zsh_completion install_fish_completion PROPERTIES
   FIXTURES_REQUIRED staged LABELS install)

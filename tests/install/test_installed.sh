@@ -27,6 +27,11 @@ for sub in $("$g" completion bash | sed -n 's/^      \(.*\)) sub=.*/\1/p' | tr '
   page=$stage/share/man/man1/ground-$sub.1
   [ -s "$page" ] || fail "no man page for $sub"
   grep -q '^\.TH GROUND-' "$page" || fail "$page: no .TH"
+  # NAME: "ground-SUB - DESCRIPTION", the description being the one the CLI definition gives
+  # (the first line of `ground SUB --help`), roff's \- read back as -.
+  name=$(sed -n '/^\.SH NAME$/{n;p;q}' "$page" | sed 's/\\-/-/g')
+  want="ground-$sub - $("$g" "$sub" --help | head -n 1)"
+  [ "$name" = "$want" ] || fail "$page: NAME line '$name', expected '$want'"
 done
 grep -F -q -- '\-\-traj' "$stage/share/man/man1/ground-tx.1" || fail "ground-tx.1 lacks --traj"
 

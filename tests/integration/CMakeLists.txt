@@ -57,3 +57,9 @@ ground_add_test(NAME test_integration_bench SOURCES test_bench_cli.cpp
   LIBS itest_support LABELS integration TIMEOUT 120)
 ground_cxx_target(test_integration_bench)
 add_dependencies(test_integration_bench ground)
+
+# `--port auto` with the port scan pointed (GROUND_PORTS_ROOT) at a tree of symlinks to real ptys.
+ground_add_test(NAME test_integration_port_auto SOURCES test_port_auto.cpp
+  LIBS itest_support ground::emu LABELS integration cli TIMEOUT 60)
+ground_cxx_target(test_integration_port_auto)
+add_dependencies(test_integration_port_auto ground)

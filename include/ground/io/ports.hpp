@@ -57,6 +57,12 @@ struct PortScanRoots {
   std::string proc = "/proc";
 };
 
+// The roots `ground ports` and `--port auto` scan: DIR/dev, DIR/sys and DIR/proc when the
+// environment variable GROUND_PORTS_ROOT=DIR is set and not empty (a /dev-like tree of
+// symlinks to real devices: the tests' none / one / several candidates, or a container whose
+// devices are mounted elsewhere), the system's otherwise.
+PortScanRoots port_scan_roots_from_env();
+
 // The candidate devices, sorted by path, each listed once. Never throws for missing or
 // unreadable entries: what cannot be read is left empty.
 std::vector<PortInfo> list_ports(const PortScanRoots& roots = {});
