@@ -22,6 +22,8 @@
 #include "ground/error.hpp"
 #include "ground/io/link.hpp"
 #include "ground/io/runlog_writer.hpp"
+#include "ground/mcap_export.hpp"
+#include "ground/runlog.hpp"
 #include "ground/session.hpp"
 #include "ground/version.hpp"
 #include "options.hpp"
@@ -41,6 +43,7 @@ struct ReplayArgs {
   OutputArgs out;
   std::string csv;
   std::string plot;
+  std::string mcap;
   std::optional<double> settle_s;
   // Re-streaming.
   LinkArgs to;       // to.port: --to
@@ -70,15 +73,40 @@ void write_plot(const std::string& path, const std::vector<const replay::LoadedL
   fmt::print(to_stderr ? stderr : stdout, "  {:<10} {}\n", "plot", path);
 }
 
-// ---- summary, CSV, plot of one log -------------------------------------------------------
+// The log's records, in order, through the MCAP exporter into out (--mcap).
+std::string export_mcap(const replay::LoadedLog& log, StreamedOutputFile& out) {
+  std::unique_ptr<runlog::Parser> parser =
+      log.path == "-" ? std::make_unique<runlog::Parser>(log.stdin_bytes, "stdin")
+                      : std::make_unique<runlog::Parser>(log.path);
+  McapRunExporter ex([&out](std::span<const std::uint8_t> b) { out.write(b); }, parser->header(),
+                     fmt::format("ground {}", kVersion));
+  while (const std::optional<runlog::Record> r = parser->next())
+    ex.record(r->kind, r->t_us, r->payload);
+  ex.finish();
+  out.commit();
+  return fmt::format("{} ({} messages on {} channels, {} bytes)", out.name(),
+                     ex.writer().message_count(), McapRunExporter::topics().size(),
+                     ex.writer().bytes_written());
+}
+
+// ---- summary, CSV, plot, MCAP of one log --------------------------------------------------
 void run_summary(const ReplayArgs& a) {
   if (a.out.json && a.csv == "-")
     throw Exit(kExitUsage, "--json and --csv - both write to stdout: give --csv a file");
+  if (a.out.json && a.mcap == "-")
+    throw Exit(kExitUsage, "--json and --mcap - both write to stdout: give --mcap a file");
+  if (a.csv == "-" && a.mcap == "-")
+    throw Exit(kExitUsage, "--csv - and --mcap -: only one can be stdout");
   check_writable(a.csv, "--csv");
   check_writable(a.plot, "--plot");
+  // Created (a temporary beside it) before anything is read: a path that cannot be written
+  // is refused first.
+  std::optional<StreamedOutputFile> mcap;
+  if (!a.mcap.empty()) mcap.emplace(a.mcap, "--mcap");
   const replay::LoadedLog log =
       replay::load_log(a.log, a.settle_s, !a.csv.empty() || !a.plot.empty());
-  // With the CSV on stdout the human summary goes to stderr.
+  // With the CSV on stdout the human summary goes to stderr (with the MCAP there, stdout is
+  // already stderr: take_stdout).
   std::FILE* text = a.csv == "-" ? stderr : stdout;
   if (a.out.json) {
     fmt::print("{}\n", replay::summary_json(log).dump(2));
@@ -102,11 +130,16 @@ void run_summary(const ReplayArgs& a) {
     write_text_file(a.plot, replay::render_figure({&log}), "--plot");
     if (!a.out.json) fmt::print(text, "  {:<10} {}\n", "plot", a.plot);
   }
+  if (mcap) {
+    const std::string what = export_mcap(log, *mcap);
+    if (!a.out.json) fmt::print(text, "  {:<10} {}\n", "mcap", what);
+  }
 }
 
 // ---- two logs side by side -----------------------------------------------------------------
 void run_compare(const ReplayArgs& a) {
   if (!a.csv.empty()) throw Exit(kExitUsage, "--csv takes one log, not --compare");
+  if (!a.mcap.empty()) throw Exit(kExitUsage, "--mcap takes one log, not --compare");
   check_writable(a.plot, "--plot");
   const replay::LoadedLog la = replay::load_log(a.compare[0], a.settle_s, !a.plot.empty());
   const replay::LoadedLog lb = replay::load_log(a.compare[1], a.settle_s, !a.plot.empty());
@@ -202,6 +235,7 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
                                ? oh["trajectory"].value("kind", std::string("run"))
                                : std::string("run");
   ui.log_path = run_log_path(a.new_log, "replay-" + kind);
+  ui.mcap_path = a.mcap;  // the new run, written as it goes
   if (a.new_log.none && !a.plot.empty()) {
     throw Exit(kExitUsage, "--plot with --to plots the new run from its log: drop --no-log");
   }
@@ -297,6 +331,10 @@ void setup(CLI::App& app, Context& ctx) {
   out.add_option("--csv", a->csv, "Write one CSV row per telemetry frame to FILE ('-' for stdout)");
   out.add_option("--plot", a->plot,
                  "Write an SVG: path against reference (equal axes) and error over time");
+  out.add_option("--mcap", a->mcap,
+                 "Write the run as MCAP (Foxglove, PlotJuggler; channels in the README) to FILE "
+                 "('-' for stdout)")
+      ->type_name("FILE");
 
   CLI::App& restream = add_link_options(*cmd, a->to, LinkUse::kRestream);
   restream
@@ -311,11 +349,12 @@ void setup(CLI::App& app, Context& ctx) {
       "Examples:\n"
       "  ground replay runs/run.glog                      summary\n"
       "  ground replay runs/run.glog --csv run.csv --plot run.svg\n"
+      "  ground replay runs/run.glog --mcap run.mcap       for Foxglove Studio\n"
       "  ground replay --compare a.glog b.glog --plot ab.svg\n"
       "  ground replay runs/run.glog --emulate --speed max   re-stream to the emulator\n"
       "  ground replay runs/run.glog --to /dev/rfcomm0 --speed 0.5\n"
       "Exit codes: 0 done, 2 usage error, missing file, not a run log, newer log format, bad "
-      "--speed; 1 an output (--csv, --plot) could not be written; "
+      "--speed; 1 an output (--csv, --plot, --mcap) could not be written; "
       "with --to as ground tx (3 link, 4 robot, 5 log incomplete, 130 interrupted).");
   cmd->callback([a, &ctx] {
     try {

@@ -35,6 +35,7 @@ struct TxArgs {
   LinkArgs link;
   EmulatorArgs emu;
   LogArgs log;
+  std::string mcap;  // --mcap FILE: the run as MCAP, written during the run
   OutputArgs out;
   std::string anchor = "robot";
   double lead_s = 0.5;
@@ -109,6 +110,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
   ui.quiet = !diag::enabled(diag::Level::kInfo);
   ui.json = a.out.json;
   ui.log_path = run_log_path(a.log, kind_name(a.traj.kind));
+  ui.mcap_path = a.mcap;
   check_truth_log(a.emu.truth_log);
   ui.title = fmt::format(
       "{}, {}, {}", kind_name(a.traj.kind),
@@ -232,11 +234,17 @@ void setup(CLI::App& app, Context& ctx) {
   add_emulator_options(*cmd, a->emu, {.emulate = true, .realtime = true});
   cmd->get_option("--port")->excludes(cmd->get_option("--emulate"));
   add_log_options(*cmd, a->log);
+  section(*cmd, "Log")
+      .add_option("--mcap", a->mcap,
+                  "Also write the run as MCAP (Foxglove, PlotJuggler; channels in the README), "
+                  "during the run, put in place at its end ('-' for stdout)")
+      ->type_name("FILE");
   add_output_options(*cmd, a->out, {});
   cmd->footer(
       "Exit codes: 0 done, 2 usage or configuration error (nothing opened or sent), 3 link error "
       "or link lost, 4 robot refused or faulted, 5 completed but the log is incomplete (a write "
-      "error), 130 interrupted (Ctrl-C: STOP; again: ESTOP).");
+      "error), 1 completed but the --mcap file could not be written, 130 interrupted (Ctrl-C: "
+      "STOP; again: ESTOP).");
   cmd->callback([a, &ctx] { run_tx(*a, ctx); });
 }
 

@@ -232,7 +232,8 @@ CLI::App& add_log_options(CLI::App& app, LogArgs& args) {
   CLI::App& g = section(app, "Log");
   g.add_option("--log", args.path,
                "Run log file (default <log dir>/<UTC time>-<trajectory>.glog; never "
-               "overwritten; its directory must exist)")
+               "overwritten; its directory must exist; - is stdout, a pipe or file, the summary "
+               "then on stderr)")
       ->check(path_check())
       ->type_name("FILE");
   g.add_option("--log-dir", args.dir,
@@ -268,6 +269,7 @@ std::string run_log_path(const LogArgs& args, const std::string& what) {
                  fmt::format("--log-dir {}: directory {} does not exist", args.dir, args.dir));
     }
   }
+  if (args.path == "-") return args.path;  // stdout (RunLogWriter::create_stdout)
   const std::string path = args.path.empty() ? io::default_log_path(args.dir, what) : args.path;
   if (std::filesystem::exists(path)) {
     throw Exit(kExitUsage, fmt::format("log file {} already exists; it is never overwritten "

@@ -109,12 +109,12 @@ LoadedLog load_log(const std::string& path, std::optional<double> settle_s, bool
   log.path = path;
   if (path == "-") {
     // stdin: read whole (a pipe cannot be re-read), then analysed like a file.
-    const std::vector<std::uint8_t> bytes = read_stdin();
-    const runlog::Parser peek(bytes, "stdin");
+    log.stdin_bytes = read_stdin();
+    const runlog::Parser peek(log.stdin_bytes, "stdin");
     log.options = analyzer_options_for(peek.header());
     if (settle_s) log.options.settle_s = *settle_s;
     log.options.keep_points = keep_points;
-    log.analysis = analyze_log(bytes, "stdin", log.options);
+    log.analysis = analyze_log(log.stdin_bytes, "stdin", log.options);
     return log;
   }
   // Streamed: the file is never held whole in memory. The options come from the header.

@@ -18,6 +18,7 @@ namespace ground::cli::replay {
 
 struct LoadedLog {
   std::string path;
+  std::vector<std::uint8_t> stdin_bytes;  // path "-": the log as read (to read it again)
   AnalyzerOptions options;  // as the run used them (header), settle_s maybe overridden
   LogAnalysis analysis;
 };

@@ -19,8 +19,10 @@
 #include "ground/io/driver.hpp"
 #include "ground/io/executor.hpp"
 #include "ground/io/runlog_writer.hpp"
+#include "ground/mcap_export.hpp"
 #include "ground/runlog.hpp"
 #include "ground/version.hpp"
+#include "output_file.hpp"
 #include "report.hpp"
 
 namespace ground::cli {
@@ -193,7 +195,11 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     if (ui.log_path.empty()) return;
     std::error_code ec;
     std::string why;
-    log = io::RunLogWriter::create_file(ui.log_path, ec, why);
+    // "-": stdout, which then points at stderr (create_stdout): the summary goes there.
+    if (ui.log_path == "-" && ui.json)
+      throw Exit(kExitUsage, "--log - and --json: both would be on stdout");
+    log = ui.log_path == "-" ? io::RunLogWriter::create_stdout(ec, why)
+                             : io::RunLogWriter::create_file(ui.log_path, ec, why);
     if (!log) throw Exit(kExitUsage, why);
   };
   auto open_log = [&] {
@@ -218,7 +224,27 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
                log->path(), log->error().message());
   };
 
+  // --mcap: the temporary file created now (a path that cannot be written: exit 2 before
+  // anything is opened); the exporter once the header is complete (open_log), fed the same
+  // records as the log; renamed into place at the end, whatever the outcome.
+  std::optional<StreamedOutputFile> mcap_file;
+  std::unique_ptr<McapRunExporter> mcap;
+  if (!ui.mcap_path.empty()) {
+    if (ui.mcap_path == "-" && (ui.json || ui.log_path == "-"))
+      throw Exit(kExitUsage, fmt::format("--mcap - and {}: both would be on stdout",
+                                         ui.json ? "--json" : "--log -"));
+    mcap_file.emplace(ui.mcap_path, "--mcap");
+  }
+  auto open_mcap = [&] {
+    if (!mcap_file) return;
+    header["monotonic_start_us"] = epoch_us;
+    mcap = std::make_unique<McapRunExporter>(
+        [&mcap_file](std::span<const std::uint8_t> b) { mcap_file->write(b); }, header,
+        fmt::format("ground {}", kVersion));
+  };
+
   auto on_bytes = [&](runlog::RecordKind kind, Micros t, std::span<const std::uint8_t> bytes) {
+    if (mcap) mcap->record(kind, static_cast<std::uint64_t>(epoch_us + t), bytes);
     if (log) {
       log->record(kind, static_cast<std::uint64_t>(epoch_us + t), bytes);
       check_log();
@@ -231,6 +257,12 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   };
   auto on_note = [&](const SessionNote& n) {
     display.note(n);
+    if (mcap) {
+      const std::string text =
+          nlohmann::json{{"level", level_name(n.level)}, {"text", n.text}}.dump();
+      mcap->record(runlog::RecordKind::kNote, static_cast<std::uint64_t>(epoch_us + n.t_us),
+                   std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+    }
     if (log) {
       log->note(static_cast<std::uint64_t>(epoch_us + n.t_us),
                 {{"level", level_name(n.level)}, {"text", n.text}});
@@ -248,6 +280,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   create_log();
   if (target.emulate) {
     open_log();
+    open_mcap();
     say_plan();
     emu::EmuRobot robot(*target.scenario);
     emu::InProcessRun run(session, robot, *target.scenario);
@@ -309,6 +342,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     // Record times are the driver's clock put on the host monotonic clock.
     epoch_us = steady_us() - driver.now();
     open_log();
+    open_mcap();
     driver.attach(std::move(link));
     driver.on_bytes = on_bytes;
     driver.on_note = on_note;
@@ -352,11 +386,31 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     summary["tracking"]["true_max_err_m"] = *result.true_max_m;
   }
   std::string log_text;
+  if (log) summary["log"] = log->path();
+  const nlohmann::json summary_note = {{"summary", summary}};
+  const auto summary_t_us = static_cast<std::uint64_t>(epoch_us) +
+                            static_cast<std::uint64_t>(result.summary.duration_s * 1e6);
+  std::string mcap_text;
+  if (mcap) {
+    // The same summary NOTE as the log's: the MCAP's "run_summary" metadata.
+    const std::string text = summary_note.dump();
+    mcap->record(runlog::RecordKind::kNote, summary_t_us,
+                 std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+    mcap->finish();
+    try {
+      mcap_file->commit();
+      mcap_text =
+          fmt::format("{} ({} messages)", mcap_file->name(), mcap->writer().message_count());
+    } catch (const Exit& e) {
+      diag::error("{}", e.what());
+      mcap_text = fmt::format("{} NOT WRITTEN", mcap_file->name());
+      if (result.exit_code == kExitOk) result.exit_code = kExitFailure;
+      summary["exit_code"] = result.exit_code;
+    }
+    summary["mcap"] = mcap_text;
+  }
   if (log) {
-    summary["log"] = log->path();
-    log->note(static_cast<std::uint64_t>(epoch_us) +
-                  static_cast<std::uint64_t>(result.summary.duration_s * 1e6),
-              {{"summary", summary}});
+    log->note(summary_t_us, summary_note);
     log->close();
     check_log();
     log_text = log->path();
@@ -391,6 +445,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
                         format_length(*result.true_max_m)));
     }
     if (log) r.add("log", log_text);
+    if (mcap) r.add("mcap", mcap_text);
     fmt::print("{}", r.str());
   }
   return result;

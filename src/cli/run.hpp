@@ -29,7 +29,8 @@ struct RunTarget {
 struct RunUi {
   bool quiet = false;
   bool json = false;      // summary as JSON on stdout
-  std::string log_path;   // "" = no log
+  std::string log_path;   // "" = no log, "-" = stdout
+  std::string mcap_path;  // "" = none: the run as MCAP, written during the run
   std::string title;      // "circle, H2, emulator (scenario nominal)"
   std::string plan_text;  // the link plan, said once the port is open ("" = none)
 };

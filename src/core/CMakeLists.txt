@@ -7,6 +7,8 @@ ground_library(ground_core ALIAS ground::core
     gains.cpp
     input_file.cpp
     jsonconf.cpp
+    mcap.cpp
+    mcap_export.cpp
     metrics.cpp
     motor_driver.cpp
     path.cpp

@@ -1,6 +1,8 @@
 #include "ground/io/runlog_writer.hpp"
 
 #include <cerrno>
+#include <csignal>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -43,6 +45,30 @@ std::unique_ptr<RunLogWriter> RunLogWriter::create_file(const std::string& path,
   return std::unique_ptr<RunLogWriter>(new RunLogWriter(fd, path));
 }
 
+std::unique_ptr<RunLogWriter> RunLogWriter::create_stdout(std::error_code& ec, std::string& why) {
+  ec.clear();
+  std::fflush(stdout);
+  if (::isatty(STDOUT_FILENO) == 1) {
+    ec = std::make_error_code(std::errc::inappropriate_io_control_operation);
+    why =
+        "--log -: stdout is a terminal, and a run log is binary; pipe it (--log - | ground "
+        "replay -) or redirect it to a file";
+    return nullptr;
+  }
+  const int fd = ::fcntl(STDOUT_FILENO, F_DUPFD_CLOEXEC, 3);
+  if (fd < 0 || ::dup2(STDERR_FILENO, STDOUT_FILENO) < 0) {
+    const int e = errno;
+    if (fd >= 0) ::close(fd);
+    ec = std::error_code(e, std::system_category());
+    why = fmt::format("--log -: cannot use stdout: {}", std::strerror(e));
+    return nullptr;
+  }
+  std::signal(SIGPIPE, SIG_IGN);
+  auto w = std::unique_ptr<RunLogWriter>(new RunLogWriter(fd, "stdout"));
+  w->to_stdout_ = true;
+  return w;
+}
+
 bool RunLogWriter::write_header(const nlohmann::json& header, std::error_code& ec,
                                 std::string& why) {
   runlog::append_header(buf_, header);
@@ -58,7 +84,7 @@ void RunLogWriter::discard() {
   if (fd_ < 0) return;
   ::close(fd_);
   fd_ = -1;
-  ::unlink(path_.c_str());
+  if (!to_stdout_) ::unlink(path_.c_str());
 }
 
 RunLogWriter::RunLogWriter(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
@@ -122,7 +148,7 @@ void RunLogWriter::flush_if_due() {
 void RunLogWriter::close() {
   if (fd_ < 0) return;
   flush();
-  ::fsync(fd_);
+  if (!to_stdout_) ::fsync(fd_);
   ::close(fd_);
   fd_ = -1;
 }

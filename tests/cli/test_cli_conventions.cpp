@@ -16,6 +16,7 @@
 
 namespace {
 
+using ::testing::ContainsRegex;
 using ::testing::HasSubstr;
 using ::testing::Not;
 using ::testing::StartsWith;
@@ -83,6 +84,114 @@ TEST(Dash, ReplayDashReadsTheLogFromStdin) {
   EXPECT_EQ(bad.code, 2);
   EXPECT_THAT(bad.err, StartsWith("ground: error: stdin: "));
   std::filesystem::remove(log);
+}
+
+// `ground tx --log -`: the binary run log on stdout, piped into `ground replay -`, is the log a
+// file gets of the same seeded run; the summary is on stderr (stdout is the log's alone).
+TEST(Dash, TxLogDashPipesTheRunLogIntoReplay) {
+  const std::string g = GROUND_BINARY;
+  const std::string run = " tx --traj line --length 0.3 --emulate --seed 7";
+  const std::string file_log = scratch("file.glog"), piped = scratch("piped.glog"),
+                    tx_err = scratch("tx.err"), rep_out = scratch("rep.json"),
+                    rep_err = scratch("rep.err"), codes = scratch("codes");
+  // Same wall-clock stamp in both headers (SOURCE_DATE_EPOCH, as the golden runs use).
+  const std::string env = "SOURCE_DATE_EPOCH=0 ";
+  const std::string pipeline = "bash -c '" + env + g + run + " --log - 2>" + tx_err + " | tee " +
+                               piped + " | " + g + " replay --json - >" + rep_out + " 2>" +
+                               rep_err + "; echo ${PIPESTATUS[0]} ${PIPESTATUS[2]} >" + codes + "'";
+  ASSERT_EQ(std::system(pipeline.c_str()), 0);
+  EXPECT_EQ(slurp(codes), "0 0\n") << slurp(tx_err) << slurp(rep_err);
+  // The summary went to stderr, in the usual table, naming where the log went.
+  const std::string err = slurp(tx_err);
+  EXPECT_THAT(err, HasSubstr("run summary: line"));
+  EXPECT_THAT(err, ContainsRegex("\n  log +stdout\n"));
+
+  ASSERT_EQ(std::system((env + g + run + " --log " + file_log + " >/dev/null 2>&1").c_str()), 0);
+  const Result from_file = ground("replay --json " + file_log);
+  ASSERT_EQ(from_file.code, 0) << from_file.err;
+  auto j_file = nlohmann::json::parse(from_file.out);
+  auto j_pipe = nlohmann::json::parse(slurp(rep_out));
+  EXPECT_EQ(j_pipe["log"], "-");
+  EXPECT_EQ(j_pipe["recorded"]["log"], "stdout");  // the summary tx recorded in the log
+  j_file.erase("log");
+  j_pipe.erase("log");
+  j_file["recorded"].erase("log");
+  j_pipe["recorded"].erase("log");
+  EXPECT_EQ(j_file, j_pipe);
+  // Byte for byte the same records (COBS-framed, each ending in 0x00) after the header (whose
+  // command line differs: --log - or FILE), but for the last record: the summary note, which
+  // names where the log went ("log": FILE or "stdout").
+  const std::string a = slurp(file_log), b = slurp(piped);
+  ASSERT_GT(b.size(), 1000u);
+  const auto before_last = [](const std::string& s) {
+    // Header: magic 8, version 2, flags 2, json_len 4, json, crc 4 (LOGFORMAT.md).
+    const std::size_t json_len = static_cast<unsigned char>(s[12]) |
+                                 static_cast<std::size_t>(static_cast<unsigned char>(s[13])) << 8 |
+                                 static_cast<std::size_t>(static_cast<unsigned char>(s[14])) << 16;
+    const std::size_t records = 16 + json_len + 4;
+    return s.substr(records, s.rfind('\0', s.size() - 2) + 1 - records);
+  };
+  EXPECT_EQ(before_last(a), before_last(b));
+  EXPECT_NE(a, b);
+  for (const std::string& f : {file_log, piped, tx_err, rep_out, rep_err, codes})
+    std::filesystem::remove(f);
+}
+
+TEST(Dash, TxLogDashIsRefusedOnATerminalAndBesideJson) {
+  // --json is stdout's too: refused before anything starts (exit 2), as traj refuses it.
+  const Result json = ground("tx --traj line --length 0.3 --emulate --log - --json");
+  EXPECT_EQ(json.code, 2);
+  EXPECT_EQ(json.err, "ground: error: --log - and --json: both would be on stdout\n");
+  EXPECT_EQ(json.out, "");
+  // A terminal gets no binary: refused, saying how to use it.
+  if (std::system("command -v script >/dev/null 2>&1") != 0) GTEST_SKIP() << "no script(1)";
+  const std::string out = scratch("tty.txt");
+  const std::string cmd = std::string("NO_COLOR=1 script -qec \"'") + GROUND_BINARY +
+                          "' tx --traj line --length 0.3 --emulate --log -; echo exit=\\$?\" "
+                          "/dev/null > " +
+                          out;
+  std::system(cmd.c_str());
+  const std::string seen = slurp(out);
+  EXPECT_THAT(seen, HasSubstr("ground: error: --log -: stdout is a terminal, and a run log is "
+                              "binary; pipe it (--log - | ground replay -) or redirect it to a "
+                              "file"));
+  EXPECT_THAT(seen, HasSubstr("exit=2"));
+  std::filesystem::remove(out);
+}
+
+// --mcap: refused before anything starts when it cannot be written or would share stdout;
+// `-` gives the MCAP on stdout (magic at both ends) and the report on stderr.
+TEST(Dash, McapBadPathsAreRefusedFirstAndDashIsStdout) {
+  const std::string log = scratch("m.glog");
+  const Result noroom =
+      ground("tx --traj line --length 0.3 --emulate --log " + log + " --mcap /no/such/dir/x.mcap");
+  EXPECT_EQ(noroom.code, 2);
+  EXPECT_THAT(noroom.err, HasSubstr("ground: error: --mcap /no/such/dir/x.mcap: cannot create a "
+                                    "file in /no/such/dir: No such file or directory"));
+  EXPECT_FALSE(std::filesystem::exists(log)) << "the log was created before the refusal";
+  const Result both = ground("tx --traj line --length 0.3 --emulate --no-log --mcap - --json");
+  EXPECT_EQ(both.code, 2);
+  EXPECT_EQ(both.err, "ground: error: --mcap - and --json: both would be on stdout\n");
+
+  const std::string mcap = scratch("piped.mcap"), err = scratch("mcap.err");
+  const std::string cmd = std::string(GROUND_BINARY) +
+                          " tx --traj line --length 0.3 --emulate -q --log " + log +
+                          " --mcap - 2>" + err + " | cat > " + mcap;
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string bytes = slurp(mcap);
+  const std::string magic = "\x89MCAP0\r\n";
+  ASSERT_GT(bytes.size(), 1000u);
+  EXPECT_EQ(bytes.substr(0, 8), magic);
+  EXPECT_EQ(bytes.substr(bytes.size() - 8), magic);
+  EXPECT_THAT(slurp(err), ContainsRegex("\n  mcap +stdout \\([0-9]+ messages\\)\n"));
+  const Result rep_dir = ground("replay " + log + " --mcap .");
+  EXPECT_EQ(rep_dir.code, 2);
+  EXPECT_THAT(rep_dir.err, HasSubstr(": is a directory"));
+  const Result rep_json = ground("replay " + log + " --json --mcap -");
+  EXPECT_EQ(rep_json.code, 2);
+  EXPECT_EQ(rep_json.err,
+            "ground: error: --json and --mcap - both write to stdout: give --mcap a file\n");
+  for (const std::string& f : {log, mcap, err}) std::filesystem::remove(f);
 }
 
 // ---- --json ---------------------------------------------------------------------------------

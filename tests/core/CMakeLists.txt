@@ -9,3 +9,4 @@ ground_add_test(NAME test_sensors SOURCES test_sensors.cpp LIBS ground::core tes
 target_include_directories(test_sensors PRIVATE ${PROJECT_SOURCE_DIR}/src/firmware/include)
 ground_add_test(NAME test_metrics SOURCES test_metrics.cpp LIBS ground::core)
 ground_add_test(NAME test_svg SOURCES test_svg.cpp LIBS ground::core)
+ground_add_test(NAME test_mcap SOURCES test_mcap.cpp LIBS ground::core LABELS mcap)

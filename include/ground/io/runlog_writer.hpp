@@ -33,8 +33,16 @@ class RunLogWriter {
   // opened and its header (which holds the port's clock) is written after.
   static std::unique_ptr<RunLogWriter> create_file(const std::string& path, std::error_code& ec,
                                                    std::string& why);
+  // `--log -`: the log written to standard output (a pipe or a file, never a terminal:
+  // refused, as binary on a terminal is useless). The writer takes a duplicate of fd 1, and fd 1
+  // is then pointed at stderr, so that nothing printed afterwards (a summary, a stray message)
+  // can land inside the binary stream; SIGPIPE is ignored, so a reader that goes away makes the
+  // log's writes fail (error(), a warning and exit 5) instead of killing the run while the
+  // robot moves. path() is then "stdout".
+  static std::unique_ptr<RunLogWriter> create_stdout(std::error_code& ec, std::string& why);
   bool write_header(const nlohmann::json& header, std::error_code& ec, std::string& why);
-  // Closes and removes a file created by create_file() (the port could not be opened).
+  // Closes and removes a file created by create_file() (the port could not be opened); on
+  // stdout it only closes it (the reader sees a log without header: nothing).
   void discard();
   ~RunLogWriter();
 
@@ -50,6 +58,7 @@ class RunLogWriter {
   void close();
 
   const std::string& path() const { return path_; }
+  bool to_stdout() const { return to_stdout_; }
   std::error_code error() const { return error_; }
   std::uint64_t bytes_written() const { return written_; }
   // The time of the last record written whole, and how many were (after the header).
@@ -62,6 +71,7 @@ class RunLogWriter {
 
   int fd_ = -1;
   std::string path_;
+  bool to_stdout_ = false;
   std::vector<std::uint8_t> buf_;
   std::chrono::steady_clock::time_point oldest_{};
   std::error_code error_;

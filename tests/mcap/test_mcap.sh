@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# MCAP export, end to end: `ground tx --emulate ... --log run.glog --mcap tx.mcap` writes the
+# MCAP during the run; `ground replay run.glog --mcap replay.mcap` exports the log afterwards:
+# the same records, so the same bytes. Then check_mcap.cjs reads it with @mcap/core under node
+# and checks every channel, the message counts and values against `ground replay --json` and
+# `--csv` of the same log.
+#   test_mcap.sh GROUND NODE NODE_MODULES SCENARIO
+set -euo pipefail
+ground=$1 node=$2 modules=$3 scenario=$4
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+fail() { echo "FAIL: $*" >&2; exit 1; }
+[ -f "$modules/@mcap/core/package.json" ] ||
+  fail "@mcap/core is not installed in $modules (scripts/setup installs it with npm)"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cd "$work"
+
+"$ground" tx --traj circle --radius 0.3 --emulate --scenario "$scenario" --seed 11 -q \
+  --log run.glog --mcap tx.mcap > tx.out || fail "tx exited $?: $(cat tx.out)"
+grep -q "^  mcap  *tx.mcap ([0-9]* messages)" tx.out || fail "tx's summary names the MCAP: $(cat tx.out)"
+[ -z "$(ls -A . | grep -v '^\(run.glog\|tx.mcap\|tx.out\)$')" ] || fail "left behind: $(ls -A)"
+"$ground" replay run.glog --mcap replay.mcap > replay.out || fail "replay exited $?"
+grep -q "^  mcap  *replay.mcap ([0-9]* messages on 14 channels, [0-9]* bytes)" replay.out ||
+  fail "replay's report names the MCAP: $(cat replay.out)"
+cmp tx.mcap replay.mcap || fail "the MCAP written during the run differs from the log's export"
+"$ground" replay run.glog --json > replay.json
+"$ground" replay run.glog --csv run.csv > /dev/null
+NODE_PATH=$modules "$node" "$here/check_mcap.cjs" tx.mcap replay.json run.csv
