@@ -194,6 +194,27 @@ TEST(Dash, McapBadPathsAreRefusedFirstAndDashIsStdout) {
   for (const std::string& f : {log, mcap, err}) std::filesystem::remove(f);
 }
 
+// A full disk under the MCAP: the run completes and its log is whole, the MCAP is named as not
+// written and the exit code is 1 (an output that could not be written); replay the same.
+TEST(Dash, McapWriteErrorIsExit1AfterACompleteRun) {
+  const std::string log = scratch("full.glog");
+  const Result tx =
+      ground("tx --traj line --length 0.3 --emulate --log " + log + " --mcap /dev/full");
+  EXPECT_EQ(tx.code, 1) << tx.err;
+  EXPECT_THAT(tx.err, HasSubstr("ground: error: --mcap /dev/full: cannot write: No space left on "
+                                "device"));
+  EXPECT_THAT(tx.out, ContainsRegex("\n  mcap +/dev/full NOT WRITTEN\n"));
+  EXPECT_THAT(tx.out, HasSubstr("completed (trajectory completed)"));
+  const Result rep = ground("replay " + log + " --json");
+  ASSERT_EQ(rep.code, 0) << rep.err;
+  EXPECT_EQ(nlohmann::json::parse(rep.out)["outcome"], "completed");
+  const Result full = ground("replay " + log + " --mcap /dev/full");
+  EXPECT_EQ(full.code, 1);
+  EXPECT_THAT(full.err, HasSubstr("ground: error: --mcap /dev/full: cannot write: No space left "
+                                  "on device"));
+  std::filesystem::remove(log);
+}
+
 // ---- --json ---------------------------------------------------------------------------------
 
 TEST(Json, TrajPrintsItsResultAsJson) {
