@@ -30,7 +30,8 @@ for sub in $("$g" completion bash | sed -n 's/^      \(.*\)) sub=.*/\1/p' | tr '
   # NAME: "ground-SUB - DESCRIPTION", the description being the one the CLI definition gives
   # (the first line of `ground SUB --help`), roff's \- read back as -.
   name=$(sed -n '/^\.SH NAME$/{n;p;q}' "$page" | sed 's/\\-/-/g')
-  want="ground-$sub - $("$g" "$sub" --help | head -n 1)"
+  "$g" "$sub" --help > "$work/help.txt"  # not piped into head: pipefail would see SIGPIPE
+  want="ground-$sub - $(head -n 1 "$work/help.txt")"
   [ "$name" = "$want" ] || fail "$page: NAME line '$name', expected '$want'"
 done
 grep -F -q -- '\-\-traj' "$stage/share/man/man1/ground-tx.1" || fail "ground-tx.1 lacks --traj"
