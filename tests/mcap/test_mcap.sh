@@ -4,7 +4,7 @@
 # the same records, so the same bytes. Then check_mcap.cjs reads it with @mcap/core under node
 # and checks every channel, the message counts and values against `ground replay --json` and
 # `--csv` of the same log.
-#   test_mcap.sh GROUND NODE NODE_MODULES SCENARIO
+#   test_mcap.sh GROUND NODE NODE_MODULES SCENARIO|pty   (pty: over a real pty to `ground emu --pty`)
 set -euo pipefail
 ground=$1 node=$2 modules=$3 scenario=$4
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -15,8 +15,23 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
 
-"$ground" tx --traj circle --radius 0.3 --emulate --scenario "$scenario" --seed 11 -q \
-  --log run.glog --mcap tx.mcap > tx.out || fail "tx exited $?: $(cat tx.out)"
+if [ "$scenario" = pty ]; then
+  # A real link in real time: `ground emu --pty` as a separate process, the host clock.
+  "$ground" emu --pty > emu.out 2> emu.err &
+  emu=$!
+  trap 'kill $emu 2>/dev/null || true; rm -rf "$work"' EXIT
+  for _ in $(seq 50); do [ -s emu.out ] && break; sleep 0.1; done
+  port=$(head -n 1 emu.out)
+  [ -n "$port" ] || fail "ground emu --pty printed no pty: $(cat emu.err)"
+  "$ground" tx --traj line --length 0.3 --speed 0.2 --port "$port" -q \
+    --log run.glog --mcap tx.mcap > tx.out || fail "tx exited $?: $(cat tx.out)"
+  kill $emu
+  wait $emu 2>/dev/null || true
+  rm -f emu.out emu.err
+else
+  "$ground" tx --traj circle --radius 0.3 --emulate --scenario "$scenario" --seed 11 -q \
+    --log run.glog --mcap tx.mcap > tx.out || fail "tx exited $?: $(cat tx.out)"
+fi
 grep -q "^  mcap  *tx.mcap ([0-9]* messages)" tx.out || fail "tx's summary names the MCAP: $(cat tx.out)"
 [ -z "$(ls -A . | grep -v '^\(run.glog\|tx.mcap\|tx.out\)$')" ] || fail "left behind: $(ls -A)"
 "$ground" replay run.glog --mcap replay.mcap > replay.out || fail "replay exited $?"
