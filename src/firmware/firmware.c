@@ -344,6 +344,7 @@ static void control_tick(fw_state* fw, uint32_t now) {
   ins.valid = 0;
   hal->read_encoders(hal->ctx, &enc_l, &enc_r);
   hal->read_ins(hal->ctx, &ins);
+  fw->est.driven = (uint8_t)(fw_run_active(fw->state) ? 1u : 0u);
   fw_est_update(&fw->est, fw->params_ok ? &fw->model : NULL, enc_l, enc_r, &ins, dt);
 
   if (fw_run_active(fw->state)) {

@@ -21,7 +21,11 @@ void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right) {
   est->ins.ax_mps2 = 0.0f;
   est->ins.ay_mps2 = 0.0f;
   est->ins.valid = 0;
-  est->rest_ms = 0;
+  /* Never moved since init: at rest at once (fw_init reads the encoder baseline with the
+   * motors at 0 V), so the heading holds and the bias is learned from the first tick. */
+  est->rest_ms = (uint8_t)FW_REST_MS;
+  est->bias_n = 0;
+  est->driven = 0;
 }
 
 void fw_est_reset_pose(fw_estimator* est) {
@@ -76,11 +80,19 @@ void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left, i
     est->rest_ms = 0;
   }
 
-  if (ins_ok && est->rest_ms >= FW_REST_MS) {
-    /* Standing still: the gyro reads its bias; the heading holds. */
-    est->gyro_bias =
-        fw_clampf(lowpass(est->gyro_bias, ins->yaw_rate_radps, dt / (dt + FW_REST_BIAS_TAU_S)),
-                  -FW_GYRO_BIAS_MAX, FW_GYRO_BIAS_MAX);
+  if (ins_ok && est->rest_ms >= FW_REST_MS && !est->driven) {
+    /* Standing still: the gyro reads its bias; the heading holds. The running mean of the
+     * first samples (weight 1/n) until it is no faster than the low-pass: the bias is known
+     * after a few ticks, not after several time constants. */
+    float w = dt / (dt + FW_REST_BIAS_TAU_S);
+    if (est->bias_n < 255u) {
+      est->bias_n = (uint8_t)(est->bias_n + 1u);
+    }
+    if (1.0f / (float)est->bias_n > w) {
+      w = 1.0f / (float)est->bias_n;
+    }
+    est->gyro_bias = fw_clampf(lowpass(est->gyro_bias, ins->yaw_rate_radps, w), -FW_GYRO_BIAS_MAX,
+                               FW_GYRO_BIAS_MAX);
     rate = 0.0f;
     dth = 0.0f;
   } else if (ins_ok) {

@@ -15,17 +15,42 @@ BAUDS = [9600, 19200, 38400, 57600, 115200]
 TRAJS = ["circle", "square"]
 
 
+def cobs_decode(enc):
+    out, i = bytearray(), 0
+    while i < len(enc):
+        c = enc[i]
+        i += 1
+        if c == 0 or i + c - 1 > len(enc):
+            return None
+        out += enc[i:i + c - 1]
+        i += c - 1
+        if c < 0xFF and i < len(enc):
+            out.append(0)
+    return bytes(out)
+
+
 def records(path):
+    """(header, kind, t_us, payload length) of every record (LOGFORMAT.md, formats 1 and 2)."""
     data = open(path, "rb").read()
+    (version,) = struct.unpack_from("<H", data, 8)
     (jlen,) = struct.unpack_from("<I", data, 12)
     header = json.loads(data[16:16 + jlen])
     off = 16 + jlen + 4
-    while off + 12 <= len(data):
-        sync, kind, ln, t = struct.unpack_from("<BBHQ", data, off)
-        if sync != 0xA5 or off + 12 + ln + 4 > len(data):
-            break
+    if version == 1:
+        while off + 12 <= len(data):
+            sync, kind, ln, t = struct.unpack_from("<BBHQ", data, off)
+            if sync != 0xA5 or off + 12 + ln + 4 > len(data):
+                break
+            yield header, kind, t, ln
+            off += 12 + ln + 4
+        return
+    # Format 2: COBS(kind u8 | len u16 | t_us u64 | payload | crc32) blocks, each ending in 0x00.
+    for block in data[off:].split(b"\x00"):
+        body = cobs_decode(block) if block else None
+        if body is None or len(body) < 15:
+            continue
+        kind, ln, t = struct.unpack_from("<BHQ", body, 0)
         yield header, kind, t, ln
-        off += 12 + ln + 4
 
 
 def use(path, byte_rate):

@@ -63,10 +63,9 @@ TEST(FwEstimator, LowPassFirstStepMatchesTheCutOff) {
 }
 
 TEST(FwEstimator, GyroBiasIsLearnedAtRest) {
-  // At rest (no encoder counts): the gyro reads a 0.05 rad/s bias, the INS yaw a constant
-  // 0.3 rad. After FW_REST_MS (10 ticks of 10 ms) the bias is low-passed with tau = 0.1 s: after 1
-  // s it is 0.05 (1 - (1 - a)^90), a = 0.01/0.11, i.e. within 1e-4; the heading never moves, and
-  // the INS absolute yaw is not used for it.
+  // At rest (no encoder counts since init): the gyro reads a 0.05 rad/s bias, the INS yaw a
+  // constant 0.3 rad. The bias is the running mean of the readings (then a low-pass, tau 0.1 s):
+  // after 1 s it is 0.05; the heading never moves, and the INS absolute yaw is not used for it.
   const fw_model m = est_model();
   fw_estimator e;
   fw_est_init(&e, 0, 0);
@@ -76,10 +75,48 @@ TEST(FwEstimator, GyroBiasIsLearnedAtRest) {
     fw_est_update(&e, &m, 0, 0, &ins, 0.01f);
     max_dev = std::max(max_dev, std::abs(static_cast<double>(e.kin.theta)));
   }
-  EXPECT_NEAR(e.gyro_bias, 0.05, 1e-4);
-  // Before rest is declared (10 ticks) the gyro is integrated through the filter: at most
-  // 10 ticks of 0.05 rad/s = 5 mrad.
-  EXPECT_LT(max_dev, 0.005);
+  EXPECT_NEAR(e.gyro_bias, 0.05, 1e-6);
+  // Never moved since init: at rest from the first tick, so the heading holds throughout (before
+  // issue 11's fix, 10 ticks of 0.05 rad/s went into it first: 2.7 mrad).
+  EXPECT_EQ(max_dev, 0.0);
+}
+
+TEST(FwEstimator, GyroBiasIsKnownAfterAFewTicksAtRestFromInit) {
+  // A constant 0.02 rad/s bias, no noise: the running mean has it exactly from the first rest
+  // sample, so a START 50 ms after power-up finds it known. Before (low-pass only, tau 0.1 s, and
+  // rest only after 100 ms without counts) it was 0 at 50 ms and 63 % of it at 200 ms.
+  const fw_model m = est_model();
+  fw_estimator e;
+  fw_est_init(&e, 0, 0);
+  const fw_ins_reading ins{0.0f, 0.02f, 0.0f, 0.0f, 1};
+  for (int k = 0; k < 5; ++k) fw_est_update(&e, &m, 0, 0, &ins, 0.01f);
+  EXPECT_NEAR(e.gyro_bias, 0.02, 1e-7);
+  EXPECT_EQ(e.kin.theta, 0.0f);
+  // After motion (counts), rest again needs FW_REST_MS without a count, then the low-pass.
+  fw_est_update(&e, &m, 1, 1, &ins, 0.01f);
+  EXPECT_EQ(e.rest_ms, 0u);
+}
+
+TEST(FwEstimator, CreepBelowOneCountWhileDrivenIsNotLearnedAsBias) {
+  // The bias (0.01 rad/s) is learned at rest; then a run holds the start point with the motors
+  // on (driven) and the robot turns slowly, -0.002 rad/s, without one encoder count in 0.3 s (at
+  // 0.1 m half track that is 0.06 mm at each wheel, under the 0.15 mm of one count). The gyro
+  // reads 0.01 - 0.002 = 0.008 rad/s. That is not rest: the bias stays 0.01 and the heading
+  // follows the turn (the wheels' zero pulls it back at wc = 1 rad/s: after 0.3 s it is about
+  // -0.002 (0.3 - 0.3^2 ...) ~ -0.5 mrad). Before issue 11's fix the estimator took those ticks for
+  // rest: the bias went to 0.0081 and the heading stayed 0 while the robot turned.
+  const fw_model m = est_model();
+  fw_estimator e;
+  fw_est_init(&e, 0, 0);
+  const fw_ins_reading still{0.0f, 0.01f, 0.0f, 0.0f, 1};
+  for (int k = 0; k < 50; ++k) fw_est_update(&e, &m, 0, 0, &still, 0.01f);
+  ASSERT_NEAR(e.gyro_bias, 0.01, 1e-6);
+  e.driven = 1;
+  const fw_ins_reading turning{0.0f, 0.008f, 0.0f, 0.0f, 1};
+  for (int k = 0; k < 30; ++k) fw_est_update(&e, &m, 0, 0, &turning, 0.01f);
+  EXPECT_NEAR(e.gyro_bias, 0.01, 2e-4);
+  EXPECT_LT(e.kin.theta, -3e-4);
+  EXPECT_GT(e.kin.theta, -6e-4);
 }
 
 TEST(FwEstimator, GyroBiasIsLearnedFromTheWheelsWhileMoving) {

@@ -485,3 +485,51 @@ TEST(TxEmulateInterrupt, SigintStopsThenEstopsAndExits130) {
 
 }  // namespace
 }  // namespace ground::itest
+
+namespace ground::itest {
+namespace {
+
+// ---- the line's speed and the estimator (issue 11) ------------------------------------------
+
+// The reference scenario with every random source off (INS noise, link jitter) but its gyro bias
+// (0.01 rad/s), its link at `baud`: the run is deterministic, and only its timing depends on the
+// line (a slower line takes longer to reach START).
+std::string quiet_reference(unsigned baud) {
+  nlohmann::json j = jsonconf::load_file(kConfig + "scenarios/reference.json");
+  j["ins"]["yaw_noise_std_rad"] = 0.0;
+  j["ins"]["yaw_rate_noise_std_radps"] = 0.0;
+  j["ins"]["accel_noise_std_mps2"] = 0.0;
+  for (const char* dir : {"uplink", "downlink"}) {
+    j[dir]["jitter_ms"] = 0.0;
+    j[dir]["baud"] = baud;
+  }
+  return j.dump(2);
+}
+
+TEST(TxEmulateLink, TrueErrorDoesNotDependOnTheLinesSpeed) {
+  // The robot's own error (estimate against reference) was the same at every baud, its true
+  // error was not: 9600 baud 0.607 mm, 38400 0.440, 115200 0.735 on this scenario, and the same
+  // 0.467-0.473 mm at every baud without the gyro bias. The firmware learned the bias at rest
+  // only after 100 ms without counts, with a 0.1 s low-pass, and took ARMED (motors on, the
+  // robot creeping below one count while holding its start point) for rest: the bias estimate
+  // at the start of the run depended on how long the handshake and the prefill took, i.e. on the
+  // line. Now the bias is known after a few ticks at rest and only learned with the motors off.
+  const std::string dir = test_dir();
+  double rms[2] = {0, 0};
+  const unsigned bauds[2] = {9600, 115200};
+  for (int i = 0; i < 2; ++i) {
+    const std::string scen = dir + "/quiet_" + std::to_string(bauds[i]) + ".json";
+    write_file(scen, quiet_reference(bauds[i]));
+    const TxRun r = tx_emulate(dir, {"--traj", "circle", "--scenario", scen, "--no-log"},
+                               "quiet_" + std::to_string(bauds[i]));
+    ASSERT_EQ(r.out.status.code, 0) << r.out.err;
+    rms[i] = r.summary.at("tracking").at("true_rms_err_m").get<double>();
+  }
+  std::printf("[ figures  ] true rms, quiet reference circle: 9600 baud %.3f mm, 115200 %.3f mm\n",
+              rms[0] * 1e3, rms[1] * 1e3);
+  EXPECT_NEAR(rms[0] / rms[1], 1.0, 0.05);
+  EXPECT_LT(rms[1], 0.55e-3);  // the bias no longer adds to it (0.47 mm without any bias)
+}
+
+}  // namespace
+}  // namespace ground::itest

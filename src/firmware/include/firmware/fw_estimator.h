@@ -14,9 +14,14 @@
  *   theta += (g - b) dt + k1 e dt,   b -= k2 e dt   (g: gyro rate, b: bias estimate)
  * with k1 = 2 wc, k2 = wc^2 (critically damped), wc = FW_HEADING_CROSSOVER: the gyro rules
  * above wc (wheel slip, encoder quantisation), the wheels below it (no drift).
- * At rest (no encoder count for FW_REST_MS of ticks) the gyro's reading is its bias: b is
- * learned with the time constant FW_REST_BIAS_TAU_S and the heading holds, so a robot that
- * stood still starts with its bias known.
+ * At rest (no encoder count for FW_REST_MS, or none since fw_est_init, and the motors not
+ * driven) the gyro's reading is its bias: b is the running mean of the rest samples for the
+ * first FW_REST_BIAS_TAU_S worth of them, then a low-pass with that time constant, and the
+ * heading holds, so a robot that stood still for a few ticks starts with its bias known. While
+ * the motors are driven (`driven`, a run is active: ARMED holds its start point with the motors
+ * on) "no encoder count" is not rest: the robot can creep and turn below one count (1440
+ * counts/rev: 0.15 mm at the wheel), and that turn would be learned as bias and hidden from the
+ * heading (issue 11: it made the true error depend on how long START took to arrive).
  * The INS absolute yaw is not used for the heading, only reported: a magnetometer yaw is
  * noisy and disturbed indoors, and aligning it with the odometry frame from any one reading
  * turns that reading's noise into a lasting heading error (0.01 rad of yaw noise gave 9.7 mm
@@ -48,6 +53,8 @@ typedef struct fw_estimator {
   int32_t enc[2];      /* last encoder counts, left, right */
   fw_ins_reading ins;  /* last INS reading (for telemetry) */
   uint8_t rest_ms;     /* [ms] of consecutive ticks without an encoder count (saturates) */
+  uint8_t bias_n;      /* gyro samples averaged into gyro_bias at rest so far (saturates) */
+  uint8_t driven;      /* set by the caller: the motors are commanded (a run is active) */
 } fw_estimator;
 
 void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right);
