@@ -8,6 +8,7 @@
 // firmware's reference, after the settling time.
 #include <fmt/core.h>
 #include <unistd.h>
+#include <algorithm>
 
 #include <cerrno>
 #include <cstdio>
@@ -206,9 +207,21 @@ void run_bench(const BenchArgs& a, Context& ctx) {
       "kHz plant, control every {} ms)\n",
       total_virtual, total_wall, total_wall > 0 ? total_virtual / total_wall : 0.0,
       control_periods_text(robot, scenarios));
-  table += h2_ok ? "H2 with these gains is no worse than Kanayama+PI in the reference scenario.\n"
-                 : "H2 with these gains is WORSE than Kanayama+PI in the reference scenario (or a "
-                   "run failed).\n";
+  // The verdict (and the exit code) is about the reference scenario; without it, say so rather
+  // than claim a result for a scenario that was not run.
+  const bool ran_reference = std::any_of(
+      rows.begin(), rows.end(), [](const Row& row) { return row.scenario == "reference"; });
+  if (!ran_reference) {
+    table += h2_ok ? "No verdict on H2 against Kanayama+PI: the reference scenario was not run "
+                     "(every run completed).\n"
+                   : "A run failed (and the reference scenario, which the verdict is about, was "
+                     "not run).\n";
+  } else {
+    table += h2_ok ? "H2 with these gains is no worse than Kanayama+PI in the reference "
+                     "scenario.\n"
+                   : "H2 with these gains is WORSE than Kanayama+PI in the reference scenario "
+                     "(or a run failed).\n";
+  }
   if (!a.json.empty()) {
     write_out(
         a.json,

@@ -66,8 +66,8 @@ std::optional<std::string> unknown_subcommand(const CLI::App& app, int argc, cha
 // The exit codes of the subcommands that do not state their own in their footer.
 const std::map<std::string, std::string> kExitCodes = {
     {"bench",
-     "Exit codes: 0 H2 no worse than Kanayama+PI in the reference scenario, 1 worse (or a run "
-     "failed), 2 usage or configuration error."},
+     "Exit codes: 0 H2 no worse than Kanayama+PI in the reference scenario (without it in the "
+     "run: every run completed), 1 worse (or a run failed), 2 usage or configuration error."},
     {"emu",
      "Exit codes: 0 stopped (Ctrl-C or --duration), 2 usage or configuration error, 3 link "
      "error."},

@@ -96,8 +96,11 @@ void run_rows(const std::vector<Row>& rows, const std::string& dir, TestPty& pty
       argv = {"/bin/sh", "-c", cmd};
     }
     ++n;
+    // An old build (GROUND_TABLE_BINARY) runs in the test's directory, beside its config/.
+    SpawnOptions where;
+    if (std::getenv("GROUND_TABLE_BINARY")) where.cwd = dir;
     const RunOutput r = run(argv, dir + "/out" + std::to_string(n) + ".txt",
-                            dir + "/err" + std::to_string(n) + ".txt", row_timeout());
+                            dir + "/err" + std::to_string(n) + ".txt", row_timeout(), where);
     // Every way the row can fail, each said (the row's output once, at the end).
     std::string why;
     const std::string all = r.err + r.out;

@@ -131,6 +131,23 @@ TEST(BenchMonteCarlo, BadArgumentsGetNamedErrors) {
   }
 }
 
+// The verdict line and the exit code are about the reference scenario: a bench without it says
+// there is no verdict (before, it claimed "no worse ... in the reference scenario" for a run of
+// all_effects alone, where H2 is worse on the square).
+TEST(Bench, VerdictOnlyWhenTheReferenceScenarioRan) {
+  const std::string dir = test_dir();
+  const RunOutput r = ground(dir, {"bench", "--scenario", "nominal", "--traj", "circle"});
+  ASSERT_FALSE(r.timed_out);
+  EXPECT_EQ(r.status.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("No verdict on H2 against Kanayama+PI: the reference scenario was "
+                               "not run (every run completed)."));
+  EXPECT_THAT(r.out, Not(HasSubstr("in the reference scenario.")));
+  const RunOutput ref = ground(dir, {"bench", "--scenario", "reference", "--traj", "square"});
+  ASSERT_FALSE(ref.timed_out);
+  EXPECT_THAT(ref.out, HasSubstr("than Kanayama+PI in the reference scenario"));
+  EXPECT_THAT(ref.out, Not(HasSubstr("No verdict")));
+}
+
 TEST(TxEmulate, WarnsWhenTheScenarioEncodersDifferFromTheRobots) {
   // The robot is told 1440 counts/rev (config/robot.json); the scenario's encoders have 1500.
   // Allowed, but the warning comes first, before the run starts.
