@@ -340,7 +340,8 @@ McResult mc_merge(const std::vector<std::pair<std::string, McResult>>& parts) {
   out.shard.reset();
   out.runs.clear();
   std::map<std::uint64_t, std::string> owner;
-  for (const auto& [name, p] : parts) {
+  for (const auto& [part_name, p] : parts) {
+    const std::string& name = part_name;  // (clang 14 cannot capture a structured binding)
     auto differs = [&](const char* what, const std::string& mine, const std::string& theirs) {
       if (mine != theirs)
         throw ConfigError(

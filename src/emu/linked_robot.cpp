@@ -18,10 +18,19 @@ void LinkedRobot::step(Micros t) {
 }
 
 void LinkedRobot::sample_truth(Micros t, const std::function<void(const Truth&)>& hook) {
-  if (hook && t >= next_truth_us_) {
-    hook(robot_.truth());
-    next_truth_us_ = t + truth_every_us_;
-  }
+  if (!hook || t < next_truth_us_) return;
+  // A sample is taken at a control tick, where the firmware's reference pairs with the state
+  // (EmuRobot::truth). When the tick phase is not that of the sampling (the real-time emulator
+  // re-bases its ticks after an overrun on a loaded host), the sample waits for the next tick:
+  // sampled off the ticks, no sample had a reference for the rest of the run. At most the
+  // longest control period (50 ms) late, so samples keep coming when nothing ticks. Sampling
+  // finer than the control period (a test of every plant step) is never delayed.
+  constexpr Micros kMaxWaitForTickUs = 50'000;
+  const Micros tick_us = Micros{robot_.firmware().control_period_ms} * 1000;
+  if (truth_every_us_ >= tick_us && !robot_.ticked_now() && t < next_truth_us_ + kMaxWaitForTickUs)
+    return;
+  hook(robot_.truth());
+  next_truth_us_ = t + truth_every_us_;
 }
 
 }  // namespace ground::emu

@@ -122,6 +122,10 @@ Truth EmuRobot::truth() const {
   return t;
 }
 
+bool EmuRobot::ticked_now() const {
+  return fw_->last_tick_us == static_cast<std::uint32_t>(now_);
+}
+
 std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const Truth& t) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double v[10] = {t.t_s,

@@ -24,7 +24,8 @@ using Bytes = std::vector<std::uint8_t>;
 struct Cursor {
   const Bytes& b;
   std::size_t pos = 0;
-  std::uint64_t get(int n) {
+  std::uint64_t get(int n) {  // a little-endian integer of n <= 8 bytes
+    EXPECT_LE(n, 8);
     EXPECT_LE(pos + n, b.size());
     std::uint64_t v = 0;
     for (int i = 0; i < n; ++i) v |= std::uint64_t{b.at(pos + i)} << (8 * i);
@@ -236,7 +237,7 @@ TEST(Mcap, ChunksIndexesSummaryAndFooterAgree) {
       EXPECT_EQ(m.str(), "tool");
       EXPECT_EQ(m.str(), "ground");
     } else if (r.op == 0x08) {
-      c.get(16);
+      c.pos += 16;  // two u64 fields not checked here
       const auto at = static_cast<std::size_t>(c.get(8));
       const auto len = static_cast<std::size_t>(c.get(8));
       ASSERT_TRUE(by_offset.count(at));

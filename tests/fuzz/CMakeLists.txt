@@ -37,6 +37,7 @@ set(GROUND_FUZZ_TARGETS fuzz_decoder)
 foreach(t fuzz_runlog fuzz_config fuzz_waypoints fuzz_session)
   add_executable(${t} ${t}.cpp)
   target_link_libraries(${t} PRIVATE ground::core ground::emu)
+  target_compile_definitions(${t} PRIVATE GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined
                          -fno-sanitize-recover=undefined)
   target_link_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <memory>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "ground/config.hpp"
@@ -25,11 +26,14 @@
 
 namespace {
 
+// The session as `ground tx --emulate --traj line --length 0.3 --controller kanayama_pi` with
+// the shipped configuration configures it (the seeds of tests/fuzz/make_seeds.py are runs of
+// that command).
 ground::SessionConfig make_config() {
-  const ground::RobotConfig robot = ground::RobotConfig::from_json(
-      ground::jsonconf::parse(R"({"mass_kg": 1.5})", "robot"), "robot");
-  ground::GainsConfig gains = ground::GainsConfig::from_json(
-      ground::jsonconf::parse(R"({"controller": "kanayama_pi"})", "gains"), "gains");
+  const std::string dir = std::string(GROUND_SOURCE_DIR) + "/config/";
+  const ground::RobotConfig robot = ground::RobotConfig::load(dir + "robot.json");
+  ground::GainsConfig gains = ground::GainsConfig::load(dir + "gains.json");
+  gains.controller = ground::Controller::kKanayamaPi;
   ground::SessionConfig cfg;
   const ground::TrajectorySpec spec = ground::TrajectorySpec::from_json(
       ground::jsonconf::parse(R"({"kind": "line", "length_m": 0.3})", "traj"), "traj");
@@ -45,7 +49,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static const ground::SessionConfig cfg = [] {
     try {
       return make_config();
-    } catch (const ground::ConfigError&) {
+    } catch (const ground::ConfigError& e) {
+      std::fprintf(stderr, "fuzz_session: the session's configuration is refused: %s\n", e.what());
       std::abort();
     }
   }();
@@ -127,7 +132,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     run_timers(now + 10'000'000);
   }
   if (report) {
-    std::fprintf(stderr, "fuzz_session: phase at the end of the input %d, outcome %s, %llu frames\n",
+    std::fprintf(stderr,
+                 "fuzz_session: phase at the end of the input %d, outcome %s, %llu frames\n",
                  static_cast<int>(reached), ground::outcome_name(s.outcome()),
                  static_cast<unsigned long long>(frames));
   }

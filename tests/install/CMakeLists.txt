@@ -14,7 +14,7 @@ ground_add_test(NAME install_runs TIMEOUT 120
 ground_add_test(NAME install_find_package TIMEOUT 300
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_find_package.sh ${stage}
           ${CMAKE_CURRENT_SOURCE_DIR}/consumer ${CMAKE_C_COMPILER} ${CMAKE_CXX_COMPILER}
-          ${PROJECT_VERSION})
+          ${PROJECT_VERSION} "${CMAKE_CXX_FLAGS}" "${CMAKE_EXE_LINKER_FLAGS}")
 find_package(Python3 COMPONENTS Interpreter)
 ground_add_test(NAME install_bash_completion TIMEOUT 60
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_completion.py ${stage})

@@ -84,6 +84,9 @@ class EmuRobot {
   // ran at now().
   Truth truth() const;
   const fw_state& firmware() const { return *fw_; }
+  // Whether the firmware ran a control tick at the current instant (only then does truth()
+  // carry the firmware's reference: it is that of the tick).
+  bool ticked_now() const;
   const Plant& plant() const { return plant_; }
   Micros now() const { return now_; }
 
