@@ -38,6 +38,16 @@ struct TelemetryPoint {
   std::uint32_t session = 0;
 };
 
+// A timed happening of the run for plots (kept with the points, options.keep_points):
+// kind "resend" (a SETPOINTS frame carried samples already sent; count = how many),
+// "robot_event" (an EVENT frame; text = its name, e.g. "underrun stop"), "frames_lost" (a gap
+// in the robot's frame sequence before this frame; count = frames missing).
+struct RunEvent {
+  double t_s = 0;  // host time since the first byte of the run [s]
+  std::string kind, text;
+  std::uint64_t count = 1;
+};
+
 struct AnalyzerOptions {
   double settle_s = 2.0;               // [s] error statistics count from this trajectory time on
   double converge_threshold_m = 0.01;  // [m] convergence: error stays below this
@@ -95,6 +105,8 @@ class RunAnalyzer {
   const std::vector<TelemetryPoint>& points() const { return points_; }
   // Moves the points out (the analyzer keeps none after this).
   std::vector<TelemetryPoint> take_points() { return std::move(points_); }
+  // The run's events so far (see RunEvent; empty unless options.keep_points).
+  const std::vector<RunEvent>& events() const { return events_; }
   RunSummary summary() const;
   // The reference samples of the last segment (index k at k * period).
   const std::vector<std::optional<wire::Setpoint>>& samples() const { return samples_; }
@@ -116,6 +128,7 @@ class RunAnalyzer {
   std::optional<std::int64_t> t0_us_;
   double t_last_s_ = 0;
   std::vector<TelemetryPoint> points_;
+  std::vector<RunEvent> events_;
   std::vector<std::optional<wire::Setpoint>> samples_;
   std::uint16_t period_ms_ = 0;
   bool started_ = false;
@@ -144,6 +157,7 @@ struct LogAnalysis {
   std::uint64_t tx_records = 0, rx_records = 0, note_records = 0, truth_records = 0;
   RunSummary summary;
   std::vector<TelemetryPoint> points;  // every telemetry frame (when options.keep_points)
+  std::vector<RunEvent> events;        // timed events (when options.keep_points)
   // Session notes in order: {"level", "text", "t_s"} (t_s: host time since the first TX/RX
   // record [s]). The summary NOTE is not among them.
   std::vector<nlohmann::json> notes;

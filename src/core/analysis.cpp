@@ -12,6 +12,21 @@
 #include "ground/metrics.hpp"
 
 namespace ground {
+namespace {
+
+std::string event_text(std::uint8_t code) {
+  switch (code) {
+#define GROUND_EVENT_CASE(NAME, CODE, text) \
+  case CODE:                                \
+    return text;
+    RL_EVENT_CODES(GROUND_EVENT_CASE)
+#undef GROUND_EVENT_CASE
+    default:
+      return fmt::format("event {}", code);
+  }
+}
+
+}  // namespace
 
 RunAnalyzer::RunAnalyzer(AnalyzerOptions options) : opt_(options) {}
 
@@ -42,14 +57,19 @@ void RunAnalyzer::on_tx_frame(const wire::Frame& f, double t_s) {
     period_ms_ = sp->period_ms;
     const std::size_t end = sp->first_index + sp->samples.size();
     if (samples_.size() < end) samples_.resize(end);
+    std::uint64_t resent = 0;
     for (std::size_t i = 0; i < sp->samples.size(); ++i) {
       auto& slot = samples_[sp->first_index + i];
       if (slot) {
         ++s_.retransmitted_samples;
+        ++resent;
       } else {
         ++distinct_samples_;
       }
       slot = sp->samples[i];
+    }
+    if (resent && opt_.keep_points) {
+      events_.push_back({t_s, "resend", fmt::format("{} samples resent", resent), resent});
     }
   } else if (std::holds_alternative<wire::Start>(f.msg)) {
     if (!started_) ++s_.segments;
@@ -70,7 +90,11 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
   ++s_.rx_frames;
   if (last_rx_seq_) {
     const auto gap = static_cast<std::uint16_t>(f.seq - *last_rx_seq_ - 1u);
-    if (gap != 0 && gap < 1000) s_.rx_seq_gaps += gap;  // a huge jump is a robot reset
+    if (gap != 0 && gap < 1000) {  // a huge jump is a robot reset
+      s_.rx_seq_gaps += gap;
+      if (opt_.keep_points)
+        events_.push_back({t_s, "frames_lost", fmt::format("{} frames lost", gap), gap});
+    }
   }
   last_rx_seq_ = f.seq;
 
@@ -94,6 +118,7 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
     if (e->code == RL_EV_UNDERRUN_STOP) ++s_.underruns;
     if (e->code == RL_EV_ESTOP) ++s_.estops;
     if (e->code == RL_EV_RESET) ++s_.resets;
+    if (opt_.keep_points) events_.push_back({t_s, "robot_event", event_text(e->code), 1});
     return;
   }
   const auto* tm = std::get_if<wire::Telemetry>(&f.msg);
@@ -332,6 +357,7 @@ LogAnalysis analyze_log(runlog::Parser& parser, const std::string& name,
   out.summary = analyzer.summary();
   out.samples = analyzer.samples();
   out.period_ms = analyzer.period_ms();
+  out.events = analyzer.events();
   out.points = analyzer.take_points();
   return out;
 }

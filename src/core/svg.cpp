@@ -63,7 +63,47 @@ Plot& Plot::size(double w, double h) {
 }
 
 Plot& Plot::line(std::string label, std::vector<Eigen::Vector2d> points, LineStyle style) {
-  series_.push_back({std::move(label), std::move(points), std::move(style)});
+  series_.push_back({std::move(label), std::move(points), std::move(style), {}, {}, false});
+  return *this;
+}
+
+Plot& Plot::tag(std::string gid, std::string attrs) {
+  if (!series_.empty()) {
+    series_.back().gid = std::move(gid);
+    series_.back().gattrs = std::move(attrs);
+  }
+  return *this;
+}
+
+Plot& Plot::vline(double x, LineStyle style, std::string gid, std::string title) {
+  vlines_.push_back({x, std::move(style), std::move(gid), std::move(title)});
+  return *this;
+}
+
+Plot& Plot::band(double x0, double x1, std::string color, double opacity, std::string gid) {
+  bands_.push_back({x0, x1, std::move(color), opacity, std::move(gid)});
+  return *this;
+}
+
+Plot& Plot::text(std::string t, const Eigen::Vector2d& at, std::string color, std::string anchor,
+                 double dy_px, std::string gid) {
+  texts_.push_back({std::move(t), at, std::move(color), std::move(anchor), dy_px, std::move(gid)});
+  return *this;
+}
+
+Plot& Plot::legend_entry(std::string label, LineStyle style, bool swatch) {
+  series_.push_back({std::move(label), {}, std::move(style), {}, {}, swatch});
+  return *this;
+}
+
+Plot& Plot::legend_below(bool on) {
+  legend_below_ = on;
+  return *this;
+}
+
+Plot& Plot::y_range(double lo, double hi) {
+  y_lo_ = lo;
+  y_hi_ = hi;
   return *this;
 }
 
@@ -103,6 +143,10 @@ std::string marker_shape(Shape shape, double x, double y, double s, const std::s
       return fmt::format(
           R"(<polygon points="{},{} {},{} {},{}" fill="{}" stroke="#000" stroke-width="0.8"/>)",
           num(x), num(y - s), num(x - s), num(y + s), num(x + s), num(y + s), color);
+    case Shape::kRing:
+      return fmt::format(
+          R"(<circle cx="{}" cy="{}" r="{}" fill="none" stroke="{}" stroke-width="2.5"/>)", num(x),
+          num(y), num(s), color);
     case Shape::kCross:
       return fmt::format(R"(<path d="M{} {}L{} {}M{} {}L{} {}" stroke="{}" stroke-width="2"/>)",
                          num(x - s), num(y - s), num(x + s), num(y + s), num(x - s), num(y + s),
@@ -149,6 +193,9 @@ std::string Plot::render() const {
   const double xs0 = x1 - x0, ys0 = y1 - y0;
   pad(x0, x1, ys0);
   pad(y0, y1, xs0);
+  if (std::isfinite(y_lo_)) y0 = y_lo_;
+  if (std::isfinite(y_hi_)) y1 = y_hi_;
+  if (!(y1 > y0)) y1 = y0 + 1;
 
   // Plot area in pixels.
   const double left = 72, right = 24, top = title_.empty() ? 24 : 44, bottom = 56;
@@ -168,7 +215,14 @@ std::string Plot::render() const {
   auto py = [&](double y) { return top + (y1 - y) * sy; };
 
   std::string out;  // the body; the header is added at the end, when the width is known
-  double total_width = width_;
+  double total_width = width_, total_height = height_;
+  auto gid_attr = [&](const std::string& gid) {
+    return gid.empty() ? std::string() : fmt::format(R"( id="{}")", escape(id_ + "-" + gid));
+  };
+  // Repeated elements (events, bands) get a class, not an id (ids are unique).
+  auto class_attr = [&](const std::string& cls) {
+    return cls.empty() ? std::string() : fmt::format(R"( class="{}")", escape(id_ + "-" + cls));
+  };
   if (!title_.empty()) {
     out += fmt::format(R"(<text x="{}" y="26" text-anchor="middle" font-size="15">{}</text>)"
                        "\n",
@@ -233,7 +287,25 @@ std::string Plot::render() const {
       R"~(<g clip-path="url(#{})" fill="none" stroke-linejoin="round" stroke-linecap="round">)~"
       "\n",
       clip_id);
+  for (const auto& b : bands_) {
+    const double a = px(std::min(b.x0, b.x1)), z = px(std::max(b.x0, b.x1));
+    out += fmt::format(
+        R"(<rect{} x="{}" y="{}" width="{}" height="{}" fill="{}" fill-opacity="{}" stroke="none"/>)"
+        "\n",
+        class_attr(b.gid), num(a), num(top), num(std::max(0.8, z - a)), num(ph), b.color,
+        b.opacity);
+  }
+  for (const auto& v : vlines_) {
+    out += fmt::format(
+        R"(<line{0} x1="{3}" y1="{4}" x2="{3}" y2="{5}" stroke="{1}" stroke-width="{2}")",
+        class_attr(v.gid), v.style.color, v.style.width_px, num(px(v.x)), num(top), num(top + ph));
+    if (!v.style.dash.empty()) out += fmt::format(R"( stroke-dasharray="{}")", v.style.dash);
+    if (v.style.opacity < 1) out += fmt::format(R"( stroke-opacity="{}")", v.style.opacity);
+    out += v.title.empty() ? "/>\n" : fmt::format("><title>{}</title></line>\n", escape(v.title));
+  }
   for (const auto& s : series_) {
+    if (!s.gid.empty())
+      out += fmt::format("<g{}{}{}>\n", gid_attr(s.gid), s.gattrs.empty() ? "" : " ", s.gattrs);
     std::string attrs =
         fmt::format(R"(stroke="{}" stroke-width="{}")", s.style.color, s.style.width_px);
     if (!s.style.dash.empty()) attrs += fmt::format(R"( stroke-dasharray="{}")", s.style.dash);
@@ -255,6 +327,7 @@ std::string Plot::render() const {
       pts += num(px(p.x())) + "," + num(py(p.y()));
     }
     flush();
+    if (!s.gid.empty()) out += "</g>\n";
   }
   out += "</g>\n";
   for (const auto& m : markers_) {
@@ -274,7 +347,17 @@ std::string Plot::render() const {
     out += marker_shape(m.style.shape, x, y, m.style.size_px, m.style.color) + "\n";
   }
 
-  // Legend, top right inside the plot.
+  for (const auto& t : texts_) {
+    if (!t.at.allFinite()) continue;
+    out += fmt::format(
+        R"(<text{} x="{}" y="{}" text-anchor="{}" fill="{}" stroke="#fff" stroke-width="3" )"
+        R"(paint-order="stroke" font-weight="bold">{}</text>)"
+        "\n",
+        gid_attr(t.gid), num(px(t.at.x())), num(py(t.at.y()) + t.dy_px), t.anchor, t.color,
+        escape(t.text));
+  }
+
+  // Legend: below the axes (legend_below), or top right inside the plot.
   std::vector<std::pair<const std::string*, int>>
       entries;  // label, index (series >= 0, marker < 0)
   for (std::size_t i = 0; i < series_.size(); ++i) {
@@ -312,32 +395,63 @@ std::string Plot::render() const {
         ly = c[1];
       }
     }
-    if (best > 0) {
-      // Every corner would hide data: put the legend beside the plot, widening the page.
-      lx = left + pw + 12;
-      ly = top;
-      total_width = width_ + lw + 16;
+    // Entry positions (relative to the box): one column, or rows under the x label when below.
+    std::vector<std::pair<double, double>> at;
+    double box_w = lw, box_h = lh;
+    if (legend_below_) {
+      double x = 0, y = 0, row_w = 0;
+      for (const auto& e : entries) {
+        const double w = 44 + 6.6 * static_cast<double>(e.first->size()) + 10;
+        if (x > 0 && x + w > pw) {
+          x = 0;
+          y += 18;
+        }
+        at.emplace_back(x, y);
+        x += w;
+        row_w = std::max(row_w, x);
+      }
+      box_w = row_w + 4;
+      box_h = y + 26;
+      lx = left;
+      ly = height_ - 4;
+      total_height = height_ + box_h + 6;
+    } else {
+      for (std::size_t k = 0; k < entries.size(); ++k)
+        at.emplace_back(0.0, 18.0 * static_cast<double>(k));
+      if (best > 0) {
+        // Every corner would hide data: put the legend beside the plot, widening the page.
+        lx = left + pw + 12;
+        ly = top;
+        total_width = width_ + lw + 16;
+      }
     }
     out += fmt::format(
-        R"(<g><rect x="{}" y="{}" width="{}" height="{}" fill="#fff" fill-opacity="0.85" stroke="#999"/>)"
+        R"(<g{}><rect x="{}" y="{}" width="{}" height="{}" fill="#fff" fill-opacity="0.85" stroke="#999"/>)"
         "\n",
-        num(lx), num(ly), num(lw), num(lh));
+        gid_attr("legend"), num(lx), num(ly), num(box_w), num(box_h));
     for (std::size_t k = 0; k < entries.size(); ++k) {
-      const double cy = ly + 13 + 18.0 * static_cast<double>(k);
+      const double ex = lx + at[k].first, cy = ly + 13 + at[k].second;
       const int idx = entries[k].second;
       if (idx >= 0) {
-        const LineStyle& st = series_[static_cast<std::size_t>(idx)].style;
-        out += fmt::format(
-            R"(<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="{}"{}/>)",
-            num(lx + 8), num(cy), num(lx + 34), num(cy), st.color, st.width_px,
-            st.dash.empty() ? "" : fmt::format(R"( stroke-dasharray="{}")", st.dash));
+        const Series& sr = series_[static_cast<std::size_t>(idx)];
+        const LineStyle& st = sr.style;
+        if (sr.swatch) {
+          out += fmt::format(
+              R"(<rect x="{}" y="{}" width="26" height="10" fill="{}" fill-opacity="{}"/>)",
+              num(ex + 8), num(cy - 5), st.color, std::max(0.3, st.opacity));
+        } else {
+          out += fmt::format(
+              R"(<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="{}"{}/>)",
+              num(ex + 8), num(cy), num(ex + 34), num(cy), st.color, st.width_px,
+              st.dash.empty() ? "" : fmt::format(R"( stroke-dasharray="{}")", st.dash));
+        }
       } else {
         const MarkerStyle& st = markers_[static_cast<std::size_t>(-1 - idx)].style;
-        out += marker_shape(st.shape, lx + 21, cy, std::min(5.0, st.size_px), st.color);
+        out += marker_shape(st.shape, ex + 21, cy, std::min(5.0, st.size_px), st.color);
       }
       out += fmt::format(R"(<text x="{}" y="{}">{}</text>)"
                          "\n",
-                         num(lx + 40), num(cy + 4), escape(*entries[k].first));
+                         num(ex + 40), num(cy + 4), escape(*entries[k].first));
     }
     out += "</g>\n";
   }
@@ -346,10 +460,10 @@ std::string Plot::render() const {
              R"(<svg xmlns="http://www.w3.org/2000/svg" width="{0}" height="{1}" viewBox="0 0 {0} {1}" )"
              R"(font-family="Helvetica, Arial, sans-serif" font-size="12">)"
              "\n",
-             total_width, height_) +
+             total_width, total_height) +
          fmt::format(R"(<rect width="{}" height="{}" fill="#fff"/>)"
                      "\n",
-                     total_width, height_) +
+                     total_width, total_height) +
          out;
 }
 

@@ -249,9 +249,26 @@ json svg_facts(const std::string& svg) {
        "    strokes[p.get('stroke')] = strokes.get(p.get('stroke'), 0) + "
        "len(p.get('points').split())\n"
        "ids = [e.get('id') for e in root.iter() if e.get('id')]\n"
+       "els = []\n"
+       "for i, e in enumerate(root.iter()):\n"
+       "    if e.get('id') or e.get('class'):\n"
+       "        t = e.find(ns + 'title')\n"
+       "        els.append({'order': i, 'tag': e.tag.replace(ns, ''), 'id': e.get('id'),\n"
+       "                    'class': e.get('class'), 'attrib': dict(e.attrib),\n"
+       "                    'title': t.text if t is not None else None, 'text': e.text,\n"
+       "                    'npoints': sum(len(p.get('points').split()) for p in "
+       "e.iter(ns + 'polyline')),\n"
+       "                    'rect': dict(e.find(ns + 'rect').attrib) if e.find(ns + 'rect') is "
+       "not None else None})\n"
+       "poly_order = {}\n"
+       "for i, e in enumerate(root.iter()):\n"
+       "    if e.tag == ns + 'polyline': poly_order.setdefault(e.get('stroke'), i)\n"
+       "circles = [dict(c.attrib) for c in root.iter(ns + 'circle')]\n"
+       "rects = [dict(c.attrib) for c in root.iter(ns + 'rect')]\n"
        "print(json.dumps({'root': root.tag, 'width': root.get('width'), 'texts': texts, 'strokes': "
        "strokes,\n"
-       "                  'ids': ids, 'nested': len(root.findall(ns + 'svg'))}))\n");
+       "                  'ids': ids, 'nested': len(root.findall(ns + 'svg')), 'els': els,\n"
+       "                  'poly_order': poly_order, 'circles': circles, 'rects': rects}))\n");
   const std::string cmd = "python3 '" + script + "' '" + svg + "' > " + scratch("svg_facts.txt") +
                           " 2> " + scratch("svg_err.txt");
   const int status = std::system(cmd.c_str());
@@ -279,7 +296,7 @@ TEST_F(ReplayCli, PlotIsWellFormedSvgWithReferenceAndRobotPaths) {
   const json f = svg_facts(svg);
   ASSERT_FALSE(f.is_discarded());
   EXPECT_EQ(f["root"], "{http://www.w3.org/2000/svg}svg");
-  EXPECT_EQ(f["nested"], 2);  // the path and the error panels
+  EXPECT_EQ(f["nested"], 4);  // the path, the magnified path and the two error panels
   // Both paths, with about one point per telemetry frame: the reference band (#b9d3ec) while
   // running, the robot (#d62728, also the error curve) at every frame.
   const auto frames = tx["telemetry_frames"].get<int>();
@@ -289,7 +306,8 @@ TEST_F(ReplayCli, PlotIsWellFormedSvgWithReferenceAndRobotPaths) {
   EXPECT_GT(f["strokes"]["#d62728"].get<int>(), frames);
   for (const char* t :
        {"reference", "robot (C, estimated)", "start", "end", "x [m]", "y [m]",
-        "trajectory time [s]", "error [mm]", "rms after 2 s", "circle, H2, emulator"}) {
+        "trajectory time [s]", "error [mm]", "rms after 2 s", "circle, H2, emulator", "along-track",
+        "cross-track", "deviation magnified"}) {
     EXPECT_TRUE(has_text(f, t)) << t << " in " << f["texts"].dump();
   }
   // Ids are unique in the document (each panel clips to its own area).
@@ -322,6 +340,162 @@ TEST_F(ReplayCli, CompareShowsBothRunsAndOverlaysThem) {
                         "A error", "B error"}) {
     EXPECT_TRUE(has_text(f, t)) << t << " in " << f["texts"].dump();
   }
+}
+
+// The elements of an svg_facts() document with this id, or with this class.
+std::vector<json> elements(const json& facts, const std::string& key, const std::string& value) {
+  std::vector<json> out;
+  for (const auto& e : facts["els"]) {
+    if (e[key].is_string() && e[key] == value) out.push_back(e);
+  }
+  return out;
+}
+
+// The CSV of a log (ground replay --csv) as columns of numbers by name.
+std::map<std::string, std::vector<double>> csv_columns_of(const std::string& csv) {
+  std::istringstream lines(slurp(csv));
+  std::string line;
+  std::getline(lines, line);
+  const std::vector<std::string> names = split(line);
+  std::map<std::string, std::vector<double>> cols;
+  while (std::getline(lines, line)) {
+    const std::vector<std::string> f = split(line);
+    for (std::size_t i = 0; i < names.size() && i < f.size(); ++i)
+      cols[names[i]].push_back(std::strtod(f[i].c_str(), nullptr));
+  }
+  return cols;
+}
+
+TEST_F(ReplayCli, PlotMagnifiesTheDeviationByARoundFactorTheDataCallsFor) {
+  // A square: millimetre errors on a metre path. The magnified path's factor is the largest
+  // 1, 2, 5 x 10^n with k * (largest deviation after settling) <= a tenth of the path's size,
+  // recomputed here from the CSV of the same log.
+  const std::string log = file("sq.glog"), svg = file("sq.svg"), csv = file("sq.csv");
+  const json tx = record(log, "--traj square");
+  const Result r = ground("replay '" + log + "' --plot '" + svg + "' --csv '" + csv + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json f = svg_facts(svg);
+  ASSERT_FALSE(f.is_discarded());
+  auto cols = csv_columns_of(csv);
+  double max_dev = 0, x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
+  for (std::size_t i = 0; i < cols["t_s"].size(); ++i) {
+    if (cols["has_ref"][i] != 1) continue;
+    x0 = std::min(x0, cols["xr_m"][i]);
+    x1 = std::max(x1, cols["xr_m"][i]);
+    y0 = std::min(y0, cols["yr_m"][i]);
+    y1 = std::max(y1, cols["yr_m"][i]);
+    if (cols["traj_t_s"][i] >= 2.0) max_dev = std::max(max_dev, cols["err_m"][i]);
+  }
+  const double size = std::max(x1 - x0, y1 - y0);
+  ASSERT_GT(max_dev, 1e-4);
+  ASSERT_LT(max_dev, 0.01) << "millimetre errors expected";
+  EXPECT_NEAR(size, 1.0, 0.05);  // the default square's side
+  double want = 1;
+  for (double dec = 1; dec <= 1e6; dec *= 10)
+    for (double m : {1.0, 2.0, 5.0})
+      if (m * dec * max_dev <= 0.1 * size) want = m * dec;
+  const auto robot = elements(f, "id", "zoom-robot");
+  ASSERT_EQ(robot.size(), 1u) << f["ids"].dump();
+  const double k = std::stod(robot[0]["attrib"]["data-magnification"].get<std::string>());
+  EXPECT_EQ(k, want) << "max deviation " << max_dev << " m, path " << size << " m";
+  EXPECT_GT(k, 1);
+  // (the CSV prints micrometres and below to 8 decimals of a metre)
+  EXPECT_NEAR(std::stod(robot[0]["attrib"]["data-max-deviation-m"].get<std::string>()), max_dev,
+              1e-7);
+  // The magnified path has about one point per frame after settling; the legend and the
+  // title state the factor.
+  EXPECT_GT(robot[0]["npoints"].get<int>(), tx["tracking"]["samples"].get<int>() * 9 / 10);
+  char k_text[32];
+  std::snprintf(k_text, sizeof k_text, "%g", k);
+  const std::string times = std::string("\u00d7") + k_text;
+  EXPECT_TRUE(has_text(f, "deviation magnified " + times + " (from t = 2 s)")) << f["texts"].dump();
+  EXPECT_TRUE(has_text(f, "robot, deviation " + times)) << f["texts"].dump();
+}
+
+TEST_F(ReplayCli, PlotErrorPanelsShowRmsAboveTheTraceEventsAndTheLegendOutside) {
+  const std::string log = file("sq.glog"), svg = file("sq.svg");
+  const json tx = record(log, "--traj square");
+  ASSERT_EQ(ground("replay '" + log + "' --plot '" + svg + "'").code, 0);
+  const json f = svg_facts(svg);
+  ASSERT_FALSE(f.is_discarded());
+  // The RMS line is the summary's number, drawn after (over) the error trace, and labelled.
+  const auto rms = elements(f, "id", "error-rms");
+  ASSERT_EQ(rms.size(), 1u) << f["ids"].dump();
+  EXPECT_NEAR(std::stod(rms[0]["attrib"]["data-rms-m"].get<std::string>()),
+              tx["tracking"]["rms_err_m"].get<double>(), 1e-12);
+  EXPECT_GT(rms[0]["order"].get<int>(), f["poly_order"]["#d62728"].get<int>());
+  const auto label = elements(f, "id", "error-rms-label");
+  ASSERT_EQ(label.size(), 1u);
+  EXPECT_THAT(label[0]["text"].get<std::string>(), HasSubstr("rms "));
+  EXPECT_THAT(label[0]["text"].get<std::string>(), HasSubstr(" mm"));
+  // The emulator's true error, from the recorded summary, labelled as such.
+  const auto truth = elements(f, "id", "error-true-rms");
+  ASSERT_EQ(truth.size(), 1u);
+  EXPECT_NEAR(std::stod(truth[0]["attrib"]["data-rms-m"].get<std::string>()),
+              tx["tracking"]["true_rms_err_m"].get<double>(), 1e-12);
+  EXPECT_TRUE(has_text(f, "rms after 2 s (estimated)"));
+  EXPECT_TRUE(has_text(f, "rms after 2 s (true, emulator)"));
+  // Along/cross-track traces, one point per frame with a reference (at most).
+  const auto frames = tx["telemetry_frames"].get<int>();
+  EXPECT_TRUE(has_text(f, "along-track"));
+  EXPECT_TRUE(has_text(f, "cross-track"));
+  EXPECT_GT(f["strokes"]["#1f77b4"].get<int>(), frames / 2);
+  // The square's corners (its lap starts just after one: three more inside the lap) on both
+  // error panels, named in the legends with their number.
+  const auto corners = elements(f, "class", "error-corner");
+  EXPECT_EQ(corners.size(), 3u);
+  EXPECT_EQ(elements(f, "class", "track-corner").size(), corners.size());
+  EXPECT_TRUE(has_text(f, "corner (" + std::to_string(corners.size()) + ")"));
+  // Legends below their panel's data area, never over it.
+  for (const char* panel : {"path", "zoom", "error", "track"}) {
+    SCOPED_TRACE(panel);
+    const auto leg = elements(f, "id", std::string(panel) + "-legend");
+    const auto area = elements(f, "id", std::string(panel) + "-area");
+    ASSERT_EQ(leg.size(), 1u);
+    ASSERT_EQ(area.size(), 1u);
+    const double legend_top = std::stod(leg[0]["rect"]["y"].get<std::string>());
+    const double area_bottom = std::stod(area[0]["rect"]["y"].get<std::string>()) +
+                               std::stod(area[0]["rect"]["height"].get<std::string>());
+    EXPECT_GT(legend_top, area_bottom);
+  }
+  // Start and end on a closed path: a hollow ring (r 9 px) around a smaller filled square
+  // (7 px wide), so neither hides the other.
+  int rings = 0;
+  for (const auto& c : f["circles"])
+    rings +=
+        c["fill"] == "none" && c["stroke"] == "#2ca02c" && std::stod(c["r"].get<std::string>()) > 7;
+  EXPECT_EQ(rings, 1);
+  int ends = 0;
+  for (const auto& rc : f["rects"])
+    ends += rc.value("fill", "") == "#222222" && std::stod(rc["width"].get<std::string>()) < 10;
+  EXPECT_EQ(ends, 2);  // the path's and its legend's
+}
+
+TEST_F(ReplayCli, PlotMarksResendsLostFramesAndRobotEventsOfALossyRun) {
+  const std::string log = file("lossy.glog"), svg = file("lossy.svg");
+  const json tx = record(log, "--traj circle --scenario lossy", false);
+  ASSERT_EQ(ground("replay '" + log + "' --plot '" + svg + "'").code, 0);
+  const json f = svg_facts(svg);
+  ASSERT_FALSE(f.is_discarded());
+  // Each marker's title says what happened; the counts in them never exceed the summary's.
+  auto sum_of = [&](const std::string& cls, const std::string& word) {
+    std::uint64_t n = 0;
+    for (const auto& e : elements(f, "class", cls)) {
+      const std::string t = e["title"].get<std::string>();
+      EXPECT_THAT(t, HasSubstr(word));
+      n += std::stoull(t);
+    }
+    return n;
+  };
+  const auto resent = sum_of("error-resend", "samples resent");
+  const auto lost = sum_of("error-frames_lost", "frames lost");
+  EXPECT_GT(resent + lost, 0u) << "the lossy scenario resends or loses something";
+  EXPECT_LE(resent, tx["link"]["retransmitted_samples"].get<std::uint64_t>());
+  EXPECT_LE(lost, tx["link"]["rx_seq_gaps"].get<std::uint64_t>());
+  if (resent) EXPECT_TRUE(has_text(f, "samples resent ("));
+  if (lost) EXPECT_TRUE(has_text(f, "frames lost ("));
+  EXPECT_EQ(elements(f, "class", "error-robot_event").size() > 0,
+            tx["robot"]["events"].get<int>() > 0);
 }
 
 TEST_F(ReplayCli, TornTailIsFlaggedAndTheRestSummarised) {
