@@ -73,18 +73,31 @@ std::string csv_text(const std::vector<std::pair<double, RefSample>>& s) {
 
 std::string svg_text(const Trajectory& traj, const TrajectorySpec& spec,
                      const std::vector<std::pair<double, RefSample>>& s) {
-  std::vector<Eigen::Vector2d> path, ticks;
+  std::vector<Eigen::Vector2d> path, ticks, speed, omega;
   double next_tick = 1.0;
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
   for (const auto& [t, r] : s) {
     path.push_back(r.p);
+    speed.emplace_back(t, r.speed);
+    omega.emplace_back(t, r.omega);
+    x0 = std::min(x0, r.p.x());
+    x1 = std::max(x1, r.p.x());
+    y0 = std::min(y0, r.p.y());
+    y1 = std::max(y1, r.p.y());
     if (t >= next_tick - 1e-9) {
       ticks.push_back(r.p);
       next_tick += 1.0;
     }
   }
-  svg::Plot plot(fmt::format("{} trajectory: {:.3g} m in {:.3g} s", kind_name(spec.kind),
-                             traj.length(), traj.duration()));
-  plot.labels("x [m]", "y [m]").equal_axes();
+  // The figure-eight's orientation, as drawn: which axis its long side lies along.
+  std::string orientation;
+  if (spec.kind == TrajectoryKind::kFigure8 && !s.empty()) {
+    orientation = (x1 - x0) >= (y1 - y0) ? " · long axis along x (horizontal)"
+                                         : " · long axis along y (vertical)";
+  }
+  svg::Plot plot(fmt::format("{} trajectory: {:.3g} m in {:.3g} s{}", kind_name(spec.kind),
+                             traj.length(), traj.duration(), orientation));
+  plot.id("path").labels("x [m]", "y [m]").equal_axes().size(800, 560).legend_below();
   plot.line("reference p_r", path, {"#1f77b4", 2.0});
   // One dot per second shows where the reference is slow (the ramps) and where it cruises.
   for (std::size_t i = 0; i < ticks.size(); ++i) {
@@ -92,9 +105,40 @@ std::string svg_text(const Trajectory& traj, const TrajectorySpec& spec,
                 {"#1f77b4", svg::Shape::kCircle, std::nullopt, 2.5});
   }
   const RefSample first = traj.sample(0), last = traj.sample(traj.duration());
-  plot.marker("end", last.p, {"#d62728", svg::Shape::kSquare, std::nullopt, 5.0});
-  plot.marker("start", first.p, {"#2ca02c", svg::Shape::kCircle, first.psi, 6.0});
-  return plot.render();
+  // The start a hollow ring, the end a small square inside it on a closed path.
+  plot.marker("start", first.p, {"#2ca02c", svg::Shape::kRing, first.psi, 9.0});
+  plot.marker("end", last.p, {"#d62728", svg::Shape::kSquare, std::nullopt, 3.5});
+
+  // Speed over time: |pdot_r| and the heading rate of the reference.
+  svg::Plot sp("speed of the reference over time");
+  sp.id("speed").labels("time [s]", "speed [m/s], yaw rate [rad/s]").size(800, 300).legend_below();
+  if (!s.empty()) sp.line("", {{s.front().first, 0.0}}, {"#ffffff", 0.0, "", 0.0});
+  sp.line("speed |pdot_r| [m/s]", speed, {"#1f77b4", 1.8});
+  sp.tag("speed-line");
+  sp.line("yaw rate omega [rad/s]", omega, {"#ff7f0e", 1.4, "6 3"});
+  sp.tag("omega-line");
+
+  // Two panels on one page, the path above the speeds.
+  const std::string a = plot.render(), b = sp.render();
+  auto size_of = [](const std::string& doc, const char* name) {
+    const std::string key = std::string(" ") + name + "=\"";
+    const std::size_t at = doc.find(key);
+    return at == std::string::npos ? 0.0 : std::strtod(doc.c_str() + at + key.size(), nullptr);
+  };
+  auto nested = [](std::string doc, double y) {
+    const std::string open = "<svg xmlns=\"http://www.w3.org/2000/svg\" ";
+    if (doc.rfind(open, 0) == 0)
+      doc.replace(0, open.size(), fmt::format("<svg x=\"0\" y=\"{:.1f}\" ", y));
+    return doc;
+  };
+  const double w = std::max(size_of(a, "width"), size_of(b, "width"));
+  const double ha = size_of(a, "height"), h = ha + size_of(b, "height");
+  return fmt::format(
+             "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0:.0f}\" height=\"{1:.0f}\" "
+             "viewBox=\"0 0 {0:.0f} {1:.0f}\" font-family=\"Helvetica, Arial, sans-serif\" "
+             "font-size=\"12\">\n<rect width=\"{0:.0f}\" height=\"{1:.0f}\" fill=\"#fff\"/>\n",
+             w, h) +
+         nested(a, 0) + nested(b, ha) + "</svg>\n";
 }
 
 // The result as text (on stdout, or on stderr when a file is written to stdout) or as JSON.

@@ -273,18 +273,6 @@ std::string key_numbers(const LoadedLog& log) {
   return t;
 }
 
-// The recorded emulator truth of a run (the summary NOTE's tracking.true_rms_err_m), if any.
-std::optional<std::pair<double, double>> recorded_truth(const LoadedLog& log) {
-  if (!log.analysis.recorded_summary || !log.analysis.recorded_summary->is_object())
-    return std::nullopt;
-  const auto t = log.analysis.recorded_summary->find("tracking");
-  if (t == log.analysis.recorded_summary->end() || !t->is_object()) return std::nullopt;
-  const auto rms = t->find("true_rms_err_m"), mx = t->find("true_max_err_m");
-  if (rms == t->end() || !rms->is_number() || mx == t->end() || !mx->is_number())
-    return std::nullopt;
-  return std::make_pair(rms->get<double>(), mx->get<double>());
-}
-
 // Panel time of a host time (the nearest frame with a reference), or NaN when the host time is
 // more than half a second outside the running part.
 double panel_time(const std::vector<TrackPoint>& track, double t_host) {
@@ -521,7 +509,7 @@ std::string render_figure(const std::vector<const LoadedLog*>& logs) {
     err.tag(i == 0 ? "rms" : "rms-b", fmt::format(R"(data-rms-m="{:.9g}")", s.rms_err_m));
     err.text(fmt::format("{}rms {}", tag_of[i], format_length(s.rms_err_m)), {t_hi, y},
              kRmsColor[i], "end", -5, i == 0 ? "rms-label" : "rms-b-label");
-    if (const auto truth = recorded_truth(*logs[i])) {
+    if (const auto truth = recorded_true_error(*logs[i])) {
       const double yt = truth->first * scale;
       err.line(fmt::format("{}rms after {:g} s (true, emulator): {}", tag_of[i], settle,
                            format_length(truth->first)),

@@ -286,6 +286,21 @@ Row int_row(std::string label, std::uint64_t a, std::uint64_t b) {
   return {std::move(label), fmt::format("{}", a), fmt::format("{}", b), ""};
 }
 
+}  // namespace
+
+std::optional<std::pair<double, double>> recorded_true_error(const LoadedLog& log) {
+  if (!log.analysis.recorded_summary || !log.analysis.recorded_summary->is_object())
+    return std::nullopt;
+  const auto t = log.analysis.recorded_summary->find("tracking");
+  if (t == log.analysis.recorded_summary->end() || !t->is_object()) return std::nullopt;
+  const auto rms = t->find("true_rms_err_m"), mx = t->find("true_max_err_m");
+  if (rms == t->end() || !rms->is_number() || mx == t->end() || !mx->is_number())
+    return std::nullopt;
+  return std::make_pair(rms->get<double>(), mx->get<double>());
+}
+
+namespace {
+
 std::vector<Row> compare_rows(const LoadedLog& la, const LoadedLog& lb) {
   const RunSummary& a = la.analysis.summary;
   const RunSummary& b = lb.analysis.summary;
@@ -298,10 +313,27 @@ std::vector<Row> compare_rows(const LoadedLog& la, const LoadedLog& lb) {
   const std::string settle = la.options.settle_s == lb.options.settle_s
                                  ? fmt::format("{:g} s", la.options.settle_s)
                                  : "settling";
-  rows.push_back(num_row(fmt::format("rms error after {} [mm]", settle), a.rms_err_m * 1e3,
-                         b.rms_err_m * 1e3, 3, true));
-  rows.push_back(num_row(fmt::format("max error after {} [mm]", settle), a.max_err_m * 1e3,
-                         b.max_err_m * 1e3, 3, true));
+  rows.push_back(num_row(fmt::format("rms error after {} [mm] (estimated)", settle),
+                         a.rms_err_m * 1e3, b.rms_err_m * 1e3, 3, true));
+  rows.push_back(num_row(fmt::format("max error after {} [mm] (estimated)", settle),
+                         a.max_err_m * 1e3, b.max_err_m * 1e3, 3, true));
+  // The emulator's truth, when the runs recorded it (the summary NOTE): the pose estimate's
+  // error is not in the estimated rows, and it can rank two controllers the other way.
+  const auto ta = recorded_true_error(la), tb = recorded_true_error(lb);
+  if (ta || tb) {
+    auto cell = [](const std::optional<std::pair<double, double>>& t, bool max) {
+      return t ? fmt::format("{:.3f}", (max ? t->second : t->first) * 1e3) : std::string("-");
+    };
+    for (const bool max : {false, true}) {
+      Row r{fmt::format("{} error after {} [mm] (true, emulator)", max ? "max" : "rms", settle),
+            cell(ta, max), cell(tb, max), ""};
+      if (ta && tb) {
+        const double q = ratio(max ? ta->second : ta->first, max ? tb->second : tb->first);
+        r.ratio = std::isfinite(q) ? fmt::format("{:.3g}", q) : "-";
+      }
+      rows.push_back(r);
+    }
+  }
   rows.push_back(num_row("robot-reported rms [mm]", a.rms_err_robot_m * 1e3,
                          b.rms_err_robot_m * 1e3, 3, true));
   rows.push_back({"converged at [s]", a.converge_s ? fmt::format("{:.2f}", *a.converge_s) : "no",
@@ -363,6 +395,11 @@ nlohmann::json compare_json(const LoadedLog& a, const LoadedLog& b) {
   j["ratio_b_over_a"] = {{"rms_err_m", q(sa.rms_err_m, sb.rms_err_m)},
                          {"max_err_m", q(sa.max_err_m, sb.max_err_m)},
                          {"rms_err_robot_m", q(sa.rms_err_robot_m, sb.rms_err_robot_m)},
+                         {"true_rms_err_m",
+                          [&] {
+                            const auto ta = recorded_true_error(a), tb = recorded_true_error(b);
+                            return ta && tb ? q(ta->first, tb->first) : nlohmann::json(nullptr);
+                          }()},
                          {"h2_cost", sa.h2_cost && sb.h2_cost ? q(*sa.h2_cost, *sb.h2_cost)
                                                               : nlohmann::json(nullptr)}};
   return j;

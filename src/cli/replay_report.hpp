@@ -50,6 +50,10 @@ Report summary_report(const LoadedLog& log);
 // (null without a recorded summary), "differences", "notes".
 nlohmann::json summary_json(const LoadedLog& log);
 
+// The emulator's true error (rms, max after settling [m]) the run's recorded summary NOTE
+// carries (tracking.true_rms_err_m, true_max_err_m: `ground tx --emulate` writes them), if any.
+std::optional<std::pair<double, double>> recorded_true_error(const LoadedLog& log);
+
 // Two runs side by side: a table of the metrics (A, B, B/A where a ratio means something).
 std::string compare_table(const LoadedLog& a, const LoadedLog& b);
 nlohmann::json compare_json(const LoadedLog& a, const LoadedLog& b);

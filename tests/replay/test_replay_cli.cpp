@@ -324,8 +324,17 @@ TEST_F(ReplayCli, CompareShowsBothRunsAndOverlaysThem) {
   EXPECT_THAT(r.out, HasSubstr("  A  " + a + ": square, H2, emulator (scenario reference"));
   EXPECT_THAT(r.out,
               HasSubstr("  B  " + b + ": square, Kanayama+PI, emulator (scenario reference"));
-  EXPECT_THAT(r.out, HasSubstr("rms error after 2 s [mm]"));
-  EXPECT_THAT(r.out, HasSubstr("controller                       H2  Kanayama+PI"));
+  EXPECT_THAT(r.out, HasSubstr("rms error after 2 s [mm] (estimated)"));
+  // The emulator's truth both runs recorded, labelled, with A's and B's numbers.
+  char truth_row[160];
+  EXPECT_THAT(r.out, HasSubstr("rms error after 2 s [mm] (true, emulator)"));
+  std::snprintf(truth_row, sizeof truth_row, " %.3f ",
+                ja["tracking"]["true_rms_err_m"].get<double>() * 1e3);
+  EXPECT_THAT(r.out, HasSubstr(truth_row));
+  std::snprintf(truth_row, sizeof truth_row, "%.3f",
+                jb["tracking"]["true_rms_err_m"].get<double>() * 1e3);
+  EXPECT_THAT(r.out, HasSubstr(truth_row));
+  EXPECT_THAT(r.out, HasSubstr("  H2  Kanayama+PI\n"));
   const Result js = ground("replay --compare '" + a + "' '" + b + "' --json");
   ASSERT_EQ(js.code, 0) << js.err;
   const json j = parse_json(js);
@@ -496,6 +505,23 @@ TEST_F(ReplayCli, PlotMarksResendsLostFramesAndRobotEventsOfALossyRun) {
   if (lost) EXPECT_TRUE(has_text(f, "frames lost ("));
   EXPECT_EQ(elements(f, "class", "error-robot_event").size() > 0,
             tx["robot"]["events"].get<int>() > 0);
+}
+
+TEST_F(ReplayCli, TrajPreviewHasASpeedPanelAndStatesTheFigureEightsOrientation) {
+  const std::string svg = file("f8.svg");
+  const Result r = ground("traj figure8 --svg '" + svg + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json f = svg_facts(svg);
+  ASSERT_FALSE(f.is_discarded());
+  EXPECT_EQ(f["nested"], 2);  // the path and the speed panel
+  EXPECT_TRUE(has_text(f, "long axis along x (horizontal)") ||
+              has_text(f, "long axis along y (vertical)"))
+      << f["texts"].dump();
+  EXPECT_TRUE(has_text(f, "speed of the reference over time"));
+  EXPECT_TRUE(has_text(f, "speed |pdot_r| [m/s]"));
+  const auto speed = elements(f, "id", "speed-speed-line");
+  ASSERT_EQ(speed.size(), 1u) << f["ids"].dump();
+  EXPECT_GT(speed[0]["npoints"].get<int>(), 10);
 }
 
 TEST_F(ReplayCli, TornTailIsFlaggedAndTheRestSummarised) {
