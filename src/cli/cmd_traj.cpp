@@ -92,8 +92,17 @@ std::string svg_text(const Trajectory& traj, const TrajectorySpec& spec,
   // The figure-eight's orientation, as drawn: which axis its long side lies along.
   std::string orientation;
   if (spec.kind == TrajectoryKind::kFigure8 && !s.empty()) {
-    orientation = (x1 - x0) >= (y1 - y0) ? " · long axis along x (horizontal)"
-                                         : " · long axis along y (vertical)";
+    // The long axis: towards the point farthest from the centre of the bounding box.
+    const Eigen::Vector2d centre(0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    Eigen::Vector2d far = centre;
+    for (const auto& pt : path)
+      if ((pt - centre).norm() > (far - centre).norm()) far = pt;
+    double deg = std::atan2(far.y() - centre.y(), far.x() - centre.x()) * 180.0 / M_PI;
+    deg = std::fmod(deg + 360.0, 180.0);
+    orientation = deg < 5 || deg > 175 ? " · long axis along x (horizontal)"
+                  : std::fabs(deg - 90) < 5
+                      ? " · long axis along y (vertical)"
+                      : fmt::format(" · long axis at {:.0f}\u00b0 from the x axis", deg);
   }
   svg::Plot plot(fmt::format("{} trajectory: {:.3g} m in {:.3g} s{}", kind_name(spec.kind),
                              traj.length(), traj.duration(), orientation));

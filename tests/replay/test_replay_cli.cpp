@@ -514,8 +514,8 @@ TEST_F(ReplayCli, TrajPreviewHasASpeedPanelAndStatesTheFigureEightsOrientation) 
   const json f = svg_facts(svg);
   ASSERT_FALSE(f.is_discarded());
   EXPECT_EQ(f["nested"], 2);  // the path and the speed panel
-  EXPECT_TRUE(has_text(f, "long axis along x (horizontal)") ||
-              has_text(f, "long axis along y (vertical)"))
+  // The default figure-eight lies diagonally: its title gives the angle of its long axis.
+  EXPECT_TRUE(has_text(f, "long axis at ") && has_text(f, "\u00b0 from the x axis"))
       << f["texts"].dump();
   EXPECT_TRUE(has_text(f, "speed of the reference over time"));
   EXPECT_TRUE(has_text(f, "speed |pdot_r| [m/s]"));
