@@ -539,8 +539,12 @@ TEST_F(ReplayCli, TornTailIsFlaggedAndTheRestSummarised) {
   EXPECT_EQ(j["recorded"], nullptr);  // the summary was the torn record
   EXPECT_EQ(j["tracking"]["rms_err_m"], tx["tracking"]["rms_err_m"]);
   EXPECT_EQ(j["telemetry_frames"], tx["telemetry_frames"]);
-  // Cut at 60 %: a partial run, summarised as far as it goes.
-  spit(file("half.glog"), bytes.substr(0, bytes.size() * 6 / 10 + 3));
+  // Cut at 60 %: a partial run, summarised as far as it goes. The cut must fall inside a record
+  // (not just after a record's 0x00 delimiter, which is a clean end): the log's bytes move with
+  // the paths in its header, so the fixed fraction alone landed on a delimiter in some checkouts.
+  std::size_t cut = bytes.size() * 6 / 10 + 3;
+  while (bytes[cut - 1] == '\0') ++cut;
+  spit(file("half.glog"), bytes.substr(0, cut));
   const Result h = ground("replay '" + file("half.glog") + "'");
   ASSERT_EQ(h.code, 0) << h.err;
   EXPECT_THAT(h.out, HasSubstr("TORN TAIL: the last "));
