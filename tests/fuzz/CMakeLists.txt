@@ -1,6 +1,6 @@
 # libFuzzer targets: only with -DGROUND_BUILD_FUZZ=ON and clang.
-#   CC=clang CXX=clang++ cmake -B build-fuzz -DGROUND_BUILD_FUZZ=ON && cmake --build build-fuzz --target fuzz_decoder
-#   build-fuzz/tests/fuzz/fuzz_decoder -max_total_time=60 build-fuzz/tests/fuzz/corpus
+#   cmake --preset asan && cmake --build build-asan --target fuzz_all   (clang; or scripts/fuzz)
+#   build-asan/tests/fuzz/fuzz_decoder -max_total_time=60 build-asan/tests/fuzz/corpus
 # The codec sources are compiled into the target (not linked from robotlink) so that they
 # carry the fuzzer's coverage instrumentation; that is the one exception to "link the library".
 if(NOT GROUND_BUILD_FUZZ)
@@ -28,10 +28,10 @@ add_custom_target(fuzz_corpus
   DEPENDS fuzz_make_corpus fuzz_decoder
   COMMENT "fuzz seed corpus in ${FUZZ_CORPUS}")
 
-# C++ targets over the core (and the emulator's scenario loader). In the `fuzz` preset every
+# C++ targets over the core (and the emulator's scenario loader). In the `asan` preset every
 # library is compiled with -fsanitize=fuzzer-no-link (coverage) and ASan+UBSan, so linking
 # ground::core gives instrumented code; each target adds the libFuzzer main.
-#   cmake --preset fuzz && cmake --build build-fuzz --target fuzz_all
+#   cmake --preset asan && cmake --build build-asan --target fuzz_all
 #   scripts/fuzz [seconds | -runs=N]      (seed corpora in tests/fuzz/corpus/<target>/)
 set(GROUND_FUZZ_TARGETS fuzz_decoder)
 foreach(t fuzz_runlog fuzz_config fuzz_waypoints fuzz_session)
