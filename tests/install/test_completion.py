@@ -10,12 +10,11 @@ the trajectory kinds, `ground tx --contr<TAB>` completes to --controller, and
 `ground tx --controller <TAB><TAB>` the two controllers.
 """
 import os
-import pty
 import re
-import select
 import sys
 import tempfile
-import time
+
+from pty_shell import PtyShell
 
 stage = os.path.abspath(sys.argv[1])
 loader = "/usr/share/bash-completion/bash_completion"
@@ -32,29 +31,13 @@ env = {
     "PS1": "PROMPT> ",
     "INPUTRC": "/dev/null",
 }
-pid, fd = pty.fork()
-if pid == 0:
-    os.chdir(work)
-    os.execve("/bin/bash", ["bash", "--norc", "--noprofile", "-i"], env)
+shell = PtyShell("/bin/bash", ["bash", "--norc", "--noprofile", "-i"], work, env)
+read_for = shell.read_for
 
-def read_for(seconds):
-    out = b""
-    end = time.time() + seconds
-    while time.time() < end:
-        r, _, _ = select.select([fd], [], [], 0.1)
-        if r:
-            try:
-                chunk = os.read(fd, 65536)
-            except OSError:
-                break
-            if not chunk:
-                break
-            out += chunk
-    return out.decode(errors="replace")
 
 def send(text, wait=1.5):
-    os.write(fd, text.encode())
-    return read_for(wait)
+    return shell.send(text, wait)
+
 
 failures = []
 def expect(cond, what, seen):
@@ -90,7 +73,7 @@ seen = send("ground tx --controller \t", 2.0)
 words = set(re.findall(r"\b(\w+)\b", seen))
 expect({"h2", "kanayama_pi"} <= words, "ground tx --controller <TAB> lists the controllers", seen)
 send("\x15exit\n", 0.5)
-os.waitpid(pid, 0)
+shell.wait()
 
 for f in failures:
     print("FAIL:", f)

@@ -11,14 +11,13 @@ own completion engine, non-interactive. Both check `ground t` -> traj and tx onl
 controllers. Exit 77 (ctest: skipped) with a message when the shell is not installed.
 """
 import os
-import pty
 import re
-import select
 import shutil
 import subprocess
 import sys
 import tempfile
-import time
+
+from pty_shell import PtyShell
 
 shell, stage = sys.argv[1], os.path.abspath(sys.argv[2])
 exe = shutil.which(shell, path="/usr/bin:/bin")
@@ -60,29 +59,8 @@ if shell == "fish":
         # One candidate a line, "WORD<TAB>description": keep the words only.
         check(line, " ".join(l.split("\t")[0] for l in r.stdout.splitlines()))
 else:
-    pid, fd = pty.fork()
-    if pid == 0:
-        os.chdir(work)
-        os.execve(exe, ["zsh", "-f", "-i"], env)
-
-    def read_for(seconds):
-        out = b""
-        end = time.time() + seconds
-        while time.time() < end:
-            r, _, _ = select.select([fd], [], [], 0.1)
-            if r:
-                try:
-                    chunk = os.read(fd, 65536)
-                except OSError:
-                    break
-                if not chunk:
-                    break
-                out += chunk
-        return out.decode(errors="replace")
-
-    def send(text, wait):
-        os.write(fd, text.encode())
-        return read_for(wait)
+    term = PtyShell(exe, ["zsh", "-f", "-i"], work, env)
+    read_for, send = term.read_for, term.send
 
     read_for(1.0)
     send(f"fpath=({stage}/share/zsh/vendor-completions $fpath); autoload -Uz compinit; "
@@ -94,7 +72,7 @@ else:
         check(line, seen.replace(line, " ", 1))
         send("\x15", 0.5)  # Ctrl-U: clear the line
     send("exit\n", 0.5)
-    os.waitpid(pid, 0)
+    term.wait()
 
 for f in failures:
     print("FAIL:", f)
