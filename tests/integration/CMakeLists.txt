@@ -46,8 +46,12 @@ ground_cxx_target(test_integration_golden)
 add_dependencies(test_integration_golden ground)
 
 # The bad-input table of issue 10 (one row per case, the real binary, the port held untouched).
+# SERIAL: it checks that no byte reaches the pty it holds, and a pty's number is reused as soon
+# as it is free: a test beside it whose emulator died leaves `ground tx` reopening that dead
+# path for seconds, and when the table's pty got the number, it is the one reopened (seen under
+# ASan, where the timing lines up: HELLOs and a 115200 termios on the held port from row 3 on).
 ground_add_test(NAME test_integration_bad_input_table SOURCES test_bad_input_table.cpp
-  LIBS itest_support LABELS integration TIMEOUT 120)
+  LIBS itest_support LABELS integration TIMEOUT 120 SERIAL)
 ground_cxx_target(test_integration_bad_input_table)
 add_dependencies(test_integration_bad_input_table ground)
 

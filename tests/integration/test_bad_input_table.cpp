@@ -30,6 +30,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <span>
 
 #include "ground/runlog.hpp"
 #include "itest.hpp"
@@ -120,8 +121,13 @@ void run_rows(const std::vector<Row>& rows, const std::string& dir, TestPty& pty
           why += "\n  words that must be absent: \"" + bad + "\"";
       }
     }
-    if (!pty.drain().empty()) why += "\n  bytes reached the held port";
-    if (pty_speed(pty.slave()) != B9600) why += "\n  the held port's termios was changed";
+    if (const auto b = pty.drain(); !b.empty()) {
+      const auto head = std::span(b).first(std::min<std::size_t>(b.size(), 16));
+      why += fmt::format("\n  {} bytes reached the held port (the first: {:02x})", b.size(),
+                         fmt::join(head, " "));
+    }
+    if (const speed_t s = pty_speed(pty.slave()); s != B9600)
+      why += fmt::format("\n  the held port's termios was changed (speed code {:#o})", s);
     EXPECT_TRUE(why.empty()) << "item " << row.item << ":" << why << "\n  output:\n" << all;
     if (!why.empty()) failed.push_back(row.item + ":" + why);
   }
