@@ -17,9 +17,15 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 # ccache, when installed, for rebuilds (GROUND_CCACHE=OFF to build without it).
 option(GROUND_CCACHE "Compile through ccache when it is installed" ON)
 find_program(GROUND_CCACHE_PROGRAM ccache)
+# Precompiled headers: the heavy header-only libraries a target's units all include, compiled
+# once per target (CLI11 alone costs ~11 s a unit). GROUND_PCH=OFF builds without them.
+option(GROUND_PCH "Precompile the heavy third-party headers (CLI11, nlohmann/json, Asio)" ON)
 if(GROUND_CCACHE AND GROUND_CCACHE_PROGRAM)
-  set(CMAKE_C_COMPILER_LAUNCHER ${GROUND_CCACHE_PROGRAM})
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${GROUND_CCACHE_PROGRAM})
+  # ccache caches a unit built with a precompiled header only with this sloppiness.
+  set(ground_ccache env CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
+      ${GROUND_CCACHE_PROGRAM})
+  set(CMAKE_C_COMPILER_LAUNCHER ${ground_ccache})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${ground_ccache})
 endif()
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
@@ -60,6 +66,20 @@ endfunction()
 function(ground_cxx_target target)
   target_compile_options(${target} PRIVATE ${GROUND_CXX_WARNINGS})
   target_compile_features(${target} PUBLIC cxx_std_20)
+endfunction()
+
+# ground_precompile(target header...): those headers precompiled for the target's C++ units
+# (when GROUND_PCH is on), for a target of C++ units only, with many units that all include them: a
+# precompiled header costs about one unit's build and pays back in each unit after it.
+function(ground_precompile target)
+  if(NOT GROUND_PCH)
+    return()
+  endif()
+  target_precompile_headers(${target} PRIVATE ${ARGN})  # (a C++-only target)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    # Without the timestamp in it, a rebuilt header is hashed by content (ccache).
+    target_compile_options(${target} PRIVATE "SHELL:-Xclang -fno-pch-timestamp")
+  endif()
 endfunction()
 
 # ground_library(name ALIAS ns::name SOURCES ... DEPS ...): a static C++ library with public

@@ -25,6 +25,7 @@ add_executable(ground
 target_link_libraries(ground PRIVATE ground::io ground::emu_rt ground::emu ground::core
                       ground::version ground::diag CLI11::CLI11 fmt::fmt)
 ground_cxx_target(ground)
+ground_precompile(ground <CLI/CLI.hpp> <nlohmann/json.hpp> <fmt/format.h> <ground/io/asio.hpp>)
 set_target_properties(ground PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 # The config search's last directory, <prefix>/share/ground, relative to the binary's
 # directory (resolve.cpp): no path of the source or build tree is compiled in.
