@@ -68,6 +68,16 @@ function(ground_cxx_target target)
   target_compile_features(${target} PUBLIC cxx_std_20)
 endfunction()
 
+# Extra flags for the test executables, glue rather than the code under test. The sanitizer
+# build sets -O0 here: those units build ~40 % faster than at its -O1. Not for the `ground`
+# executable: the inline functions its units share with the libraries (Eigen's, the standard
+# library's) are kept once at link time, from whichever object comes first, so an -O0 unit slows
+# the libraries' code too (the checks of a 200-lap circle took 38 s instead of a few).
+set(GROUND_GLUE_FLAGS "" CACHE STRING "Extra compile flags for the test executables (e.g. -O0)")
+function(ground_glue_target target)
+  target_compile_options(${target} PRIVATE ${GROUND_GLUE_FLAGS})
+endfunction()
+
 # ground_precompile(target header...): those headers precompiled for the target's C++ units
 # (when GROUND_PCH is on), for a target of C++ units only, with many units that all include them: a
 # precompiled header costs about one unit's build and pays back in each unit after it.

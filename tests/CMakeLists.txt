@@ -28,6 +28,7 @@ function(ground_add_test)
     return()
   endif()
   add_executable(${T_NAME} ${T_SOURCES})
+  ground_glue_target(${T_NAME})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${T_NAME} PRIVATE
     GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -6,6 +6,7 @@
 find_package(Python3 COMPONENTS Interpreter)
 
 add_library(itest_support STATIC process.cpp itest.cpp log_util.cpp)
+ground_glue_target(itest_support)
 target_link_libraries(itest_support PUBLIC ground::core test_support GTest::gtest)
 target_compile_definitions(itest_support PRIVATE
   GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -48,8 +49,9 @@ add_dependencies(test_integration_golden ground)
 # The bad-input table of issue 10 (one row per case, the real binary, the port held untouched).
 # SERIAL: it checks that no byte reaches the pty it holds, and a pty's number is reused as soon
 # as it is free: a test beside it whose emulator died leaves `ground tx` reopening that dead
-# path for seconds, and when the table's pty got the number, it is the one reopened (seen under
-# ASan, where the timing lines up: HELLOs and a 115200 termios on the held port from row 3 on).
+# path for seconds, and if the table's pty got the number, that is the port reopened. Seen once
+# in an ASan suite run at -j2 (bytes and a termios change on the held port from row 3 on); not
+# reproduced in 14 runs of the table beside the whole ASan suite since; alone, it cannot happen.
 ground_add_test(NAME test_integration_bad_input_table SOURCES test_bad_input_table.cpp
   LIBS itest_support LABELS integration TIMEOUT 120 SERIAL)
 ground_cxx_target(test_integration_bad_input_table)
