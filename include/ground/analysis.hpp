@@ -8,9 +8,11 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -81,6 +83,9 @@ struct RunSummary {
   std::uint64_t rx_seq_gaps = 0;  // frames lost robot -> ground
   std::uint64_t rx_bytes = 0, tx_bytes = 0, rx_frames = 0, tx_frames = 0;
   std::uint64_t retransmitted_samples = 0;  // samples sent more than once
+  // The most bytes sent / received in any 1 s window of host time (record times in (t - 1 s,
+  // t]): each direction's worst use of the line, against its byte rate (baud / 10 for 8N1).
+  std::uint64_t tx_peak_1s_bytes = 0, rx_peak_1s_bytes = 0;
   std::vector<double> rtt_ms;
   double rtt_p50_ms = 0, rtt_p95_ms = 0, rtt_max_ms = 0;
   // Robot.
@@ -123,6 +128,14 @@ class RunAnalyzer {
   void on_rx_frame(const wire::Frame& f, double t_s);
   std::optional<double> cost() const;
 
+  // Bytes of the last second of one direction, for its worst 1 s window.
+  struct WindowPeak {
+    std::deque<std::pair<std::int64_t, std::size_t>> recent;  // (t_us, bytes), last second
+    std::uint64_t sum = 0;                                    // their bytes
+    std::uint64_t peak = 0;                                   // the largest sum so far
+    void add(std::int64_t t_us, std::size_t bytes);
+  };
+
   AnalyzerOptions opt_;
   wire::Decoder tx_dec_, rx_dec_;
   std::optional<std::int64_t> t0_us_;
@@ -144,6 +157,7 @@ class RunAnalyzer {
   double err_last_m_ = 0;           // ... the last one
   std::uint64_t running_ = 0, saturated_ = 0;
   std::uint64_t distinct_samples_ = 0;
+  WindowPeak tx_window_, rx_window_;
 };
 
 // A whole run log read back (what `ground replay` reports): the records of the file in order,

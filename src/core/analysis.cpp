@@ -30,11 +30,25 @@ std::string event_text(std::uint8_t code) {
 
 RunAnalyzer::RunAnalyzer(AnalyzerOptions options) : opt_(options) {}
 
+void RunAnalyzer::WindowPeak::add(std::int64_t t_us, std::size_t bytes) {
+  // The window ending at each record is every window that can hold the most: a 1 s window
+  // holding the most bytes can be slid forward until it ends at a record without losing any.
+  constexpr std::int64_t kWindowUs = 1'000'000;
+  recent.emplace_back(t_us, bytes);
+  sum += bytes;
+  while (recent.front().first <= t_us - kWindowUs) {
+    sum -= recent.front().second;
+    recent.pop_front();
+  }
+  peak = std::max(peak, sum);
+}
+
 void RunAnalyzer::tx(std::int64_t t_us, std::span<const std::uint8_t> bytes) {
   if (!t0_us_) t0_us_ = t_us;
   const double t = static_cast<double>(t_us - *t0_us_) / 1e6;
   t_last_s_ = std::max(t_last_s_, t);
   s_.tx_bytes += bytes.size();
+  tx_window_.add(t_us, bytes.size());
   tx_dec_.feed(bytes, [&](const wire::Frame& f) { on_tx_frame(f, t); });
 }
 
@@ -43,6 +57,7 @@ void RunAnalyzer::rx(std::int64_t t_us, std::span<const std::uint8_t> bytes) {
   const double t = static_cast<double>(t_us - *t0_us_) / 1e6;
   t_last_s_ = std::max(t_last_s_, t);
   s_.rx_bytes += bytes.size();
+  rx_window_.add(t_us, bytes.size());
   rx_dec_.feed(bytes, [&](const wire::Frame& f) { on_rx_frame(f, t); });
 }
 
@@ -204,6 +219,8 @@ RunSummary RunAnalyzer::summary() const {
   RunSummary s = s_;
   s.duration_s = t_last_s_;
   s.setpoint_samples = distinct_samples_;
+  s.tx_peak_1s_bytes = tx_window_.peak;
+  s.rx_peak_1s_bytes = rx_window_.peak;
   s.traj_duration_s =
       samples_.empty() || period_ms_ == 0 ? 0.0 : (samples_.size() - 1) * (period_ms_ / 1000.0);
   const TrackingMetrics m = tracking_metrics(track_, opt_.settle_s, opt_.converge_threshold_m);
@@ -254,6 +271,8 @@ nlohmann::json RunSummary::to_json() const {
                {"rx_frames", rx_frames},
                {"tx_frames", tx_frames},
                {"retransmitted_samples", retransmitted_samples},
+               {"tx_peak_1s_bytes", tx_peak_1s_bytes},
+               {"rx_peak_1s_bytes", rx_peak_1s_bytes},
                {"rtt_p50_ms", rtt_p50_ms},
                {"rtt_p95_ms", rtt_p95_ms},
                {"rtt_max_ms", rtt_max_ms},

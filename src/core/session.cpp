@@ -394,8 +394,10 @@ bool Session::live(Timer t) const {
       return phase_ != Phase::kHello;
     case Timer::kPing:
       return hello_acked_ && phase_ != Phase::kHello;
-    case Timer::kHeartbeat:
-      return hello_acked_;
+    case Timer::kHeartbeat:  // not before START: the robot's watchdog runs only while ARMED or
+                             // RUNNING (PROTOCOL.md 8.6), and a slow line needs the bytes
+      return hello_acked_ && phase_ != Phase::kParams && phase_ != Phase::kGains &&
+             phase_ != Phase::kPrefill;
     case Timer::kStopTimeout:  // runs once STOP (or ESTOP) is acknowledged, not while retried
       return phase_ == Phase::kStopping && !requests_.pending();
     case Timer::kPhaseDeadline:

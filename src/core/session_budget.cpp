@@ -123,11 +123,15 @@ std::optional<LinkPlan> plan_link(const PlanRequest& r, std::string& why) {
   plan.traffic.telemetry_period_ms = r.telemetry_period_ms;
   plan.traffic.sample_period_ms = r.sample_period_ms;
   plan.traffic.samples_per_frame = r.samples_per_frame;
+  // Each choice is judged by its worst 1 s window, not its mean: a window (t - 1 s, t] of a
+  // stream of frames sent every 1/f s can hold one frame more than f (two at its ends), so the
+  // mean plus one more frame of the stream must stay within the limit (at 19200 baud the
+  // default-like choice of 957 B/s, 49.8 % on average, measured 50.8 % in its worst second).
   const double limit = r.max_fraction * r.byte_rate;
   bool down_ok = false;
   for (unsigned tp : candidates(kTelemetry, r.telemetry_period_ms, 1000)) {
     plan.traffic.telemetry_period_ms = tp;
-    if (link_budget(plan.traffic).down.bytes_per_s <= limit) {
+    if (link_budget(plan.traffic).down.bytes_per_s + frame_bytes(RL_MSG_TELEMETRY) <= limit) {
       down_ok = true;
       break;
     }
@@ -142,7 +146,7 @@ std::optional<LinkPlan> plan_link(const PlanRequest& r, std::string& why) {
       plan.traffic.send_interval_s = (sp == r.sample_period_ms && n == r.samples_per_frame)
                                          ? r.send_interval_s
                                          : n * sp / 1000.0;
-      up_ok = link_budget(plan.traffic).up.bytes_per_s <= limit;
+      up_ok = link_budget(plan.traffic).up.bytes_per_s + frame_bytes(RL_MSG_SETPOINTS, n) <= limit;
     }
     if (up_ok) break;
   }

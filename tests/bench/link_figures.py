@@ -2,7 +2,9 @@
 """Slow-link figures (issue 11): `ground tx --emulate` on the reference scenario with its link set
 to each baud rate, circle and square; per run the outcome, the true RMS error after settling, the
 plan tx chose, and each direction's measured use of the line: the mean over the run and the
-worst 1 s window, from the run log's TX and RX records (LOGFORMAT.md).
+worst 1 s window (any window (t - 1 s, t], not whole seconds), both from the summary of
+`ground tx --json` (RunAnalyzer: link.tx_bytes, rx_bytes, duration_s, tx_peak_1s_bytes and
+rx_peak_1s_bytes, computed from the same bytes as the run log's TX and RX records).
 
 usage: tests/bench/link_figures.py BUILD/ground [OUTDIR]
 """
@@ -53,19 +55,11 @@ def records(path):
         yield header, kind, t, ln
 
 
-def use(path, byte_rate):
-    per = {1: {}, 2: {}}
-    total = {1: 0, 2: 0}
-    t0 = t1 = None
-    for _, kind, t, ln in records(path):
-        if kind not in (1, 2):
-            continue
-        t0 = t if t0 is None else min(t0, t)
-        t1 = t if t1 is None else max(t1, t)
-        per[kind][t // 1_000_000] = per[kind].get(t // 1_000_000, 0) + ln
-        total[kind] += ln
-    dur = (t1 - t0) / 1e6
-    return {k: (total[k] / dur / byte_rate, max(per[k].values()) / byte_rate) for k in (1, 2)}
+def use(summary, byte_rate):
+    """{1: ground -> robot, 2: robot -> ground}: (mean, worst 1 s window) fractions of the line."""
+    link, dur = summary.get("link", {}), summary.get("duration_s", 0) or float("nan")
+    return {1: (link.get("tx_bytes", 0) / dur / byte_rate, link.get("tx_peak_1s_bytes", 0) / byte_rate),
+            2: (link.get("rx_bytes", 0) / dur / byte_rate, link.get("rx_peak_1s_bytes", 0) / byte_rate)}
 
 
 def main():
@@ -82,7 +76,7 @@ def main():
                                cwd=SRC)
             s = json.loads(p.stdout) if p.stdout.strip().startswith("{") else {}
             plan = next(records(log))[0].get("link_plan", {}) if os.path.exists(log) else {}
-            u = use(log, baud / 10.0) if os.path.exists(log) else {1: (0, 0), 2: (0, 0)}
+            u = use(s, baud / 10.0)
             rows.append((baud, traj, p.returncode, s.get("outcome", "?"),
                          s.get("tracking", {}).get("true_rms_err_m", float("nan")) * 1e3,
                          plan.get("telemetry_period_ms"), plan.get("sample_period_ms"),

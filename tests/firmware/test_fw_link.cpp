@@ -83,7 +83,7 @@ TEST(FwLink, ResetEventAtInitAndNoTelemetryBeforeHello) {
   EXPECT_EQ(fw_robot_state(&h.fw), RL_ST_IDLE);
 }
 
-TEST(FwLink, HelloAckAndTelemetryAtFiftyHertz) {
+TEST(FwLink, HelloAckAndTelemetryAtTheIdlePeriodUntilSetParams) {
   Harness h;
   h.hello(RL_PROTOCOL_VERSION, RL_PROTOCOL_VERSION, 0xABCD1234u);
   h.run_ms(1);
@@ -100,16 +100,40 @@ TEST(FwLink, HelloAckAndTelemetryAtFiftyHertz) {
   EXPECT_EQ(a.setpoint_capacity, FW_SETPOINT_CAPACITY);
   EXPECT_EQ(a.max_setpoints_per_frame, RL_SETPOINTS_MAX);
   EXPECT_EQ(a.control_rate_hz, 100);
-  EXPECT_EQ(a.telemetry_period_ms, 20);
+  // Before any SET_PARAMS the idle period (PROTOCOL.md 8.1): 200 ms, 70 B each, 36.5 % of a
+  // 9600 baud line (it was 20 ms, 3500 B/s, more than such a line carries).
+  EXPECT_EQ(a.telemetry_period_ms, 200);
   h.run_ms(1000);
-  // 20 ms period: 1000 ms / 20 = 50 frames (the first one period after the HELLO_ACK).
-  EXPECT_EQ(h.count_type(RL_MSG_TELEMETRY), 50u);
+  // A frame each time robot time passes a multiple of 200 ms: at 200, 400, 600, 800 and (if its
+  // 20 ms tick is already due) 1000 ms.
+  EXPECT_GE(h.count_type(RL_MSG_TELEMETRY), 4u);
+  EXPECT_LE(h.count_type(RL_MSG_TELEMETRY), 5u);
+  std::vector<uint32_t> times;
+  for (const auto& f : h.received)
+    if (f.msg.type == RL_MSG_TELEMETRY) times.push_back(f.msg.u.telemetry.robot_time_ms);
+  for (std::size_t i = 1; i < times.size(); ++i) EXPECT_EQ(times[i] - times[i - 1], 200u);
   const auto t = h.last_telemetry();
   ASSERT_TRUE(t);
   EXPECT_TRUE(t->flags & RL_TF_SESSION);
   EXPECT_EQ(t->state, RL_ST_IDLE);
   EXPECT_EQ(t->next_index, 0u);
   EXPECT_EQ(t->free_slots, FW_SETPOINT_CAPACITY);
+}
+
+TEST(FwLink, SetParamsPeriodTakesEffectAtOnce) {
+  // The idle period's next frame is at 200 ms; a SET_PARAMS with 40 ms at 100 ms brings it
+  // forward: the next one is due one period of the 20 ms schedule after it at the latest
+  // (PROTOCOL.md 8.1: within 40 ms), then every 40 ms: by 1000 ms, ~120, 160, ..., 1000 ms.
+  Harness h;
+  h.hello(RL_PROTOCOL_VERSION, RL_PROTOCOL_VERSION, 1u);
+  h.run_ms(100);
+  EXPECT_EQ(h.count_type(RL_MSG_TELEMETRY), 0u);
+  const uint16_t seq = h.set_params(fwtest::make_params(fwtest::Robot{}, 40, 500, 10));
+  h.run_ms(45);
+  EXPECT_TRUE(h.ack_for(seq));
+  EXPECT_EQ(h.count_type(RL_MSG_TELEMETRY), 1u) << "within one new period of the SET_PARAMS";
+  h.run_ms(855);
+  EXPECT_NEAR(static_cast<double>(h.count_type(RL_MSG_TELEMETRY)), 22.5, 1.0);
 }
 
 TEST(FwLink, AcceptedHelloMakesThePoseTheOrigin) {
@@ -155,7 +179,7 @@ TEST(FwLink, VersionNegotiation) {
   EXPECT_EQ(h.fw.session, 0);
   EXPECT_EQ(h.count_type(RL_MSG_TELEMETRY), 0u);  // no session
   h.hello(0, 9);                                  // a range containing our version is accepted
-  h.run_ms(30);
+  h.run_ms(260);                                  // the idle telemetry period: 200 ms
   EXPECT_EQ(h.count_type(RL_MSG_HELLO_ACK), 1u);
   EXPECT_GE(h.count_type(RL_MSG_TELEMETRY), 1u);
 }
@@ -832,7 +856,7 @@ TEST(FwLink, TelemetryIsDroppedButAcksAreNotWhenTheUartIsFull) {
   h.hello();
   h.run_ms(1);
   h.hal.write_limit = 0;  // UART stuck
-  h.run_ms(200);          // 10 telemetry frames offered, at most 2 fit besides the reserve
+  h.run_ms(2500);         // 10 telemetry frames offered (the idle period, 200 ms), at most 2 fit
   EXPECT_GE(h.fw.stats.tx_dropped_telemetry, 8u);
   const uint16_t p = h.set_params(fwtest::make_params(fwtest::Robot{}));
   const uint16_t e = h.estop();

@@ -11,10 +11,12 @@ PING, PONG, SET_PARAMS, NACK, TELEMETRY), with the standard library only. It sta
     (section 8.2: this robot speaks version 2 only);
   * HELLO -> HELLO_ACK: version 2, our session id echoed, the emulator's robot id "EMU1",
     the H2 and Kanayama capabilities, a setpoint capacity, <= 10 samples per frame, 100 Hz
-    control (the default 10 ms period), a telemetry period in 10..1000 ms;
+    control (the default 10 ms period), an idle telemetry period of 200..500 ms (section 8.1:
+    until SET_PARAMS);
   * PING -> PONG: id and ground time echoed, the robot's receive time not after its send time;
   * TELEMETRY: every telemetry_period_ms of robot time, state IDLE, flag SESSION set and
     PARAMS_OK clear, next_index 0 and every slot free;
+  * after the ACK of a SET_PARAMS with telemetry 40 ms: TELEMETRY every 40 ms of robot time;
   * a frame with a bad CRC is ignored (no reply; telemetry goes on);
   * SET_PARAMS with mass 0 (below its 0.05 kg minimum) -> NACK OUT_OF_RANGE, field 0;
   * SET_PARAMS with control_period_ms 4 and 51 (outside 5..50) -> NACK OUT_OF_RANGE, field 15;
@@ -231,7 +233,7 @@ def run(ground):
         check(capacity >= 2, 'setpoint capacity %d' % capacity)
         check(1 <= per_frame <= 10, 'max setpoints per frame %d in 1..10' % per_frame)
         check(rate_hz == 100, 'control rate 100 Hz (the default 10 ms period)')
-        check(10 <= tel_ms <= 1000, 'telemetry period %d ms in 10..1000' % tel_ms)
+        check(200 <= tel_ms <= 500, 'idle telemetry period %d ms in 200..500' % tel_ms)
         print('     firmware %d.%d.%d' % (fw_major, fw_minor, fw_patch))
 
         # PING -> PONG (section 7.11, 7.12)
@@ -246,14 +248,14 @@ def run(ground):
         check(turnaround < 100000, 'robot turnaround %d us: rx time not after tx time' % turnaround)
         print('     round trip %.1f ms' % ((t_pong - t_sent) * 1e3))
 
-        # TELEMETRY (section 7.14): five in a row, one period apart in robot time.
+        # TELEMETRY (section 7.14): three in a row, one idle period apart in robot time.
         tms = []
-        for f in link.frames(2.0):
+        for f in link.frames(3.0):
             if f[2] == TELEMETRY:
                 tms.append(f[4])
-                if len(tms) == 5:
+                if len(tms) == 3:
                     break
-        check(len(tms) == 5, 'five TELEMETRY frames within 2 s')
+        check(len(tms) == 3, 'three TELEMETRY frames within 3 s')
         check(all(len(p) == 62 for p in tms), 'TELEMETRY payloads are 62 bytes')
         times = [struct.unpack_from('<I', p, 0)[0] for p in tms]
         check(all((b - a) & 0xFFFFFFFF == tel_ms for a, b in zip(times, times[1:])),
@@ -294,6 +296,15 @@ def run(ground):
         seq = set_params(1.5, 40, 40)
         _, _, _, _, ack = link.wait_for(ACK, 2.0, 'ACK of SET_PARAMS')
         check(struct.unpack('<HB', ack) == (seq, SET_PARAMS), 'SET_PARAMS with control 40 ms ACKed')
+        # Its telemetry period (40 ms) from now on (section 7.5), not the idle one.
+        tms = []
+        for f in link.frames(2.0):
+            if f[2] == TELEMETRY:
+                tms.append(struct.unpack_from('<I', f[4], 0)[0])
+                if len(tms) == 4:
+                    break
+        check(len(tms) == 4 and all((b - a) & 0xFFFFFFFF == 40 for a, b in zip(tms, tms[1:])),
+              'after SET_PARAMS, telemetry every 40 ms of robot time: %s' % tms)
         link.send(HELLO, struct.pack('<BBBBI', 2, 2, 0, 0, session_id ^ 1))
         _, _, _, _, ack = link.wait_for(HELLO_ACK, 2.0, 'HELLO_ACK')
         rate_hz, tel_ms = struct.unpack_from('<BH', ack, 17)

@@ -9,6 +9,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <map>
@@ -529,6 +530,68 @@ TEST(TxEmulateLink, TrueErrorDoesNotDependOnTheLinesSpeed) {
               rms[0] * 1e3, rms[1] * 1e3);
   EXPECT_NEAR(rms[0] / rms[1], 1.0, 0.05);
   EXPECT_LT(rms[1], 0.55e-3);  // the bias no longer adds to it (0.47 mm without any bias)
+}
+
+// The most wire bytes in any 1 s window (t - 1 s, t] of the frames' times: each frame
+// re-encoded (its bytes on the wire, delimiter included), counted when it completed.
+std::uint64_t peak_1s_of_frames(const std::vector<TimedFrame>& frames) {
+  std::uint64_t peak = 0, sum = 0;
+  std::size_t first = 0;
+  std::vector<std::size_t> bytes;
+  for (const TimedFrame& f : frames) {
+    std::vector<std::uint8_t> out;
+    bytes.push_back(wire::encode(f.frame.msg, f.frame.seq, out));
+  }
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    sum += bytes[i];
+    while (frames[first].t_us + 1'000'000 <= frames[i].t_us) {
+      sum -= bytes[first];
+      ++first;
+    }
+    peak = std::max(peak, sum);
+  }
+  return peak;
+}
+
+TEST(TxEmulateLink, NoOneSecondWindowUsesMoreThanHalfTheLineAt9600And19200) {
+  // Issue 11: each direction's use of the line <= 50 %, in every 1 s window, not only on
+  // average. The reference scenario (with its noise) on a 9600 and a 19200 baud line, circle and
+  // square: 960 and 1920 bytes/s each way, so at most 480 and 960 bytes in any second. Measured
+  // twice: the summary's own figure (RunAnalyzer, every byte at its record's time) and here from
+  // the frames of the log. Before: robot -> ground 84 % at 9600 and 53.5 % at 19200 (the robot's
+  // 50 Hz default telemetry until SET_PARAMS), ground -> robot 51 % at 9600 (the prefill).
+  const std::string dir = test_dir();
+  for (const unsigned baud : {9600u, 19200u}) {
+    nlohmann::json j = jsonconf::load_file(kConfig + "scenarios/reference.json");
+    for (const char* d : {"uplink", "downlink"}) j[d]["baud"] = baud;
+    const std::string scen = dir + "/reference_" + std::to_string(baud) + ".json";
+    write_file(scen, j.dump(2));
+    const double half = 0.5 * baud / 10.0;  // [B] half of one second of the line
+    for (const char* traj : {"circle", "square"}) {
+      const std::string name = std::string(traj) + "_" + std::to_string(baud);
+      const std::string log = dir + "/" + name + ".glog";
+      const TxRun r = tx_emulate(dir, {"--traj", traj, "--scenario", scen, "--log", log}, name);
+      ASSERT_EQ(r.out.status.code, 0) << name << ": " << r.out.err;
+      EXPECT_EQ(r.summary.at("outcome"), "completed") << name;
+      const nlohmann::json& link = r.summary.at("link");
+      const auto tx = link.at("tx_peak_1s_bytes").get<double>();
+      const auto rx = link.at("rx_peak_1s_bytes").get<double>();
+      const LogContents lc = read_log(log);
+      const auto tx_frames = static_cast<double>(peak_1s_of_frames(lc.tx));
+      const auto rx_frames = static_cast<double>(peak_1s_of_frames(lc.rx));
+      std::printf(
+          "[ figures  ] %s: worst 1 s ground -> robot %.1f %% (frames %.1f %%), robot -> ground "
+          "%.1f %% (frames %.1f %%)\n",
+          name.c_str(), 50.0 * tx / half, 50.0 * tx_frames / half, 50.0 * rx / half,
+          50.0 * rx_frames / half);
+      EXPECT_GT(tx, 0.0) << name;
+      EXPECT_GT(rx, 0.0) << name;
+      EXPECT_LE(tx, half) << name << ": ground -> robot";
+      EXPECT_LE(rx, half) << name << ": robot -> ground";
+      EXPECT_LE(tx_frames, half) << name << ": ground -> robot, from the log's frames";
+      EXPECT_LE(rx_frames, half) << name << ": robot -> ground, from the log's frames";
+    }
+  }
 }
 
 }  // namespace

@@ -30,6 +30,26 @@ LineRun hand_run() {
   return r;
 }
 
+TEST(RunAnalyzer, WorstOneSecondWindowOfEachDirection) {
+  // Bytes at t = 0, 0.5, 1.0, 1.2 s (100, 100, 100, 50 B sent; 10 B received at 0 and 2.5 s). A
+  // window holds the records in (t - 1 s, t]: ending at 1.0 s it has 0.5 and 1.0 (200 B, the one
+  // at 0 is just out), ending at 1.2 s 0.5, 1.0 and 1.2 (250 B): the worst. Received: 10 B.
+  RunAnalyzer a;
+  const std::vector<std::uint8_t> zeros(100, 0);  // empty frames: counted, never decoded
+  const std::span<const std::uint8_t> b(zeros);
+  a.tx(0, b.first(100));
+  a.rx(0, b.first(10));
+  a.tx(500'000, b.first(100));
+  a.tx(1'000'000, b.first(100));
+  a.tx(1'200'000, b.first(50));
+  a.rx(2'500'000, b.first(10));
+  const RunSummary s = a.summary();
+  EXPECT_EQ(s.tx_bytes, 350u);
+  EXPECT_EQ(s.tx_peak_1s_bytes, 250u);
+  EXPECT_EQ(s.rx_peak_1s_bytes, 10u);
+  EXPECT_EQ(s.to_json()["link"]["tx_peak_1s_bytes"], 250);
+}
+
 TEST(AnalyzeLog, HandWorkedLineRun) {
   const std::vector<std::uint8_t> log = synth_line_run(hand_run());
   const LogAnalysis a =

@@ -20,7 +20,13 @@
 #define FW_STATIC_RAM_BUDGET 1536u /* bytes: sizeof(fw_state) must not exceed this */
 
 /* Link. */
-#define FW_DEFAULT_TELEMETRY_MS 20u /* 50 Hz until SET_PARAMS says otherwise */
+#define FW_DEFAULT_TELEMETRY_MS 20u /* the telemetry schedule until SET_PARAMS says otherwise */
+/* ... of which only one frame every FW_IDLE_TELEMETRY_MS goes until the first SET_PARAMS (the
+ * idle period, PROTOCOL.md 8.1, a multiple of the default): 70 B every 200 ms is 36.5 % of a
+ * 9600 baud line, so the ground's link plan, which only SET_PARAMS can carry, holds from the
+ * first frame; and 5 frames in the ground's 1 s link timeout while a lost SET_PARAMS is
+ * retried. */
+#define FW_IDLE_TELEMETRY_MS 200u
 #define FW_DEFAULT_WATCHDOG_MS 500u /* no valid frame for this long while ARMED/RUNNING: stop */
 #define FW_RX_CHUNK 32u             /* bytes read from the UART per hal->uart_read call */
 #define FW_RX_MAX_CHUNKS 16u        /* at most 512 bytes handled per fw_service call */
