@@ -48,6 +48,27 @@ struct RunEvent {
   std::uint64_t count = 1;
 };
 
+// Told of each telemetry point and event as the analyzer makes them, whatever keep_points says
+// (the live view, ground/live_feed.hpp). Called from RunAnalyzer::tx/rx; must not call back.
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  virtual void on_point(const TelemetryPoint& p) = 0;
+  virtual void on_event(const RunEvent& e) = 0;
+};
+
+// The link as the bytes show it so far, cheap at any time (for a live display).
+struct LiveLink {
+  std::optional<double> rtt_ms;      // the last PING round trip [ms]
+  unsigned buffer_fill = 0;          // setpoint slots in use, last telemetry (capacity - free)
+  unsigned buffer_capacity = 0;      // from HELLO_ACK (0 before it)
+  std::uint64_t crc_errors = 0;      // robot -> ground frames with a bad CRC
+  std::uint64_t framing_errors = 0;  // other rejected frames (COBS, short, oversize, ...)
+  std::uint64_t lost_frames = 0;     // robot -> ground sequence gaps
+  std::uint64_t resent_samples = 0;  // setpoint samples sent more than once
+  std::uint64_t rx_bytes = 0, tx_bytes = 0;
+};
+
 struct AnalyzerOptions {
   double settle_s = 2.0;               // [s] error statistics count from this trajectory time on
   double converge_threshold_m = 0.01;  // [m] convergence: error stays below this
@@ -117,6 +138,9 @@ class RunAnalyzer {
   // telemetry with a reference so far (no settling window) and of the last one [m].
   const RunningStats& error_so_far() const { return err_all_; }
   double last_error_m() const { return err_last_m_; }
+  LiveLink live_link() const;
+  // Every point and event from now on also goes to `observer` (nullptr: none). Not owned.
+  void set_observer(RunObserver* observer) { observer_ = observer; }
 
  private:
   void on_tx_frame(const wire::Frame& f, double t_s);
@@ -144,6 +168,9 @@ class RunAnalyzer {
   double err_last_m_ = 0;           // ... the last one
   std::uint64_t running_ = 0, saturated_ = 0;
   std::uint64_t distinct_samples_ = 0;
+  unsigned buffer_capacity_ = 0, buffer_fill_ = 0;
+  RunObserver* observer_ = nullptr;
+  void add_event(RunEvent e);
 };
 
 // A whole run log read back (what `ground replay` reports): the records of the file in order,

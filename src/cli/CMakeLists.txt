@@ -21,7 +21,8 @@ add_executable(ground
   replay_stream.cpp
   report.cpp
   run.cpp
-  traj_options.cpp)
+  traj_options.cpp
+  view.cpp)           # --view: the live view (page, feed, replay player)
 target_link_libraries(ground PRIVATE ground::io ground::emu_rt ground::emu ground::core
                       ground::version ground::diag CLI11::CLI11 fmt::fmt)
 ground_cxx_target(ground)
@@ -32,6 +33,16 @@ include(GNUInstallDirs)
 file(RELATIVE_PATH ground_data_from_bin /opt/x/${CMAKE_INSTALL_BINDIR}
      /opt/x/${CMAKE_INSTALL_DATADIR}/ground)
 target_compile_definitions(ground PRIVATE GROUND_DATA_FROM_BIN="${ground_data_from_bin}")
+
+# view_page.cpp: the live view's page (view.html) compiled in.
+set(ground_view_page ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp)
+add_custom_command(OUTPUT ${ground_view_page}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/view.html
+          -DOUTPUT=${ground_view_page} -DSYMBOL=view_page
+          -P ${PROJECT_SOURCE_DIR}/scripts/cmake/embed_text.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/view.html ${PROJECT_SOURCE_DIR}/scripts/cmake/embed_text.cmake
+  COMMENT "" VERBATIM)
+target_sources(ground PRIVATE ${ground_view_page})
 
 # build_info.cpp: the git commit and build type for `ground --version`, rewritten at every
 # build only when they change (scripts/cmake/build_info.cmake).

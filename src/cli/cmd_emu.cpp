@@ -6,6 +6,7 @@
 //   PTY=$(ground emu --pty | head -n1)
 #include <fmt/core.h>
 
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
@@ -24,6 +25,7 @@
 #include "options.hpp"
 #include "resolve.hpp"
 #include "run.hpp"
+#include "view.hpp"
 
 namespace ground::cli {
 namespace {
@@ -33,6 +35,7 @@ struct EmuArgs {
   LinkArgs link;
   EmulatorArgs emu;
   double duration_s = 0;
+  ViewArgs view;  // --view: what crosses the link, live
 };
 
 void run_emu(const EmuArgs& a, Context& ctx) {
@@ -50,8 +53,47 @@ void run_emu(const EmuArgs& a, Context& ctx) {
   if (!a.link.listen.empty())
     (void)io::parse_listen_spec(a.link.listen, lopt);  // ConfigError -> exit 2
 
+  if (a.view.given()) (void)view_options(a.view);
+
   io::asio::io_context io;
   emu_rt::EmuServer server(io, scenario);
+  // --view: the link's bytes through a run analyzer, as the ground would see them (what it
+  // sends, what it receives), into the live view; a new analysis for each client.
+  std::unique_ptr<LiveView> view;
+  std::unique_ptr<RunAnalyzer> analyzer;
+  std::size_t shown_samples = 0;
+  if (a.view.given()) {
+    view = std::make_unique<LiveView>(
+        io, a.view,
+        nlohmann::json{{"mode", "emu"},
+                       {"title", fmt::format("emulator, scenario {}", scenario.name)}});
+    server.on_link_bytes = [&](bool from_ground, Micros t, std::span<const std::uint8_t> b) {
+      if (!analyzer) {
+        view->feed().reset();
+        analyzer = std::make_unique<RunAnalyzer>(AnalyzerOptions{.keep_points = false});
+        analyzer->set_observer(&view->feed());
+        shown_samples = 0;
+      }
+      if (from_ground)
+        analyzer->tx(t, b);
+      else
+        analyzer->rx(t, b);
+    };
+    view->server().before_update = [&] {
+      LiveFeed& f = view->feed();
+      f.set_phase(server.connected() ? "client connected" : "no client");
+      if (!analyzer) return;
+      f.set_link(analyzer->live_link());
+      // The reference as far as the client has streamed it.
+      if (analyzer->samples().size() != shown_samples) {
+        shown_samples = analyzer->samples().size();
+        std::vector<std::array<double, 2>> ref;
+        for (const auto& s : analyzer->samples())
+          if (s) ref.push_back({s->x, s->y});
+        f.set_reference(std::move(ref));
+      }
+    };
+  }
   std::unique_ptr<io::RunLogWriter> truth;
   if (!a.emu.truth_log.empty()) {
     RunTarget t;
@@ -127,6 +169,7 @@ void run_emu(const EmuArgs& a, Context& ctx) {
   }
   server.on_client_gone = [&](std::error_code gone) {
     say(fmt::format("client gone ({})", gone.message()));
+    analyzer.reset();  // the next client's run is analysed afresh
   };
 
   io::asio::signal_set signals(io, SIGINT, SIGTERM);
@@ -136,6 +179,7 @@ void run_emu(const EmuArgs& a, Context& ctx) {
     signal_number = sig;
     server.stop();
     if (acceptor) acceptor->close();
+    if (view) view->server().finish();
     io.stop();
   });
   io::asio::steady_timer limit(io);
@@ -145,6 +189,7 @@ void run_emu(const EmuArgs& a, Context& ctx) {
       if (lec) return;
       server.stop();
       if (acceptor) acceptor->close();
+      if (view) view->server().finish();
       io.stop();
     });
   }
@@ -172,6 +217,7 @@ void setup(CLI::App& app, Context& ctx) {
   CLI::App& emu = add_emulator_options(*cmd, a->emu, {});
   add_number_option(emu, "--duration", a->duration_s,
                     "Stop after this many seconds (0: until Ctrl-C)", "", 0.0, 0.0, 1e6);
+  add_view_options(*cmd, a->view);
   cmd->callback([a, &ctx] { run_emu(*a, ctx); });
 }
 

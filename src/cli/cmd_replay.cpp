@@ -50,6 +50,7 @@ struct ReplayArgs {
   EmulatorArgs emu;  // emu.scenario "" = the recorded run's
   std::string speed = "1";
   LogArgs new_log;
+  ViewArgs view;  // --view: the log played in the browser, or the re-streamed run live
 };
 
 void write_text_file(const std::string& path, const std::string& text, const char* what) {
@@ -236,6 +237,11 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
                                : std::string("run");
   ui.log_path = run_log_path(a.new_log, "replay-" + kind);
   ui.mcap_path = a.mcap;  // the new run, written as it goes
+  ui.view = &a.view;      // the new run, live
+  if (a.view.given()) {
+    (void)view_options(a.view);
+    if (emulate) target.realtime = true;  // --speed max: at the wall clock's pace
+  }
   if (a.new_log.none && !a.plot.empty()) {
     throw Exit(kExitUsage, "--plot with --to plots the new run from its log: drop --no-log");
   }
@@ -312,6 +318,15 @@ void run_replay(const ReplayArgs& a, Context& ctx) {
   } else {
     if (a.speed != "1")
       throw Exit(kExitUsage, "--speed applies to re-streaming: add --to PORT or --emulate");
+    if (a.view.given()) {
+      (void)view_options(a.view);
+      if (!a.csv.empty() || !a.plot.empty() || !a.mcap.empty() || a.out.json)
+        throw Exit(kExitUsage,
+                   "--view plays the log in the browser until Ctrl-C: give --csv, --plot, "
+                   "--mcap or --json in another command");
+      run_replay_view(a.log, a.settle_s, a.view);
+      return;
+    }
     run_summary(a);
   }
 }
@@ -345,11 +360,13 @@ void setup(CLI::App& app, Context& ctx) {
   add_emulator_options(*cmd, a->emu,
                        {.emulate = true, .scenario_default = "the recorded run's, else nominal"});
   add_log_options(*cmd, a->new_log);
+  add_view_options(*cmd, a->view);
   cmd->footer(
       "Examples:\n"
       "  ground replay runs/run.glog                      summary\n"
       "  ground replay runs/run.glog --csv run.csv --plot run.svg\n"
       "  ground replay runs/run.glog --mcap run.mcap       for Foxglove Studio\n"
+      "  ground replay runs/run.glog --view               play it in a browser (the URL printed)\n"
       "  ground replay --compare a.glog b.glog --plot ab.svg\n"
       "  ground replay runs/run.glog --emulate --speed max   re-stream to the emulator\n"
       "  ground replay runs/run.glog --to /dev/rfcomm0 --speed 0.5\n"

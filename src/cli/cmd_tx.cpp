@@ -36,6 +36,7 @@ struct TxArgs {
   EmulatorArgs emu;
   LogArgs log;
   std::string mcap;  // --mcap FILE: the run as MCAP, written during the run
+  ViewArgs view;     // --view[=PORT], --view-bind ADDR
   OutputArgs out;
   std::string anchor = "robot";
   double lead_s = 0.5;
@@ -97,6 +98,11 @@ void run_tx(const TxArgs& a, Context& ctx) {
   target.reopen_for = a.link.reopen_for();
   target.realtime = a.emu.realtime;
   target.truth_log = a.emu.truth_log;
+  if (a.view.given()) {
+    (void)view_options(a.view);  // a bad port: exit 2 before anything is opened
+    // Something to watch: an emulated run with a live view goes at the wall clock's pace.
+    if (a.emu.emulate) target.realtime = true;
+  }
   if (!a.emu.emulate) {
     io::validate_link_spec(a.link.port, target.link);
     if (!a.emu.truth_log.empty()) throw Exit(kExitUsage, "--truth-log needs --emulate");
@@ -112,6 +118,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
   ui.json = a.out.json;
   ui.log_path = run_log_path(a.log, kind_name(a.traj.kind));
   ui.mcap_path = a.mcap;
+  ui.view = &a.view;
   check_truth_log(a.emu.truth_log);
   ui.title = fmt::format(
       "{}, {}, {}", kind_name(a.traj.kind),
@@ -240,12 +247,14 @@ void setup(CLI::App& app, Context& ctx) {
                   "Also write the run as MCAP (Foxglove, PlotJuggler; channels in the README), "
                   "during the run, put in place at its end ('-' for stdout)")
       ->type_name("FILE");
+  add_view_options(*cmd, a->view);
   add_output_options(*cmd, a->out, {});
   cmd->footer(
+      "With --view and --emulate the run goes in real time (as --realtime).\n"
       "Exit codes: 0 done, 2 usage or configuration error (nothing opened or sent), 3 link error "
       "or link lost, 4 robot refused or faulted, 5 completed but the log is incomplete (a write "
       "error), 1 completed but the --mcap file could not be written, 130 interrupted (Ctrl-C: "
-      "STOP; again: ESTOP).");
+      "STOP; again: ESTOP; the live view's STOP and ESTOP buttons alike).");
   cmd->callback([a, &ctx] { run_tx(*a, ctx); });
 }
 

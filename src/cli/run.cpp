@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
@@ -107,7 +109,8 @@ const char* level_name(SessionNote::Level l) {
 }
 
 // Ctrl-C (SIGINT) and SIGTERM, on the io_context that runs the session: the first asks for a
-// controlled STOP, every later one for an ESTOP.
+// controlled STOP, every later one for an ESTOP. The live view's buttons come here too: STOP
+// as a first Ctrl-C (once: a STOP already asked for is not asked again), ESTOP as a later one.
 class Interrupts {
  public:
   Interrupts(io::asio::io_context& io, std::function<void()> stop, std::function<void()> estop)
@@ -115,12 +118,20 @@ class Interrupts {
     arm();
   }
   void cancel() { signals_.cancel(); }
+  void stop_button() {
+    if (count_ == 0) interrupt();
+  }
+  void estop_button() {
+    count_ = std::max(count_, 1);
+    interrupt();
+  }
 
  private:
+  void interrupt() { (++count_ == 1 ? stop_ : estop_)(); }
   void arm() {
     signals_.async_wait([this](const boost::system::error_code& ec, int) {
       if (ec) return;
-      (++count_ == 1 ? stop_ : estop_)();
+      interrupt();
       arm();
     });
   }
@@ -128,6 +139,14 @@ class Interrupts {
   std::function<void()> stop_, estop_;
   int count_ = 0;
 };
+
+// The page's STOP and ESTOP buttons: as Ctrl-C (the replay's commands mean nothing here).
+void view_commands(io::ViewServer& server, Interrupts& interrupts) {
+  server.on_command = [&interrupts](const ViewCommand& c) {
+    if (c.kind == ViewCommand::Kind::kStop) interrupts.stop_button();
+    if (c.kind == ViewCommand::Kind::kEstop) interrupts.estop_button();
+  };
+}
 
 }  // namespace
 
@@ -177,11 +196,59 @@ nlohmann::json session_header(const SessionConfig& cfg, const std::string& ancho
           {"link_timeout_s", link_timeout_s}};
 }
 
+namespace {
+
+// The reference of a segment as the live view draws it: at most 2000 points, 20 ms apart or
+// more [m].
+std::vector<std::array<double, 2>> reference_path(const Trajectory& t) {
+  const double d = t.duration();
+  const int n = std::clamp(static_cast<int>(d / 0.02), 1, 2000);
+  std::vector<std::array<double, 2>> out;
+  out.reserve(static_cast<std::size_t>(n) + 1);
+  for (int i = 0; i <= n; ++i) {
+    const RefSample s = t.sample(d * i / n);
+    out.push_back({s.p.x(), s.p.y()});
+  }
+  return out;
+}
+
+}  // namespace
+
 RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui,
                       nlohmann::json header, const AnalyzerOptions& analysis) {
   RunResult result;
   RunAnalyzer analyzer(analysis);
   Display display(ui);
+  io::asio::io_context io;
+
+  // --view: served before anything is opened (a port in use: nothing opened yet), fed by the
+  // analyzer (points, events), the notes, and every update tick the phase and the link.
+  std::unique_ptr<LiveView> view;
+  std::optional<Micros> first_byte_us;  // session time of the run's first byte (the feed's t 0)
+  const Trajectory* shown_segment = nullptr;
+  if (ui.view && ui.view->given()) {
+    view = std::make_unique<LiveView>(
+        io, *ui.view,
+        nlohmann::json{{"mode", "tx"}, {"title", ui.title}, {"settle_s", analysis.settle_s}});
+    analyzer.set_observer(&view->feed());
+    view->server().before_update = [&] {
+      LiveFeed& f = view->feed();
+      f.set_phase(phase_name(session.phase()));
+      f.set_link(analyzer.live_link());
+      if (&session.segment() != shown_segment) {
+        shown_segment = &session.segment();
+        f.set_reference(reference_path(session.segment()));
+      }
+    };
+  }
+  // The run is over: its last state and outcome to the page, then the view closes.
+  auto finish_view = [&] {
+    if (!view) return;
+    view->server().before_update();
+    view->feed().set_outcome(outcome_name(session.outcome()), session.outcome_text(),
+                             exit_code_for(session.outcome()));
+    view->server().finish();
+  };
 
   // The time base of the records: the host monotonic clock for a real link (set once the
   // driver's clock starts), virtual time for the in-process emulator.
@@ -244,6 +311,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   };
 
   auto on_bytes = [&](runlog::RecordKind kind, Micros t, std::span<const std::uint8_t> bytes) {
+    if (!first_byte_us) first_byte_us = t;
     if (mcap) mcap->record(kind, static_cast<std::uint64_t>(epoch_us + t), bytes);
     if (log) {
       log->record(kind, static_cast<std::uint64_t>(epoch_us + t), bytes);
@@ -257,6 +325,10 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
   };
   auto on_note = [&](const SessionNote& n) {
     display.note(n);
+    if (view) {
+      view->feed().note(static_cast<double>(n.t_us - first_byte_us.value_or(n.t_us)) / 1e6,
+                        level_name(n.level), n.text);
+    }
     if (mcap) {
       const std::string text =
           nlohmann::json{{"level", level_name(n.level)}, {"text", n.text}}.dump();
@@ -276,7 +348,6 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     if (!ui.plan_text.empty())
       display.note(SessionNote{0, SessionNote::Level::kInfo, ui.plan_text});
   };
-  io::asio::io_context io;
   create_log();
   if (target.emulate) {
     open_log();
@@ -316,7 +387,11 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     exec.set_target_realtime_rate(target.realtime ? 1.0 : 0.0);
     Interrupts interrupts(
         io, [&] { run.request_stop(); }, [&] { run.request_estop(); });
-    exec.on_done = [&] { interrupts.cancel(); };
+    if (view) view_commands(view->server(), interrupts);
+    exec.on_done = [&] {
+      interrupts.cancel();
+      finish_view();
+    };
     exec.start();
     io.run();
     if (truth_stats.count() > 0) {
@@ -353,8 +428,10 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     };
     Interrupts interrupts(
         io, [&] { driver.request_stop(); }, [&] { driver.request_estop(); });
+    if (view) view_commands(view->server(), interrupts);
     io::asio::steady_timer guard(io);
     driver.on_done = [&] {
+      finish_view();
       // The last bytes are out: give the kernel a moment, then stop.
       guard.expires_after(std::chrono::milliseconds(50));
       guard.async_wait([&](const boost::system::error_code&) { io.stop(); });
@@ -446,6 +523,9 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     }
     if (log) r.add("log", log_text);
     if (mcap) r.add("mcap", mcap_text);
+    if (view)
+      r.add("live view",
+            fmt::format("{} ({} updates sent)", view->url(), view->server().updates_sent()));
     fmt::print("{}", r.str());
   }
   return result;

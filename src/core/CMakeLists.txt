@@ -7,6 +7,7 @@ ground_library(ground_core ALIAS ground::core
     gains.cpp
     input_file.cpp
     jsonconf.cpp
+    live_feed.cpp
     mcap.cpp
     mcap_export.cpp
     metrics.cpp

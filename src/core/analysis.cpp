@@ -68,9 +68,7 @@ void RunAnalyzer::on_tx_frame(const wire::Frame& f, double t_s) {
       }
       slot = sp->samples[i];
     }
-    if (resent && opt_.keep_points) {
-      events_.push_back({t_s, "resend", fmt::format("{} samples resent", resent), resent});
-    }
+    if (resent) add_event({t_s, "resend", fmt::format("{} samples resent", resent), resent});
   } else if (std::holds_alternative<wire::Start>(f.msg)) {
     if (!started_) ++s_.segments;
     started_ = true;
@@ -92,14 +90,14 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
     const auto gap = static_cast<std::uint16_t>(f.seq - *last_rx_seq_ - 1u);
     if (gap != 0 && gap < 1000) {  // a huge jump is a robot reset
       s_.rx_seq_gaps += gap;
-      if (opt_.keep_points)
-        events_.push_back({t_s, "frames_lost", fmt::format("{} frames lost", gap), gap});
+      add_event({t_s, "frames_lost", fmt::format("{} frames lost", gap), gap});
     }
   }
   last_rx_seq_ = f.seq;
 
-  if (std::holds_alternative<wire::HelloAck>(f.msg)) {
+  if (const auto* ack = std::get_if<wire::HelloAck>(&f.msg)) {
     ++hello_acks_;
+    buffer_capacity_ = ack->setpoint_capacity;
     return;
   }
   if (const auto* pong = std::get_if<wire::Pong>(&f.msg)) {
@@ -118,7 +116,7 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
     if (e->code == RL_EV_UNDERRUN_STOP) ++s_.underruns;
     if (e->code == RL_EV_ESTOP) ++s_.estops;
     if (e->code == RL_EV_RESET) ++s_.resets;
-    if (opt_.keep_points) events_.push_back({t_s, "robot_event", event_text(e->code), 1});
+    add_event({t_s, "robot_event", event_text(e->code), 1});
     return;
   }
   const auto* tm = std::get_if<wire::Telemetry>(&f.msg);
@@ -137,6 +135,7 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
   p.cvy = cv.y();
   if (tm->flags & RL_TF_TRAJ_DONE) s_.traj_done = true;
   s_.stopped = tm->state == RL_ST_STOPPED;
+  buffer_fill_ = buffer_capacity_ > tm->free_slots ? buffer_capacity_ - tm->free_slots : 0;
 
   if (tm->state == RL_ST_RUNNING && tm->traj_time_s >= 0.0 && period_ms_ > 0 && !samples_.empty()) {
     const double h = period_ms_ / 1000.0;
@@ -172,7 +171,29 @@ void RunAnalyzer::on_rx_frame(const wire::Frame& f, double t_s) {
       track_.push_back(ts);
     }
   }
+  if (observer_) observer_->on_point(p);
   if (opt_.keep_points) points_.push_back(p);
+}
+
+void RunAnalyzer::add_event(RunEvent e) {
+  if (observer_) observer_->on_event(e);
+  if (opt_.keep_points) events_.push_back(std::move(e));
+}
+
+LiveLink RunAnalyzer::live_link() const {
+  LiveLink l;
+  if (!s_.rtt_ms.empty()) l.rtt_ms = s_.rtt_ms.back();
+  l.buffer_fill = buffer_fill_;
+  l.buffer_capacity = buffer_capacity_;
+  const rl_decoder_stats d = rx_dec_.stats();
+  l.crc_errors = d.crc_errors;
+  l.framing_errors = std::uint64_t{d.cobs_errors} + d.short_frames + d.oversize + d.bad_version +
+                     d.unknown_type + rx_dec_.unpack_errors();
+  l.lost_frames = s_.rx_seq_gaps;
+  l.resent_samples = s_.retransmitted_samples;
+  l.rx_bytes = s_.rx_bytes;
+  l.tx_bytes = s_.tx_bytes;
+  return l;
 }
 
 std::optional<double> RunAnalyzer::cost() const {

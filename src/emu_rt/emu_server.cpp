@@ -58,6 +58,7 @@ void EmuServer::read_loop() {
       return;
     }
     stats_.rx_bytes += n;
+    if (on_link_bytes) on_link_bytes(true, exec_.now(), std::span(rx_buf_.data(), n));
     linked_.send(std::span<const std::uint8_t>(rx_buf_.data(), n), exec_.now());
     read_loop();
   });
@@ -87,6 +88,7 @@ void EmuServer::advance_to(Micros now) {
   linked_.receive(now, buf);
   if (!buf.empty() && link_) {
     stats_.tx_bytes += buf.size();
+    if (on_link_bytes) on_link_bytes(false, now, buf);
     const std::uint64_t gen = generation_;
     link_->async_write(buf, [this, gen, alive = alive_](std::error_code ec, std::size_t) {
       if (!*alive || gen != generation_ || !ec || ec == std::errc::operation_canceled) return;

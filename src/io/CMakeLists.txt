@@ -5,6 +5,7 @@ ground_library(ground_io ALIAS ground::io
     driver.cpp
     executor.cpp
     link.cpp
+    view_server.cpp
     paced.cpp
     ports.cpp
     pty.cpp

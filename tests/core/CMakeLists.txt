@@ -10,3 +10,4 @@ target_include_directories(test_sensors PRIVATE ${PROJECT_SOURCE_DIR}/src/firmwa
 ground_add_test(NAME test_metrics SOURCES test_metrics.cpp LIBS ground::core)
 ground_add_test(NAME test_svg SOURCES test_svg.cpp LIBS ground::core)
 ground_add_test(NAME test_mcap SOURCES test_mcap.cpp LIBS ground::core LABELS mcap)
+ground_add_test(NAME test_live_feed SOURCES test_live_feed.cpp LIBS ground::core LABELS view)

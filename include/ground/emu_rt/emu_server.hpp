@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "ground/clocked.hpp"
@@ -52,6 +53,9 @@ class EmuServer : private Clocked {
   std::function<void(std::error_code)> on_client_gone;
   // The robot's truth every 10 ms of emulated time.
   std::function<void(const emu::Truth&)> on_truth;
+  // Every byte of the link as it is read from the client (from_ground) or written to it, with
+  // the server's clock [µs] (the live view of `ground emu --view`).
+  std::function<void(bool from_ground, Micros t, std::span<const std::uint8_t>)> on_link_bytes;
 
   const emu::EmuRobot& robot() const { return robot_; }
   const EmuServerStats& stats() const { return stats_; }
