@@ -19,7 +19,9 @@ namespace http = beast::http;
 namespace websocket = beast::websocket;
 using tcp = asio::ip::tcp;
 
-std::string str(beast::string_view v) { return std::string(v.data(), v.size()); }
+std::string str(beast::string_view v) {
+  return std::string(v.data(), v.size());
+}
 
 // [B] SO_SNDBUF of a WebSocket (Linux doubles it): a browser that stops reading has at most
 // this much and one update waiting for it, and is found behind within seconds.

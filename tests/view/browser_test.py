@@ -99,7 +99,7 @@ def main():
         [chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
          "--no-first-run", "--no-default-browser-check", "--disable-extensions",
          "--disable-background-networking", "--disable-component-update",
-         "--remote-debugging-port=0", f"--user-data-dir={profile}", "--window-size=1400,1000",
+         "--remote-debugging-port=0", f"--user-data-dir={profile}", "--window-size=1400,1320",
          "--hide-scrollbars", "about:blank"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     try:
@@ -140,7 +140,7 @@ def run(a, g, log, profile):
     dt = DevTools(dport, ws_path)
     dt.call("Network.enable")
     dt.call("Page.enable")
-    dt.call("Emulation.setDeviceMetricsOverride", width=1400, height=1000, deviceScaleFactor=1,
+    dt.call("Emulation.setDeviceMetricsOverride", width=1400, height=1320, deviceScaleFactor=1,
             mobile=False)
     dt.call("Page.navigate", url=url)
 
