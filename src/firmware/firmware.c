@@ -389,9 +389,9 @@ void fw_service(fw_state* fw) {
     /* Until a SET_PARAMS sets the period, only the frames of the idle period go: the tick
      * at which robot time passes a multiple of it (PROTOCOL.md 8.1). The schedule itself keeps
      * the default period, so that once SET_PARAMS is applied telemetry goes on at once. */
-    if (fw->session && (fw->params_ok || fw->time_ms / FW_IDLE_TELEMETRY_MS !=
-                                             (fw->time_ms - fw->telemetry_period_ms) /
-                                                 FW_IDLE_TELEMETRY_MS)) {
+    if (fw->session &&
+        (fw->params_ok || fw->time_ms / FW_IDLE_TELEMETRY_MS !=
+                              (fw->time_ms - fw->telemetry_period_ms) / FW_IDLE_TELEMETRY_MS)) {
       fw_send_telemetry(fw);
     }
   }

@@ -147,8 +147,7 @@ static void on_hello(fw_state* fw, const rl_frame* f, rl_msg* m, uint32_t now) {
   /* 1000 / (5..50 ms) = 200..20 Hz fits a u8; rounded to the nearest Hz. */
   a->control_rate_hz = (uint8_t)((2000u / fw->control_period_ms + 1u) / 2u);
   /* Before any SET_PARAMS, the idle period the frames go at (PROTOCOL.md 8.1). */
-  a->telemetry_period_ms =
-      fw->params_ok ? fw->telemetry_period_ms : (uint16_t)FW_IDLE_TELEMETRY_MS;
+  a->telemetry_period_ms = fw->params_ok ? fw->telemetry_period_ms : (uint16_t)FW_IDLE_TELEMETRY_MS;
   fw_send(fw, m, 1);
   /* First telemetry one period after the HELLO_ACK. */
   fw->next_telem_us = now + (uint32_t)fw->telemetry_period_ms * 1000u;

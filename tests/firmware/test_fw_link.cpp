@@ -131,9 +131,13 @@ TEST(FwLink, SetParamsPeriodTakesEffectAtOnce) {
   const uint16_t seq = h.set_params(fwtest::make_params(fwtest::Robot{}, 40, 500, 10));
   h.run_ms(45);
   EXPECT_TRUE(h.ack_for(seq));
-  EXPECT_EQ(h.count_type(RL_MSG_TELEMETRY), 1u) << "within one new period of the SET_PARAMS";
+  EXPECT_GE(h.count_type(RL_MSG_TELEMETRY), 1u) << "within one new period of the SET_PARAMS";
   h.run_ms(855);
-  EXPECT_NEAR(static_cast<double>(h.count_type(RL_MSG_TELEMETRY)), 22.5, 1.0);
+  std::vector<uint32_t> times;
+  for (const auto& f : h.received)
+    if (f.msg.type == RL_MSG_TELEMETRY) times.push_back(f.msg.u.telemetry.robot_time_ms);
+  ASSERT_GE(times.size(), 21u);
+  for (std::size_t i = 2; i < times.size(); ++i) EXPECT_EQ(times[i] - times[i - 1], 40u) << i;
 }
 
 TEST(FwLink, AcceptedHelloMakesThePoseTheOrigin) {

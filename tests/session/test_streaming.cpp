@@ -552,7 +552,7 @@ std::pair<Micros, Micros> streaming_window(const Loop& l) {
 
 }  // namespace
 
-TEST(Heartbeat, WhileWaitingForThePrefillConfirmation) {
+TEST(Heartbeat, NoneBeforeStartThenNeverAHundredMsOfSilence) {
   EmuCase c("nominal");
   Loop& l = c.make();
   // Hold back the robot's telemetry for 450 ms after SET_GAINS is acknowledged: the prefill
@@ -568,14 +568,20 @@ TEST(Heartbeat, WhileWaitingForThePrefillConfirmation) {
   l.run();
   ASSERT_GE(gains_acked, 0);
   ASSERT_EQ(c.session->outcome(), Outcome::kCompleted) << c.session->outcome_text();
-  // The anchored prefill goes with the first telemetry after the hold, so the wait here is for
-  // the anchor: 450 ms with nothing else to send -> a HEARTBEAT every 100 ms (heartbeat_idle),
-  // 4 of them, and never 100 ms of silence.
-  int beats = 0;
-  for (const Logged& x : l.ground_tx_of<wire::Heartbeat>())
-    beats += x.t > gains_acked && x.t < gains_acked + 450 * kMs ? 1 : 0;
-  EXPECT_GE(beats, 4);
-  EXPECT_LE(longest_silence(l, gains_acked, gains_acked + 450 * kMs), 100 * kMs);
+  // Before START the robot's watchdog does not run (PROTOCOL.md 8.6: only while ARMED or
+  // RUNNING), so the 450 ms wait for the anchor and the prefill's confirmation carries no
+  // HEARTBEAT (on a 9600 baud line they were 72 B of its worst second, 51 %).
+  const auto starts = l.ground_tx_of<wire::Start>();
+  ASSERT_FALSE(starts.empty());
+  const Micros start = starts.front().t;
+  int before = 0;
+  for (const Logged& x : l.ground_tx_of<wire::Heartbeat>()) before += x.t < start ? 1 : 0;
+  EXPECT_EQ(before, 0);
+  // (A PING at most splits the wait.)
+  EXPECT_GE(longest_silence(l, gains_acked, gains_acked + 450 * kMs), 200 * kMs);
+  // From START on, a HEARTBEAT whenever nothing else went for 100 ms: never a longer silence
+  // until the STOP.
+  EXPECT_LE(longest_silence(l, start, start + 5'000 * kMs), 100 * kMs);
 }
 
 TEST(Heartbeat, BetweenSparseTopUps) {
