@@ -69,6 +69,7 @@ void run_emu(const EmuArgs& a, Context& ctx) {
                        {"title", fmt::format("emulator, scenario {}", scenario.name)}});
     server.on_link_bytes = [&](bool from_ground, Micros t, std::span<const std::uint8_t> b) {
       if (!analyzer) {
+        if (!from_ground) return;  // the robot's bytes before a client speaks go nowhere
         view->feed().reset();
         analyzer = std::make_unique<RunAnalyzer>(AnalyzerOptions{.keep_points = false});
         analyzer->set_observer(&view->feed());
@@ -81,7 +82,8 @@ void run_emu(const EmuArgs& a, Context& ctx) {
     };
     view->server().before_update = [&] {
       LiveFeed& f = view->feed();
-      f.set_phase(server.connected() ? "client connected" : "no client");
+      // A pty is served from the start: a client shows itself by its bytes.
+      f.set_phase(!server.connected() ? "no client" : analyzer ? "serving" : "waiting for bytes");
       if (!analyzer) return;
       f.set_link(analyzer->live_link());
       // The reference as far as the client has streamed it.

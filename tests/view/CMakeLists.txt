@@ -18,6 +18,11 @@ ground_add_test(NAME view_replay
           --ground $<TARGET_FILE:ground>
   LABELS view TIMEOUT 90)
 
+ground_add_test(NAME view_emu
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/view_emu_test.py
+          --ground $<TARGET_FILE:ground>
+  LABELS view TIMEOUT 90)
+
 # THE browser test (issue 15): skipped (exit 77) only when no chromium is installed.
 ground_add_test(NAME view_browser
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.py
