@@ -99,7 +99,7 @@ TEST(Scenarios, OutagesAcrossSeeds) {
     EXPECT_EQ(r.wrong_at_ground + r.wrong_at_robot + r.credit_violations, 0) << "seed " << seed;
     completed += r.outcome == Outcome::kCompleted ? 1 : 0;
   }
-  // 58 of seeds 1..60 complete with `ground tx --emulate` (40 and 52 stack an uplink outage on a
+  // 58 of seeds 1..60 complete with `ground tx --emulate` (28 and 40 stack an uplink outage on a
   // downlink one beyond the lead); 1..10 all do here.
   EXPECT_EQ(completed, 10);
 }
