@@ -44,6 +44,9 @@ class LiveFeed : public RunObserver {
     double min_point_interval_s = 0.02;  // [s] points closer in time than this are not kept
     std::size_t max_points = 200'000;    // then every other point is dropped
     std::size_t max_events = 2'000;      // older events are dropped
+    // The session's notes (tx, replay) tell each robot EVENT with its argument and the robot's
+    // time: the analyzer's shorter "robot_event" for the same EVENT is then not listed too.
+    bool robot_events_in_notes = false;
   };
   explicit LiveFeed(Options options);
   LiveFeed() : LiveFeed(Options{}) {}

@@ -51,7 +51,9 @@ io::ViewOptions view_options(const ViewArgs& args) {
   return o;
 }
 
-LiveView::LiveView(io::asio::io_context& io, const ViewArgs& args, nlohmann::json info) {
+LiveView::LiveView(io::asio::io_context& io, const ViewArgs& args, nlohmann::json info)
+    // ground emu's view has no session, so no notes: there the analyzer's entry is the one.
+    : feed_(LiveFeed::Options{.robot_events_in_notes = info.value("mode", "") != "emu"}) {
   const io::ViewOptions opt = view_options(args);
   feed_.set_info(std::move(info));
   std::error_code ec;

@@ -104,6 +104,7 @@ void LiveFeed::on_point(const TelemetryPoint& p) {
 }
 
 void LiveFeed::on_event(const RunEvent& e) {
+  if (opt_.robot_events_in_notes && e.kind == "robot_event") return;
   events_.push_back({r6(e.t_s), e.kind, e.text});
   ++events_added_;
   if (events_.size() > opt_.max_events) events_.erase(events_.begin());

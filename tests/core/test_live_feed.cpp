@@ -137,6 +137,23 @@ TEST(LiveFeed, EventsAndNotesOnceEachAndOnlyTheKeptOnesToALateClient) {
   EXPECT_EQ(feed.update(c), "");
 }
 
+TEST(LiveFeed, RobotEventsTheNotesTellAreListedOnceAsTheNote) {
+  LiveFeed feed({.robot_events_in_notes = true});
+  LiveFeed::Cursor c;
+  feed.on_event({0.15, "robot_event", "started", 1});
+  feed.note(0.15, "info", "robot event: started (arg 0, detail 0) at robot t=0.150 s");
+  feed.on_event({1.0, "resend", "2 samples resent", 2});
+  const nlohmann::json m = parse(feed.update(c));
+  ASSERT_EQ(m["events"].size(), 2u);
+  EXPECT_EQ(m["events"][0]["kind"], "note_info");
+  EXPECT_EQ(m["events"][1]["kind"], "resend");
+  // Without notes (ground emu's view) the analyzer's entry is the one shown.
+  LiveFeed emu;
+  LiveFeed::Cursor ce;
+  emu.on_event({0.15, "robot_event", "started", 1});
+  EXPECT_EQ(parse(emu.update(ce))["events"][0]["kind"], "robot_event");
+}
+
 TEST(LiveFeed, ResetAndThinningGiveEveryClientAFullUpdate) {
   LiveFeed feed({.min_point_interval_s = 0, .max_points = 4});
   LiveFeed::Cursor c;

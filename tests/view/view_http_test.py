@@ -155,10 +155,14 @@ def run(a, g, log):
     first = json.loads(ws.recv(timeout=5))
     check(first.get("type") == "update" and first.get("full") is True, "the first update is full")
     check(first.get("info", {}).get("mode") == "tx", "info.mode is tx")
+    events = list(first.get("events", []))
     # Wait until the robot runs, then measure the update rate over 3 s.
     def running():
         msg = ws.recv(timeout=5)
-        return msg and json.loads(msg).get("phase") == "running"
+        if not msg:
+            return False
+        events.extend(json.loads(msg).get("events", []))
+        return json.loads(msg).get("phase") == "running"
     check(wait_for(running, 15, step=0), "the phase becomes running")
 
     # A stalled browser: connected, never reading, a tiny receive buffer.
@@ -173,6 +177,7 @@ def run(a, g, log):
         times.append(time.monotonic())
         size += len(msg)
         u = json.loads(msg)
+        events.extend(u.get("events", []))
         points += len(u["points"])
         if u.get("now"):
             run_t.append(u["now"]["t"])
@@ -189,6 +194,11 @@ def run(a, g, log):
     check(points >= 100, f"the path grows: {points} points in 3 s (50 Hz telemetry, 20 ms kept)")
     check(len(run_t) > 10 and run_t[-1] > run_t[0] + 2.5,
           f"the run time advances ({run_t[0] if run_t else '-'} -> {run_t[-1] if run_t else '-'})")
+    started = [e for e in events if "started" in e["text"]]
+    check(len(started) == 1 and started[0]["text"].startswith("robot event: started"),
+          f"the robot's EVENT started is listed once, as the session's note ({started})")
+    check(not any(e["kind"] == "robot_event" for e in events),
+          "no robot EVENT listed twice (the analyzer's entry beside the session's note)")
     check(wait_for(lambda: any("was not taken for" in l for l in g.err), 10),
           "the stalled client is disconnected (warning: a viewer's update was not taken for "
           "... ms: disconnected)")
