@@ -89,6 +89,7 @@ class ReplayPlayer {
     }
     seek(0);
     playing_ = true;
+    publish();  // a client that connects before the first tick gets the playback state too
   }
 
   double duration() const { return duration_s_; }
