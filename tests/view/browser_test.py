@@ -26,7 +26,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from view_http_test import Ground, check, failures  # noqa: E402
+from view_http_test import Ground, check, outcome  # noqa: E402
 from wsclient import WebSocket, http_get, wait_for  # noqa: E402
 
 
@@ -114,12 +114,7 @@ def main():
         except (ProcessLookupError, subprocess.TimeoutExpired):
             os.killpg(browser.pid, signal.SIGKILL)
         shutil.rmtree(work, ignore_errors=True)
-    if failures:
-        print(f"{len(failures)} check(s) failed", flush=True)
-        print("ground's stderr:\n" + "".join(g.err), flush=True)
-        return 1
-    print("all checks passed", flush=True)
-    return 0
+    return outcome(g)
 
 
 def run(a, g, log, profile):

@@ -20,7 +20,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from view_http_test import Ground, check, failures  # noqa: E402
+from view_http_test import Ground, check, outcome  # noqa: E402
 from wsclient import WebSocket, wait_for  # noqa: E402
 
 
@@ -37,12 +37,7 @@ def main():
             if p is not None and p.poll() is None:
                 p.kill()
                 p.wait()
-    if failures:
-        print(f"{len(failures)} check(s) failed", flush=True)
-        print("ground emu's stderr:\n" + "".join(emu.err), flush=True)
-        return 1
-    print("all checks passed", flush=True)
-    return 0
+    return outcome(emu, "ground emu")
 
 
 def run(a, emu):

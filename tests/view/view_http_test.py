@@ -44,6 +44,16 @@ def check(cond, what):
     return cond
 
 
+def outcome(proc, who="ground"):
+    """The script's exit code from the checks: 1 (with the process's stderr) when any failed."""
+    if failures:
+        print(f"{len(failures)} check(s) failed", flush=True)
+        print(f"{who}'s stderr:\n" + "".join(proc.err), flush=True)
+        return 1
+    print("all checks passed", flush=True)
+    return 0
+
+
 class Ground:
     """`ground` in another process, its stderr collected by a thread."""
 
@@ -90,12 +100,7 @@ def main():
         if g.p.poll() is None:
             g.p.kill()
             g.p.wait()
-    if failures:
-        print(f"{len(failures)} check(s) failed", flush=True)
-        print("ground's stderr:\n" + "".join(g.err), flush=True)
-        return 1
-    print("all checks passed", flush=True)
-    return 0
+    return outcome(g)
 
 
 def run(a, g, log):

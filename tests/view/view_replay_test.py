@@ -22,7 +22,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from view_http_test import Ground, check, failures  # noqa: E402
+from view_http_test import Ground, check, outcome  # noqa: E402
 from wsclient import WebSocket, wait_for  # noqa: E402
 
 
@@ -43,12 +43,7 @@ def main():
         if g.p.poll() is None:
             g.p.kill()
             g.p.wait()
-    if failures:
-        print(f"{len(failures)} check(s) failed", flush=True)
-        print("ground's stderr:\n" + "".join(g.err), flush=True)
-        return 1
-    print("all checks passed", flush=True)
-    return 0
+    return outcome(g)
 
 
 class Client:
