@@ -55,7 +55,7 @@ struct SessionConfig {
   // controlled point and heading from its telemetry (`trajectory` then only serves validation).
   std::function<std::shared_ptr<const Trajectory>(const Pose2& robot_c)> anchor_reference;
   std::uint16_t period_ms = 20;        // [ms] setpoint sample period
-  double lead_s = 0.5;                 // [s] reference kept buffered ahead of the robot
+  double lead_s = 0.8;                 // [s] reference kept buffered ahead of the robot
   std::uint16_t start_delay_ms = 100;  // [ms] START delay
   double stop_decel_mps2 = 1.0;        // [m/s^2] STOP deceleration
   unsigned samples_per_frame = 5;      // SETPOINTS batch size (<= RL_SETPOINTS_MAX)

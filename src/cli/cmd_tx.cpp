@@ -39,7 +39,7 @@ struct TxArgs {
   ViewArgs view;     // --view[=PORT], --view-bind ADDR
   OutputArgs out;
   std::string anchor = "robot";
-  double lead_s = 0.5;
+  double lead_s = 0.8;
   unsigned period_ms = 20;
   unsigned start_delay_ms = 100;
   double stop_decel = 1.0;
@@ -220,7 +220,7 @@ void setup(CLI::App& app, Context& ctx) {
          {"robot", "origin"})
       ->default_val("robot");
   add_number_option(run, "--lead", a->lead_s, "Reference kept buffered ahead of the robot", "s",
-                    0.5, 0.05, 10.0);
+                    0.8, 0.05, 10.0);
   add_number_option(run, "--sample-period-ms", a->period_ms, "Setpoint sample period", "ms", 20u, 5,
                     200);
   add_number_option(run, "--start-delay-ms", a->start_delay_ms, "START delay", "ms", 100u, 0, 5000);

@@ -300,9 +300,10 @@ void Session::handle_telemetry(const wire::Telemetry& t, Micros now) {
       resume_at(t, now);
       return;
     case Phase::kPrefill: {
+      // All of the prefill sent (the pacing may have held part of it back) and held.
       const std::uint32_t want =
           std::min<std::uint32_t>(stream_.sent_upto(), stream_.sample_count());
-      if (t.next_index >= want && want >= 2) {
+      if (t.next_index >= want && want >= 2 && want >= stream_.prefill_target()) {
         phase_ = Phase::kStart;
         send_acked(wire::Start{cfg_.start_delay_ms}, now);
       } else {

@@ -87,6 +87,7 @@ detail::StreamConditions Session::stream_conditions(Micros now) const {
   c.timeout_us = link_.setpoint_timeout(cfg_.params.telemetry_period_ms);
   c.byte_loss = link_.byte_loss();
   c.last_telemetry_us = track_.last_rx_us;
+  c.line_byte_rate = cfg_.link_byte_rate;
   if (cfg_.link_byte_rate > 0) {
     // Pacing (PROTOCOL.md 9.1): setpoints take what the line has left, at kPaceFraction of its
     // rate, with a burst of 100 ms of the line; what does not fit waits for the next call.

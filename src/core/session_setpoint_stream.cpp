@@ -43,6 +43,7 @@ void SetpointStream::restart(unsigned window) {
   // said" belong to samples that are gone.
   next_topup_us_ = 0;
   blind_noted_ = false;
+  line_free_us_ = 0;
 }
 
 void SetpointStream::on_telemetry(const wire::Telemetry& t) {
@@ -156,6 +157,13 @@ std::uint32_t SetpointStream::send_samples(std::uint32_t from, std::uint32_t to,
     for (std::uint32_t k = from; k < end; ++k) sp.samples.push_back(sample_at(k));
     sp.end = end == sample_count_;
     const std::uint32_t first_order = send_order_ + 1;
+    // When the frame's last byte leaves: after what was sent before it, at the line's rate.
+    Micros left_us = now;
+    if (c.line_byte_rate > 0) {
+      line_free_us_ = std::max(line_free_us_, now) +
+                      static_cast<Micros>(std::ceil(cost / c.line_byte_rate * 1e6));
+      left_us = line_free_us_;
+    }
     for (int i = 0; i < copies; ++i) {
       out.push_back(sp);
       ++send_order_;
@@ -166,7 +174,7 @@ std::uint32_t SetpointStream::send_samples(std::uint32_t from, std::uint32_t to,
       SampleTx& r = out_[k - out_base_];
       if (r.sends == 0) r.first_order = first_order;
       r.last_order = send_order_;
-      r.last_us = now;
+      r.last_us = left_us;
       r.sends = static_cast<std::uint16_t>(std::min<int>(r.sends + copies, 0xFFFF));
     }
     samples_sent_ += static_cast<std::uint64_t>(end - from) * static_cast<std::uint64_t>(copies);
@@ -232,9 +240,9 @@ std::optional<Resent> SetpointStream::resend_blind(Micros now, const StreamCondi
                                                    Frames& out) {
   // No telemetry for a setpoint timeout: resend blindly, every timeout, what the robot was not
   // known to hold. An uplink outage often comes with a downlink one, and the robot ignores what
-  // it holds, so the cost is bandwidth (at most the credit window, 32 samples or ~600 bytes, per
-  // timeout) and only until the link timeout. Said once per silence: repeated every timeout, it
-  // would flood the status display.
+  // it holds, so the cost is bandwidth (at most the credit window, the robot's capacity: 45 samples
+  // or ~850 bytes on ours, per timeout) and only until the link timeout. Said once per silence:
+  // repeated every timeout, it would flood the status display.
   const Micros rto = c.timeout_us;
   std::vector<std::uint32_t> due;
   for (std::uint32_t k = robot_next_; k < resendable_end(); ++k) {
@@ -278,16 +286,9 @@ std::optional<Resent> SetpointStream::top_up(Micros now, bool force, const Strea
   std::optional<Resent> said;
   if (robot_next_ < resendable_end() && now - c.last_telemetry_us >= c.timeout_us)
     said = resend_blind(now, c, out);
-  const double period_s = cfg_.period_ms / 1000.0;
-  double horizon_s;  // trajectory time up to which the robot should hold samples
-  if (!c.moving) {
-    horizon_s = cfg_.lead_s;
-  } else {
-    horizon_s = std::max(c.traj_time_s, 0.0) + cfg_.lead_s;
-  }
-  auto want =
-      static_cast<std::uint32_t>(std::clamp(std::floor(horizon_s / period_s) + 2.0, 0.0, 4.0e9));
-  want = std::min({want, sample_count_, robot_window_});
+  // The trajectory time up to which the robot should hold samples.
+  const double horizon_s = c.moving ? std::max(c.traj_time_s, 0.0) + cfg_.lead_s : cfg_.lead_s;
+  const std::uint32_t want = wanted(horizon_s);
   if (want <= sent_upto_) return said;
   if (force || want - sent_upto_ >= frame_samples(c) || now >= next_topup_us_ ||
       want == sample_count_) {
@@ -295,6 +296,13 @@ std::optional<Resent> SetpointStream::top_up(Micros now, bool force, const Strea
     next_topup_us_ = now + cfg_.send_interval_us;
   }
   return said;
+}
+
+std::uint32_t SetpointStream::wanted(double horizon_s) const {
+  const double period_s = cfg_.period_ms / 1000.0;
+  const auto want =
+      static_cast<std::uint32_t>(std::clamp(std::floor(horizon_s / period_s) + 2.0, 0.0, 4.0e9));
+  return std::min({want, sample_count_, robot_window_});
 }
 
 std::optional<Micros> SetpointStream::next_top_up(Micros now) const {

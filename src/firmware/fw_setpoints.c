@@ -3,7 +3,37 @@
 
 #include <stddef.h>
 
-#define FW_SP_BIT(k) ((uint32_t)1u << (k))
+/* Bit k of the held bitmap. */
+static int held_bit(const fw_setpoints* sp, uint32_t k) {
+  return (int)((sp->held[k / 32u] >> (k % 32u)) & 1u);
+}
+
+static void set_held(fw_setpoints* sp, uint32_t k) {
+  sp->held[k / 32u] |= (uint32_t)1u << (k % 32u);
+}
+
+/* 32 bits of the bitmap from bit k on (bits beyond the window read 0). */
+static uint32_t held_bits_from(const fw_setpoints* sp, uint32_t k) {
+  const uint32_t w = k / 32u;
+  const uint32_t b = k % 32u;
+  uint32_t v;
+  if (w >= FW_SP_HELD_WORDS) {
+    return 0u;
+  }
+  v = sp->held[w] >> b;
+  if (b != 0u && w + 1u < FW_SP_HELD_WORDS) {
+    v |= sp->held[w + 1u] << (32u - b); /* b in 1..31: no shift by 32 */
+  }
+  return v;
+}
+
+/* The bitmap moved down by n bits (n <= capacity): slot n becomes slot 0. */
+static void shift_held(fw_setpoints* sp, uint32_t n) {
+  uint32_t i;
+  for (i = 0; i < FW_SP_HELD_WORDS; ++i) {
+    sp->held[i] = held_bits_from(sp, i * 32u + n);
+  }
+}
 
 void fw_sp_reset(fw_setpoints* sp) {
   uint8_t i;
@@ -13,7 +43,9 @@ void fw_sp_reset(fw_setpoints* sp) {
   }
   sp->base_index = 0;
   sp->end_index = 0;
-  sp->held = 0;
+  for (i = 0; i < FW_SP_HELD_WORDS; ++i) {
+    sp->held[i] = 0;
+  }
   sp->period_ms = 0;
   sp->head = 0;
   sp->contig = 0;
@@ -32,8 +64,7 @@ uint8_t fw_sp_free_slots(const fw_setpoints* sp) {
 uint32_t fw_sp_held_mask(const fw_setpoints* sp) {
   /* Offset contig is next_index itself (not held by definition); bit i of the mask is
    * offset contig + 1 + i. */
-  const unsigned shift = (unsigned)sp->contig + 1u;
-  return shift >= 32u ? 0u : sp->held >> shift;
+  return held_bits_from(sp, (uint32_t)sp->contig + 1u);
 }
 
 static uint8_t slot_of(const fw_setpoints* sp, uint32_t offset) {
@@ -69,7 +100,7 @@ fw_sp_result fw_sp_push(fw_setpoints* sp, const rl_setpoints* msg, uint8_t* stor
     if (offset >= FW_SETPOINT_CAPACITY) {
       break; /* beyond the window: no room (the ground keeps to the credit) */
     }
-    if ((sp->held & FW_SP_BIT(offset)) != 0u) {
+    if (held_bit(sp, offset)) {
       continue; /* a duplicate: a resend of something that did arrive */
     }
     if (offset > (uint32_t)sp->top && !opened) {
@@ -79,14 +110,14 @@ fw_sp_result fw_sp_push(fw_setpoints* sp, const rl_setpoints* msg, uint8_t* stor
       *hole = sp->base_index + (uint32_t)sp->top;
     }
     sp->ring[slot_of(sp, offset)] = msg->samples[i];
-    sp->held |= FW_SP_BIT(offset);
+    set_held(sp, offset);
     if (offset + 1u > (uint32_t)sp->top) {
       sp->top = (uint8_t)(offset + 1u);
     }
     *stored = (uint8_t)(*stored + 1u);
   }
   /* next_index moves over every sample now held without a hole (bounded: the window). */
-  while (sp->contig < FW_SETPOINT_CAPACITY && (sp->held & FW_SP_BIT(sp->contig)) != 0u) {
+  while (sp->contig < FW_SETPOINT_CAPACITY && held_bit(sp, sp->contig)) {
     sp->contig = (uint8_t)(sp->contig + 1u);
   }
   /* The END is known once its sample is held, whatever holes lie before it: the reference
@@ -104,7 +135,7 @@ const rl_setpoint* fw_sp_get(const fw_setpoints* sp, uint32_t index) {
     return NULL;
   }
   offset = index - sp->base_index;
-  if (offset >= FW_SETPOINT_CAPACITY || (sp->held & FW_SP_BIT(offset)) == 0u) {
+  if (offset >= FW_SETPOINT_CAPACITY || !held_bit(sp, offset)) {
     return NULL;
   }
   return &sp->ring[slot_of(sp, offset)];
@@ -123,8 +154,7 @@ void fw_sp_release_before(fw_setpoints* sp, uint32_t index) {
     return;
   }
   sp->head = slot_of(sp, n);
-  /* n <= contig <= capacity <= 32; a shift by 32 is undefined in C. */
-  sp->held = n >= 32u ? 0u : sp->held >> n;
+  shift_held(sp, n); /* n <= contig <= capacity */
   sp->contig = (uint8_t)((uint32_t)sp->contig - n);
   sp->top = (uint8_t)((uint32_t)sp->top - n); /* top >= contig >= n */
   sp->base_index += n;

@@ -300,7 +300,7 @@ TEST(CommandLine, EachSubcommandsHelpListsItsOwnExitCodes) {
 TEST(CommandLine, HelpShowsDefaultsAndRangesInOneStyle) {
   const Result r = ground("tx --help");
   // A number option and a trajectory field read the same way.
-  EXPECT_THAT(r.out, HasSubstr("Reference kept buffered ahead of the robot [s] (default 0.5, in "
+  EXPECT_THAT(r.out, HasSubstr("Reference kept buffered ahead of the robot [s] (default 0.8, in "
                                "[0.05, 10])"));
   EXPECT_THAT(r.out, HasSubstr("Circle: radius [m] (default 0.5, in [0.01, 1000])"));
   EXPECT_THAT(r.out, HasSubstr("--lap-time FLOAT"));

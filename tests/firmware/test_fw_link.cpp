@@ -602,7 +602,7 @@ TEST(FwLink, CreditGapAndOverlapInTelemetry) {
   auto t = h.last_telemetry();
   ASSERT_TRUE(t);
   EXPECT_EQ(t->next_index, 10u);
-  EXPECT_EQ(t->free_slots, FW_SETPOINT_CAPACITY - 10u);  // 22
+  EXPECT_EQ(t->free_slots, FW_SETPOINT_CAPACITY - 10u);  // 35
   EXPECT_EQ(t->held_mask, 0u);
   h.setpoints(15, 20, line_samples(15, 5, 20));  // a hole: 10..14 missing, 15..19 kept
   h.setpoints(20, 20, line_samples(20, 5, 20));  // still the same hole
@@ -611,7 +611,7 @@ TEST(FwLink, CreditGapAndOverlapInTelemetry) {
   ASSERT_EQ(gaps.size(), 1u);
   EXPECT_EQ(gaps[0].detail, 10u);  // the hole's first index (= next index wanted)
   EXPECT_EQ(h.last_telemetry()->next_index, 10u);
-  EXPECT_EQ(h.last_telemetry()->free_slots, FW_SETPOINT_CAPACITY - 10u);  // window end still 32
+  EXPECT_EQ(h.last_telemetry()->free_slots, FW_SETPOINT_CAPACITY - 10u);  // window end still 45
   // held_mask bit i = sample 11 + i: 15..24 held = bits 4..13 = 0x3FF0.
   EXPECT_EQ(h.last_telemetry()->held_mask, 0x3FF0u);
   h.setpoints(5, 20, line_samples(5, 10, 20));  // overlap 5..9, new 10..14: the hole is filled

@@ -50,7 +50,7 @@ TEST(FwSetpoints, CreditCountsHeldSamples) {
   EXPECT_EQ(p.result, FW_SP_OK);
   EXPECT_EQ(p.stored, 10);
   EXPECT_EQ(fw_sp_next_index(&sp), 10u);                         // next wanted: 10
-  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY - 10u);  // 32 - 10 = 22
+  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY - 10u);  // 45 - 10 = 35
   EXPECT_EQ(fw_sp_held_mask(&sp), 0u);                           // nothing beyond 10
 }
 
@@ -118,11 +118,13 @@ TEST(FwSetpoints, SamplesBeyondAHoleAreKeptAndEachNewHoleReportedOnce) {
 }
 
 TEST(FwSetpoints, WindowEndBoundsStorageAndEndNeedsTheLastSample) {
+  const uint32_t cap = FW_SETPOINT_CAPACITY;  // C
   fw_setpoints sp;
   fw_sp_reset(&sp);
-  for (uint32_t k = 0; k < 30; k += 10) push(sp, k, 10);
-  // 30 held, 2 free: 30..39 flagged END stores 30, 31 only; END is not taken.
-  Push p = push(sp, 30, 10, 10, RL_SPF_END);
+  for (uint32_t k = 0; k < cap - 2u; k += 10)
+    push(sp, k, static_cast<uint8_t>(std::min(10u, cap - 2u - k)));
+  // C - 2 held, 2 free: C - 2 .. C + 7 flagged END stores C - 2, C - 1 only; END is not taken.
+  Push p = push(sp, cap - 2u, 10, 10, RL_SPF_END);
   EXPECT_EQ(p.result, FW_SP_OK);
   EXPECT_EQ(p.stored, 2);
   EXPECT_EQ(fw_sp_free_slots(&sp), 0);
@@ -131,22 +133,23 @@ TEST(FwSetpoints, WindowEndBoundsStorageAndEndNeedsTheLastSample) {
   EXPECT_EQ(sp.base_index, 12u);
   EXPECT_EQ(fw_sp_free_slots(&sp), 12);
   EXPECT_EQ(fw_sp_get(&sp, 11), nullptr);
-  p = push(sp, 30, 10, 10, RL_SPF_END);  // resent: 32..39 stored
+  p = push(sp, cap - 2u, 10, 10, RL_SPF_END);  // resent: C .. C + 7 stored
   EXPECT_EQ(p.stored, 8);
   EXPECT_EQ(sp.end_known, 1);
-  EXPECT_EQ(sp.end_index, 39u);
+  EXPECT_EQ(sp.end_index, cap + 7u);
   // Past the end nothing more is stored.
-  EXPECT_EQ(push(sp, 40, 2).stored, 0);
+  EXPECT_EQ(push(sp, cap + 8u, 2).stored, 0);
   // The ring wrapped: indices are still found by value.
-  for (uint32_t k = 12; k < 40; ++k) EXPECT_EQ(fw_sp_get(&sp, k)->x, static_cast<int32_t>(k));
-  // Beyond the window (base 12 + 32 = 44) nothing is stored even with a hole before it.
+  for (uint32_t k = 12; k < cap + 8u; ++k) EXPECT_EQ(fw_sp_get(&sp, k)->x, static_cast<int32_t>(k));
+  // Beyond the window (base 0 + C) nothing is stored even with a hole before it.
   fw_setpoints w;
   fw_sp_reset(&w);
   push(w, 0, 2);
-  p = push(w, 28, 6);  // 28..31 fit, 32, 33 do not
+  p = push(w, cap - 4u, 6);  // C - 4 .. C - 1 fit, C, C + 1 do not
   EXPECT_EQ(p.result, FW_SP_GAP);
   EXPECT_EQ(p.stored, 4);
-  EXPECT_EQ(fw_sp_get(&w, 32), nullptr);
+  EXPECT_EQ(fw_sp_get(&w, cap - 1u)->x, static_cast<int32_t>(cap - 1u));
+  EXPECT_EQ(fw_sp_get(&w, cap), nullptr);
 }
 
 TEST(FwSetpoints, EndKnownBeyondAHoleButTheHoleStillMissing) {
@@ -168,7 +171,8 @@ TEST(FwSetpoints, EndKnownBeyondAHoleButTheHoleStillMissing) {
   fw_setpoints p2;
   fw_sp_reset(&p2);
   push(p2, 0, 2);
-  push(p2, 30, 4, 10, RL_SPF_END);  // 30, 31 stored, 32, 33 beyond the window
+  // (capacity C = 45: C - 2 and C - 1 stored, C and C + 1 beyond the window)
+  push(p2, FW_SETPOINT_CAPACITY - 2u, 4, 10, RL_SPF_END);
   EXPECT_EQ(p2.end_known, 0);
 }
 
@@ -181,7 +185,7 @@ TEST(FwSetpoints, ReleaseNeverPassesAHole) {
   fw_sp_release_before(&sp, 12);
   EXPECT_EQ(sp.base_index, 5u);
   EXPECT_EQ(fw_sp_next_index(&sp), 5u);
-  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY);  // the window now ends at 5 + 32
+  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY);  // the window now ends at 5 + 45
   // Bit i = sample 6 + i: 10..14 are bits 4..8 = 0x1F0.
   EXPECT_EQ(fw_sp_held_mask(&sp), 0x1F0u);
   ASSERT_NE(fw_sp_get(&sp, 14), nullptr);
@@ -191,17 +195,56 @@ TEST(FwSetpoints, ReleaseNeverPassesAHole) {
   EXPECT_EQ(sp.base_index, 12u);
   EXPECT_EQ(fw_sp_next_index(&sp), 15u);
   EXPECT_EQ(fw_sp_get(&sp, 12)->x, 12);
-  // A full window released at once (a shift by 32 bits would be undefined).
+  // A full window released at once (a shift by a whole 32-bit word or more).
+  const uint32_t cap = FW_SETPOINT_CAPACITY;
   fw_setpoints full;
   fw_sp_reset(&full);
-  for (uint32_t k = 0; k < 32; k += 8) push(full, k, 8);
+  for (uint32_t k = 0; k < cap; k += 5) push(full, k, static_cast<uint8_t>(std::min(5u, cap - k)));
   EXPECT_EQ(fw_sp_free_slots(&full), 0);
-  fw_sp_release_before(&full, 32);
-  EXPECT_EQ(full.base_index, 32u);
+  fw_sp_release_before(&full, cap);
+  EXPECT_EQ(full.base_index, cap);
   EXPECT_EQ(fw_sp_free_slots(&full), FW_SETPOINT_CAPACITY);
-  EXPECT_EQ(fw_sp_get(&full, 31), nullptr);
-  EXPECT_EQ(push(full, 32, 1).stored, 1);
-  EXPECT_EQ(fw_sp_get(&full, 32)->x, 32);
+  EXPECT_EQ(fw_sp_get(&full, cap - 1u), nullptr);
+  EXPECT_EQ(push(full, cap, 1).stored, 1);
+  EXPECT_EQ(fw_sp_get(&full, cap)->x, static_cast<int32_t>(cap));
+}
+
+TEST(FwSetpoints, WindowWiderThanOneWordOfTheHeldBitmap) {
+  // 45 slots, a held bitmap of two 32-bit words. 0..9 held, then 40..44 (a hole 10..39):
+  // next_index 10; held_mask bit i = sample 11 + i, so 40..42 are bits 29..31 (0xE0000000) and
+  // 43, 44 lie beyond the 32 samples the mask reports (PROTOCOL.md 8.5) but are held.
+  static_assert(FW_SETPOINT_CAPACITY == 45u, "the indices below assume 45 slots");
+  fw_setpoints sp;
+  fw_sp_reset(&sp);
+  push(sp, 0, 10);
+  const Push g = push(sp, 40, 5);
+  EXPECT_EQ(g.result, FW_SP_GAP);
+  EXPECT_EQ(g.hole, 10u);
+  EXPECT_EQ(fw_sp_next_index(&sp), 10u);
+  EXPECT_EQ(fw_sp_free_slots(&sp), 35u);
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0xE0000000u);
+  ASSERT_NE(fw_sp_get(&sp, 44), nullptr);
+  EXPECT_EQ(fw_sp_get(&sp, 44)->x, 44);
+  EXPECT_EQ(push(sp, 45, 1).stored, 0) << "45 is beyond the window [0, 45)";
+  // Released up to 10 (the hole): the bitmap moves by 10 across the word boundary, 40..44 are
+  // now slots 30..34 and still held, the window [10, 55).
+  fw_sp_release_before(&sp, 10);
+  EXPECT_EQ(sp.base_index, 10u);
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0xE0000000u);  // next_index still 10
+  EXPECT_EQ(fw_sp_get(&sp, 42)->x, 42);
+  EXPECT_EQ(push(sp, 50, 5).stored, 5);  // slots 40..44: the second word
+  // The hole filled: next_index runs over 10..44 to 45; 50..54 held: bits 4..8 (0x1F0).
+  for (uint32_t k = 10; k < 40; k += 10) push(sp, k, 10);
+  EXPECT_EQ(fw_sp_next_index(&sp), 45u);
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0x1F0u);
+  // Released as far as 46 asks: by 35 (more than a word), to next_index 45 and no further;
+  // 50..54 are slots 5..9 now.
+  fw_sp_release_before(&sp, 46);
+  EXPECT_EQ(sp.base_index, 45u) << "never beyond next_index";
+  fw_sp_release_before(&sp, 45);
+  EXPECT_EQ(fw_sp_get(&sp, 44), nullptr);
+  EXPECT_EQ(fw_sp_get(&sp, 54)->x, 54);
+  EXPECT_EQ(fw_sp_held_mask(&sp), 0x1F0u);
 }
 
 TEST(FwSetpoints, RandomArrivalOrderEndsWithEverySampleOnce) {

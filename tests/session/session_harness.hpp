@@ -92,6 +92,9 @@ struct Rig {
     }
     cfg.params = to_wire(robot);
     cfg.gains = to_wire(gains);
+    // The hand-made robots' tests count samples for a lead of 0.5 s (the prefill's 27 samples
+    // at 20 ms); `ground tx` keeps 0.8 s (EmuCase: against the firmware's window).
+    cfg.lead_s = 0.5;
     return cfg;
   }
   emu::Scenario scenario(const std::string& name) const {
@@ -404,7 +407,16 @@ struct EmuCase {
   explicit EmuCase(const std::string& scenario_name = "nominal",
                    const std::string& traj = R"({"kind": "circle"})")
       : scenario(scenario_name == "ideal" ? rig.ideal() : rig.scenario(scenario_name)),
-        cfg(rig.config(traj)) {}
+        cfg(rig.config(traj)) {
+    // As `ground tx --emulate` configures it: against the firmware's own window (45 samples)
+    // the lead tx keeps, and the link's byte rate (the slower direction's baud / 10, 115200
+    // baud when unlimited) for its pacing and the setpoints' timeouts.
+    cfg.lead_s = SessionConfig{}.lead_s;
+    unsigned baud = 0;
+    for (unsigned bd : {scenario.uplink.baud, scenario.downlink.baud})
+      if (bd > 0 && (baud == 0 || bd < baud)) baud = bd;
+    cfg.link_byte_rate = (baud > 0 ? baud : 115200u) / 10.0;
+  }
   // Builds the session, robot and loop from cfg and scenario (call after adjusting them).
   Loop& make() {
     session = std::make_unique<Session>(cfg);

@@ -164,7 +164,8 @@ TEST(Faults, UnderrunWhenSetpointsAreHeldBack) {
   Loop& l = c.make();
   // From 5 s of trajectory time the robot's telemetry claims no free slot: the session holds
   // the setpoints back (credit) and only HEARTBEATs and PINGs go, so the watchdog is fed and the
-  // buffer runs dry: an underrun the lead (24..27 samples, 0.48..0.54 s) later.
+  // buffer runs dry: an underrun the lead (37..42 samples, 0.74..0.84 s, less what was in
+  // flight) later.
   Micros hold = -1;
   l.down_filter = [&](wire::Frame& f, Micros t) {
     if (hold < 0 && running_past(*c.session, 5.0)) hold = t;
@@ -180,8 +181,8 @@ TEST(Faults, UnderrunWhenSetpointsAreHeldBack) {
   const Logged* ev =
       first_rx<wire::Event>(l, [](const wire::Event& e) { return e.code == RL_EV_UNDERRUN_STOP; });
   ASSERT_NE(ev, nullptr);
-  EXPECT_GE(ev->t - hold, 460 * kMs);
-  EXPECT_LE(ev->t - hold, 560 * kMs);
+  EXPECT_GE(ev->t - hold, 720 * kMs);
+  EXPECT_LE(ev->t - hold, 860 * kMs);
   EXPECT_EQ(l.credit_violations(), 0);
   int beats = 0;
   for (const Logged& x : l.ground_tx_of<wire::Heartbeat>())

@@ -81,9 +81,10 @@ TEST(Scenarios, ReferenceCompletesWithoutResends) {
 
 TEST(Scenarios, OutagesRiddenOut) {
   // 300 ms outages, ~one every 10 s each way: bytes lost mid-frame (framing errors), frames
-  // lost, resends; the 0.5 s lead rides them out. (With the scenario's seed; a few seeds in 60
-  // stack an uplink outage right after a downlink one, which no lead of 0.5 s survives: while
-  // the downlink is silent the session may not send beyond the last credit it saw.)
+  // lost, resends; the 0.8 s lead rides them out. (A lead of 0.5 s, the default while the
+  // robot's window was 32 samples, did not in a few seeds of 60 that stack an uplink outage right
+  // after a downlink one: while the downlink is silent the session may not send beyond the last
+  // credit it saw, so the robot must already hold more than both outages.)
   const Result r = run("outages");
   EXPECT_EQ(r.outcome, Outcome::kCompleted) << r.text;
   EXPECT_EQ(r.underruns, 0u);
@@ -99,8 +100,8 @@ TEST(Scenarios, OutagesAcrossSeeds) {
     EXPECT_EQ(r.wrong_at_ground + r.wrong_at_robot + r.credit_violations, 0) << "seed " << seed;
     completed += r.outcome == Outcome::kCompleted ? 1 : 0;
   }
-  // 58 of seeds 1..60 complete with `ground tx --emulate` (28 and 40 stack an uplink outage on a
-  // downlink one beyond the lead); 1..10 all do here.
+  // All of seeds 1..60 complete with `ground tx --emulate` (issue11c-seeds.py in the closing
+  // note); 1..10 here.
   EXPECT_EQ(completed, 10);
 }
 

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "firmware/fw_config.h"
 #include "session_harness.hpp"
 
 using namespace ground;
@@ -102,16 +103,17 @@ TEST(Prefill, FirmwareRunStartsAfterConfirmation) {
   const std::vector<Logged> starts = l.ground_tx_of<wire::Start>();
   ASSERT_EQ(starts.size(), 1u);
   const Micros t_start = starts[0].t;
-  // Everything sent before START: samples 0..26.
+  // Everything sent before START: samples 0..41 (floor(0.8 s / 20 ms) + 2).
+  const std::uint32_t prefill = 42;
   std::uint32_t before = 0;
   for (const Logged& x : l.ground_tx_of<wire::Setpoints>())
     if (x.t < t_start) before = std::max(before, last_index(*as<wire::Setpoints>(x)) + 1);
-  EXPECT_EQ(before, 27u);
-  // START goes in the very step of the first telemetry showing next_index 27, not earlier.
+  EXPECT_EQ(before, prefill);
+  // START goes in the very step of the first telemetry showing next_index 42, not earlier.
   Micros confirmed = -1;
   for (const Logged& r : l.ground_rx()) {
     const auto* t = as<wire::Telemetry>(r);
-    if (t && t->next_index >= 27) {
+    if (t && t->next_index >= prefill) {
       confirmed = r.t;
       break;
     }
@@ -211,21 +213,22 @@ TEST(Credit, NeverBeyondNextIndexPlusFreeSlots) {
 }
 
 TEST(Credit, RespectedAgainstTheFirmwareWhenItBinds) {
-  // A lead of 1.0 s wants 52 samples ahead, the robot holds 32: credit limits every top-up.
+  // A lead of 1.2 s wants 62 samples ahead, the robot holds 45: credit limits every top-up.
+  const unsigned cap = FW_SETPOINT_CAPACITY;
   EmuCase c("reference");
-  c.cfg.lead_s = 1.0;
+  c.cfg.lead_s = 1.2;
   Loop& l = c.make();
   l.run();
   EXPECT_EQ(c.session->outcome(), Outcome::kCompleted) << c.session->outcome_text();
   EXPECT_EQ(l.credit_violations(), 0);
   ASSERT_FALSE(l.fill_running().empty());
   const auto [lo, hi] = std::minmax_element(l.fill_running().begin(), l.fill_running().end());
-  // next_index - current index <= capacity (32): the robot releases samples before the
-  // current one only, so at most 32 are held from the current one on. With the credit binding,
-  // the fill stays near the capacity: in flight ~ 2 x 25 ms latency + 20 ms telemetry period
-  // = 3.5 samples, plus a frame of up to 5: at least 32 - 9 = 23.
-  EXPECT_LE(*hi, 32u);
-  EXPECT_GE(*lo, 23u);
+  // next_index - current index <= capacity: the robot releases samples before the current one
+  // only, so at most `cap` are held from the current one on. With the credit binding, the fill
+  // stays near the capacity: in flight ~ 2 x 25 ms latency + 20 ms telemetry period = 3.5
+  // samples, plus a frame of up to 5: at least cap - 9.
+  EXPECT_LE(*hi, cap);
+  EXPECT_GE(*lo, cap - 9u);
 }
 
 TEST(Lead, BufferHoldsLeadOverPeriodSamples) {
@@ -370,11 +373,13 @@ TEST(SelectiveRepeat, BlindResendWhileTheDownlinkIsSilentToo) {
   l.run();
   ASSERT_GE(drop->at, 0);
   // No news for the timeout (61 ms, above) since the last telemetry, which came no later than
-  // the step of the loss, and 61 ms since the lost sample was sent: the session (woken for it)
-  // resends from the last next_index it knows, blindly, exactly 61 ms after the loss.
+  // the step of the loss, and 61 ms since the lost sample's frame left the line (its bytes at
+  // 11520 B/s: up to 8.4 ms for 5 samples, 96 B): the session (woken for it) resends from the
+  // last next_index it knows, blindly, 61 ms + the frame's time on the line after the loss.
   const Micros again = resent_at(l, 300, drop->at);
   ASSERT_GT(again, 0);
-  EXPECT_EQ(again - drop->at, 61 * kMs);
+  EXPECT_GE(again - drop->at, 62 * kMs);
+  EXPECT_LE(again - drop->at, 70 * kMs);
   // Resent every 61 ms while the downlink is silent (200 ms: 3 times), said once.
   EXPECT_EQ(l.note_times("(no telemetry): resending").size(), 1u);
   EXPECT_EQ(c.events(RL_EV_UNDERRUN_STOP), 0u);

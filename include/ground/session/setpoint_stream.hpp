@@ -43,6 +43,10 @@ struct StreamConditions {
   // [B] what the line can take now (the session's pacing by the link's byte rate): frames that
   // do not fit wait for the next call. Infinite when unpaced.
   double byte_allowance = std::numeric_limits<double>::infinity();
+  // [B/s] the line's byte rate (0: unknown): a frame's bytes leave the ground one after the
+  // other at this rate, so a sample's timeout counts from when its frame has left, not from when
+  // it was queued (a prefill of 40 samples is ~70 ms of a 115200 baud line).
+  double line_byte_rate = 0;
 };
 
 // Samples resent together, for a note.
@@ -56,7 +60,7 @@ class SetpointStream {
  public:
   struct Config {
     std::uint16_t period_ms = 20;      // [ms] sample period
-    double lead_s = 0.5;               // [s] reference kept buffered ahead of the robot
+    double lead_s = 0.8;               // [s] reference kept buffered ahead of the robot
     unsigned samples_per_frame = 5;    // most samples in one SETPOINTS
     Micros send_interval_us = 50'000;  // at most this long between top-ups
   };
@@ -97,6 +101,14 @@ class SetpointStream {
   // and the last telemetry; empty when nothing is unconfirmed.
   std::optional<Micros> next_blind_resend(const StreamConditions& c) const;
 
+  // The samples the robot should hold up to (exclusive) with the trajectory at horizon_s (the
+  // lead ahead of it), within the reference and the credit.
+  std::uint32_t wanted(double horizon_s) const;
+  // The prefill: what the robot should hold before START (the lead from time 0, within the
+  // reference and the credit); START waits for telemetry showing all of it, not just what the
+  // pacing let out so far.
+  std::uint32_t prefill_target() const { return wanted(cfg_.lead_s); }
+
   std::uint32_t sent_upto() const { return sent_upto_; }    // [0, sent_upto) sent at least once
   std::uint32_t robot_next() const { return robot_next_; }  // the robot's next_index, last seen
   bool all_sent() const { return sent_upto_ >= sample_count_; }
@@ -110,7 +122,7 @@ class SetpointStream {
 
  private:
   struct SampleTx {
-    Micros last_us = 0;  // last sent
+    Micros last_us = 0;  // when its last send left the line (StreamConditions::line_byte_rate)
     std::uint32_t first_order =
         0;  // the SETPOINTS frame (1, 2, ... in send order) first carrying it
     std::uint32_t last_order = 0;  // ... and the last
@@ -144,6 +156,7 @@ class SetpointStream {
   std::uint32_t out_base_ = 0;    // next_index
   std::uint32_t send_order_ = 0;  // SETPOINTS frames sent in this run, copies included
   Micros next_topup_us_ = 0;      // send_interval after the last top-up
+  Micros line_free_us_ = 0;       // when the bytes of the frames sent so far have left the line
   bool blind_noted_ = false;      // a blind resend was said since the last telemetry
   double allowance_ = 0;          // [B] left of the call's byte allowance
   std::uint64_t samples_sent_ = 0, samples_resent_ = 0;

@@ -8,7 +8,9 @@
  *   free_slots = FW_SETPOINT_CAPACITY - (next_index - base_index),
  *   held_mask  = bit i set when sample next_index + 1 + i is held (i = 0..31),
  * so next_index + free_slots is the end of the window the ground may fill, as with a
- * contiguous buffer, and held_mask says which samples of that window it need not resend.
+ * contiguous buffer, and held_mask says which samples of that window it need not resend (the
+ * 32 after next_index; with a window above 33 slots, the ones further on are not reported:
+ * PROTOCOL.md 8.5).
  *
  * Between samples k and k+1 (h = period, u = (t - k h) / h in [0, 1)):
  *   p(u)  = p_k + (p_{k+1} - p_k) h01(u) + h (h10(u) pdot_k + h11(u) pdot_{k+1})   (cubic Hermite)
@@ -34,20 +36,22 @@
 extern "C" {
 #endif
 
-/* The held bitmap is one uint32_t: one bit per slot of the window. */
+/* The held bitmap: one bit per slot of the window, in 32-bit words (no 64-bit arithmetic on a
+ * 16-bit target). Offsets are kept in uint8_t: the capacity is at most 255 (free_slots, u8). */
+#define FW_SP_HELD_WORDS ((FW_SETPOINT_CAPACITY + 31u) / 32u)
 typedef char
-    fw_sp_capacity_check[(FW_SETPOINT_CAPACITY >= 2u && FW_SETPOINT_CAPACITY <= 32u) ? 1 : -1];
+    fw_sp_capacity_check[(FW_SETPOINT_CAPACITY >= 2u && FW_SETPOINT_CAPACITY <= 255u) ? 1 : -1];
 
 typedef struct fw_setpoints {
   rl_setpoint ring[FW_SETPOINT_CAPACITY];
   uint32_t base_index; /* sample index of window slot 0 (everything older is released) */
   uint32_t end_index;  /* last sample of the trajectory, valid when end_known */
-  uint32_t held;       /* bit k: sample base_index + k is held */
-  uint16_t period_ms;  /* sample period of the run; 0 until the first accepted frame */
-  uint8_t head;        /* ring slot of base_index */
-  uint8_t contig;      /* samples held from base_index on without a hole: next_index - base */
-  uint8_t top;         /* one past the highest held offset (0 when nothing is held) */
-  uint8_t end_known;   /* the END-flagged frame's last sample has been stored */
+  uint32_t held[FW_SP_HELD_WORDS]; /* bit k % 32 of word k / 32: sample base_index + k is held */
+  uint16_t period_ms;              /* sample period of the run; 0 until the first accepted frame */
+  uint8_t head;                    /* ring slot of base_index */
+  uint8_t contig;    /* samples held from base_index on without a hole: next_index - base */
+  uint8_t top;       /* one past the highest held offset (0 when nothing is held) */
+  uint8_t end_known; /* the END-flagged frame's last sample has been stored */
 } fw_setpoints;
 
 typedef enum fw_sp_result {
