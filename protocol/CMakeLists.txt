@@ -14,7 +14,7 @@ ground_c_target(robotlink)
 # sources, which the fuzz target compiles with its own instrumentation.
 set(GROUND_ROBOTLINK_SOURCES ${GROUND_ROBOTLINK_SOURCES} PARENT_SCOPE)
 set(GROUND_PROTOCOL_VECTORS)
-foreach(v ack estop event heartbeat hello hello_ack hello_v1 hello_v3 nack ping pong set_gains set_params
+foreach(v ack estop event heartbeat hello hello_ack hello_v1 hello_v3 nack ping pong set_gains set_gains_h2i set_params
           setpoints_1 setpoints_10 start stop telemetry)
   list(APPEND GROUND_PROTOCOL_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/vectors/${v}.txt)
 endforeach()

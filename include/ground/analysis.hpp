@@ -96,7 +96,7 @@ struct RunSummary {
   // H2 weights SET_GAINS carries (and options.g212), whichever controller ran; absent without
   // SET_GAINS or running telemetry.
   std::optional<double> h2_cost;
-  std::string controller;  // "h2", "kanayama_pi" or "" when no SET_GAINS
+  std::string controller;  // "h2", "kanayama_pi", "h2i" or "" when no SET_GAINS
   double lookahead_m = 0;
   // Link.
   rl_decoder_stats rx_decoder{};  // robot -> ground framing counters

@@ -93,8 +93,9 @@ rl_set_params to_wire(const RobotConfig& robot);
 enum class Controller : std::uint8_t {
   kH2 = RL_CTRL_H2,                   // nonlinear H2 law (DESIGN.md section 3)
   kKanayamaPi = RL_CTRL_KANAYAMA_PI,  // Kanayama et al. 1990 + PI wheel-speed loops
+  kH2i = RL_CTRL_H2I,                 // the H2 law plus integral action on the filtered error
 };
-const char* controller_name(Controller c);  // "h2", "kanayama_pi"
+const char* controller_name(Controller c);  // "h2", "kanayama_pi", "h2i"
 
 // H2 weights of paper eq. 3.1 / 3.10-3.20: U_2 = alpha2^2 I, G_211 = g211 I,
 // G_2 = [[g211^2 I, G212], [G212^T, G222^T G222]].
@@ -126,6 +127,14 @@ struct PiGains {
   double ki = 0;  // [V/rad]
 };
 
+// Integral action of h2i (DESIGN.md section 3, fw_h2.h): the law's u = -s / alpha2^2 becomes
+// u = -(s + ki integral(s) dt) / alpha2^2, the integral taken in the robot frame, held while a
+// wheel saturates, each of its force components clamped to fmax, reset at START.
+struct H2iGains {
+  double ki = 0;    // [1/s] 1 / T_i, the integral's time constant T_i
+  double fmax = 0;  // [N] bound of each component of the integral's force
+};
+
 struct GainsConfig {
   Controller controller = Controller::kH2;
   // Set when the file gave the weights; h2 is then derived from them (derive_h2()).
@@ -133,10 +142,13 @@ struct GainsConfig {
   H2Gains h2;
   KanayamaGains kanayama;
   PiGains pi;
+  // The integral action (sent with controller h2i only); absent in the file: not configured,
+  // and then controller h2i is refused.
+  std::optional<H2iGains> h2i;
 
-  // config/gains.json: {"controller": "h2" | "kanayama_pi",
+  // config/gains.json: {"controller": "h2" | "kanayama_pi" | "h2i",
   //   "h2": {"alpha2", "g211", "G222", ["G212"]} or {"alpha2", "eta", "Phi"},
-  //   "kanayama": {"kx", "ky", "ktheta"}, "pi": {"kp", "ki"}}.
+  //   "kanayama": {"kx", "ky", "ktheta"}, "pi": {"kp", "ki"}, ["h2i": {"ki", "fmax"}]}.
   // Loading checks types, ranges (the wire bounds for what is sent, derived eta and Phi
   // included) and shapes, not definiteness: gains.hpp's design_gains() reports those checks.
   // @throws ConfigError naming the file and field.

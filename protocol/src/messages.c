@@ -101,7 +101,8 @@ static float get_float(rl_r* r) {
 
 #define RL_X_SIZE(ctype, name, unit, lo, hi, doc) +sizeof(ctype)
 #define RL_PARAMS_SIZE (0u RL_PARAMS_FIELDS(RL_X_SIZE))
-#define RL_GAINS_SIZE (0u RL_GAINS_FIELDS(RL_X_SIZE))
+#define RL_GAINS_SIZE (0u RL_GAINS_BASE_FIELDS(RL_X_SIZE))
+#define RL_GAINS_H2I_SIZE (0u RL_GAINS_H2I_FIELDS(RL_X_SIZE))
 
 /* Wire sizes of the fixed-size messages (SETPOINTS: its header). */
 #define RL_SIZE_HELLO 8u
@@ -109,7 +110,8 @@ static float get_float(rl_r* r) {
 #define RL_SIZE_ACK 3u
 #define RL_SIZE_NACK 5u
 #define RL_SIZE_SET_PARAMS 58u
-#define RL_SIZE_SET_GAINS 41u
+#define RL_SIZE_SET_GAINS 41u /* controller 3 (H2i): RL_SIZE_SET_GAINS_H2I */
+#define RL_SIZE_SET_GAINS_H2I 49u
 #define RL_SIZE_START 3u
 #define RL_SIZE_STOP 2u
 #define RL_SIZE_ESTOP 0u
@@ -122,6 +124,8 @@ static float get_float(rl_r* r) {
 /* The X-macro declarations must add up to the documented sizes. */
 typedef char rl_params_size_check[(RL_PARAMS_SIZE == RL_SIZE_SET_PARAMS) ? 1 : -1];
 typedef char rl_gains_size_check[(RL_GAINS_SIZE == RL_SIZE_SET_GAINS) ? 1 : -1];
+typedef char
+    rl_gains_h2i_size_check[(RL_GAINS_SIZE + RL_GAINS_H2I_SIZE == RL_SIZE_SET_GAINS_H2I) ? 1 : -1];
 typedef char rl_setpoints_max_check
     [(RL_SETPOINTS_HEADER + RL_SETPOINTS_MAX * RL_SETPOINT_SIZE == RL_MAX_PAYLOAD) ? 1 : -1];
 
@@ -202,11 +206,22 @@ static void pack_set_params(rl_w* w, const rl_set_params* m) {
 static void unpack_set_params(rl_r* r, rl_set_params* m) {
   RL_PARAMS_FIELDS(RL_X_GET)
 }
+/* The h2i_* fields are on the wire with controller 3 only (PROTOCOL.md 7.6); without them
+ * they read as 0. rl_msg_unpack has checked that the length agrees with the controller. */
 static void pack_set_gains(rl_w* w, const rl_set_gains* m) {
-  RL_GAINS_FIELDS(RL_X_PUT)
+  RL_GAINS_BASE_FIELDS(RL_X_PUT)
+  if (m->controller == (uint8_t)RL_CTRL_H2I) {
+    RL_GAINS_H2I_FIELDS(RL_X_PUT)
+  }
 }
 static void unpack_set_gains(rl_r* r, rl_set_gains* m) {
-  RL_GAINS_FIELDS(RL_X_GET)
+  RL_GAINS_BASE_FIELDS(RL_X_GET)
+  if (m->controller == (uint8_t)RL_CTRL_H2I) {
+    RL_GAINS_H2I_FIELDS(RL_X_GET)
+  } else {
+    m->h2i_ki = 0.0f;
+    m->h2i_fmax = 0.0f;
+  }
 }
 
 static void pack_setpoints(rl_w* w, const rl_setpoints* m) {
@@ -411,6 +426,10 @@ size_t rl_msg_payload_size(const rl_msg* msg) {
     }
     return RL_SETPOINTS_HEADER + (size_t)n * RL_SETPOINT_SIZE;
   }
+  if (msg->type == (uint8_t)RL_MSG_SET_GAINS &&
+      msg->u.set_gains.controller == (uint8_t)RL_CTRL_H2I) {
+    return RL_SIZE_SET_GAINS_H2I;
+  }
   fixed = rl_fixed_size(msg->type);
   return fixed < 0 ? 0u : (size_t)fixed;
 }
@@ -460,6 +479,13 @@ rl_status rl_msg_unpack(uint8_t type, const uint8_t* payload, size_t len, rl_msg
       return RL_E_VALUE;
     }
     if (len != RL_SETPOINTS_HEADER + (size_t)n * RL_SETPOINT_SIZE) {
+      return RL_E_LENGTH;
+    }
+  } else if (type == (uint8_t)RL_MSG_SET_GAINS) {
+    /* 49 bytes exactly when controller (byte 0) is 3, else 41. */
+    const size_t want = (len > 0u && payload[0] == (uint8_t)RL_CTRL_H2I) ? RL_SIZE_SET_GAINS_H2I
+                                                                         : RL_SIZE_SET_GAINS;
+    if (len != want) {
       return RL_E_LENGTH;
     }
   } else {
@@ -549,7 +575,8 @@ rl_nack_reason rl_check_gains(const rl_set_gains* m, uint8_t* field) {
   float det;
   /* The controller selector has its own reason so that the ground can say "unknown
    * controller" rather than "out of range". */
-  if (m->controller != (uint8_t)RL_CTRL_H2 && m->controller != (uint8_t)RL_CTRL_KANAYAMA_PI) {
+  if (m->controller != (uint8_t)RL_CTRL_H2 && m->controller != (uint8_t)RL_CTRL_KANAYAMA_PI &&
+      m->controller != (uint8_t)RL_CTRL_H2I) {
     *field = (uint8_t)RL_GAIN_IDX_controller;
     return RL_NACK_BAD_CONTROLLER;
   }

@@ -84,6 +84,8 @@ PARAMS = [("mass_kg", F32), ("inertia_kgm2", F32), ("com_offset_m", F32), ("look
 GAINS = [("controller", U8), ("h2_alpha2", F32), ("h2_eta", F32), ("h2_phi11", F32),
          ("h2_phi12", F32), ("h2_phi22", F32), ("kan_kx", F32), ("kan_ky", F32),
          ("kan_ktheta", F32), ("pi_kp", F32), ("pi_ki", F32)]
+# On the wire after GAINS with controller 3 (H2i) only: SET_GAINS is then 49 bytes.
+GAINS_H2I = [("h2i_ki", F32), ("h2i_fmax", F32)]
 SAMPLE = [("x", I32), ("y", I32), ("vx", I16), ("vy", I16), ("ax", I16), ("ay", I16)]
 
 LAYOUT = {
@@ -121,6 +123,8 @@ LAYOUT = {
 def fields_of(name, values):
     """The (key, code) list of a message in wire order, samples included."""
     fields = list(LAYOUT[name][1])
+    if name == "SET_GAINS" and values["controller"] == 3:
+        fields += GAINS_H2I
     if name == "SETPOINTS":
         for i in range(values["count"]):
             fields += [(f"samples[{i}].{f}", c) for f, c in SAMPLE]
@@ -209,6 +213,13 @@ def main():
       "SET_GAINS", 6,
       dict(controller=1, h2_alpha2=0.5, h2_eta=0.25, h2_phi11=2.0, h2_phi12=0.125,
            h2_phi22=1.5, kan_kx=1.5, kan_ky=25.0, kan_ktheta=6.0, pi_kp=0.8, pi_ki=20.0))
+    V(out, "set_gains_h2i.txt",
+      "SET_GAINS selecting H2i (controller 3): the 41 bytes of set_gains.txt's layout, then\n"
+      "h2i_ki and h2i_fmax (49 bytes).",
+      "SET_GAINS", 15,
+      dict(controller=3, h2_alpha2=0.08, h2_eta=0.08, h2_phi11=1.92, h2_phi12=0.0,
+           h2_phi22=1.92, kan_kx=4.0, kan_ky=100.0, kan_ktheta=20.0, pi_kp=0.5, pi_ki=7.0,
+           h2i_ki=5.0, h2i_fmax=2.5))
     v = dict(first_index=0, period_ms=20, count=1, flags=0)
     v.update({"samples[0].x": -1, "samples[0].y": 2147483647, "samples[0].vx": -32768,
               "samples[0].vy": 32767, "samples[0].ax": 0, "samples[0].ay": -1000})

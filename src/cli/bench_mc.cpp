@@ -24,7 +24,6 @@ namespace {
 
 constexpr const char* kKind = "monte_carlo";
 constexpr int kFormat = 1;
-constexpr Controller kControllers[] = {Controller::kH2, Controller::kKanayamaPi};
 constexpr const char* kBaseline = "Kanayama+PI";
 
 std::uint64_t slice_begin(std::uint64_t n, unsigned k, unsigned m) {
@@ -182,11 +181,12 @@ McResult run_monte_carlo(const McOptions& o, const RobotConfig& robot, const Gai
   if (o.shard_count > 1 || o.shard_index > 1) r.shard = {o.shard_index, o.shard_count};
   r.settle_s = o.settings.settle_s;
   r.trajs = o.trajs;
-  for (Controller c : kControllers) r.controllers.push_back(bench_controller_name(c));
+  const std::vector<Controller> controllers = bench_controllers(gains);
+  for (Controller c : controllers) r.controllers.push_back(bench_controller_name(c));
   const std::uint64_t begin = slice_begin(o.draws, o.shard_index, o.shard_count);
   const std::uint64_t end = slice_begin(o.draws, o.shard_index + 1, o.shard_count);
   const std::uint64_t n = end - begin;
-  const std::size_t per_draw = o.trajs.size() * std::size(kControllers);
+  const std::size_t per_draw = o.trajs.size() * controllers.size();
   std::vector<McRecord> runs(n * per_draw);
   std::vector<double> virtual_s(n, 0.0);
   std::atomic<std::uint64_t> next{0}, done{0};
@@ -203,7 +203,7 @@ McResult run_monte_carlo(const McOptions& o, const RobotConfig& robot, const Gai
         const emu::Scenario sc = pop.draw(k);
         std::size_t j = i * per_draw;
         for (const std::string& t : o.trajs) {
-          for (Controller c : kControllers) {
+          for (Controller c : controllers) {
             const BenchRun b = bench_run(robot, gains, c, sc, t, o.settings);
             McRecord& x = runs[j++];
             x.draw = k;

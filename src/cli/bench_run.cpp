@@ -15,7 +15,22 @@
 namespace ground::cli {
 
 const char* bench_controller_name(Controller c) {
-  return c == Controller::kH2 ? "H2" : "Kanayama+PI";
+  switch (c) {
+    case Controller::kH2:
+      return "H2";
+    case Controller::kH2i:
+      return "H2i";
+    case Controller::kKanayamaPi:
+      break;
+  }
+  return "Kanayama+PI";
+}
+
+std::vector<Controller> bench_controllers(const GainsConfig& gains) {
+  std::vector<Controller> c{Controller::kH2};
+  if (gains.h2i) c.push_back(Controller::kH2i);
+  c.push_back(Controller::kKanayamaPi);
+  return c;
 }
 
 BenchRun bench_run(const RobotConfig& robot, GainsConfig gains, Controller c,

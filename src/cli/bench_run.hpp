@@ -6,6 +6,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "ground/config.hpp"
 #include "ground/emu/scenario.hpp"
@@ -40,7 +41,11 @@ struct BenchRun {
 BenchRun bench_run(const RobotConfig& robot, GainsConfig gains, Controller c,
                    const emu::Scenario& sc, const std::string& traj, const BenchSettings& s);
 
-// "H2", "Kanayama+PI": the names the bench prints.
+// The controllers the bench runs, the baseline last: H2, H2i (when the gains have its block),
+// Kanayama+PI.
+std::vector<Controller> bench_controllers(const GainsConfig& gains);
+
+// "H2", "H2i", "Kanayama+PI": the names the bench (and `ground tx`'s title) prints.
 const char* bench_controller_name(Controller c);
 
 }  // namespace ground::cli

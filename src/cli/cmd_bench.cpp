@@ -1,5 +1,6 @@
-// ground bench: the H2 law and the Kanayama+PI baseline on the circle and the square, in the
-// nominal and the reference scenario, in-process, as one table (DESIGN.md section 7); with
+// ground bench: the H2 law, H2i (with integral action) and the Kanayama+PI baseline on the circle
+// and the square, in the nominal and the reference scenario, in-process, as one table (DESIGN.md
+// section 7); with
 // --monte-carlo N, on N robots drawn from a population (bench_mc.hpp), sharded with --shard and
 // combined with --merge.
 //
@@ -11,6 +12,7 @@
 #include <algorithm>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -49,6 +51,9 @@ struct BenchArgs {
   std::vector<std::string> merge;
   bool scenario_given = false;
 };
+
+// DESIGN.md section 7: the best H2-family RMS <= this x the baseline's (reference scenario).
+constexpr double kDesignRatio = 0.8;
 
 struct Row {
   std::string scenario, traj, controller;
@@ -115,13 +120,13 @@ void run_mc(const BenchArgs& a, Context& ctx) {
   const McResult r = run_monte_carlo(o, rs.robot, rs.gains);
   finish_mc(r, a);
   // Not in the JSON (it differs with --jobs and between machines): on stderr.
-  const double draws = static_cast<double>(r.runs.size()) /
-                       static_cast<double>(std::max<std::size_t>(1, r.trajs.size() * 2));
+  const std::size_t per_draw = r.trajs.size() * r.controllers.size();
+  const double draws =
+      static_cast<double>(r.runs.size()) / static_cast<double>(std::max<std::size_t>(1, per_draw));
   diag::info(
       "{:.0f} draws x {} runs in {:.2f} s wall with {} jobs ({:.1f} s of virtual time, "
       "{:.0f}x real time overall)",
-      draws, r.trajs.size() * 2, r.wall_s, a.jobs, r.virtual_s,
-      r.wall_s > 0 ? r.virtual_s / r.wall_s : 0.0);
+      draws, per_draw, r.wall_s, a.jobs, r.virtual_s, r.wall_s > 0 ? r.virtual_s / r.wall_s : 0.0);
   ctx.exit_code = kExitOk;
 }
 
@@ -149,10 +154,11 @@ void run_bench(const BenchArgs& a, Context& ctx) {
   std::vector<emu::Scenario> scenarios;
   for (const auto& s : a.emu.scenarios) scenarios.push_back(resolve_scenario(s, robot, a.seed));
   std::vector<Row> rows;
+  const std::size_t per_group = bench_controllers(rs.gains).size();
   double total_virtual = 0, total_wall = 0;
   for (const auto& sc : scenarios) {
     for (const auto& t : a.trajs) {
-      for (Controller c : {Controller::kH2, Controller::kKanayamaPi}) {
+      for (Controller c : bench_controllers(rs.gains)) {
         rows.push_back({sc.name, t, bench_controller_name(c),
                         bench_run(robot, rs.gains, c, sc, t, a.settings),
                         emu::robot_for(sc, robot).control_period_ms});
@@ -195,11 +201,22 @@ void run_bench(const BenchArgs& a, Context& ctx) {
                    {"speedup", r.wall_s > 0 ? r.virtual_s / r.wall_s : 0.0},
                    {"outcome", outcome_name(r.outcome)}});
     if (r.outcome != Outcome::kCompleted) h2_ok = false;
-    // Rows come in pairs: H2 then Kanayama+PI on the same scenario and trajectory.
-    if (i % 2 == 1 && rows[i - 1].r.m.rms_m > r.m.rms_m) {
-      table += fmt::format("  -> H2 is worse than the baseline here by {:.3f} mm RMS\n",
-                           (rows[i - 1].r.m.rms_m - r.m.rms_m) * 1e3);
-      if (row.scenario == "reference") h2_ok = false;
+    // Rows come in groups, one per controller (bench_controllers, the baseline last), on the same
+    // scenario and trajectory: DESIGN.md 7 asks the best H2-family RMS <= 0.8 x the baseline's.
+    if ((i + 1) % per_group == 0) {
+      const BenchRun& base = r;
+      std::size_t best = i + 1 - per_group;
+      for (std::size_t k = best; k + 1 <= i; ++k)
+        if (rows[k].r.m.rms_m < rows[best].r.m.rms_m) best = k;
+      const double b = rows[best].r.m.rms_m;
+      if (!(b <= kDesignRatio * base.m.rms_m)) {
+        table += fmt::format(
+            "  -> best H2-family ({}) {:.3f} mm RMS is not <= {:g} x the baseline's {:.3f} mm "
+            "(ratio {:.2f})\n",
+            rows[best].controller, b * 1e3, kDesignRatio, base.m.rms_m * 1e3,
+            base.m.rms_m > 0 ? b / base.m.rms_m : HUGE_VAL);
+        if (row.scenario == "reference") h2_ok = false;
+      }
     }
   }
   table += fmt::format(
@@ -212,15 +229,15 @@ void run_bench(const BenchArgs& a, Context& ctx) {
   const bool ran_reference = std::any_of(
       rows.begin(), rows.end(), [](const Row& row) { return row.scenario == "reference"; });
   if (!ran_reference) {
-    table += h2_ok ? "No verdict on H2 against Kanayama+PI: the reference scenario was not run "
-                     "(every run completed).\n"
+    table += h2_ok ? "No verdict on the H2 family against Kanayama+PI: the reference scenario was "
+                     "not run (every run completed).\n"
                    : "A run failed (and the reference scenario, which the verdict is about, was "
                      "not run).\n";
   } else {
-    table += h2_ok ? "H2 with these gains is no worse than Kanayama+PI in the reference "
-                     "scenario.\n"
-                   : "H2 with these gains is WORSE than Kanayama+PI in the reference scenario "
-                     "(or a run failed).\n";
+    table += h2_ok ? "DESIGN 7: the best H2-family controller with these gains is <= 0.8 x "
+                     "Kanayama+PI in the reference scenario.\n"
+                   : "DESIGN 7: the best H2-family controller with these gains is NOT <= 0.8 x "
+                     "Kanayama+PI in the reference scenario (or a run failed).\n";
   }
   if (!a.json.empty()) {
     write_out(
@@ -237,8 +254,8 @@ void setup(CLI::App& app, Context& ctx) {
   auto a = std::make_shared<BenchArgs>();
   CLI::App* cmd = app.add_subcommand(
       "bench",
-      "H2 vs Kanayama+PI on circle and square: nominal and reference scenarios, or a Monte Carlo "
-      "population (emulated)");
+      "H2, H2i and Kanayama+PI on circle and square: nominal and reference scenarios, or a Monte "
+      "Carlo population (emulated)");
   add_robot_options(*cmd, a->robot, {.gains = true});
   add_emulator_options(*cmd, a->emu, {.several = true, .seed = false, .truth_log = false});
   CLI::App& runs = section(*cmd, "Runs");

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <optional>
@@ -71,6 +72,12 @@ nlohmann::json report_json(const GainsConfig& g, const GainReport& r, const std:
   }
   j["kanayama"] = {{"kx", g.kanayama.kx}, {"ky", g.kanayama.ky}, {"ktheta", g.kanayama.ktheta}};
   j["pi"] = {{"kp", g.pi.kp}, {"ki", g.pi.ki}};
+  if (g.h2i) {
+    j["h2i"] = {{"ki", g.h2i->ki},
+                {"fmax", g.h2i->fmax},
+                {"integral_time_constant_s",
+                 g.h2i->ki > 0 ? nlohmann::json(1.0 / g.h2i->ki) : nlohmann::json()}};
+  }
   j["pass"] = r.ok();
   return j;
 }
@@ -129,6 +136,26 @@ void run(const GainsArgs& a, Context& ctx) {
   if (r.s_time_constants_s) {
     fmt::print("  s-loop time constants alpha2^2 {{m_eff, I_eff / L^2}} ({}): {:.4g} s, {:.4g} s\n",
                robot_file, (*r.s_time_constants_s)(0), (*r.s_time_constants_s)(1));
+  }
+  if (g.h2i) {
+    // u = -(s + ki integral(s)) / alpha2^2: with the s-loop tau_s sdot = -s alone the pair is
+    // tau_s lambda^2 + lambda + ki = 0, critically damped at ki = 1 / (4 tau_s).
+    const H2iGains& i = *g.h2i;
+    fmt::print("H2i integral action (sent in SET_GAINS with controller h2i):\n");
+    if (i.ki > 0) {
+      fmt::print("  ki = {:.6g} 1/s: integral time constant T_i = 1 / ki = {:.4g} s\n", i.ki,
+                 1.0 / i.ki);
+    } else {
+      fmt::print("  ki = 0: no integral action (h2i runs the paper's law)\n");
+    }
+    fmt::print("  fmax = {:.6g} N: clamp of each integral force component (robot frame)\n", i.fmax);
+    if (r.s_time_constants_s && i.ki > 0) {
+      const double ts = std::max((*r.s_time_constants_s)(0), (*r.s_time_constants_s)(1));
+      fmt::print(
+          "  T_i / slowest s-loop time constant = {:.3g} (critically damped PI on s at 4; "
+          "below, the integral rings)\n",
+          1.0 / (i.ki * ts));
+    }
   }
   fmt::print(
       "Kanayama: kx = {:.6g} 1/s, ky = {:.6g} 1/m^2, ktheta = {:.6g} 1/m; PI: kp = {:.6g} V s/rad, "

@@ -18,6 +18,7 @@
 #include "ground/io/runlog_writer.hpp"
 #include "ground/session.hpp"
 #include "ground/session/budget.hpp"
+#include "ground/session/requests.hpp"
 #include "ground/trajectory_checks.hpp"
 #include "ground/trajectory_spec.hpp"
 #include "ground/version.hpp"
@@ -122,7 +123,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
   check_truth_log(a.emu.truth_log);
   ui.title = fmt::format(
       "{}, {}, {}", kind_name(a.traj.kind),
-      gains.controller == Controller::kH2 ? "H2" : "Kanayama+PI",
+      detail::controller_display_name(static_cast<std::uint8_t>(gains.controller)),
       a.emu.emulate ? fmt::format("emulator (scenario {})", a.emu.scenario) : a.link.port);
 
   SessionConfig cfg;

@@ -163,7 +163,7 @@ CLI::App& add_robot_options(CLI::App& app, RobotArgs& args, const RobotOptions& 
   }
   if (which.controller) {
     one_of(g.add_option("--controller", args.controller, "Override the gains file's controller"),
-           {"h2", "kanayama_pi"});
+           {"h2", "kanayama_pi", "h2i"});
   }
   add_config_dir_option(app, g);
   return g;

@@ -78,7 +78,7 @@ struct RobotArgs {
 };
 struct RobotOptions {
   bool gains = false;       // --gains FILE
-  bool controller = false;  // --controller h2|kanayama_pi
+  bool controller = false;  // --controller h2|kanayama_pi|h2i
   // Set: --robot has no default, and this says what the subcommand does with one.
   const char* optional_robot_use = nullptr;
 };

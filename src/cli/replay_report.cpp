@@ -85,6 +85,7 @@ double ratio(double a, double b) {
 std::string controller_title(const std::string& controller) {
   if (controller == "h2") return "H2";
   if (controller == "kanayama_pi") return "Kanayama+PI";
+  if (controller == "h2i") return "H2i";
   return "?";
 }
 

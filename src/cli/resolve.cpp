@@ -170,7 +170,14 @@ RobotSetup load_robot_setup(const RobotArgs& args) {
   s.robot = RobotConfig::load(s.robot_path);
   s.gains = GainsConfig::load(s.gains_path);
   if (!args.controller.empty()) {
-    s.gains.controller = args.controller == "h2" ? Controller::kH2 : Controller::kKanayamaPi;
+    s.gains.controller = args.controller == "h2"    ? Controller::kH2
+                         : args.controller == "h2i" ? Controller::kH2i
+                                                    : Controller::kKanayamaPi;
+    if (s.gains.controller == Controller::kH2i && !s.gains.h2i) {
+      throw ConfigError(
+          fmt::format("{}: --controller h2i needs the file's \"h2i\" block {{\"ki\", \"fmax\"}}",
+                      s.gains_path));
+    }
   }
   require_valid(design_gains(s.gains, &s.robot), s.gains_path);
   return s;

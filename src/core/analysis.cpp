@@ -92,7 +92,9 @@ void RunAnalyzer::on_tx_frame(const wire::Frame& f, double t_s) {
     s_.lookahead_m = p->raw.lookahead_m;
   } else if (const auto* g = std::get_if<wire::SetGains>(&f.msg)) {
     gains_ = *g;
-    s_.controller = g->raw.controller == RL_CTRL_H2 ? "h2" : "kanayama_pi";
+    s_.controller = g->raw.controller == RL_CTRL_H2I  ? "h2i"
+                    : g->raw.controller == RL_CTRL_H2 ? "h2"
+                                                      : "kanayama_pi";
   } else if (const auto* ping = std::get_if<wire::Ping>(&f.msg)) {
     pings_.emplace_back(ping->id, t_s);
     if (pings_.size() > 16) pings_.erase(pings_.begin());

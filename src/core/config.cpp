@@ -243,6 +243,8 @@ const char* controller_name(Controller c) {
       return "h2";
     case Controller::kKanayamaPi:
       return "kanayama_pi";
+    case Controller::kH2i:
+      return "h2i";
   }
   return "?";
 }
@@ -264,6 +266,9 @@ struct GainsFile {
   H2Section h2;
   KanayamaGains kanayama;
   PiGains pi;
+  // The "h2i" block is optional; ki < 0 (outside its range, so never read from a file) marks it
+  // absent.
+  H2iGains h2i{-1.0, 0.0};
 };
 
 // Weights are free parameters (only their derived values go on the wire); the bound keeps
@@ -328,15 +333,34 @@ jsonconf::Table<PiGains> pi_table() {
   return t;
 }
 
+const jsonconf::Table<H2iGains> h2i_table() {
+  jsonconf::Table<H2iGains> t;
+  wired_gain(t.field("ki", &H2iGains::ki), "h2i_ki")
+      .doc("integral gain k_i = 1 / T_i on the filtered error s (0: none)");
+  wired_gain(t.field("fmax", &H2iGains::fmax), "h2i_fmax")
+      .doc("clamp of each component of the integral's force (robot frame)");
+  return t;
+}
+
 const jsonconf::Table<GainsFile>& gains_table() {
   static const jsonconf::Table<GainsFile> t = [] {
     jsonconf::Table<GainsFile> g;
     g.choice("controller", &GainsFile::controller,
-             {{"h2", Controller::kH2}, {"kanayama_pi", Controller::kKanayamaPi}})
+             {{"h2", Controller::kH2},
+              {"kanayama_pi", Controller::kKanayamaPi},
+              {"h2i", Controller::kH2i}})
         .doc("the law the robot runs");
     g.object("h2", &GainsFile::h2, h2_table()).doc("H2 law: weights or derived gains");
     g.object("kanayama", &GainsFile::kanayama, kanayama_table()).doc("baseline kinematic law");
     g.object("pi", &GainsFile::pi, pi_table()).doc("baseline wheel-speed PI loops");
+    g.object("h2i", &GainsFile::h2i, h2i_table())
+        .optional()
+        .doc("integral action of h2i (required when controller is h2i)");
+    g.check([](const GainsFile& f, const jsonconf::Where& w) {
+      if (f.controller == Controller::kH2i && !(f.h2i.ki >= 0)) {
+        w.fail("controller h2i needs the \"h2i\" block {\"ki\", \"fmax\"}");
+      }
+    });
     return g;
   }();
   return t;
@@ -347,6 +371,7 @@ GainsConfig from_file(const GainsFile& f) {
   g.controller = f.controller;
   g.kanayama = f.kanayama;
   g.pi = f.pi;
+  if (f.h2i.ki >= 0) g.h2i = f.h2i;
   if (f.h2.g211) {
     H2Weights w;
     w.alpha2 = f.h2.alpha2;
@@ -378,6 +403,7 @@ jsonconf::json GainsConfig::to_json() const {
   f.controller = controller;
   f.kanayama = kanayama;
   f.pi = pi;
+  if (h2i) f.h2i = *h2i;
   if (h2_weights) {
     f.h2.alpha2 = h2_weights->alpha2;
     f.h2.g211 = h2_weights->g211;
@@ -388,7 +414,9 @@ jsonconf::json GainsConfig::to_json() const {
     f.h2.eta = h2.eta;
     f.h2.Phi = h2.Phi;
   }
-  return gains_table().to_json(f);
+  jsonconf::json j = gains_table().to_json(f);
+  if (!h2i) j.erase("h2i");
+  return j;
 }
 
 rl_set_gains to_wire(const GainsConfig& c) {
@@ -412,6 +440,14 @@ rl_set_gains to_wire(const GainsConfig& c) {
   g.kan_ktheta = static_cast<float>(c.kanayama.ktheta);
   g.pi_kp = static_cast<float>(c.pi.kp);
   g.pi_ki = static_cast<float>(c.pi.ki);
+  if (c.controller == Controller::kH2i) {
+    if (!c.h2i) {
+      throw ConfigError("gains: controller h2i needs the h2i gains (\"h2i\": {\"ki\", \"fmax\"})");
+    }
+    // On the wire with controller 3 only (PROTOCOL.md 7.6); otherwise 0.
+    g.h2i_ki = static_cast<float>(c.h2i->ki);
+    g.h2i_fmax = static_cast<float>(c.h2i->fmax);
+  }
   std::uint8_t field = 0xFF;
   const rl_nack_reason reason = rl_check_gains(&g, &field);
   if (reason != RL_NACK_NONE) {

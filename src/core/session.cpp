@@ -178,7 +178,7 @@ void Session::handle_ack(std::uint16_t seq, std::uint8_t type, Micros now) {
     case RL_MSG_SET_GAINS:
       note(now, SessionNote::Level::kInfo,
            fmt::format("gains acknowledged ({})",
-                       cfg_.gains.controller == RL_CTRL_H2 ? "H2" : "Kanayama+PI"));
+                       detail::controller_display_name(cfg_.gains.controller)));
       begin_prefill(now);
       break;
     case RL_MSG_START:

@@ -97,9 +97,17 @@ std::optional<std::string> hello_ack_refusal(const wire::HelloAck& ack, std::uin
     return fmt::format("robot chose protocol version {}, this tool speaks {}", ack.version,
                        RL_PROTOCOL_VERSION);
   }
-  const bool h2 = controller == RL_CTRL_H2;
-  if (!(ack.capabilities & (h2 ? RL_CAP_H2 : RL_CAP_KANAYAMA_PI)))
-    return fmt::format("robot firmware has no {} controller", h2 ? "H2" : "Kanayama+PI");
+  // PROTOCOL.md 7.2: a robot without capability 0x0020 has no h2i (and would refuse its
+  // 49-byte SET_GAINS with NACK BAD_LENGTH): refused here, before anything is sent.
+  const std::uint16_t cap = controller == RL_CTRL_H2    ? RL_CAP_H2
+                            : controller == RL_CTRL_H2I ? RL_CAP_H2I
+                                                        : RL_CAP_KANAYAMA_PI;
+  if (!(ack.capabilities & cap)) {
+    return fmt::format(
+        "robot firmware has no {} controller (HELLO_ACK capabilities 0x{:04X} lack "
+        "0x{:04X})",
+        controller_display_name(controller), ack.capabilities, cap);
+  }
   if (ack.setpoint_capacity < 2)
     return fmt::format("robot setpoint buffer of {} samples is too small", ack.setpoint_capacity);
   if (ack.max_setpoints_per_frame < 1 || ack.max_setpoints_per_frame > RL_SETPOINTS_MAX) {
@@ -107,6 +115,19 @@ std::optional<std::string> hello_ack_refusal(const wire::HelloAck& ack, std::uin
                        ack.max_setpoints_per_frame, RL_SETPOINTS_MAX);
   }
   return std::nullopt;
+}
+
+const char* controller_display_name(std::uint8_t controller) {
+  switch (controller) {
+    case RL_CTRL_H2:
+      return "H2";
+    case RL_CTRL_KANAYAMA_PI:
+      return "Kanayama+PI";
+    case RL_CTRL_H2I:
+      return "H2i";
+    default:
+      return "?";
+  }
 }
 
 std::string nack_field_text(const wire::Nack& n) {
@@ -141,6 +162,11 @@ std::string refusal_text(const wire::Nack& n) {
   if (n.acked_type == RL_MSG_HELLO && n.reason == RL_NACK_VERSION)
     text += fmt::format(": this tool speaks protocol version {} only (PROTOCOL.md 8.2)",
                         RL_PROTOCOL_VERSION);
+  if (n.acked_type == RL_MSG_SET_GAINS &&
+      (n.reason == RL_NACK_BAD_LENGTH || n.reason == RL_NACK_BAD_CONTROLLER))
+    text +=
+        ": a robot without h2i answers so to the h2i SET_GAINS (controller 3, 49 bytes; "
+        "PROTOCOL.md 7.6): choose --controller h2 or kanayama_pi";
   return text;
 }
 

@@ -358,7 +358,11 @@ struct Describe {
   std::string operator()(const SetGains& g) const {
     std::string s = "SET_GAINS";
     const auto& p = g;  // GROUND_X_DESC reads p.raw
-    RL_GAINS_FIELDS(GROUND_X_DESC)
+    RL_GAINS_BASE_FIELDS(GROUND_X_DESC)
+    // On the wire with controller 3 (h2i) only (PROTOCOL.md 7.6).
+    if (g.raw.controller == RL_CTRL_H2I) {
+      RL_GAINS_H2I_FIELDS(GROUND_X_DESC)
+    }
 #undef GROUND_X_DESC
     return s;
   }

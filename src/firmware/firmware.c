@@ -241,7 +241,14 @@ static void apply_controller(fw_state* fw, const fw_ref* ref, float dt) {
     saturated = out.saturated;
   } else {
     fw_h2_out out;
-    fw_h2_law(&fw->model, &fw->h2, x, ref, &out);
+    if (fw->controller == (uint8_t)RL_CTRL_H2I) {
+      /* The integral runs while RUNNING only: not at rest before trajectory time 0 (where it
+       * would only wind up against static friction) nor while stopping (held). */
+      fw_h2i_step(&fw->model, &fw->h2, &fw->h2i, x, ref, dt, fw->state == (uint8_t)RL_ST_RUNNING,
+                  &fw->h2i_state, &out);
+    } else {
+      fw_h2_law(&fw->model, &fw->h2, x, ref, &out);
+    }
     p[0] = out.p[0];
     p[1] = out.p[1];
     vl = out.volts_left;

@@ -2,6 +2,7 @@
 #include "firmware/fw_h2.h"
 
 #include <math.h>
+#include <stddef.h>
 
 static void mat_j(float c, float s, float l, fw_mat2* j) {
   j->a11 = c;
@@ -55,6 +56,34 @@ void fw_h2_matrices(const fw_model* m, float theta, float omega, fw_mat2* h_p, f
 
 void fw_h2_law(const fw_model* m, const fw_h2_gains* g, const fw_kin* x, const fw_ref* ref,
                fw_h2_out* out) {
+  fw_h2_law_extra(m, g, x, ref, NULL, out);
+}
+
+void fw_h2i_init(fw_h2i_state* st) {
+  st->w[0] = 0.0f;
+  st->w[1] = 0.0f;
+}
+
+void fw_h2i_step(const fw_model* m, const fw_h2_gains* g, const fw_h2i_gains* gi, const fw_kin* x,
+                 const fw_ref* ref, float dt, int integrate, fw_h2i_state* st, fw_h2_out* out) {
+  const float c = cosf(x->theta);
+  const float s = sinf(x->theta);
+  float f_extra[2];
+  /* Rot(theta) w: the robot-frame integral force in the world frame. */
+  f_extra[0] = c * st->w[0] - s * st->w[1];
+  f_extra[1] = s * st->w[0] + c * st->w[1];
+  fw_h2_law_extra(m, g, x, ref, f_extra, out);
+  if (integrate && !out->saturated) {
+    const float k = gi->ki / (g->alpha2 * g->alpha2 * g->eta) * dt;
+    const float s_fwd = c * out->s[0] + s * out->s[1];
+    const float s_lat = -s * out->s[0] + c * out->s[1];
+    st->w[0] = fw_clampf(st->w[0] + k * s_fwd, -gi->fmax, gi->fmax);
+    st->w[1] = fw_clampf(st->w[1] + k * s_lat, -gi->fmax, gi->fmax);
+  }
+}
+
+void fw_h2_law_extra(const fw_model* m, const fw_h2_gains* g, const fw_kin* x, const fw_ref* ref,
+                     const float f_extra[2], fw_h2_out* out) {
   const float c = cosf(x->theta);
   const float s = sinf(x->theta);
   const float l = m->lookahead;
@@ -101,6 +130,10 @@ void fw_h2_law(const fw_model* m, const fw_h2_gains* g, const fw_kin* x, const f
   k_s = 1.0f / (g->alpha2 * g->alpha2 * g->eta);
   for (i = 0; i < 2; ++i) {
     out->force[i] = a[i] + b[i] - k_s * out->s[i];
+  }
+  if (f_extra != NULL) {
+    out->force[0] -= f_extra[0];
+    out->force[1] -= f_extra[1];
   }
 
   /* Q = J^T F: the generalised force along the heading [N] and the yaw torque [N m];

@@ -140,8 +140,8 @@ static void on_hello(fw_state* fw, const rl_frame* f, rl_msg* m, uint32_t now) {
   a->fw_patch = (uint8_t)FW_VERSION_PATCH;
   a->robot_id = fw->robot_id;
   a->session_id = h.session_id;
-  a->capabilities = (uint16_t)(RL_CAP_H2 | RL_CAP_KANAYAMA_PI | RL_CAP_INS | RL_CAP_ENCODERS |
-                               RL_CAP_STOP_ALONG_PATH);
+  a->capabilities = (uint16_t)(RL_CAP_H2 | RL_CAP_H2I | RL_CAP_KANAYAMA_PI | RL_CAP_INS |
+                               RL_CAP_ENCODERS | RL_CAP_STOP_ALONG_PATH);
   a->setpoint_capacity = (uint16_t)FW_SETPOINT_CAPACITY;
   a->max_setpoints_per_frame = (uint8_t)RL_SETPOINTS_MAX;
   /* 1000 / (5..50 ms) = 200..20 Hz fits a u8; rounded to the nearest Hz. */
@@ -200,6 +200,8 @@ static void on_set_gains(fw_state* fw, const rl_frame* f, rl_msg* m) {
   fw->h2.phi11 = g->h2_phi11;
   fw->h2.phi12 = g->h2_phi12;
   fw->h2.phi22 = g->h2_phi22;
+  fw->h2i.ki = g->h2i_ki;
+  fw->h2i.fmax = g->h2i_fmax;
   fw->kan.kx = g->kan_kx;
   fw->kan.ky = g->kan_ky;
   fw->kan.ktheta = g->kan_ktheta;
@@ -273,6 +275,7 @@ static void on_start(fw_state* fw, const rl_frame* f, rl_msg* m, uint32_t now) {
   fw->run.saturated = 0;
   fw->run.sat_event_sent = 0;
   fw_kan_init(&fw->kan_state, fw->est.kin.theta);
+  fw_h2i_init(&fw->h2i_state);
   fw_send_ack(fw, m, f);
 }
 

@@ -393,7 +393,7 @@ TEST(ConfigSearch, NothingFoundIsAClearErrorNamingWhereItLooked) {
   EXPECT_EQ(scen.code, 2);
   EXPECT_THAT(scen.err, HasSubstr("scenario no_such: no scenarios/no_such.json in the config "
                                   "search"));
-  EXPECT_THAT(scen.err, HasSubstr("scenarios found: all_effects, lossy, nominal"));
+  EXPECT_THAT(scen.err, HasSubstr("scenarios found: all_effects, friction_x3, lossy, nominal"));
 }
 
 // ---- diagnostics ----------------------------------------------------------------------------

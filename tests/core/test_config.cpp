@@ -226,6 +226,44 @@ TEST(GainsConfig, DerivedFormLoads) {
 
 const char* kTail = R"(, "kanayama": {"kx": 1, "ky": 2, "ktheta": 3}, "pi": {"kp": 0.1, "ki": 1}})";
 
+TEST(GainsConfig, H2iBlockLoadsGoesOnTheWireWithH2iOnlyAndIsRequiredByIt) {
+  const std::string head = R"({"h2": {"alpha2": 0.1, "eta": 1, "Phi": [[1, 0], [0, 1]]})";
+  const GainsConfig g = GainsConfig::from_json(
+      jsonconf::parse(std::string(R"({"controller": "h2i", "h2i": {"ki": 4, "fmax": 2.5},)") +
+                          head.substr(1, head.size() - 1) + kTail,
+                      "t"),
+      "t");
+  EXPECT_EQ(g.controller, Controller::kH2i);
+  ASSERT_TRUE(g.h2i);
+  EXPECT_EQ(g.h2i->ki, 4.0);
+  const rl_set_gains w = to_wire(g);
+  EXPECT_EQ(w.controller, RL_CTRL_H2I);
+  EXPECT_EQ(w.h2i_ki, 4.0f);
+  EXPECT_EQ(w.h2i_fmax, 2.5f);
+  EXPECT_TRUE(GainsConfig::from_json(g.to_json(), "rt").to_json() == g.to_json());
+  // The same gains run as h2: the block is kept but not sent (0 on the wire, 41 bytes).
+  GainsConfig h = g;
+  h.controller = Controller::kH2;
+  EXPECT_EQ(to_wire(h).h2i_ki, 0.0f);
+  // No block: absent after loading, not written back, and controller h2i is refused.
+  const GainsConfig none = GainsConfig::from_json(
+      jsonconf::parse(std::string(R"({"controller": "h2",)") + head.substr(1, head.size() - 1) +
+                          kTail,
+                      "t"),
+      "t");
+  EXPECT_FALSE(none.h2i);
+  EXPECT_FALSE(none.to_json().contains("h2i"));
+  EXPECT_EQ(gains_error(std::string(R"({"controller": "h2i",)") + head.substr(1, head.size() - 1) +
+                        kTail),
+            "gains.json: controller h2i needs the \"h2i\" block {\"ki\", \"fmax\"}");
+  // A bad integral gain names the field and its bound (the robot's, RL_GAINS_FIELDS).
+  const std::string bad = gains_error(
+      std::string(R"({"controller": "h2i", "h2i": {"ki": 150, "fmax": 1},)") +
+      head.substr(1, head.size() - 1) + kTail);
+  EXPECT_NE(bad.find("h2i.ki"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("100"), std::string::npos) << bad;
+}
+
 TEST(GainsConfig, FormErrorsAreNamed) {
   EXPECT_EQ(gains_error(std::string(R"({"controller": "h2", "h2": {"alpha2": 0.1, "g211": 1,
       "G222": [[1, 0], [0, 1]], "eta": 0.1})") +
@@ -241,7 +279,7 @@ TEST(GainsConfig, FormErrorsAreNamed) {
   EXPECT_EQ(gains_error(std::string(R"({"controller": "lqr", "h2": {"alpha2": 0.1, "eta": 1,
       "Phi": [[1, 0], [0, 1]]})") +
                         kTail),
-            "gains.json: controller = \"lqr\" is not one of: h2, kanayama_pi");
+            "gains.json: controller = \"lqr\" is not one of: h2, kanayama_pi, h2i");
   EXPECT_EQ(gains_error(std::string(R"({"controller": "h2", "h2": {"alpha2": 0.1, "eta": 1,
       "Phi": [[1, 0], [0, 1]], "etta": 2})") +
                         kTail),

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "firmware/fw_h2.h"
@@ -320,4 +321,156 @@ TEST(FwH2, LyapunovDerivativeIsMinusSSquaredOverAlpha2Squared) {
   lp.lyap(0, S5{0.45, -0.08, 1.2, 0.05, -0.3}, s_start, v_start);
   // Vdot/V = -2|s|^2/(alpha2^2 s^T H s) <= -2/(0.25 * 2.7) ~ -3/s: e^-6 over 2 s.
   EXPECT_LT(v_end, 1e-2 * v_start);
+}
+
+// ---- h2i: the integral action ---------------------------------------------------------------
+
+namespace {
+
+// The TorqueWorkedByHand state: s = (-0.04, -0.065), 1 / (alpha2^2 eta) = 8, F = (2.12, 0.77) N.
+struct HandCase {
+  fw_model m{};
+  fw_h2_gains g{0.5f, 0.5f, 2.0f, 0.5f, 1.0f};
+  fw_kin x{0.0f, 0.0f, 0.0f, 0.2f, 0.0f};
+  fw_ref ref{{0.09f, 0.02f}, {0.3f, 0.1f}, {0.4f, -0.2f}};
+  HandCase() {
+    const rl_set_params p = hand_params();
+    fw_model_from_params(&p, &m);
+  }
+};
+
+}  // namespace
+
+TEST(FwH2i, WithAZeroIntegralItIsThePapersLawBitForBit) {
+  // The first tick after START (w = 0) commands exactly what H2 commands.
+  HandCase c;
+  const fw_h2i_gains gi{3.0f, 5.0f};
+  fw_h2i_state st;
+  fw_h2i_init(&st);
+  fw_h2_out a, b;
+  std::memset(&a, 0, sizeof a);
+  std::memset(&b, 0, sizeof b);
+  fw_h2_law(&c.m, &c.g, &c.x, &c.ref, &a);
+  fw_h2i_step(&c.m, &c.g, &gi, &c.x, &c.ref, 0.01f, 1, &st, &b);
+  EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0);
+}
+
+TEST(FwH2i, IntegratesTheFilteredErrorAndSubtractsItsForce) {
+  // ki = 2 1/s, dt = 0.01 s: w += ki / (alpha2^2 eta) s dt = 2 * 8 * 0.01 * s = 0.16 s
+  //   = (-0.0064, -0.0104) N at theta = 0 (robot frame = world frame).
+  // Next tick, same state: F = (2.12, 0.77) - w = (2.1264, 0.7804) N.
+  HandCase c;
+  const fw_h2i_gains gi{2.0f, 5.0f};
+  fw_h2i_state st;
+  fw_h2i_init(&st);
+  fw_h2_out out;
+  fw_h2i_step(&c.m, &c.g, &gi, &c.x, &c.ref, 0.01f, 1, &st, &out);
+  EXPECT_NEAR(st.w[0], -0.0064, 1e-7);
+  EXPECT_NEAR(st.w[1], -0.0104, 1e-7);
+  fw_h2i_step(&c.m, &c.g, &gi, &c.x, &c.ref, 0.01f, 1, &st, &out);
+  EXPECT_NEAR(out.force[0], 2.1264, 1e-5);
+  EXPECT_NEAR(out.force[1], 0.7804, 1e-5);
+  EXPECT_NEAR(st.w[0], -0.0128, 1e-7);
+}
+
+TEST(FwH2i, TheIntegralLivesInTheRobotFrame) {
+  // At theta = pi/2 the robot's forward axis is world +y: s_fwd = s_y, s_lat = -s_x, and the
+  // force subtracted is Rot(theta) w = (-w_lat, w_fwd). Checked against fw_h2_law's F.
+  HandCase c;
+  c.x.theta = 1.5707963f;
+  const fw_h2i_gains gi{2.0f, 5.0f};
+  fw_h2i_state st;
+  fw_h2i_init(&st);
+  fw_h2_out out, plain;
+  fw_h2i_step(&c.m, &c.g, &gi, &c.x, &c.ref, 0.01f, 1, &st, &out);
+  EXPECT_NEAR(st.w[0], 0.16 * out.s[1], 1e-6);
+  EXPECT_NEAR(st.w[1], -0.16 * out.s[0], 1e-6);
+  fw_h2i_step(&c.m, &c.g, &gi, &c.x, &c.ref, 0.01f, 0, &st, &out);
+  fw_h2_law(&c.m, &c.g, &c.x, &c.ref, &plain);
+  EXPECT_NEAR(out.force[0], plain.force[0] + st.w[1], 1e-5);
+  EXPECT_NEAR(out.force[1], plain.force[1] - st.w[0], 1e-5);
+}
+
+TEST(FwH2i, NoIntegrationOnASaturatedTickNorWhenTheCallerHoldsIt) {
+  // The SaturatesAtTheSupplyAndSaysSo case: both wheels at 12 V, so w stays 0 (anti-windup).
+  const rl_set_params p = hand_params();
+  fw_model m;
+  fw_model_from_params(&p, &m);
+  const fw_h2_gains g{0.05f, 0.5f, 20.0f, 0.0f, 20.0f};
+  const fw_kin x{0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+  const fw_ref far{{1.1f, 0.0f}, {0.0f, 0.0f}, {0.0f, 0.0f}};
+  const fw_h2i_gains gi{10.0f, 100.0f};
+  fw_h2i_state st;
+  fw_h2i_init(&st);
+  fw_h2_out out;
+  for (int k = 0; k < 50; ++k) fw_h2i_step(&m, &g, &gi, &x, &far, 0.01f, 1, &st, &out);
+  EXPECT_EQ(out.saturated, 1);
+  EXPECT_EQ(st.w[0], 0.0f);
+  EXPECT_EQ(st.w[1], 0.0f);
+  // Unsaturated but held by the caller (integrate = 0, e.g. ARMED or STOPPING): unchanged.
+  HandCase c;
+  st.w[0] = 0.25f;
+  st.w[1] = -0.5f;
+  fw_h2i_step(&c.m, &c.g, &gi, &c.x, &c.ref, 0.01f, 0, &st, &out);
+  EXPECT_EQ(out.saturated, 0);
+  EXPECT_EQ(st.w[0], 0.25f);
+  EXPECT_EQ(st.w[1], -0.5f);
+  // Unsaturated and integrating: it moves.
+  fw_h2i_step(&c.m, &c.g, &gi, &c.x, &c.ref, 0.01f, 1, &st, &out);
+  EXPECT_NE(st.w[0], 0.25f);
+}
+
+TEST(FwH2i, EachComponentIsClampedToFmax) {
+  // ki = 100 1/s: w grows by 100 * 8 * 0.01 * s = 8 s per tick, (-0.32, -0.52) N; fmax = 1 N
+  // is reached within 4 ticks, then w stays exactly at -fmax on both components.
+  HandCase c;
+  const fw_h2i_gains gi{100.0f, 1.0f};
+  fw_h2i_state st;
+  fw_h2i_init(&st);
+  fw_h2_out out;
+  for (int k = 0; k < 20; ++k) {
+    fw_h2i_step(&c.m, &c.g, &gi, &c.x, &c.ref, 0.01f, 1, &st, &out);
+    EXPECT_LE(std::fabs(st.w[0]), 1.0f);
+    EXPECT_LE(std::fabs(st.w[1]), 1.0f);
+  }
+  EXPECT_EQ(st.w[0], -1.0f);
+  EXPECT_EQ(st.w[1], -1.0f);
+  // fmax = 0: no integral at all.
+  const fw_h2i_gains none{100.0f, 0.0f};
+  fw_h2i_step(&c.m, &c.g, &none, &c.x, &c.ref, 0.01f, 1, &st, &out);
+  EXPECT_EQ(st.w[0], 0.0f);
+  EXPECT_EQ(st.w[1], 0.0f);
+}
+
+TEST(FwH2i, RemovesTheSteadyErrorOfAConstantForceThatH2Keeps) {
+  // Closed loop in double precision at theta = 0 with a robot-frame drag force d = (-0.5, 0) N
+  // on the point, a straight reference at 0.2 m/s: H2 settles with s = alpha2^2 eta d, i.e.
+  // pt_x = alpha2^2 eta d / Phi11 = 0.25 * 0.5 * (-0.5) / 2 = -31 mm; h2i drives it to ~0.
+  HandCase c;
+  c.g = fw_h2_gains{0.5f, 0.5f, 2.0f, 0.0f, 2.0f};
+  c.m.mass_d = 0.0f;
+  auto run = [&](bool integral) {
+    const fw_h2i_gains gi{integral ? 2.0f : 0.0f, 10.0f};
+    fw_h2i_state st;
+    fw_h2i_init(&st);
+    double x = 0.1, v = 0.2;  // A on the x axis, heading 0, p = x + L
+    const double dt = 0.001, mv = c.m.mbar_v;
+    for (int k = 0; k < 60000; ++k) {
+      const double t = k * dt;
+      const fw_kin kin{static_cast<float>(x), 0.0f, 0.0f, static_cast<float>(v), 0.0f};
+      const fw_ref ref{
+          {static_cast<float>(0.1 + 0.2 * t + c.m.lookahead), 0.0f}, {0.2f, 0.0f}, {0.0f, 0.0f}};
+      fw_h2_out out;
+      fw_h2i_step(&c.m, &c.g, &gi, &kin, &ref, static_cast<float>(dt), 1, &st, &out);
+      // theta = 0, omega = 0: H_p = diag(mv, ...), Q1 = F1: mv vdot = F1 + d.
+      const double a = (out.force[0] - 0.5) / mv;
+      x += v * dt;
+      v += a * dt;
+      if (k == 59999) return x + c.m.lookahead - ref.p[0];
+    }
+    return 0.0;
+  };
+  EXPECT_NEAR(run(false), -0.03125, 1e-3);
+  // After 60 s: 0.2 mm left (seen), two orders of magnitude below H2's 31 mm.
+  EXPECT_LT(std::fabs(run(true)), 0.5e-3);
 }

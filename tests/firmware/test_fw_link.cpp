@@ -95,8 +95,8 @@ TEST(FwLink, HelloAckAndTelemetryAtTheIdlePeriodUntilSetParams) {
   EXPECT_EQ(a.fw_major, FW_VERSION_MAJOR);
   EXPECT_EQ(a.robot_id, 0xC0FFEEu);
   EXPECT_EQ(a.session_id, 0xABCD1234u);
-  EXPECT_EQ(a.capabilities,
-            RL_CAP_H2 | RL_CAP_KANAYAMA_PI | RL_CAP_INS | RL_CAP_ENCODERS | RL_CAP_STOP_ALONG_PATH);
+  EXPECT_EQ(a.capabilities, RL_CAP_H2 | RL_CAP_KANAYAMA_PI | RL_CAP_INS | RL_CAP_ENCODERS |
+                                RL_CAP_STOP_ALONG_PATH | RL_CAP_H2I);
   EXPECT_EQ(a.setpoint_capacity, FW_SETPOINT_CAPACITY);
   EXPECT_EQ(a.max_setpoints_per_frame, RL_SETPOINTS_MAX);
   EXPECT_EQ(a.control_rate_hz, 100);
@@ -440,14 +440,21 @@ TEST(FwLink, EveryGainsFieldOutOfRangeIsNackedWithItsIndexAndNothingApplied) {
   const fw_h2_gains h2 = h.fw.h2;
   const fw_kan_gains kan = h.fw.kan;
   const uint8_t ctrl = h.fw.controller;
+  const fw_h2i_gains h2i = h.fw.h2i;
   const auto muts = gains_mutators();
-  ASSERT_EQ(muts.size(), 11u);
+  ASSERT_EQ(muts.size(), 13u);
   int cases = 0;
   for (size_t i = 0; i < muts.size(); ++i) {
     for (int which = 0; which < 3; ++which) {
       rl_set_gains bad = fwtest::make_kanayama_gains();  // differs from the applied H2 set
       bad.h2_alpha2 = 0.3f;
       bad.kan_kx = 7.0f;
+      // h2i_ki, h2i_fmax (11, 12) are on the wire with controller 3 only.
+      if (i >= 11) {
+        bad.controller = RL_CTRL_H2I;
+        bad.h2i_ki = 1.0f;
+        bad.h2i_fmax = 1.0f;
+      }
       if (!muts[i](bad, which)) continue;
       const uint16_t seq = h.set_gains(bad);
       h.run_ms(1);
@@ -460,11 +467,73 @@ TEST(FwLink, EveryGainsFieldOutOfRangeIsNackedWithItsIndexAndNothingApplied) {
       EXPECT_EQ(h.fw.controller, ctrl);
       EXPECT_EQ(std::memcmp(&h.fw.h2, &h2, sizeof h2), 0);
       EXPECT_EQ(std::memcmp(&h.fw.kan, &kan, sizeof kan), 0);
+      EXPECT_EQ(std::memcmp(&h.fw.h2i, &h2i, sizeof h2i), 0);
       ++cases;
     }
   }
-  // controller x 2 + 10 floats x 3 = 32
-  EXPECT_EQ(cases, 32);
+  // controller x 2 (0 and 4) + 12 floats x 3 = 38
+  EXPECT_EQ(cases, 38);
+}
+
+TEST(FwLink, H2iGainsAppliedIntegralResetAtStartAndCapabilityAdvertised) {
+  Harness h;
+  h.hello();
+  h.run_ms(1);
+  h.set_params(fwtest::make_params(fwtest::Robot{}));
+  rl_set_gains g = fwtest::make_h2_gains();
+  g.controller = RL_CTRL_H2I;
+  g.h2i_ki = 4.0f;
+  g.h2i_fmax = 2.0f;
+  const uint16_t seq = h.set_gains(g);
+  h.run_ms(1);
+  ASSERT_TRUE(h.ack_for(seq));
+  EXPECT_EQ(h.fw.controller, RL_CTRL_H2I);
+  EXPECT_EQ(h.fw.h2i.ki, 4.0f);
+  EXPECT_EQ(h.fw.h2i.fmax, 2.0f);
+  // A left-over integral (as after an earlier run) is zeroed by START.
+  h.fw.h2i_state.w[0] = 1.5f;
+  h.fw.h2i_state.w[1] = -1.5f;
+  h.setpoints(0, 10, line_samples(0, 2, 10));
+  const uint16_t st = h.start(200);
+  h.run_ms(1);
+  ASSERT_TRUE(h.ack_for(st));
+  EXPECT_EQ(h.fw.h2i_state.w[0], 0.0f);
+  EXPECT_EQ(h.fw.h2i_state.w[1], 0.0f);
+  // ARMED (before trajectory time 0): the integral is held at 0 however long it waits.
+  h.run_ms(150);
+  EXPECT_EQ(fw_robot_state(&h.fw), RL_ST_ARMED);
+  EXPECT_EQ(h.fw.h2i_state.w[0], 0.0f);
+}
+
+TEST(FwLink, SetGainsLengthMustMatchItsController) {
+  // PROTOCOL.md 7.6: 49 bytes exactly when controller is 3, else 41; anything else BAD_LENGTH.
+  Harness h;
+  configured(h);
+  const uint8_t ctrl = h.fw.controller;
+  rl_set_gains g = fwtest::make_h2_gains();
+  g.controller = RL_CTRL_H2I;
+  g.h2i_ki = 1.0f;
+  g.h2i_fmax = 1.0f;
+  rl_msg m{};
+  m.type = RL_MSG_SET_GAINS;
+  m.u.set_gains = g;
+  uint8_t payload[RL_MAX_PAYLOAD];
+  size_t len = 0;
+  ASSERT_EQ(rl_msg_pack(&m, payload, sizeof payload, &len), RL_OK);
+  ASSERT_EQ(len, 49u);
+  uint8_t buf[RL_MAX_FRAME];
+  // controller 3 cut to the old 41 bytes, and controller 1 with the 49.
+  size_t n = rl_frame_encode(RL_MSG_SET_GAINS, 91, payload, 41, buf, sizeof buf);
+  h.send_bytes(std::vector<uint8_t>(buf, buf + n));
+  payload[0] = RL_CTRL_H2;
+  n = rl_frame_encode(RL_MSG_SET_GAINS, 92, payload, 49, buf, sizeof buf);
+  h.send_bytes(std::vector<uint8_t>(buf, buf + n));
+  h.run_ms(1);
+  ASSERT_TRUE(h.nack_for(91));
+  EXPECT_EQ(h.nack_for(91)->reason, RL_NACK_BAD_LENGTH);
+  ASSERT_TRUE(h.nack_for(92));
+  EXPECT_EQ(h.nack_for(92)->reason, RL_NACK_BAD_LENGTH);
+  EXPECT_EQ(h.fw.controller, ctrl);
 }
 
 TEST(FwLink, PhiNotPositiveDefiniteIsNacked) {

@@ -71,7 +71,7 @@ send("\x15", 0.5)
 
 seen = send("ground tx --controller \t", 2.0)
 words = set(re.findall(r"\b(\w+)\b", seen))
-expect({"h2", "kanayama_pi"} <= words, "ground tx --controller <TAB> lists the controllers", seen)
+expect({"h2", "kanayama_pi", "h2i"} <= words, "ground tx --controller <TAB> lists the controllers", seen)
 send("\x15exit\n", 0.5)
 shell.wait()
 

@@ -45,7 +45,7 @@ def check(line, seen):
         expect(kinds <= words, "`ground tx --traj ` lists the trajectory kinds", seen)
         expect(not ({"h2", "--speed"} & words), "`ground tx --traj `: only the kinds", seen)
     elif line == "ground tx --controller ":
-        expect({"h2", "kanayama_pi"} <= words, "`ground tx --controller ` lists both", seen)
+        expect({"h2", "kanayama_pi", "h2i"} <= words, "`ground tx --controller ` lists the three", seen)
 
 
 lines = ["ground t", "ground tx --traj ", "ground tx --controller "]

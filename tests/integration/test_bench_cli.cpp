@@ -52,23 +52,27 @@ TEST(BenchMonteCarlo, SameResultsWhateverTheJobsAndShardsMergeToTheWhole) {
   EXPECT_EQ(j.at("ground_bench"), "monte_carlo");
   EXPECT_EQ(j.at("seed"), 11);
   EXPECT_EQ(j.at("draws"), 5);
-  ASSERT_EQ(j.at("runs").size(), 5u * 2 * 2);
+  // 5 draws x 2 trajectories x 3 controllers (H2, H2i, Kanayama+PI: the gains have an h2i block).
+  ASSERT_EQ(j.at("controllers"), nlohmann::json({"H2", "H2i", "Kanayama+PI"}));
+  ASSERT_EQ(j.at("runs").size(), 5u * 2 * 3);
+  const char* const ctrl[] = {"H2", "H2i", "Kanayama+PI"};
   for (std::size_t i = 0; i < j["runs"].size(); ++i) {
     const auto& r = j["runs"][i];
-    EXPECT_EQ(r.at("draw"), i / 4);
-    EXPECT_EQ(r.at("traj"), i % 4 < 2 ? "circle" : "square");
-    EXPECT_EQ(r.at("controller"), i % 2 == 0 ? "H2" : "Kanayama+PI");
-    EXPECT_EQ(r.at("draw_seed"), j["runs"][i - i % 4].at("draw_seed"));  // one robot per draw
+    EXPECT_EQ(r.at("draw"), i / 6);
+    EXPECT_EQ(r.at("traj"), i % 6 < 3 ? "circle" : "square");
+    EXPECT_EQ(r.at("controller"), ctrl[i % 3]);
+    EXPECT_EQ(r.at("draw_seed"), j["runs"][i - i % 6].at("draw_seed"));  // one robot per draw
     EXPECT_TRUE(r.at("J").is_number()) << r.dump();                      // J for every controller
     EXPECT_GT(r.at("J").get<double>(), 0.0) << r.dump();
     EXPECT_GT(r.at("rms_m").get<double>(), 0.0) << r.dump();
   }
   EXPECT_EQ(j.at("summary").at("complete"), true);
-  EXPECT_EQ(j.at("summary").at("rows").size(), 4u);
-  EXPECT_EQ(j.at("summary").at("paired").size(), 2u);
+  EXPECT_EQ(j.at("summary").at("rows").size(), 6u);
+  EXPECT_EQ(j.at("summary").at("paired").size(), 4u);  // H2 and H2i against the baseline
   EXPECT_EQ(j["summary"]["paired"][0].at("pairs"), 5);
   EXPECT_THAT(one.out, HasSubstr("population population, seed 11, 5 of 5 draws"));
   EXPECT_THAT(one.out, HasSubstr("H2 beats Kanayama+PI in"));
+  EXPECT_THAT(one.out, HasSubstr("H2i beats Kanayama+PI in"));
 
   // Shards 1/2 and 2/2: disjoint (draws 0-1 and 2-4), and merged they are the whole run.
   const RunOutput s1 = ground(dir, with(kMc, {"--shard", "1/2", "--json", dir + "/s1.json"}));
@@ -77,8 +81,8 @@ TEST(BenchMonteCarlo, SameResultsWhateverTheJobsAndShardsMergeToTheWhole) {
   ASSERT_EQ(s2.status.code, 0) << s2.err;
   const nlohmann::json p1 = nlohmann::json::parse(slurp(dir + "/s1.json"));
   const nlohmann::json p2 = nlohmann::json::parse(slurp(dir + "/s2.json"));
-  ASSERT_EQ(p1.at("runs").size(), 2u * 4);
-  ASSERT_EQ(p2.at("runs").size(), 3u * 4);
+  ASSERT_EQ(p1.at("runs").size(), 2u * 6);
+  ASSERT_EQ(p2.at("runs").size(), 3u * 6);
   EXPECT_EQ(p1["runs"].back().at("draw"), 1);
   EXPECT_EQ(p2["runs"].front().at("draw"), 2);
   EXPECT_EQ(p1.at("summary").at("complete"), false);
@@ -139,12 +143,14 @@ TEST(Bench, VerdictOnlyWhenTheReferenceScenarioRan) {
   const RunOutput r = ground(dir, {"bench", "--scenario", "nominal", "--traj", "circle"});
   ASSERT_FALSE(r.timed_out);
   EXPECT_EQ(r.status.code, 0) << r.err;
-  EXPECT_THAT(r.out, HasSubstr("No verdict on H2 against Kanayama+PI: the reference scenario was "
-                               "not run (every run completed)."));
+  EXPECT_THAT(r.out, HasSubstr("No verdict on the H2 family against Kanayama+PI: the reference "
+                               "scenario was not run (every run completed)."));
   EXPECT_THAT(r.out, Not(HasSubstr("in the reference scenario.")));
   const RunOutput ref = ground(dir, {"bench", "--scenario", "reference", "--traj", "square"});
   ASSERT_FALSE(ref.timed_out);
-  EXPECT_THAT(ref.out, HasSubstr("than Kanayama+PI in the reference scenario"));
+  EXPECT_THAT(ref.out, HasSubstr("Kanayama+PI in the reference scenario"));
+  // Three rows per trajectory: H2, H2i, Kanayama+PI.
+  EXPECT_THAT(ref.out, HasSubstr("reference  square  H2i"));
   EXPECT_THAT(ref.out, Not(HasSubstr("No verdict")));
 }
 

@@ -166,6 +166,38 @@ TEST(TxEmulate, KanayamaPiCircleAndSquare) {
   check_completed(s, {21.2, 1061, 3.0e-3, 12.0e-3, 3.5e-3, 14.0e-3});
 }
 
+// h2i end to end: `--controller h2i` sends the 49-byte SET_GAINS with the gains file's integral
+// block, the robot runs it (not Kanayama: the flag stays clear), the summary names it, and it
+// tracks the nominal circle at least as tightly as the H2 bounds of CircleAndSquare.
+TEST(TxEmulate, H2iCircle) {
+  const std::string dir = test_dir();
+  const TxRun c =
+      tx_emulate(dir, {"--traj", "circle", "--controller", "h2i", "--log", dir + "/h2i.glog"});
+  check_completed(c, {16.92, 847, 1.0e-3, 3.0e-3, 1.5e-3, 3.0e-3});
+  EXPECT_EQ(c.summary.at("controller"), "h2i");
+  const GainsConfig file = GainsConfig::load(kConfig + "gains.json");
+  ASSERT_TRUE(file.h2i);
+  const LogContents log = read_log(dir + "/h2i.glog");
+  ASSERT_EQ(log.tx_count(RL_MSG_SET_GAINS), 1u);
+  for (const auto& f : log.tx) {
+    if (const auto* g = std::get_if<wire::SetGains>(&f.frame.msg)) {
+      EXPECT_EQ(g->raw.controller, RL_CTRL_H2I);
+      EXPECT_EQ(g->raw.h2i_ki, static_cast<float>(file.h2i->ki));
+      EXPECT_EQ(g->raw.h2i_fmax, static_cast<float>(file.h2i->fmax));
+    }
+  }
+  std::size_t running = 0, kanayama = 0;
+  for (const auto& p : log.points) {
+    if (p.tm.state != RL_ST_RUNNING) continue;
+    ++running;
+    kanayama += (p.tm.flags & RL_TF_CTRL_KANAYAMA) ? 1u : 0u;
+  }
+  EXPECT_GT(running, 800u);
+  EXPECT_EQ(kanayama, 0u);
+  // The run's title names it.
+  EXPECT_THAT(c.out.err + c.out.out, testing::HasSubstr("H2i"));
+}
+
 // ---- 3a. the lossy link -----------------------------------------------------------------------
 
 // The binary: the run completes in spite of the losses, and they were seen (counted).

@@ -1,6 +1,7 @@
 // The C codec from C++: CRC, COBS, frame encoding limits, pack/unpack lengths, names.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <random>
 #include <string>
@@ -175,6 +176,69 @@ TEST(Messages, SetpointsCountIsStructural) {
   EXPECT_EQ(rl_msg_unpack(RL_MSG_SETPOINTS, buf, 7, &out), RL_E_LENGTH);
 }
 
+TEST(Messages, SetGainsIs49BytesWithControllerThreeOnly) {
+  // PROTOCOL.md 7.6: h2i_ki and h2i_fmax follow the 41 bytes when controller = 3 (H2i).
+  rl_msg m{};
+  m.type = RL_MSG_SET_GAINS;
+  m.u.set_gains.controller = RL_CTRL_H2I;
+  m.u.set_gains.h2_alpha2 = 0.08f;
+  m.u.set_gains.pi_ki = 7.0f;
+  m.u.set_gains.h2i_ki = 5.0f;
+  m.u.set_gains.h2i_fmax = 2.5f;
+  EXPECT_EQ(rl_msg_payload_size(&m), 49u);
+  uint8_t buf[RL_MAX_PAYLOAD] = {};
+  size_t len = 0;
+  ASSERT_EQ(rl_msg_pack(&m, buf, sizeof buf, &len), RL_OK);
+  ASSERT_EQ(len, 49u);
+  // 5.0f = 0x40A00000 at offset 41, 2.5f = 0x40200000 at offset 45 (little-endian).
+  EXPECT_EQ(Bytes(buf + 41, buf + 49), (Bytes{0, 0, 0xa0, 0x40, 0, 0, 0x20, 0x40}));
+  rl_msg out{};
+  ASSERT_EQ(rl_msg_unpack(RL_MSG_SET_GAINS, buf, len, &out), RL_OK);
+  EXPECT_EQ(std::memcmp(&out.u.set_gains, &m.u.set_gains, sizeof m.u.set_gains), 0);
+  EXPECT_EQ(rl_msg_unpack(RL_MSG_SET_GAINS, buf, 41, &out), RL_E_LENGTH);  // h2i cut short
+  // The same message with controller 1: 41 bytes, the h2i fields neither sent nor kept.
+  m.u.set_gains.controller = RL_CTRL_H2;
+  EXPECT_EQ(rl_msg_payload_size(&m), 41u);
+  ASSERT_EQ(rl_msg_pack(&m, buf, sizeof buf, &len), RL_OK);
+  ASSERT_EQ(len, 41u);
+  ASSERT_EQ(rl_msg_unpack(RL_MSG_SET_GAINS, buf, len, &out), RL_OK);
+  EXPECT_EQ(out.u.set_gains.h2i_ki, 0.0f);
+  EXPECT_EQ(out.u.set_gains.h2i_fmax, 0.0f);
+  EXPECT_EQ(rl_msg_unpack(RL_MSG_SET_GAINS, buf, 49, &out), RL_E_LENGTH);  // 49 needs controller 3
+  // A pack buffer one byte short of 49 is refused.
+  m.u.set_gains.controller = RL_CTRL_H2I;
+  EXPECT_EQ(rl_msg_pack(&m, buf, 48, &len), RL_E_SPACE);
+}
+
+TEST(Messages, H2iGainsBoundsAndController) {
+  rl_set_gains g{};
+  g.controller = RL_CTRL_H2I;
+  g.h2_alpha2 = 0.08f;
+  g.h2_eta = 0.08f;
+  g.h2_phi11 = 1.92f;
+  g.h2_phi22 = 1.92f;
+  g.h2i_ki = 5.0f;
+  g.h2i_fmax = 2.5f;
+  uint8_t field = 0;
+  EXPECT_EQ(rl_check_gains(&g, &field), RL_NACK_NONE);
+  g.h2i_ki = 100.5f;  // above 100 1/s
+  EXPECT_EQ(rl_check_gains(&g, &field), RL_NACK_OUT_OF_RANGE);
+  EXPECT_EQ(field, 11);
+  EXPECT_STREQ(rl_gains_field_name(field), "h2i_ki");
+  g.h2i_ki = -1.0f;
+  EXPECT_EQ(rl_check_gains(&g, &field), RL_NACK_OUT_OF_RANGE);
+  EXPECT_EQ(field, 11);
+  g.h2i_ki = 5.0f;
+  g.h2i_fmax = std::nanf("");
+  EXPECT_EQ(rl_check_gains(&g, &field), RL_NACK_OUT_OF_RANGE);
+  EXPECT_EQ(field, 12);
+  EXPECT_STREQ(rl_gains_field_name(field), "h2i_fmax");
+  g.h2i_fmax = 2.5f;
+  g.controller = 4;
+  EXPECT_EQ(rl_check_gains(&g, &field), RL_NACK_BAD_CONTROLLER);
+  EXPECT_EQ(field, 0);
+}
+
 TEST(Messages, UnknownTypes) {
   uint8_t buf[8] = {};
   rl_msg out{};
@@ -226,7 +290,9 @@ TEST(Messages, Names) {
   EXPECT_STREQ(rl_params_field_name(15), "control_period_ms");
   EXPECT_STREQ(rl_params_field_name(16), "?");
   EXPECT_STREQ(rl_gains_field_name(4), "h2_phi12");
-  EXPECT_STREQ(rl_gains_field_name(11), "?");
+  EXPECT_STREQ(rl_gains_field_name(11), "h2i_ki");
+  EXPECT_STREQ(rl_gains_field_name(12), "h2i_fmax");
+  EXPECT_STREQ(rl_gains_field_name(13), "?");
   EXPECT_STREQ(rl_state_name(RL_ST_RUNNING), "RUNNING");
   EXPECT_STREQ(rl_state_name(7), "?");
 }

@@ -200,8 +200,12 @@ void set_raw_fields(rl_set_params& raw, const VectorFile& v, std::set<std::strin
 }
 
 template <>
-void set_raw_fields(rl_set_gains& raw, const VectorFile& v,
-                    std::set<std::string>& used){RL_GAINS_FIELDS(X_SET)
+void set_raw_fields(rl_set_gains& raw, const VectorFile& v, std::set<std::string>& used) {
+  RL_GAINS_BASE_FIELDS(X_SET)
+  // h2i_* are on the wire (and in the file) with controller 3 only (PROTOCOL.md 7.6).
+  if (raw.controller == RL_CTRL_H2I) {
+    RL_GAINS_H2I_FIELDS(X_SET)
+  }
 #undef X_SET
 }
 
@@ -365,6 +369,10 @@ TEST(ProtocolDoc, MessageTableMatchesTheCodec) {
     m.type = type;
     if (type == RL_MSG_SETPOINTS) {
       EXPECT_EQ(c[3], "8 + 16 × count");
+    } else if (type == RL_MSG_SET_GAINS) {
+      const std::string base = std::to_string(rl_msg_payload_size(&m));
+      m.u.set_gains.controller = RL_CTRL_H2I;
+      EXPECT_EQ(base + " (`controller` 3: " + std::to_string(rl_msg_payload_size(&m)) + ")", c[3]);
     } else {
       EXPECT_EQ(std::to_string(rl_msg_payload_size(&m)), c[3]) << c[1];
     }

@@ -313,6 +313,10 @@ static void check_vector(const char* path, uint8_t* type_covered) {
     unsigned idx;
     if (fields[i].type != v.msg.type) continue;
     if (is_sample_field(&fields[i], &idx) && idx >= v.msg.u.setpoints.count) continue;
+    /* h2i_* are on the wire with controller 3 only (PROTOCOL.md 7.6). */
+    if (v.msg.type == RL_MSG_SET_GAINS && v.msg.u.set_gains.controller != RL_CTRL_H2I &&
+        strncmp(fields[i].name, "h2i_", 4) == 0)
+      continue;
     CHECK(v.seen[i], "%s: field %s missing", path, fields[i].name);
   }
 
@@ -549,7 +553,7 @@ static rl_nack_reason expect_gains(const uint8_t* g, uint8_t* field, int out_of_
   const double p12 = (double)read_f(g, offsetof(rl_set_gains, h2_phi12));
   const double p22 = (double)read_f(g, offsetof(rl_set_gains, h2_phi22));
   const uint8_t c = g[offsetof(rl_set_gains, controller)];
-  if (c != 1u && c != 2u) {
+  if (c != 1u && c != 2u && c != 3u) {
     *field = 0;
     return RL_NACK_BAD_CONTROLLER;
   }
@@ -668,8 +672,10 @@ static void check_bounds(const char* params_path, const char* gains_path) {
     CHECK(rl_check_gains(&q, &field) == RL_NACK_NONE && field == 0xFFu, "SPD Phi");
     q.controller = 0;
     CHECK(rl_check_gains(&q, &field) == RL_NACK_BAD_CONTROLLER && field == 0u, "controller 0");
-    q.controller = 3;
-    CHECK(rl_check_gains(&q, &field) == RL_NACK_BAD_CONTROLLER && field == 0u, "controller 3");
+    q.controller = 4;
+    CHECK(rl_check_gains(&q, &field) == RL_NACK_BAD_CONTROLLER && field == 0u, "controller 4");
+    q.controller = 3; /* H2i */
+    CHECK(rl_check_gains(&q, &field) == RL_NACK_NONE && field == 0xFFu, "controller 3 (H2i)");
     q.controller = 2; /* Kanayama: every field is still checked */
     q.h2_alpha2 = 0.0f;
     CHECK(rl_check_gains(&q, &field) == RL_NACK_OUT_OF_RANGE && field == 1u,

@@ -91,7 +91,9 @@ TEST(ConfigAcks, CraftedNackNamesTheField) {
     p.send(wire::Nack{seq, RL_MSG_SET_GAINS, RL_NACK_BAD_CONTROLLER, 0}, 30 * kMs);
     EXPECT_EQ(s.outcome(), Outcome::kRefused);
     EXPECT_EQ(s.outcome_text(),
-              "robot refused SET_GAINS: unknown controller (field 0 'controller')");
+              "robot refused SET_GAINS: unknown controller (field 0 'controller'): a robot "
+              "without h2i answers so to the h2i SET_GAINS (controller 3, 49 bytes; PROTOCOL.md "
+              "7.6): choose --controller h2 or kanayama_pi");
   }
   {
     // A NACK without a field (0xFF) names none.

@@ -192,7 +192,8 @@ TEST(Handshake, HelloAckWithOtherVersionOrNoControllerRefused) {
     a.capabilities = RL_CAP_KANAYAMA_PI | RL_CAP_ENCODERS;
     p.send(a, 10 * kMs);
     EXPECT_EQ(s.outcome(), Outcome::kRefused);
-    EXPECT_EQ(s.outcome_text(), "robot firmware has no H2 controller");
+    EXPECT_EQ(s.outcome_text(),
+              "robot firmware has no H2 controller (HELLO_ACK capabilities 0x000A lack 0x0001)");
   }
   {
     Session s(rig.config());

@@ -169,6 +169,11 @@ TEST(RequestTracker, AnyOtherNackIsARefusalNamingTheField) {
   EXPECT_EQ(refusal_text(n), std::string("robot refused SET_GAINS: ") +
                                  rl_nack_reason_text(RL_NACK_OUT_OF_RANGE) + " (field 1 '" +
                                  rl_gains_field_name(1) + "')");
+  // The 49-byte h2i SET_GAINS at a robot without h2i: BAD_LENGTH, said so.
+  EXPECT_EQ(refusal_text(nack(RL_MSG_SET_GAINS, 4, RL_NACK_BAD_LENGTH)),
+            "robot refused SET_GAINS: bad length: a robot without h2i answers so to the h2i "
+            "SET_GAINS (controller 3, 49 bytes; PROTOCOL.md 7.6): choose --controller h2 or "
+            "kanayama_pi");
   EXPECT_EQ(refusal_text(nack(RL_MSG_START, 4, RL_NACK_BAD_STATE)),
             std::string("robot refused START: ") + rl_nack_reason_text(RL_NACK_BAD_STATE));
 }
@@ -186,7 +191,16 @@ TEST(HelloAckRefusal, VersionControllerAndBuffer) {
   ack.max_setpoints_per_frame = 1;
   EXPECT_FALSE(hello_ack_refusal(ack, RL_CTRL_H2));
   EXPECT_EQ(hello_ack_refusal(ack, RL_CTRL_KANAYAMA_PI),
-            "robot firmware has no Kanayama+PI controller");
+            "robot firmware has no Kanayama+PI controller (HELLO_ACK capabilities 0x0001 lack "
+            "0x0002)");
+  // A robot without H2i (an older version-2 firmware: bits 0x001F) is refused h2i before any
+  // SET_GAINS is sent (PROTOCOL.md 11).
+  ack.capabilities = 0x001F;
+  EXPECT_EQ(hello_ack_refusal(ack, RL_CTRL_H2I),
+            "robot firmware has no H2i controller (HELLO_ACK capabilities 0x001F lack 0x0020)");
+  ack.capabilities = 0x003F;
+  EXPECT_FALSE(hello_ack_refusal(ack, RL_CTRL_H2I));
+  ack.capabilities = RL_CAP_H2;
   ack.setpoint_capacity = 1;
   EXPECT_EQ(hello_ack_refusal(ack, RL_CTRL_H2), "robot setpoint buffer of 1 samples is too small");
   ack.version = RL_PROTOCOL_VERSION + 1;

@@ -97,6 +97,8 @@ std::string refusal_text(const wire::Nack& n);
 // The NACK's `field` named for its type and reason (PROTOCOL.md 7.4), e.g. "h2_eta",
 // "period_ms", or "h2_phi11 * h2_phi22 - h2_phi12^2 <= 0" for NOT_POSITIVE_DEFINITE field 4.
 std::string nack_field_text(const wire::Nack& n);
+// "H2", "Kanayama+PI", "H2i" for RL_CTRL_*, "?" otherwise.
+const char* controller_display_name(std::uint8_t controller);
 // Why the session cannot go on with a robot that answered HELLO with `ack`: a protocol version
 // other than this tool's, no `controller` (RL_CTRL_*), a buffer of less than 2 samples. Empty when
 // it can.

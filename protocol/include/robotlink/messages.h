@@ -55,8 +55,9 @@ typedef enum rl_msg_type {
 
 /* ---- enumerations ------------------------------------------------------------------- */
 typedef enum rl_controller {
-  RL_CTRL_H2 = 1,         /* nonlinear H2 law, closed form (DESIGN.md section 3) */
-  RL_CTRL_KANAYAMA_PI = 2 /* Kanayama et al. 1990 kinematic law + PI wheel-speed loops */
+  RL_CTRL_H2 = 1,          /* nonlinear H2 law, closed form (DESIGN.md section 3) */
+  RL_CTRL_KANAYAMA_PI = 2, /* Kanayama et al. 1990 kinematic law + PI wheel-speed loops */
+  RL_CTRL_H2I = 3          /* the H2 law plus integral action on the filtered error */
 } rl_controller;
 
 typedef enum rl_robot_state {
@@ -75,6 +76,7 @@ typedef enum rl_robot_state {
 #define RL_CAP_INS 0x0004u
 #define RL_CAP_ENCODERS 0x0008u
 #define RL_CAP_STOP_ALONG_PATH 0x0010u
+#define RL_CAP_H2I 0x0020u /* controller 3 and the 49-byte SET_GAINS that carries its gains */
 
 /* TELEMETRY flags */
 #define RL_TF_PARAMS_OK 0x0001u
@@ -83,7 +85,7 @@ typedef enum rl_robot_state {
 #define RL_TF_UNDERRUN 0x0008u      /* latched: the last stop was a buffer underrun */
 #define RL_TF_WATCHDOG 0x0010u      /* latched: the last stop was the link watchdog */
 #define RL_TF_TRAJ_DONE 0x0020u     /* the final setpoint (RL_SPF_END) has been reached */
-#define RL_TF_CTRL_KANAYAMA 0x0040u /* active controller is Kanayama+PI (else H2) */
+#define RL_TF_CTRL_KANAYAMA 0x0040u /* active controller is Kanayama+PI (else H2 or H2i) */
 #define RL_TF_INS_OK 0x0080u
 #define RL_TF_SESSION 0x0100u /* a HELLO has been accepted */
 
@@ -156,8 +158,10 @@ typedef enum rl_event_code {
   X(uint16_t, watchdog_ms, "ms", 100u, 10000u, "link watchdog timeout")                         \
   X(uint16_t, control_period_ms, "ms", 5u, 50u, "control loop period")
 
-#define RL_GAINS_FIELDS(X)                                                           \
-  X(uint8_t, controller, "1", 1u, 2u, "1 = H2, 2 = Kanayama+PI")                     \
+/* SET_GAINS: the 41 bytes every controller sends, then (controller 3, H2i, only) the
+ * integral action's 8 bytes. Indices run on through both lists (h2i_ki is field 11). */
+#define RL_GAINS_BASE_FIELDS(X)                                                      \
+  X(uint8_t, controller, "1", 1u, 3u, "1 = H2, 2 = Kanayama+PI, 3 = H2i")            \
   X(float, h2_alpha2, "1", 1.0e-3f, 1.0e3f, "H2 weight alpha_2 (U_2 = alpha_2^2 I)") \
   X(float, h2_eta, "1", 1.0e-4f, 1.0e3f, "H2 eta = alpha_2 g_211")                   \
   X(float, h2_phi11, "1", 1.0e-4f, 1.0e4f, "H2 Phi = alpha_2 G_222, element (1,1)")  \
@@ -168,6 +172,12 @@ typedef enum rl_event_code {
   X(float, kan_ktheta, "1/m", 0.0f, 1000.0f, "Kanayama k_theta")                     \
   X(float, pi_kp, "V s/rad", 0.0f, 100.0f, "wheel-speed PI proportional gain")       \
   X(float, pi_ki, "V/rad", 0.0f, 10000.0f, "wheel-speed PI integral gain")
+
+#define RL_GAINS_H2I_FIELDS(X)                                                                   \
+  X(float, h2i_ki, "1/s", 0.0f, 100.0f, "H2i integral gain k_i = 1 / T_i on the filtered error") \
+  X(float, h2i_fmax, "N", 0.0f, 1000.0f, "H2i bound of each integral force component")
+
+#define RL_GAINS_FIELDS(X) RL_GAINS_BASE_FIELDS(X) RL_GAINS_H2I_FIELDS(X)
 
 #define RL_X_FIELD(ctype, name, unit, lo, hi, doc) ctype name;
 
@@ -208,7 +218,7 @@ typedef struct rl_set_params { /* ground -> robot, 58 bytes */
   RL_PARAMS_FIELDS(RL_X_FIELD)
 } rl_set_params;
 
-typedef struct rl_set_gains { /* ground -> robot, 41 bytes */
+typedef struct rl_set_gains { /* ground -> robot, 41 bytes (controller 3: 49, h2i_* on the wire) */
   RL_GAINS_FIELDS(RL_X_FIELD)
 } rl_set_gains;
 

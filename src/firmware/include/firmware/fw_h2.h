@@ -10,7 +10,18 @@
  * wheel rates omega_R = (v + R omega)/r, omega_L = (v - R omega)/r, and the DC-motor inversion
  *   u_i = (R_a / (N K_T)) tau_i + N K_b omega_i,  saturated to |u_i| <= V_supply.
  * Closed loop (exact model): H_p sdot + C_p s = -s / alpha2^2, so V = s^T H_p s / 2 has
- * Vdot = -|s|^2 / alpha2^2. Units: forces N, torques N m, volts V. */
+ * Vdot = -|s|^2 / alpha2^2. Units: forces N, torques N m, volts V.
+ *
+ * h2i (controller 3): the same law with integral action on the filtered error,
+ *   u = -(s + k_i integral(s) dt) / alpha2^2,
+ * i.e. F gets the extra term -Rot(theta) w with the integral force [N], in the robot frame,
+ *   w += (k_i / (alpha2^2 eta)) Rot(theta)^T s dt,   each component clamped to |w_j| <= f_max.
+ * The robot frame because a wheel's friction or an inertia mismatch is a force fixed to the
+ * robot (Q = J^T F constant on a circle), which a world-frame integral would have to chase
+ * round every lap. Closed loop (exact model, constant disturbance force d in the robot frame):
+ * H_p sdot + C_p s = -(s + k_i integral(s)) / alpha2^2 + eta d, so s -> 0 and then pt -> 0,
+ * where the paper's law keeps s = alpha2^2 eta d. Anti-windup: w is held (not integrated) on a
+ * tick whose command saturated, and outside the run proper (the caller's `integrate`). */
 #ifndef GROUND_FIRMWARE_FW_H2_H
 #define GROUND_FIRMWARE_FW_H2_H
 
@@ -28,6 +39,15 @@ typedef struct fw_h2_gains {
   float eta;                 /* eta = alpha_2 g_211 */
   float phi11, phi12, phi22; /* Phi = alpha_2 G_222, symmetric positive definite */
 } fw_h2_gains;
+
+typedef struct fw_h2i_gains {
+  float ki;   /* k_i = 1 / T_i [1/s] (0: w stays 0, the law is the paper's) */
+  float fmax; /* bound of each component of w [N] */
+} fw_h2i_gains;
+
+typedef struct fw_h2i_state {
+  float w[2]; /* integral force in the robot frame: along the heading, lateral at C [N] */
+} fw_h2i_state;
 
 typedef struct fw_h2_out {
   float p[2], pdot[2];           /* controlled point and its velocity [m], [m/s] */
@@ -47,6 +67,18 @@ void fw_h2_matrices(const fw_model* m, float theta, float omega, fw_mat2* h_p, f
 /* The law for state x and reference ref of C. */
 void fw_h2_law(const fw_model* m, const fw_h2_gains* g, const fw_kin* x, const fw_ref* ref,
                fw_h2_out* out);
+
+/* The law with an extra world-frame force: F -= f_extra (NULL: the paper's law, fw_h2_law). */
+void fw_h2_law_extra(const fw_model* m, const fw_h2_gains* g, const fw_kin* x, const fw_ref* ref,
+                     const float f_extra[2], fw_h2_out* out);
+
+/* h2i: zero integral (at START). */
+void fw_h2i_init(fw_h2i_state* st);
+
+/* h2i: one tick with the current integral, then, when integrate is 1 and no wheel saturated,
+ * the integral advanced by dt [s] and clamped. */
+void fw_h2i_step(const fw_model* m, const fw_h2_gains* g, const fw_h2i_gains* gi, const fw_kin* x,
+                 const fw_ref* ref, float dt, int integrate, fw_h2i_state* st, fw_h2_out* out);
 
 #ifdef __cplusplus
 }

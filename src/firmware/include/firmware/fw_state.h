@@ -101,6 +101,8 @@ typedef struct fw_state {
   uint8_t ticked;     /* at least one control tick since fw_init */
   fw_model model;
   fw_h2_gains h2;
+  fw_h2i_gains h2i;
+  fw_h2i_state h2i_state; /* reset at START */
   fw_kan_gains kan;
   fw_kan_state kan_state;
   fw_estimator est;
