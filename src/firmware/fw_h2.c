@@ -68,7 +68,7 @@ void fw_h2_law(const fw_model* m, const fw_h2_gains* g, const fw_kin* x, const f
   float a[2]; /* phi pt, then pddot_r - Phi ptd / eta, then Q = J^T F */
   float b[2]; /* phi ptd, then pdot_r - Phi pt / eta */
   float k_s;
-  uint8_t clipped = 0;
+  float v[2];
   int i;
 
   mat_j(c, s, l, &j);
@@ -113,7 +113,10 @@ void fw_h2_law(const fw_model* m, const fw_h2_gains* g, const fw_kin* x, const f
   out->omega_left = (x->v - rr * x->omega) / r;
   out->u_right = m->volts_per_nm * out->tau_right + m->volts_per_radps * out->omega_right;
   out->u_left = m->volts_per_nm * out->tau_left + m->volts_per_radps * out->omega_left;
-  out->volts_right = fw_saturate(out->u_right, m->v_supply, &clipped);
-  out->volts_left = fw_saturate(out->u_left, m->v_supply, &clipped);
-  out->saturated = clipped;
+  /* Both wheels scaled together: the force keeps the direction the law asked for. */
+  v[0] = out->u_left;
+  v[1] = out->u_right;
+  out->saturated = fw_saturate_pair(v, m->v_supply);
+  out->volts_left = v[0];
+  out->volts_right = v[1];
 }

@@ -41,20 +41,10 @@ void fw_kan_velocity(const fw_kan_gains* g, const fw_kin* x, const fw_kan_axle_r
   *omega = r->omega + r->v * (g->ky * e[1] + g->ktheta * sinf(e[2]));
 }
 
-/* One wheel's PI loop with back-emf feed-forward and conditional integration. */
+/* One wheel's PI loop with back-emf feed-forward: the volts before saturation. */
 static float wheel_pi(const fw_model* m, const fw_kan_gains* g, float target, float measured,
-                      float dt, float* integ, float* u_raw, uint8_t* saturated) {
-  const float err = target - measured;
-  uint8_t clipped = 0;
-  float u;
-  *u_raw = m->volts_per_radps * target + g->kp * err + g->ki * (*integ);
-  u = fw_saturate(*u_raw, m->v_supply, &clipped);
-  if (!clipped) {
-    *integ += err * dt;
-  } else {
-    *saturated = 1u;
-  }
-  return u;
+                      float integ) {
+  return m->volts_per_radps * target + g->kp * (target - measured) + g->ki * integ;
 }
 
 void fw_kan_step(const fw_model* m, const fw_kan_gains* g, const fw_kin* x,
@@ -62,15 +52,24 @@ void fw_kan_step(const fw_model* m, const fw_kan_gains* g, const fw_kin* x,
                  fw_kan_out* out) {
   const float r = m->wheel_radius;
   const float rr = m->half_track;
+  float v[2];
   fw_kan_axle_reference(m->lookahead, st->theta_star, ref, &out->axle);
   fw_kan_velocity(g, x, &out->axle, &out->v_cmd, &out->omega_cmd, out->e);
   out->target_right = (out->v_cmd + rr * out->omega_cmd) / r;
   out->target_left = (out->v_cmd - rr * out->omega_cmd) / r;
-  out->saturated = 0;
-  out->volts_left = wheel_pi(m, g, out->target_left, wheel_rate[0], dt, &st->integ[0], &out->u_left,
-                             &out->saturated);
-  out->volts_right = wheel_pi(m, g, out->target_right, wheel_rate[1], dt, &st->integ[1],
-                              &out->u_right, &out->saturated);
+  out->u_left = wheel_pi(m, g, out->target_left, wheel_rate[0], st->integ[0]);
+  out->u_right = wheel_pi(m, g, out->target_right, wheel_rate[1], st->integ[1]);
+  /* Both wheels scaled together (the commanded v, omega keep their ratio); the integrators
+   * hold while the command is scaled (conditional integration: anti-windup). */
+  v[0] = out->u_left;
+  v[1] = out->u_right;
+  out->saturated = fw_saturate_pair(v, m->v_supply);
+  out->volts_left = v[0];
+  out->volts_right = v[1];
+  if (!out->saturated) {
+    st->integ[0] += (out->target_left - wheel_rate[0]) * dt;
+    st->integ[1] += (out->target_right - wheel_rate[1]) * dt;
+  }
   /* theta* advances with this tick's reference (explicit Euler). */
   st->theta_star = fw_wrap_angle(st->theta_star + out->axle.omega * dt);
 }

@@ -48,6 +48,29 @@ float fw_saturate(float u, float limit, uint8_t* clipped) {
   return u;
 }
 
+uint8_t fw_saturate_pair(float u[2], float limit) {
+  const float a0 = fw_absf(u[0]);
+  const float a1 = fw_absf(u[1]);
+  const float peak = a0 > a1 ? a0 : a1;
+  if (u[0] != u[0] || u[1] != u[1]) { /* NaN: command nothing rather than something undefined */
+    u[0] = 0.0f;
+    u[1] = 0.0f;
+    return 1u;
+  }
+  if (peak <= limit) {
+    return 0u;
+  }
+  {
+    const float k = limit / peak; /* peak > limit > 0: finite, in (0, 1) */
+    u[0] *= k;
+    u[1] *= k;
+    /* The larger one lands on the limit exactly (k * peak may round a hair above it). */
+    u[0] = fw_clampf(u[0], -limit, limit);
+    u[1] = fw_clampf(u[1], -limit, limit);
+    return 1u;
+  }
+}
+
 int16_t fw_to_i16(float x) {
   if (!(x == x)) {
     return 0;

@@ -124,6 +124,25 @@ TEST(FwH2, SaturatesAtTheSupplyAndSaysSo) {
   EXPECT_EQ(out.saturated, 1);
 }
 
+TEST(FwH2, SaturationKeepsTheDirectionOfTheCommand) {
+  // The reference far ahead and to the left: the law asks for more than the supply on the right
+  // wheel and less on the left. Both are scaled by one factor, so the ratio of the volts (and
+  // with it the split between forward force and yaw torque) is the law's.
+  const rl_set_params p = hand_params();
+  fw_model m;
+  fw_model_from_params(&p, &m);
+  const fw_h2_gains g{0.05f, 0.5f, 20.0f, 0.0f, 20.0f};
+  const fw_kin x{0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+  const fw_ref ref{{0.6f, 0.5f}, {0.0f, 0.0f}, {0.0f, 0.0f}};
+  fw_h2_out out;
+  fw_h2_law(&m, &g, &x, &ref, &out);
+  ASSERT_GT(std::fabs(out.u_right), 12.0f);
+  ASSERT_NE(out.u_right, out.u_left);
+  EXPECT_EQ(out.saturated, 1);
+  EXPECT_FLOAT_EQ(std::fmax(std::fabs(out.volts_left), std::fabs(out.volts_right)), 12.0f);
+  EXPECT_NEAR(out.volts_left / out.volts_right, out.u_left / out.u_right, 1e-5);
+}
+
 namespace {
 
 // Independent double-precision H_p(theta) and its analytic derivative dH_p/dtheta.

@@ -115,3 +115,25 @@ TEST(FwKanayama, IntegratorsHoldWhileSaturated) {
   EXPECT_FLOAT_EQ(st.integ[0], 0.0f);
   EXPECT_FLOAT_EQ(st.integ[1], 0.0f);
 }
+
+TEST(FwKanayama, SaturationKeepsTheRatioOfTheWheelCommands) {
+  // A far reference ahead and to the left: the right wheel's PI output is beyond the supply,
+  // the left's is not. Both are scaled together (the commanded v and omega keep their ratio),
+  // the tick counts as saturated and neither integrator moves.
+  const fw_model m = kan_model();
+  const fw_kan_gains g{2.0f, 20.0f, 4.0f, 1.0f, 5.0f};
+  fw_kan_state st;
+  fw_kan_init(&st, 0.0f);
+  const fw_kin x{0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+  const fw_ref ref{{0.6f, 0.3f}, {0.4f, 0.2f}, {0.0f, 0.0f}};
+  const float wheels[2] = {0.0f, 0.0f};
+  fw_kan_out out;
+  fw_kan_step(&m, &g, &x, wheels, &ref, 0.01f, &st, &out);
+  ASSERT_GT(std::fabs(out.u_right), 12.0f);
+  ASSERT_LT(std::fabs(out.u_left), std::fabs(out.u_right));
+  EXPECT_EQ(out.saturated, 1);
+  EXPECT_FLOAT_EQ(std::fabs(out.volts_right), 12.0f);
+  EXPECT_NEAR(out.volts_left / out.volts_right, out.u_left / out.u_right, 1e-5);
+  EXPECT_FLOAT_EQ(st.integ[0], 0.0f);
+  EXPECT_FLOAT_EQ(st.integ[1], 0.0f);
+}

@@ -50,6 +50,40 @@ TEST(FwMath, SaturateFlagsClipping) {
   EXPECT_EQ(clipped, 1);
 }
 
+TEST(FwMath, SaturatePairKeepsTheDirection) {
+  // Within the limit: untouched, not counted.
+  float u[2] = {11.0f, -12.0f};
+  EXPECT_EQ(fw_saturate_pair(u, 12.0f), 0);
+  EXPECT_FLOAT_EQ(u[0], 11.0f);
+  EXPECT_FLOAT_EQ(u[1], -12.0f);
+  // One wheel over: both scaled by 12/18, so the ratio (the direction of the common and
+  // differential parts) is kept; clipping each on its own would have given (12, 6), a ratio of
+  // 2 instead of 1.5, i.e. a different turn.
+  float w[2] = {18.0f, 12.0f};
+  EXPECT_EQ(fw_saturate_pair(w, 12.0f), 1);
+  EXPECT_FLOAT_EQ(w[0], 12.0f);
+  EXPECT_FLOAT_EQ(w[1], 8.0f);
+  // Opposite signs, the right one larger: the spin keeps its sense and its share.
+  float z[2] = {-6.0f, 24.0f};
+  EXPECT_EQ(fw_saturate_pair(z, 12.0f), 1);
+  EXPECT_FLOAT_EQ(z[0], -3.0f);
+  EXPECT_FLOAT_EQ(z[1], 12.0f);
+  EXPECT_NEAR((z[1] + z[0]) / (z[1] - z[0]), (24.0f - 6.0f) / (24.0f + 6.0f), 1e-6);
+  // Never above the limit, whatever the rounding of the factor.
+  for (float a = 12.0f; a < 5000.0f; a = a * 1.37f + 0.01f) {
+    float q[2] = {a, -0.3f * a};
+    EXPECT_EQ(fw_saturate_pair(q, 12.0f), a > 12.0f ? 1 : 0);
+    EXPECT_LE(std::fabs(q[0]), 12.0f);
+    EXPECT_LE(std::fabs(q[1]), 12.0f);
+    EXPECT_NEAR(q[1] / q[0], -0.3f, 1e-6);
+  }
+  // A NaN in either: 0 V on both, counted.
+  float n[2] = {3.0f, std::numeric_limits<float>::quiet_NaN()};
+  EXPECT_EQ(fw_saturate_pair(n, 12.0f), 1);
+  EXPECT_FLOAT_EQ(n[0], 0.0f);
+  EXPECT_FLOAT_EQ(n[1], 0.0f);
+}
+
 TEST(FwMath, CounterDifferenceAcrossInt32Wrap) {
   // INT32_MIN is one count after INT32_MAX on a wrapping quadrature counter.
   EXPECT_EQ(fw_diff_i32(std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max()),

@@ -79,7 +79,7 @@ typedef enum rl_robot_state {
 /* TELEMETRY flags */
 #define RL_TF_PARAMS_OK 0x0001u
 #define RL_TF_GAINS_OK 0x0002u
-#define RL_TF_SATURATED 0x0004u     /* a motor command was clipped at the supply voltage */
+#define RL_TF_SATURATED 0x0004u     /* the motor commands were scaled to the supply voltage */
 #define RL_TF_UNDERRUN 0x0008u      /* latched: the last stop was a buffer underrun */
 #define RL_TF_WATCHDOG 0x0010u      /* latched: the last stop was the link watchdog */
 #define RL_TF_TRAJ_DONE 0x0020u     /* the final setpoint (RL_SPF_END) has been reached */

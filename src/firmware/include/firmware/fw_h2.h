@@ -8,7 +8,8 @@
  *   tau = Bbar^-1 J^T F,  Bbar = (1/r) [[1, 1], [R, -R]],  i.e. with Q = J^T F
  *   tau_R = (r/2)(Q_1 + Q_2 / R),  tau_L = (r/2)(Q_1 - Q_2 / R),
  * wheel rates omega_R = (v + R omega)/r, omega_L = (v - R omega)/r, and the DC-motor inversion
- *   u_i = (R_a / (N K_T)) tau_i + N K_b omega_i,  saturated to |u_i| <= V_supply.
+ *   u_i = (R_a / (N K_T)) tau_i + N K_b omega_i,  both scaled together to |u_i| <= V_supply
+ * when either exceeds it (fw_saturate_pair: the force keeps its direction).
  * Closed loop (exact model): H_p sdot + C_p s = -s / alpha2^2, so V = s^T H_p s / 2 has
  * Vdot = -|s|^2 / alpha2^2. Units: forces N, torques N m, volts V. */
 #ifndef GROUND_FIRMWARE_FW_H2_H

@@ -11,8 +11,10 @@
  *   e_th = wrap(theta_r - th);
  *   v = v_r cos e_th + k_x e_x,  omega = omega_r + v_r (k_y e_y + k_th sin e_th).
  * Wheel targets omega_R* = (v + R omega)/r, omega_L* = (v - R omega)/r; per wheel
- *   u = N K_b omega* + k_p (omega* - omega_meas) + k_i I,  |u| <= V_supply,
- * I += (omega* - omega_meas) dt only while that wheel is not saturated (anti-windup). */
+ *   u = N K_b omega* + k_p (omega* - omega_meas) + k_i I,
+ * both wheels' u scaled together to |u| <= V_supply (fw_saturate_pair: the direction of the
+ * command is kept), and I += (omega* - omega_meas) dt only on ticks that were not scaled
+ * (anti-windup). */
 #ifndef GROUND_FIRMWARE_FW_KANAYAMA_H
 #define GROUND_FIRMWARE_FW_KANAYAMA_H
 

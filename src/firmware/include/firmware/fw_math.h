@@ -53,6 +53,13 @@ float fw_absf(float x);
 /* |u| <= limit; *clipped is set to 1 when u was clipped (left untouched otherwise). */
 float fw_saturate(float u, float limit, uint8_t* clipped);
 
+/* Both wheels' volts within [-limit, limit] together, keeping the command's direction: when
+ * either exceeds the limit, both are scaled by the one factor limit / max(|u_L|, |u_R|), so
+ * their ratio (the ratio of the common and differential parts: the direction of the force the
+ * law asked for) is kept. A NaN in either gives 0 V on both. Returns 1 when it scaled (or
+ * zeroed), 0 when the command was within the limit and is unchanged. */
+uint8_t fw_saturate_pair(float u[2], float limit);
+
 /* Round half away from zero and saturate to the integer range (NaN -> 0). */
 int16_t fw_to_i16(float x);
 int32_t fw_to_i32(float x);
