@@ -247,9 +247,8 @@ TEST(GainsConfig, H2iBlockLoadsGoesOnTheWireWithH2iOnlyAndIsRequiredByIt) {
   EXPECT_EQ(to_wire(h).h2i_ki, 0.0f);
   // No block: absent after loading, not written back, and controller h2i is refused.
   const GainsConfig none = GainsConfig::from_json(
-      jsonconf::parse(std::string(R"({"controller": "h2",)") + head.substr(1, head.size() - 1) +
-                          kTail,
-                      "t"),
+      jsonconf::parse(
+          std::string(R"({"controller": "h2",)") + head.substr(1, head.size() - 1) + kTail, "t"),
       "t");
   EXPECT_FALSE(none.h2i);
   EXPECT_FALSE(none.to_json().contains("h2i"));
@@ -257,9 +256,9 @@ TEST(GainsConfig, H2iBlockLoadsGoesOnTheWireWithH2iOnlyAndIsRequiredByIt) {
                         kTail),
             "gains.json: controller h2i needs the \"h2i\" block {\"ki\", \"fmax\"}");
   // A bad integral gain names the field and its bound (the robot's, RL_GAINS_FIELDS).
-  const std::string bad = gains_error(
-      std::string(R"({"controller": "h2i", "h2i": {"ki": 150, "fmax": 1},)") +
-      head.substr(1, head.size() - 1) + kTail);
+  const std::string bad =
+      gains_error(std::string(R"({"controller": "h2i", "h2i": {"ki": 150, "fmax": 1},)") +
+                  head.substr(1, head.size() - 1) + kTail);
   EXPECT_NE(bad.find("h2i.ki"), std::string::npos) << bad;
   EXPECT_NE(bad.find("100"), std::string::npos) << bad;
 }
