@@ -240,7 +240,7 @@ std::optional<Resent> SetpointStream::resend_blind(Micros now, const StreamCondi
                                                    Frames& out) {
   // No telemetry for a setpoint timeout: resend blindly, every timeout, what the robot was not
   // known to hold. An uplink outage often comes with a downlink one, and the robot ignores what
-  // it holds, so the cost is bandwidth (at most the credit window, the robot's capacity: 45 samples
+  // it holds, so the cost is bandwidth (at most the credit window, the robot's capacity: 44 samples
   // or ~850 bytes on ours, per timeout) and only until the link timeout. Said once per silence:
   // repeated every timeout, it would flood the status display.
   const Micros rto = c.timeout_us;

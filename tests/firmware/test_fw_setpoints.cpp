@@ -50,7 +50,7 @@ TEST(FwSetpoints, CreditCountsHeldSamples) {
   EXPECT_EQ(p.result, FW_SP_OK);
   EXPECT_EQ(p.stored, 10);
   EXPECT_EQ(fw_sp_next_index(&sp), 10u);                         // next wanted: 10
-  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY - 10u);  // 45 - 10 = 35
+  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY - 10u);  // 44 - 10 = 34
   EXPECT_EQ(fw_sp_held_mask(&sp), 0u);                           // nothing beyond 10
 }
 
@@ -171,7 +171,7 @@ TEST(FwSetpoints, EndKnownBeyondAHoleButTheHoleStillMissing) {
   fw_setpoints p2;
   fw_sp_reset(&p2);
   push(p2, 0, 2);
-  // (capacity C = 45: C - 2 and C - 1 stored, C and C + 1 beyond the window)
+  // (capacity C: C - 2 and C - 1 stored, C and C + 1 beyond the window)
   push(p2, FW_SETPOINT_CAPACITY - 2u, 4, 10, RL_SPF_END);
   EXPECT_EQ(p2.end_known, 0);
 }
@@ -185,7 +185,7 @@ TEST(FwSetpoints, ReleaseNeverPassesAHole) {
   fw_sp_release_before(&sp, 12);
   EXPECT_EQ(sp.base_index, 5u);
   EXPECT_EQ(fw_sp_next_index(&sp), 5u);
-  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY);  // the window now ends at 5 + 45
+  EXPECT_EQ(fw_sp_free_slots(&sp), FW_SETPOINT_CAPACITY);  // the window now ends at 5 + C
   // Bit i = sample 6 + i: 10..14 are bits 4..8 = 0x1F0.
   EXPECT_EQ(fw_sp_held_mask(&sp), 0x1F0u);
   ASSERT_NE(fw_sp_get(&sp, 14), nullptr);
@@ -210,40 +210,45 @@ TEST(FwSetpoints, ReleaseNeverPassesAHole) {
 }
 
 TEST(FwSetpoints, WindowWiderThanOneWordOfTheHeldBitmap) {
-  // 45 slots, a held bitmap of two 32-bit words. 0..9 held, then 40..44 (a hole 10..39):
-  // next_index 10; held_mask bit i = sample 11 + i, so 40..42 are bits 29..31 (0xE0000000) and
-  // 43, 44 lie beyond the 32 samples the mask reports (PROTOCOL.md 8.5) but are held.
-  static_assert(FW_SETPOINT_CAPACITY == 45u, "the indices below assume 45 slots");
+  // C slots (C = 44: a held bitmap of two 32-bit words). 0..9 held, then C-5..C-1 (a hole
+  // 10..C-6): next_index 10; held_mask bit i = sample 11 + i, so C-5.. are bits C-16.. and those
+  // beyond bit 31 lie past the 32 samples the mask reports (PROTOCOL.md 8.5) but are held.
+  const uint32_t cap = FW_SETPOINT_CAPACITY;
+  static_assert(FW_SETPOINT_CAPACITY > 33u && FW_SETPOINT_CAPACITY <= 64u, "two words");
+  uint32_t mask = 0;
+  for (uint32_t k = cap - 5u; k < cap; ++k)
+    if (k - 11u < 32u) mask |= 1u << (k - 11u);
   fw_setpoints sp;
   fw_sp_reset(&sp);
   push(sp, 0, 10);
-  const Push g = push(sp, 40, 5);
+  const Push g = push(sp, cap - 5u, 5);
   EXPECT_EQ(g.result, FW_SP_GAP);
   EXPECT_EQ(g.hole, 10u);
   EXPECT_EQ(fw_sp_next_index(&sp), 10u);
-  EXPECT_EQ(fw_sp_free_slots(&sp), 35u);
-  EXPECT_EQ(fw_sp_held_mask(&sp), 0xE0000000u);
-  ASSERT_NE(fw_sp_get(&sp, 44), nullptr);
-  EXPECT_EQ(fw_sp_get(&sp, 44)->x, 44);
-  EXPECT_EQ(push(sp, 45, 1).stored, 0) << "45 is beyond the window [0, 45)";
-  // Released up to 10 (the hole): the bitmap moves by 10 across the word boundary, 40..44 are
-  // now slots 30..34 and still held, the window [10, 55).
+  EXPECT_EQ(fw_sp_free_slots(&sp), cap - 10u);
+  EXPECT_EQ(fw_sp_held_mask(&sp), mask);
+  ASSERT_NE(fw_sp_get(&sp, cap - 1u), nullptr);
+  EXPECT_EQ(fw_sp_get(&sp, cap - 1u)->x, static_cast<int32_t>(cap - 1u));
+  EXPECT_EQ(push(sp, cap, 1).stored, 0) << "C is beyond the window [0, C)";
+  // Released up to 10 (the hole): the bitmap moves by 10 across the word boundary, C-5..C-1
+  // are now slots C-15..C-11 and still held, the window [10, C + 10).
   fw_sp_release_before(&sp, 10);
   EXPECT_EQ(sp.base_index, 10u);
-  EXPECT_EQ(fw_sp_held_mask(&sp), 0xE0000000u);  // next_index still 10
-  EXPECT_EQ(fw_sp_get(&sp, 42)->x, 42);
-  EXPECT_EQ(push(sp, 50, 5).stored, 5);  // slots 40..44: the second word
-  // The hole filled: next_index runs over 10..44 to 45; 50..54 held: bits 4..8 (0x1F0).
-  for (uint32_t k = 10; k < 40; k += 10) push(sp, k, 10);
-  EXPECT_EQ(fw_sp_next_index(&sp), 45u);
+  EXPECT_EQ(fw_sp_held_mask(&sp), mask);  // next_index still 10
+  EXPECT_EQ(fw_sp_get(&sp, cap - 3u)->x, static_cast<int32_t>(cap - 3u));
+  EXPECT_EQ(push(sp, cap + 5u, 5).stored, 5);  // slots C-5..C-1: the second word
+  // The hole filled: next_index runs over 10..C-1 to C; C+5..C+9 held: bits 4..8 (0x1F0).
+  for (uint32_t k = 10; k < cap - 5u; k += 10)
+    push(sp, k, static_cast<uint8_t>(std::min(10u, cap - 5u - k)));
+  EXPECT_EQ(fw_sp_next_index(&sp), cap);
   EXPECT_EQ(fw_sp_held_mask(&sp), 0x1F0u);
-  // Released as far as 46 asks: by 35 (more than a word), to next_index 45 and no further;
-  // 50..54 are slots 5..9 now.
-  fw_sp_release_before(&sp, 46);
-  EXPECT_EQ(sp.base_index, 45u) << "never beyond next_index";
-  fw_sp_release_before(&sp, 45);
-  EXPECT_EQ(fw_sp_get(&sp, 44), nullptr);
-  EXPECT_EQ(fw_sp_get(&sp, 54)->x, 54);
+  // Released as far as C + 1 asks: by C - 10 (more than a word), to next_index C and no
+  // further; C+5..C+9 are slots 5..9 now.
+  fw_sp_release_before(&sp, cap + 1u);
+  EXPECT_EQ(sp.base_index, cap) << "never beyond next_index";
+  fw_sp_release_before(&sp, cap);
+  EXPECT_EQ(fw_sp_get(&sp, cap - 1u), nullptr);
+  EXPECT_EQ(fw_sp_get(&sp, cap + 9u)->x, static_cast<int32_t>(cap + 9u));
   EXPECT_EQ(fw_sp_held_mask(&sp), 0x1F0u);
 }
 

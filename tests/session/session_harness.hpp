@@ -408,7 +408,7 @@ struct EmuCase {
                    const std::string& traj = R"({"kind": "circle"})")
       : scenario(scenario_name == "ideal" ? rig.ideal() : rig.scenario(scenario_name)),
         cfg(rig.config(traj)) {
-    // As `ground tx --emulate` configures it: against the firmware's own window (45 samples)
+    // As `ground tx --emulate` configures it: against the firmware's own window (44 samples)
     // the lead tx keeps, and the link's byte rate (the slower direction's baud / 10, 115200
     // baud when unlimited) for its pacing and the setpoints' timeouts.
     cfg.lead_s = SessionConfig{}.lead_s;

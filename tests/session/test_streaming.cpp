@@ -213,7 +213,7 @@ TEST(Credit, NeverBeyondNextIndexPlusFreeSlots) {
 }
 
 TEST(Credit, RespectedAgainstTheFirmwareWhenItBinds) {
-  // A lead of 1.2 s wants 62 samples ahead, the robot holds 45: credit limits every top-up.
+  // A lead of 1.2 s wants 62 samples ahead, the robot holds 44: credit limits every top-up.
   const unsigned cap = FW_SETPOINT_CAPACITY;
   EmuCase c("reference");
   c.cfg.lead_s = 1.2;

@@ -14,10 +14,11 @@
 /* Control period: SET_PARAMS control_period_ms (5..50 ms) sets it at run time; this until the
  * first SET_PARAMS. HELLO_ACK reports the current one as a rate, 1000 / period rounded. */
 #define FW_DEFAULT_CONTROL_PERIOD_MS 10u /* 100 Hz control */
-/* Samples in the window, reported in HELLO_ACK (<= 255: free_slots is a u8). 45: 0.9 s of
- * samples at the 20 ms period, so an outage of the reference scenario's length is bridged; the
+/* Samples in the window, reported in HELLO_ACK (<= 255: free_slots is a u8). 44: 0.88 s of
+ * samples at the 20 ms period, room for the ground's 0.8 s lead (42 samples), which bridges the
+ * outage scenario's stacked outages; as many as the RAM budget leaves (16 B a sample); the
  * held bitmap is kept in 32-bit words, and TELEMETRY's held_mask reports its first 32 bits. */
-#define FW_SETPOINT_CAPACITY 45u
+#define FW_SETPOINT_CAPACITY 44u
 #define FW_STATIC_RAM_BUDGET 1536u /* bytes: sizeof(fw_state) must not exceed this */
 
 /* Link. */
