@@ -10,20 +10,13 @@
 
 #include "ground/emu/inprocess.hpp"
 #include "ground/error.hpp"
+#include "ground/session/requests.hpp"
 #include "ground/trajectory_spec.hpp"
 
 namespace ground::cli {
 
 const char* bench_controller_name(Controller c) {
-  switch (c) {
-    case Controller::kH2:
-      return "H2";
-    case Controller::kH2i:
-      return "H2i";
-    case Controller::kKanayamaPi:
-      break;
-  }
-  return "Kanayama+PI";
+  return detail::controller_display_name(static_cast<std::uint8_t>(c));
 }
 
 std::vector<Controller> bench_controllers(const GainsConfig& gains) {
