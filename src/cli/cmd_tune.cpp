@@ -3,7 +3,9 @@
 // --start (default gains.json of the config search), on --scenario (default reference: its one
 // robot; a population: --draws of its robots), on the circle and the square. Writes the start's
 // file with the best gains and a "provenance" object (config.hpp GainsProvenance); prints the
-// start and the best point (or, with --json, them and every evaluation as JSON).
+// start and the best point (or, with --json, them and every evaluation as JSON). Every point
+// must pass the discrete-time loop check (loop_check.hpp) at the robot's control period and the
+// scenario's largest actuation delay, as `ground tx --emulate` checks it, unless --no-loop-check.
 //
 // Exit 0 when gains were written, 1 when no feasible point was found (nothing written), 2 for a
 // bad command line or configuration (nothing run, nothing written).
@@ -28,6 +30,7 @@
 #include "ground/error.hpp"
 #include "ground/jsonconf.hpp"
 #include "ground/version.hpp"
+#include "loop_check.hpp"
 #include "options.hpp"
 #include "output_file.hpp"
 #include "progress.hpp"
@@ -52,6 +55,7 @@ struct TuneArgs {
   OutputArgs output;
   BenchSettings settings;
   double saturation_max_pct = 5.0;
+  LoopArgs loop;  // --no-loop-check
 };
 
 // A population's default number of draws.
@@ -96,6 +100,7 @@ nlohmann::json eval_json(const TuneResult& r, const TuneEval& e,
   for (std::size_t i = 0; i < r.params.size(); ++i) gains[r.params[i].name] = e.values[i];
   nlohmann::json j{{"index", e.index},       {"gains", gains},     {"figure", e.figure},
                    {"feasible", e.feasible}, {"reason", e.reason}, {"simulated", e.simulated}};
+  if (e.loop_checked) j["loop_max_abs_lambda"] = e.loop_radius;
   if (e.simulated) {
     nlohmann::json per = nlohmann::json::object();
     for (std::size_t k = 0; k < t.size(); ++k)
@@ -157,6 +162,13 @@ void run(const TuneArgs& a, Context& ctx) {
     o.draws.push_back(pop.concrete());
   } else {
     for (std::uint64_t k = 0; k < draws; ++k) o.draws.push_back(pop.draw(k));
+  }
+  if (!a.loop.skip) {
+    // At the robot's control period and the scenario's largest actuation delay: what `ground tx
+    // --emulate --scenario` checks before it runs.
+    double delay_ms = 0;
+    for (const emu::Scenario& d : o.draws) delay_ms = std::max(delay_ms, d.actuation_delay_ms);
+    o.loop_check = loop_check_options(a.loop, robot, delay_ms);
   }
   const std::string date = provenance_date();
   StreamedOutputFile out(a.out, "-o");
@@ -229,6 +241,16 @@ void run(const TuneArgs& a, Context& ctx) {
         {"calls", r.calls},
         {"stop", r.stop},
         {"wall_s", r.wall_s},
+        {"loop_check",
+         o.loop_check
+             ? nlohmann::json{{"control_period_ms",
+                               o.loop_check->control_period_ms.value_or(robot.control_period_ms)},
+                              {"actuation_delay_ms", o.loop_check->actuation_delay_ms},
+                              {"threshold", o.loop_check->threshold},
+                              {"checked", r.loop_checks},
+                              {"failed", r.loop_failures},
+                              {"wall_s", r.loop_check_s}}
+             : nlohmann::json()},
         {"output", r.best.feasible ? nlohmann::json(out.name()) : nlohmann::json()},
         {"trace", trace}};
     std::fputs((j.dump(1) + "\n").c_str(), stdout);
@@ -249,6 +271,17 @@ void run(const TuneArgs& a, Context& ctx) {
     s += fmt::format(
         "{} evaluations ({} simulated, {} NLopt calls) in {:.1f} s wall with {} job{}; {}\n",
         evaluations, simulated, r.calls, r.wall_s, a.jobs, a.jobs == 1 ? "" : "s", r.stop);
+    if (o.loop_check) {
+      s += fmt::format(
+          "discrete-time loop check (threshold {:g}, actuation delay {:g} ms): {} points checked, "
+          "{} failed, {:.1f} s{}\n",
+          o.loop_check->threshold, o.loop_check->actuation_delay_ms, r.loop_checks, r.loop_failures,
+          r.loop_check_s,
+          r.best.loop_checked ? fmt::format("; best's max |lambda| {:.4f}", r.best.loop_radius)
+                              : std::string());
+    } else {
+      s += "discrete-time loop check: not run (--no-loop-check)\n";
+    }
     if (r.best.feasible) {
       s += r.best.index == 0 ? fmt::format("no point beat the start; wrote it to {}\n", out.name())
                              : fmt::format("wrote {}\n", out.name());
@@ -303,6 +336,7 @@ void setup(CLI::App& app, Context& ctx) {
          {"circle", "square"})
       ->default_val(std::vector<std::string>{"circle", "square"});
   add_settle_option(what, a->settings.settle_s);
+  add_loop_options(*cmd, a->loop, {.skip = true});
   add_robot_options(*cmd, a->robot, {});
   a->emu.scenario = "reference";
   add_emulator_options(*cmd, a->emu, {.seed = true, .truth_log = false});

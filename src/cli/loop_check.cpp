@@ -4,9 +4,13 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <memory>
+#include <mutex>
+#include <thread>
 
 #include "ground/emu/inprocess.hpp"
 #include "ground/emu/robot.hpp"
@@ -130,7 +134,13 @@ Trace simulate(const Setup& su, int wheel, double volts) {
   return tr;
 }
 
-LoopCase check_case(const std::string& name, const Setup& su, const LoopCheckOptions& opt) {
+// A case's three runs: the nominal, the pulse on the left wheel, on the right.
+struct CaseTraces {
+  Trace nom, pl, pr;
+};
+
+LoopCase check_case(const std::string& name, const Setup& su, const LoopCheckOptions& opt,
+                    const CaseTraces& traces) {
   LoopCase out;
   out.name = name;
   {
@@ -138,9 +148,9 @@ LoopCase check_case(const std::string& name, const Setup& su, const LoopCheckOpt
     out.what = make_trajectory(su.spec, &origin)->describe();
   }
   out.ticks = su.ticks;
-  const Trace nom = simulate(su, -1, 0);
-  const Trace pl = simulate(su, 0, opt.pulse_v);
-  const Trace pr = simulate(su, 1, opt.pulse_v);
+  const Trace& nom = traces.nom;
+  const Trace& pl = traces.pl;
+  const Trace& pr = traces.pr;
   out.nominal_err_m = nom.max_err_m;
   out.saturated_ticks = nom.saturated_ticks + pl.saturated_ticks + pr.saturated_ticks;
   if (!nom.running || !pl.running || !pr.running) {
@@ -248,12 +258,43 @@ LoopCheck check_loop(const RobotConfig& robot, const GainsConfig& gains, Control
   TrajectorySpec line;
   line.kind = TrajectoryKind::kLine;
   line.length_m = 20.0;
-  su.spec = line;
-  out.cases.push_back(check_case("line", su, opt));
   TrajectorySpec circle;
   circle.kind = TrajectoryKind::kCircle;
-  su.spec = circle;
-  out.cases.push_back(check_case("circle", su, opt));
+  std::array<Setup, 2> setups{su, su};
+  setups[0].spec = line;
+  setups[1].spec = circle;
+  // The six runs (two cases x nominal, left pulse, right pulse) are independent sessions, each a
+  // function of its setup alone: over opt.jobs threads, into fixed slots (the same result).
+  std::array<CaseTraces, 2> traces;
+  std::array<Trace*, 6> slot{&traces[0].nom, &traces[0].pl, &traces[0].pr,
+                             &traces[1].nom, &traces[1].pl, &traces[1].pr};
+  std::atomic<int> next{0};
+  std::mutex mu;
+  int err_at = 6;
+  std::exception_ptr err;
+  auto worker = [&] {
+    for (int i = next.fetch_add(1); i < 6; i = next.fetch_add(1)) {
+      try {
+        const int wheel = i % 3 - 1;
+        *slot[static_cast<std::size_t>(i)] =
+            simulate(setups[static_cast<std::size_t>(i / 3)], wheel, wheel < 0 ? 0.0 : opt.pulse_v);
+      } catch (...) {
+        const std::lock_guard lock(mu);
+        if (i < err_at) {
+          err_at = i;
+          err = std::current_exception();
+        }
+      }
+    }
+  };
+  {
+    std::vector<std::jthread> pool;
+    for (unsigned j = 1; j < std::clamp(opt.jobs, 1u, 6u); ++j) pool.emplace_back(worker);
+    worker();
+  }
+  if (err) std::rethrow_exception(err);
+  out.cases.push_back(check_case("line", setups[0], opt, traces[0]));
+  out.cases.push_back(check_case("circle", setups[1], opt, traces[1]));
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return out;
 }

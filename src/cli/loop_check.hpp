@@ -53,6 +53,7 @@ struct LoopCheckOptions {
   double settle_s = 3.0;     // [s] trajectory time of the pulse
   double horizon_s = 1.5;    // [s] impulse response length (at least kMinTicks ticks)
   double diverged_m = 0.05;  // [m] nominal true error above this: "diverged"
+  unsigned jobs = 1;         // the six runs over this many threads (the result is the same)
   static constexpr std::uint32_t kEncoderCpr = 10000000;  // [counts/rev]
   static constexpr int kMinTicks = 40;
   // @throws ConfigError naming the option for a non-finite or out-of-range value: period in

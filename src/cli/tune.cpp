@@ -20,6 +20,8 @@ namespace ground::cli {
 namespace {
 
 constexpr double kPenaltyConditions = 3e6;
+// A point failing the loop check: its figure x (1 + this x the violation).
+constexpr double kLoopPenaltyPerViolation = 100.0;
 constexpr double kPenaltyFailed = 2e6;
 constexpr double kPenaltySaturated = 1e6;
 
@@ -48,6 +50,13 @@ std::vector<double> values_of(const GainsConfig& g, Controller c) {
   return {g.kanayama.kx, g.kanayama.ky, g.kanayama.ktheta, g.pi.kp, g.pi.ki};
 }
 
+// The best so far: a feasible point beats an infeasible one whatever the figures (a loop-check
+// failure's penalised figure may be below a feasible one's); then the lower figure.
+bool better(const TuneEval& a, const TuneEval& b) {
+  if (a.feasible != b.feasible) return a.feasible;
+  return a.figure < b.figure;
+}
+
 std::string stop_text(nlopt::result r) {
   switch (r) {
     case nlopt::MAXEVAL_REACHED:
@@ -72,7 +81,12 @@ class Evaluator {
   Evaluator(const RobotConfig& robot, const GainsConfig& start, const TuneOptions& o)
       : robot_(robot), start_(start), o_(o) {}
 
-  TuneEval evaluate(const std::vector<double>& values) const {
+  double loop_s() const { return loop_s_; }
+  std::uint64_t loop_checks() const { return loop_checks_; }
+  std::uint64_t loop_failures() const { return loop_failures_; }
+
+  // Not thread-safe (the loop-check counters): one point at a time.
+  TuneEval evaluate(const std::vector<double>& values) {
     TuneEval e;
     e.values = values;
     const GainsConfig g = with_values(start_, o_.controller, values);
@@ -80,6 +94,27 @@ class Evaluator {
       e.figure = kPenaltyConditions;
       e.reason = std::move(why);
       return e;
+    }
+    // The loop check's violation (0: passes): how far the slowest pole is past the threshold,
+    // 0.01 for a failure that is not a pole's (saturated, diverged, faulted).
+    double loop_violation = 0;
+    std::string loop_reason;
+    if (o_.loop_check) {
+      LoopCheckOptions lo = *o_.loop_check;
+      lo.jobs = o_.jobs;
+      const LoopCheck lc = check_loop(robot_, g, o_.controller, lo);
+      e.loop_checked = true;
+      for (const LoopCase& c : lc.cases) e.loop_radius = std::max(e.loop_radius, c.spectral_radius);
+      loop_s_ += lc.wall_s;
+      ++loop_checks_;
+      if (!lc.ok()) {
+        ++loop_failures_;
+        loop_violation = std::isfinite(e.loop_radius)
+                             ? std::max(std::min(e.loop_radius, 2.0) - lc.threshold, 0.0)
+                             : 1.0;
+        if (loop_violation == 0) loop_violation = 0.01;
+        loop_reason = "discrete-time loop check: " + lc.reason();
+      }
     }
     const std::vector<BenchRun> runs = run_all(g);
     e.simulated = true;
@@ -113,12 +148,14 @@ class Evaluator {
       e.figure = kPenaltyFailed +
                  1e6 * 0.99 * static_cast<double>(failed) / static_cast<double>(runs.size());
       e.reason = fmt::format("{} of {} runs failed ({})", failed, runs.size(), first_failure);
+      if (!loop_reason.empty()) e.reason += "; " + loop_reason;
       return e;
     }
     if (e.saturated_max_pct > o_.saturation_max_pct) {
       e.figure = kPenaltySaturated + 1e4 * std::min(e.saturated_max_pct, 99.0);
       e.reason = fmt::format("saturated {:.1f} % of the ticks (more than {:g} %)",
                              e.saturated_max_pct, o_.saturation_max_pct);
+      if (!loop_reason.empty()) e.reason += "; " + loop_reason;
       return e;
     }
     double fig = 0;
@@ -128,6 +165,14 @@ class Evaluator {
     if (!e.feasible) {
       e.figure = kPenaltyFailed + 1e6 * 0.99;
       e.reason = "objective not finite";
+      return e;
+    }
+    if (!loop_reason.empty()) {
+      // An exterior penalty, continuous at the check's boundary (a 3e6 step there would wreck
+      // BOBYQA's quadratic model of the objective); the point stays infeasible: never the best.
+      e.feasible = false;
+      e.figure = fig * (1.0 + kLoopPenaltyPerViolation * loop_violation);
+      e.reason = loop_reason;
     }
     return e;
   }
@@ -186,6 +231,8 @@ class Evaluator {
   const RobotConfig& robot_;
   const GainsConfig& start_;
   const TuneOptions& o_;
+  double loop_s_ = 0;
+  std::uint64_t loop_checks_ = 0, loop_failures_ = 0;
 };
 
 }  // namespace
@@ -259,7 +306,8 @@ TuneResult tune(const RobotConfig& robot, const GainsConfig& start, const TuneOp
   // J is measured with the start's weights at every point (BenchSettings::cost_gains).
   TuneOptions opts = o;
   if (!opts.settings.cost_gains) opts.settings.cost_gains = start;
-  const Evaluator ev(robot, start, opts);
+  if (opts.loop_check) opts.loop_check->validate();
+  Evaluator ev(robot, start, opts);
 
   res.start = ev.evaluate(values_of(start, o.controller));
   res.start.index = 0;
@@ -295,7 +343,7 @@ TuneResult tune(const RobotConfig& robot, const GainsConfig& start, const TuneOp
     }
     e.index = res.trace.size();
     cache[v] = e.figure;
-    if (e.figure < res.best.figure) res.best = e;
+    if (better(e, res.best)) res.best = e;
     res.trace.push_back(e);
     if (o.on_eval) o.on_eval(e, res.best, elapsed());
     return e.figure;
@@ -331,6 +379,9 @@ TuneResult tune(const RobotConfig& robot, const GainsConfig& start, const TuneOp
   if (err) std::rethrow_exception(err);
   res.best_gains = with_values(start, o.controller, res.best.values);
   res.wall_s = elapsed();
+  res.loop_check_s = ev.loop_s();
+  res.loop_checks = ev.loop_checks();
+  res.loop_failures = ev.loop_failures();
   return res;
 }
 

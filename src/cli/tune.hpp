@@ -21,9 +21,19 @@
 // failure: faulted, diverged, saturated over 20 %) and every run saturated at most
 // saturation_max_pct of its ticks; a point violating one is infeasible.
 //
-// Infeasible points get a penalty above any feasible figure, graded so that the optimiser is
-// told which way is better: 3e6 (conditions), 2e6 + 1e6 x the fraction of failed runs, 1e6 + 1e4
-// x the worst saturation [%]. The feasible figures are far below 1e6 (metres, or J).
+// When TuneOptions::loop_check is set (`ground tune` sets it unless --no-loop-check), a point
+// that passes the conditions must also pass the discrete-time loop check (loop_check.hpp: the
+// closed loop identified on the nominal emulator at the robot's control period, every pole
+// below the check's threshold, 0.99, no saturation in its window: "passes with margin"); a
+// point that fails it is infeasible, its reason the check's reason(). It is still simulated:
+// the optimiser is given its figure x (1 + 100 v), v the violation (max |lambda| - threshold,
+// or 0.01 for a saturated, diverged or faulted case), an exterior penalty continuous at the
+// boundary, since a step of 1e6 there wrecks BOBYQA's quadratic model (README "ground tune").
+//
+// The other infeasible points get a penalty above any feasible figure, graded so that the
+// optimiser is told which way is better: 3e6 (conditions), 2e6 + 1e6 x the fraction of failed
+// runs, 1e6 + 1e4 x the worst saturation [%]. The feasible figures are far below 1e6 (metres,
+// or J). The best point is the lowest figure among the FEASIBLE points (the start when none is).
 //
 // The optimiser is NLopt's BOBYQA or Sbplx (derivative-free, local, sequential) from the start
 // point, at most `budget` objective calls. Results depend on (robot, start gains, draws, trajs,
@@ -33,12 +43,14 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "bench_run.hpp"
 #include "ground/config.hpp"
 #include "ground/emu/scenario.hpp"
+#include "loop_check.hpp"
 
 namespace ground::cli {
 
@@ -65,6 +77,8 @@ struct TuneEval {
   std::vector<double> traj_figures;  // per trajectory (simulated only)
   std::vector<double> traj_rms_m;    // per trajectory: mean RMS over the draws [m]
   double saturated_max_pct = 0;      // [%] worst run
+  bool loop_checked = false;         // the loop check ran on it (the conditions passed)
+  double loop_radius = 0;            // [1] its max |lambda| over the cases (loop_checked only)
 };
 
 struct TuneOptions {
@@ -78,6 +92,8 @@ struct TuneOptions {
   std::vector<std::string> trajs{"circle", "square"};
   BenchSettings settings;
   double saturation_max_pct = 5.0;  // [%] of control ticks, every run
+  // The discrete-time loop check as a constraint (header comment); absent: not checked.
+  std::optional<LoopCheckOptions> loop_check;
   // After each new evaluation (not the start's), with the best so far and the seconds elapsed.
   std::function<void(const TuneEval& e, const TuneEval& best, double elapsed_s)> on_eval;
 };
@@ -91,6 +107,8 @@ struct TuneResult {
   std::uint64_t calls = 0;      // NLopt objective calls (repeated points answered from a cache)
   std::string stop;             // why NLopt stopped ("budget reached", "converged (xtol)", ...)
   double wall_s = 0;            // [s] not part of the result proper: differs with jobs
+  double loop_check_s = 0;      // [s] of wall_s spent in the loop check
+  std::uint64_t loop_checks = 0, loop_failures = 0;  // points checked, of them failed
 };
 
 // The gains of `start` with the point's values (tune_space order) in place.

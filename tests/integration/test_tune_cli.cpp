@@ -125,6 +125,64 @@ TEST(Tune, ImprovesPoorGainsWritesProvenanceAndIsTheSameWhateverTheJobs) {
   EXPECT_EQ(nlohmann::json::parse(shown_json.out).at("provenance"), p);
 }
 
+// The discrete-time loop check is a constraint: on all_effects (2 ms of actuation delay) the
+// default h2i gains fail it (line and circle "nearly unstable", max |lambda| 0.9906 / 0.991 >=
+// 0.99), yet they are the best point a budget of 1 reaches. Without the check that point is
+// written (and `ground gains` at 2 ms of delay fails it, exit 1); with it nothing is written
+// (exit 1). With a budget of 8 the written point is one that passes: `ground gains` exit 0.
+TEST(Tune, APointThatFailsTheLoopCheckIsNeverWritten) {
+  const std::string dir = test_dir();
+  const std::string gains = std::string(GROUND_SOURCE_DIR) + "/config/gains.json";
+  auto tune = [&](const std::string& out, const std::string& budget, bool check) {
+    std::vector<std::string> a{
+        "tune",   "--controller", "h2i",  "--start", gains, "--scenario", "all_effects", "--traj",
+        "circle", "--budget",     budget, "--jobs",  "2",   "-o",         out,           "--json"};
+    if (!check) a.push_back("--no-loop-check");
+    return ground(dir, a);
+  };
+  auto gains_at_2ms = [&](const std::string& file) {
+    return ground(dir, {"gains", file, "--actuation-delay-ms", "2"});
+  };
+  // Unconstrained: the start is written, and it fails the check.
+  const RunOutput free1 = tune(dir + "/free1.json", "1", false);
+  ASSERT_EQ(free1.status.code, 0) << free1.err;
+  EXPECT_TRUE(nlohmann::json::parse(free1.out).at("loop_check").is_null());
+  const RunOutput free_gains = gains_at_2ms(dir + "/free1.json");
+  EXPECT_EQ(free_gains.status.code, 1) << free_gains.out;
+  EXPECT_THAT(free_gains.out, HasSubstr("nearly unstable"));
+  // Constrained: the same search finds nothing feasible and writes nothing.
+  const RunOutput con1 = tune(dir + "/con1.json", "1", true);
+  EXPECT_EQ(con1.status.code, 1) << con1.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/con1.json"));
+  EXPECT_THAT(con1.err, HasSubstr("no feasible gains found"));
+  const nlohmann::json j1 = nlohmann::json::parse(con1.out);
+  EXPECT_FALSE(j1.at("start").at("feasible").get<bool>());
+  EXPECT_THAT(j1.at("start").at("reason").get<std::string>(),
+              StartsWith("discrete-time loop check: line: nearly unstable (max |lambda| 0.99"));
+  EXPECT_EQ(j1.at("loop_check").at("actuation_delay_ms"), 2.0);  // the scenario's
+  EXPECT_TRUE(j1.at("output").is_null());
+  // A budget of 8: what is written passes the check; every point that failed it was simulated
+  // (its penalised figure guides the search) but is not the best.
+  const RunOutput con8 = tune(dir + "/con8.json", "8", true);
+  ASSERT_EQ(con8.status.code, 0) << con8.err;
+  const nlohmann::json j8 = nlohmann::json::parse(con8.out);
+  const RunOutput ok = gains_at_2ms(dir + "/con8.json");
+  EXPECT_EQ(ok.status.code, 0) << ok.out;
+  EXPECT_THAT(ok.out, HasSubstr("result: all checks pass"));
+  EXPECT_TRUE(j8.at("best").at("feasible").get<bool>());
+  EXPECT_LT(j8.at("best").at("loop_max_abs_lambda").get<double>(), 0.99);
+  int failed = 0;
+  for (const auto& e : j8.at("trace")) {
+    const std::string why = e.at("reason");
+    if (why.find("discrete-time loop check") == std::string::npos) continue;
+    ++failed;
+    EXPECT_FALSE(e.at("feasible").get<bool>()) << e.dump();
+    EXPECT_NE(e.at("index"), j8.at("best").at("index"));
+  }
+  EXPECT_GT(failed, 0);
+  EXPECT_EQ(j8.at("loop_check").at("failed"), failed);
+}
+
 TEST(Tune, BadArgumentsAreNamedExit2AndWriteNothing) {
   const std::string dir = test_dir();
   write_file(dir + "/poor.json", kPoor);
