@@ -32,6 +32,8 @@ namespace {
 
 struct IdentifyArgs {
   std::vector<std::string> logs;
+  std::vector<std::string> distances;  // --measured-distance, one per log
+  double distance_sigma_m = 0.002;
   std::string output;
   RobotArgs robot;
   OutputArgs out;
@@ -65,18 +67,46 @@ nlohmann::json result_json(const ident::Result& r, const std::string& input,
     if (!e.identified) j["why"] = e.why;
     est.push_back(j);
   }
-  return {{"input", input},
-          {"output", output.empty() ? nlohmann::json() : nlohmann::json(output)},
-          {"written", wrote},
-          {"frames", r.frames},
-          {"yaw_rms_rad", r.yaw_rms_rad},
-          {"wheel_rms_rad", r.wheel_rms_rad},
-          {"estimates", est},
-          {"kept", r.kept},
-          {"unsafe", r.unsafe}};
+  return {
+      {"input", input},
+      {"output", output.empty() ? nlohmann::json() : nlohmann::json(output)},
+      {"written", wrote},
+      {"frames", r.frames},
+      {"yaw_rms_rad", r.yaw_rms_rad},
+      {"wheel_rms_rad", r.wheel_rms_rad},
+      {"estimates", est},
+      {"kept", r.kept},
+      {"scale_source", r.scale_source},
+      {"accel_radius_m", r.accel_radius_m ? nlohmann::json(*r.accel_radius_m) : nlohmann::json()},
+      {"accel_radius_sigma_m",
+       r.accel_radius_sigma_m ? nlohmann::json(*r.accel_radius_sigma_m) : nlohmann::json()},
+      {"unsafe", r.unsafe}};
+}
+
+// A --measured-distance value: "-" (that log not measured) or a distance in metres, > 0.
+std::optional<double> parse_distance(const std::string& text) {
+  if (text == "-") return std::nullopt;
+  const auto d = jsonconf::parse_decimal(text);
+  if (!d || !std::isfinite(*d) || !(*d > 0) || *d > 100) {
+    throw Exit(kExitUsage,
+               fmt::format("command line: --measured-distance = \"{}\": expected the measured "
+                           "start-to-end distance in metres, > 0 and at most 100 (e.g. 1.234), "
+                           "or - for a log not measured",
+                           text));
+  }
+  return d;
 }
 
 void run_identify(const IdentifyArgs& a, Context& ctx) {
+  ident::IdentifyOptions opt;
+  if (!a.distances.empty() && a.distances.size() != a.logs.size()) {
+    throw Exit(kExitUsage, fmt::format("command line: {} --measured-distance for {} logs: give "
+                                       "one per log, in the same order (- for a log not "
+                                       "measured), or none",
+                                       a.distances.size(), a.logs.size()));
+  }
+  for (const auto& d : a.distances) opt.measured_distance_m.push_back(parse_distance(d));
+  opt.distance_sigma_m = a.distance_sigma_m;
   const std::string robot_file = find_config(a.robot.robot_file, "robot.json");
   const RobotConfig input = RobotConfig::load(robot_file);
   std::vector<ident::RunData> runs;
@@ -92,7 +122,7 @@ void run_identify(const IdentifyArgs& a, Context& ctx) {
                              runs[0].name, id(runs[0]), runs[i].name, id(runs[i])));
     }
   }
-  const ident::Result r = ident::identify(runs, input);
+  const ident::Result r = ident::identify(runs, input, opt);
   bool all = true;
   for (const auto& e : r.estimates) all = all && (e.identified || !written(e.name));
   const bool wrote = !a.output.empty() && r.unsafe.empty();
@@ -119,6 +149,14 @@ void run_identify(const IdentifyArgs& a, Context& ctx) {
       "({:.3g} counts) over {}\n",
       r.yaw_rms_rad, r.yaw_residuals, r.wheel_rms_rad,
       r.wheel_rms_rad * input.encoder_cpr / (2 * 3.14159265358979), r.wheel_residuals);
+  if (r.find("wheel_radius_m")) fmt::print("length scale: {}\n", r.scale_source);
+  if (r.accel_radius_m) {
+    fmt::print(
+        "length scale from the INS acceleration (reported only, not used): wheel_radius_m = "
+        "{:.6g} +- {:.2g} m ({:.2f} %) over {} frames\n",
+        *r.accel_radius_m, *r.accel_radius_sigma_m,
+        100.0 * *r.accel_radius_sigma_m / *r.accel_radius_m, r.accel_frames);
+  }
   for (const auto& k : r.kept) fmt::print("kept: {}\n", k);
   for (const auto& u : r.unsafe) fmt::print("outside the robot's safe bounds: {}\n", u);
   if (!a.output.empty()) {
@@ -142,6 +180,13 @@ void setup_identify(CLI::App& app, Context& ctx) {
                   "Write the input robot.json with the identified values (not written when an "
                   "estimate is outside the robot's safe bounds)")
       ->type_name("FILE");
+  sub->add_option("--measured-distance", args->distances,
+                  "The length scale: the straight-line distance [m] between the axle midpoint's "
+                  "marks on the floor at the run's start and end, one per log in order (- for a "
+                  "log not measured); without it the mean wheel radius is kept from the input")
+      ->type_name("D");
+  add_number_option(*sub, "--distance-sigma", args->distance_sigma_m,
+                    "Standard uncertainty of each measured distance", "m", 0.002, 0.0, 0.1);
   add_robot_options(*sub, args->robot, {});
   add_output_options(*sub, args->out, {});
   sub->footer(

@@ -306,7 +306,90 @@ Fit solve(ceres::Problem& problem, double* x, int n, const std::vector<double>& 
   return fit;
 }
 
+// The mean wheel angle's increment for a unit mean radius: r_L = 2 q / (1 + q), r_R = 2 / (1 + q).
+double unit_travel(const Frame& a, const Frame& b, double q, double rad_per_count) {
+  return ((b.enc_left - a.enc_left) * q + (b.enc_right - a.enc_right)) * rad_per_count / (1.0 + q);
+}
+
+// The mean radius from the INS acceleration: over non-overlapping windows of kAccelWindowS of
+// each stretch, r (w(end) - w(start)) = integral of ins_ax + bias (w: the mean wheel rate of the
+// frame interval, unit radius), by linear least squares in (r, bias).
+constexpr double kAccelWindowS = 0.5;
+struct AccelScale {
+  std::optional<double> r, sigma;
+  std::size_t frames = 0;
+};
+AccelScale accel_scale(const std::vector<Stretch>& parts, double q, double rad_per_count,
+                       double period_s) {
+  const int w = std::max(2, static_cast<int>(std::lround(kAccelWindowS / period_s)));
+  std::vector<double> dw, integ;
+  AccelScale out;
+  for (const Stretch& s : parts) {
+    const auto& f = *s.frames;
+    for (std::size_t k = s.begin; k + w + 1 < s.end; k += w) {
+      const double dt0 = f[k + 1].t_s - f[k].t_s;
+      const double dt1 = f[k + w + 1].t_s - f[k + w].t_s;
+      const double w0 = unit_travel(f[k], f[k + 1], q, rad_per_count) / dt0;
+      const double w1 = unit_travel(f[k + w], f[k + w + 1], q, rad_per_count) / dt1;
+      // Interval midpoints k + 1/2 .. k + w + 1/2: the samples k + 1 .. k + w, each a frame
+      // interval (the ends half each).
+      double a = 0;
+      for (int j = 0; j <= w; ++j) {
+        const double wt = (j == 0 || j == w) ? 0.5 : 1.0;
+        a += wt * 0.5 * (f[k + j].ins_ax + f[k + j + 1].ins_ax) * (f[k + j + 1].t_s - f[k + j].t_s);
+      }
+      // The window's span, midpoint to midpoint.
+      dw.push_back(w1 - w0);
+      integ.push_back(a);
+      out.frames += static_cast<std::size_t>(w);
+    }
+  }
+  if (dw.size() < 10) return out;
+  const std::size_t n = dw.size();
+  Eigen::MatrixXd A(n, 2);
+  Eigen::VectorXd y(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    A(static_cast<Eigen::Index>(i), 0) = dw[i];
+    A(static_cast<Eigen::Index>(i), 1) = -w * period_s;  // bias b: integral = r dw - b T
+    y(static_cast<Eigen::Index>(i)) = integ[i];
+  }
+  const Eigen::Matrix2d ata = A.transpose() * A;
+  if (std::fabs(ata.determinant()) < 1e-12 * ata.norm() * ata.norm()) return out;
+  const Eigen::Vector2d x = ata.ldlt().solve(A.transpose() * y);
+  const Eigen::VectorXd res = A * x - y;
+  const double s2 = res.squaredNorm() / std::max<double>(1.0, static_cast<double>(n) - 2.0);
+  const Eigen::Matrix2d cov = ata.inverse() * s2;
+  if (!(x(0) > 0) || !std::isfinite(x(0))) return out;
+  out.r = x(0);
+  out.sigma = std::sqrt(std::max(0.0, cov(0, 0)));
+  return out;
+}
+
 }  // namespace
+
+double unit_displacement(const RunData& run, double ratio, double encoder_cpr) {
+  const auto& f = run.frames;
+  Eigen::Vector2d p(0, 0);
+  for (std::size_t k = 1; k < f.size(); ++k) {
+    if (f[k].session != f[0].session) {
+      throw ConfigError(fmt::format(
+          "{}: the log holds more than one session (the wheel counts restart): a measured "
+          "distance needs a log of one run",
+          run.name));
+    }
+  }
+  if (f.empty()) return 0;
+  const double rad_per_count = 2.0 * kPi / encoder_cpr;
+  double yaw_prev = f[0].ins_yaw;
+  for (std::size_t k = 1; k < f.size(); ++k) {
+    const double yaw = unwrap_to(f[k].ins_yaw, yaw_prev);
+    const double mid = 0.5 * (yaw + yaw_prev);
+    yaw_prev = yaw;
+    const double ds = unit_travel(f[k - 1], f[k], ratio, rad_per_count);
+    p += ds * Eigen::Vector2d(std::cos(mid), std::sin(mid));
+  }
+  return p.norm();
+}
 
 const Estimate* Result::find(const std::string& name) const {
   for (const Estimate& e : estimates)
@@ -341,6 +424,7 @@ RunData read_run(const std::string& path) {
         fr.enc_left = tm->enc_left;
         fr.enc_right = tm->enc_right;
         fr.ins_yaw = tm->ins_yaw;
+        fr.ins_ax = tm->ins_ax;
         fr.volts_left = tm->volts_left;
         fr.volts_right = tm->volts_right;
         fr.state = tm->state;
@@ -353,9 +437,27 @@ RunData read_run(const std::string& path) {
   return run;
 }
 
-Result identify(const std::vector<RunData>& runs, const RobotConfig& input) {
+Result identify(const std::vector<RunData>& runs, const RobotConfig& input,
+                const IdentifyOptions& opt) {
   Result res;
   res.robot = input;
+  if (!opt.measured_distance_m.empty() && opt.measured_distance_m.size() != runs.size()) {
+    throw ConfigError(fmt::format("{} measured distances for {} logs: give one per log or none",
+                                  opt.measured_distance_m.size(), runs.size()));
+  }
+  for (std::size_t i = 0; i < opt.measured_distance_m.size(); ++i) {
+    const auto& d = opt.measured_distance_m[i];
+    if (d && !(std::isfinite(*d) && *d > 0)) {
+      throw ConfigError(fmt::format(
+          "{}: measured distance {} m: must be a positive distance in metres (the straight line "
+          "between the axle midpoint's start and end marks)",
+          runs[i].name, *d));
+    }
+  }
+  if (!(std::isfinite(opt.distance_sigma_m) && opt.distance_sigma_m >= 0)) {
+    throw ConfigError(
+        fmt::format("distance uncertainty {} m: must be finite and >= 0", opt.distance_sigma_m));
+  }
   const double period_s = input.telemetry_period_ms * 1e-3;
   const std::vector<Stretch> parts = stretches(runs, period_s);
   const double cpr = input.encoder_cpr;
@@ -377,7 +479,8 @@ Result identify(const std::vector<RunData>& runs, const RobotConfig& input) {
   }
 
   // ---- 1. kinematics ----
-  const double r0 = input.wheel_radius_m, half0 = input.half_track_m;
+  double r0 = input.wheel_radius_m;
+  const double half0 = input.half_track_m;
   double ab[2] = {r0 / (2 * half0), r0 / (2 * half0)};
   {
     ceres::Problem problem;
@@ -411,6 +514,68 @@ Result identify(const std::vector<RunData>& runs, const RobotConfig& input) {
     const bool ok = fit.why[0].empty() && fit.why[1].empty();
     const double a = ab[0], b = ab[1];
     const double q = b / a;
+    // ---- 1b. the length scale ----
+    const double q_used = ok ? q : 1.0;
+    Estimate radius{"wheel_radius_m",
+                    "m",
+                    "r, the mean effective wheel radius (the length scale)",
+                    input.wheel_radius_m,
+                    input.wheel_radius_m,
+                    0,
+                    false,
+                    ""};
+    double rel_r = 0;  // relative standard uncertainty of r
+    {
+      double sdd = 0, sd1 = 0;
+      std::vector<std::string> used;
+      for (std::size_t i = 0; i < opt.measured_distance_m.size(); ++i) {
+        if (!opt.measured_distance_m[i]) continue;
+        const double d = *opt.measured_distance_m[i];
+        const double d1 = unit_displacement(runs[i], q_used, cpr);
+        const double odo = d1 * input.wheel_radius_m;
+        if (odo < kMinDisplacementM) {
+          throw ConfigError(fmt::format(
+              "{}: the run ends {:.3f} m from its start (odometry at the input's radius): too "
+              "close to scale by a measured distance (at least {:g} m; drive a longer straight "
+              "move, e.g. ground tx --traj line --length 2)",
+              runs[i].name, odo, kMinDisplacementM));
+        }
+        if (d / odo > 1.25 || d / odo < 0.8) {
+          throw ConfigError(fmt::format(
+              "{}: measured distance {:g} m but the odometry says {:.3f} m at the input's radius "
+              "{:g} m (a factor {:.3g}): the wrong log, the wrong marks, or the wrong robot.json",
+              runs[i].name, d, odo, input.wheel_radius_m, d / odo));
+        }
+        sdd += d * d1;
+        sd1 += d1 * d1;
+        used.push_back(
+            fmt::format("{} ({:g} m measured, {:.4f} m by odometry at the input's "
+                        "radius)",
+                        runs[i].name, d, odo));
+      }
+      if (sd1 > 0) {
+        r0 = sdd / sd1;
+        radius.value = r0;
+        radius.sigma = opt.distance_sigma_m / std::sqrt(sd1);
+        radius.identified = true;
+        rel_r = radius.sigma / r0;
+        res.robot.wheel_radius_m = r0;
+        res.scale_source =
+            fmt::format("wheel_radius_m from the measured distance{} of {} (+- {:g} m each)",
+                        used.size() == 1 ? "" : "s", fmt::join(used, ", "), opt.distance_sigma_m);
+      } else {
+        res.scale_source = fmt::format(
+            "wheel_radius_m = {:.6g} m kept from the input: the length scale (the mean of the two "
+            "radii) is not in volts, counts and yaw; give --measured-distance (README \"Bring up "
+            "a new robot\")",
+            input.wheel_radius_m);
+      }
+      const AccelScale acc = accel_scale(parts, q_used, rad_per_count, period_s);
+      res.accel_radius_m = acc.r;
+      res.accel_radius_sigma_m = acc.sigma;
+      res.accel_frames = acc.frames;
+    }
+    if (radius.identified) res.estimates.push_back(radius);
     const double rr = 2.0 * r0 / (1.0 + q), rl = q * rr;
     const double half = r0 / (a + b);
     Estimate ratio{"wheel_radius_ratio",
@@ -431,7 +596,8 @@ Result identify(const std::vector<RunData>& runs, const RobotConfig& input) {
       ratio.sigma = std::sqrt((gq * c * gq.transpose())(0, 0));
       ratio.identified = true;
       track.value = half;
-      track.sigma = std::sqrt((gr * c * gr.transpose())(0, 0));
+      // The fit's (at the scale r0) and the scale's, independent.
+      track.sigma = std::hypot(std::sqrt((gr * c * gr.transpose())(0, 0)), rel_r * half);
       track.identified = true;
       res.robot.half_track_m = half;
     } else {
@@ -444,6 +610,10 @@ Result identify(const std::vector<RunData>& runs, const RobotConfig& input) {
     res.estimates.push_back(ratio);
     res.estimates.push_back(track);
     // ---- 2. dynamics ----
+    // The dynamics at the (possibly measured) scale: the robot with its radius and track.
+    RobotConfig work = input;
+    work.wheel_radius_m = r0;
+    work.half_track_m = res.robot.half_track_m;
     Model md{};
     md.r_l = ok ? rl : r0;
     md.r_r = ok ? rr : r0;
@@ -453,8 +623,8 @@ Result identify(const std::vector<RunData>& runs, const RobotConfig& input) {
     md.kb0 = input.motor.backemf_constant_vs_rad;
     md.ra = input.motor.resistance_ohm;
     md.md = input.mass_kg * input.com_offset_m;
-    md.meff0 = input.effective_mass_kg();
-    md.ieff0 = input.effective_inertia_kgm2();
+    md.meff0 = work.effective_mass_kg();
+    md.ieff0 = work.effective_inertia_kgm2();
     md.ticks =
         std::max(1, static_cast<int>(std::lround(static_cast<double>(input.telemetry_period_ms) /
                                                  std::max<int>(1, input.control_period_ms))));
@@ -495,9 +665,13 @@ Result identify(const std::vector<RunData>& runs, const RobotConfig& input) {
                               "viscous friction per wheel (not in robot.json)"};
     for (int i = 0; i < kDyn; ++i) {
       Estimate e{names[i], units[i], docs[i], x_in[i] * unit[i], x[i] * unit[i], 0, false, ""};
+      if (i == 2) e.input = input.effective_mass_kg();
+      if (i == 3) e.input = input.effective_inertia_kgm2();
       if (f2.why[i].empty()) {
         e.identified = true;
         e.sigma = std::sqrt(std::max(0.0, f2.cov(i, i))) * unit[i];
+        // m_eff r^2 is what the wheel angles see: r's uncertainty, twice, on top.
+        if (i == 2) e.sigma = std::hypot(e.sigma, 2.0 * rel_r * e.value);
       } else {
         e.why = f2.why[i];
         e.value = e.input;
@@ -541,20 +715,22 @@ Result identify(const std::vector<RunData>& runs, const RobotConfig& input) {
   } catch (const ConfigError& e) {
     res.unsafe.push_back(e.what());
   }
-  res.kept = {
-      fmt::format("wheel_radius_m = {:.6g} m: the length scale (the mean of the two radii) is "
-                  "not in volts, counts and yaw; measure a distance (ground calibrate --umbmark "
-                  "--measured-end)",
-                  input.wheel_radius_m),
-      fmt::format("motor.resistance_ohm = {:.6g} ohm and gear_ratio = {:.6g}: only K_T / R_a and "
-                  "N K_b act on the motion (the fit scales K_T and K_b)",
-                  input.motor.resistance_ohm, input.motor.gear_ratio),
-      fmt::format("motor.rotor_inertia_kgm2 = {:.6g} and com_offset_m = {:.6g} m: the fit sees "
-                  "the effective mass and inertia, not how they split",
-                  input.motor.rotor_inertia_kgm2, input.com_offset_m),
-      "the wheel-radius ratio and each motor's own scale are reported, not written: SET_PARAMS "
-      "carries one wheel radius and one motor (PROTOCOL.md 7.5); the robot.json gets the mean",
-  };
+  const Estimate* rad = res.find("wheel_radius_m");
+  res.kept.clear();
+  if (!rad) res.kept.push_back(res.scale_source);
+  res.kept.insert(
+      res.kept.end(),
+      {
+          fmt::format(
+              "motor.resistance_ohm = {:.6g} ohm and gear_ratio = {:.6g}: only K_T / R_a and "
+              "N K_b act on the motion (the fit scales K_T and K_b)",
+              input.motor.resistance_ohm, input.motor.gear_ratio),
+          fmt::format("motor.rotor_inertia_kgm2 = {:.6g} and com_offset_m = {:.6g} m: the fit sees "
+                      "the effective mass and inertia, not how they split",
+                      input.motor.rotor_inertia_kgm2, input.com_offset_m),
+          "the wheel-radius ratio and each motor's own scale are reported, not written: SET_PARAMS "
+          "carries one wheel radius and one motor (PROTOCOL.md 7.5); the robot.json gets the mean",
+      });
   return res;
 }
 

@@ -1,10 +1,14 @@
 #!/usr/bin/env python3
 """Identification figures (issue 14): on the emulator, where the truth is known.
 
-1. `ground tx --traj ident --emulate --scenario small_left_wheel --log ident.glog` (the reference
-   scenario's deviations plus the left wheel 3 % small), then `ground identify ident.glog -o
-   new.json --json`: each estimate against the true plant (robot.json with the scenario's scale
-   factors applied), as a table (true value, estimate, uncertainty, error).
+1. `ground tx --traj ident --emulate --scenario small_left_wheel --log ident.glog` (the reference scenario's deviations plus the left wheel 3 % small) and a 2 m
+   line (`--traj line --length 2 --log line.glog --truth-log line_truth.glog`), then `ground
+   identify ident.glog line.glog --measured-distance - --measured-distance D -o new.json
+   --json`: each estimate against the true plant (robot.json with the scenario's scale factors
+   applied), as a table (true value, estimate, uncertainty, error). D is the "tape measurement"
+   of the length scale: the true straight-line distance of the axle midpoint from the first to
+   the last TRUTH record of the line's truth log, plus a tape error of TAPE_ERROR_M (2 mm, the
+   documented uncertainty, one sign: added).
 2. The true RMS tracking error on the circle and the square (`ground bench`, h2, after settling)
    of three models of the same true plant: the input robot.json (the model not told), the
    identified new.json and the exact model (robot.json describing the true plant as far as
@@ -15,7 +19,7 @@
 
 usage: tests/bench/ident_figures.py BUILD/ground [OUTDIR]
 """
-import json, os, re, subprocess, sys
+import json, math, os, re, struct, subprocess, sys
 
 GROUND = sys.argv[1]
 OUT = sys.argv[2] if len(sys.argv) > 2 else "/tmp/ident_figures"
@@ -53,11 +57,12 @@ T = {
 rbar = 0.5 * (T["r_left"] + T["r_right"])
 kbar = 0.5 * (T["k_left"] + T["k_right"])
 k0 = robot["motor"]["torque_constant_nm_a"]
-# What identify estimates, true values (its length scale: the input's mean radius is kept, so
-# its radius-dependent figures are those of a robot with that mean radius: see README).
+TAPE_ERROR_M = 0.002
+# What identify estimates, true values (with the measured distance, the true mean radius).
 truth = {
+    "wheel_radius_m": rbar,
     "wheel_radius_ratio": T["r_left"] / T["r_right"],
-    "half_track_m": T["half"] * robot["wheel_radius_m"] / rbar,
+    "half_track_m": T["half"],
     "motor_scale_left": T["k_left"] / k0,
     "motor_scale_right": T["k_right"] / k0,
     "effective_mass_kg": T["mass"] + N * N * T["jm"] * (1 / T["r_left"] ** 2 + 1 / T["r_right"] ** 2),
@@ -75,11 +80,51 @@ def run(args, check=True):
     return p
 
 
+def cobs_decode(b):
+    out, i = bytearray(), 0
+    while i < len(b):
+        c = b[i]
+        out += b[i + 1:i + c]
+        i += c
+        if c < 255 and i < len(b):
+            out.append(0)
+    return bytes(out)
+
+
+def truth_distance(path):
+    """Start-to-end straight-line distance of the axle midpoint in a truth log (LOGFORMAT.md)."""
+    data = open(path, "rb").read()
+    (json_len,) = struct.unpack_from("<I", data, 12)
+    pts = []
+    for rec in data[16 + json_len + 4:].split(b"\0"):
+        if not rec:
+            continue
+        r = cobs_decode(rec)
+        if r[0] != 4:
+            continue
+        t, x, y = struct.unpack_from("<3d", r, 11)
+        pts.append((x, y))
+    return math.hypot(pts[-1][0] - pts[0][0], pts[-1][1] - pts[0][1])
+
+
 log = os.path.join(OUT, "ident.glog")
+line = os.path.join(OUT, "line.glog")
+tlog = os.path.join(OUT, "line_truth.glog")
 new = os.path.join(OUT, "new.json")
+for f in (log, line, tlog):
+    if os.path.exists(f):
+        os.remove(f)
 run(["tx", "--traj", "ident", "--emulate", "--scenario", "small_left_wheel", "--log", log, "-q"])
-ident = json.loads(run(["identify", log, "-o", new, "--json"]).stdout)
+# The ident run ends 0.23 m from its start: the length scale comes from a 2 m line.
+run(["tx", "--traj", "line", "--length", "2", "--emulate", "--scenario", "small_left_wheel",
+     "--log", line, "--truth-log", tlog, "-q"])
+dist = truth_distance(tlog)
+measured = dist + TAPE_ERROR_M
+ident = json.loads(run(["identify", log, line, "--measured-distance", "-", "--measured-distance",
+                        f"{measured:.4f}", "-o", new, "--json"]).stdout)
 print("## identify on small_left_wheel (ground tx --traj ident --emulate)\n")
+print(f"length scale: true start-to-end distance {dist:.4f} m (truth log), measured "
+      f"{measured:.4f} m (a tape error of {TAPE_ERROR_M * 1e3:g} mm added)\n")
 print("| parameter | true | estimate | sigma | error |")
 print("|---|---|---|---|---|")
 for e in ident["estimates"]:
@@ -90,6 +135,12 @@ for e in ident["estimates"]:
     else:
         print(f"| {e['name']} | {t:.6g} | not identified | | {e['why']} |")
 print(f"\nfit residuals: yaw {ident['yaw_rms_rad']:.4g} rad, wheels {ident['wheel_rms_rad']:.4g} rad\n")
+if ident.get("accel_radius_m"):
+    a, sa = ident["accel_radius_m"], ident["accel_radius_sigma_m"]
+    print(f"length scale from the INS acceleration (reported only): wheel_radius_m {a:.6g} +- "
+          f"{sa:.2g} m, error {(a - rbar) / rbar * 100:+.2f} % (sigma {sa / a * 100:.2f} %); "
+          f"from the measured distance: "
+          f"{(next(e['value'] for e in ident['estimates'] if e['name'] == 'wheel_radius_m') - rbar) / rbar * 100:+.3f} %\n")
 
 
 def scenario_for(model, name):

@@ -8,7 +8,9 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -250,6 +252,140 @@ TEST(CalibrateCli, BadInputIsNamedExit2AndNothingWritten) {
               HasSubstr(scratch("missing.glog")));
   EXPECT_THAT(ground("identify " + text + kRobot).err, HasSubstr(text));
   for (const auto& f : {cw, circle, text}) std::filesystem::remove(f);
+}
+
+// The true straight-line distance of the axle midpoint from the first to the last TRUTH record
+// of an emulator truth log (LOGFORMAT.md: t_s, x_m, y_m, ...): what a tape measures between the
+// marks. The robot rests before its first telemetry frame and after its last.
+double truth_distance(const std::string& truth) {
+  ground::runlog::Parser p(truth);
+  std::optional<std::pair<double, double>> first;
+  std::pair<double, double> last{0, 0};
+  while (const auto rec = p.next()) {
+    if (rec->kind != ground::runlog::RecordKind::kTruth || rec->payload.size() < 24) continue;
+    double v[3];
+    std::memcpy(v, rec->payload.data(), sizeof v);
+    last = {v[1], v[2]};
+    if (!first) first = last;
+  }
+  EXPECT_TRUE(first.has_value()) << truth << ": no TRUTH records";
+  if (!first) return 0;
+  return std::hypot(last.first - first->first, last.second - first->second);
+}
+
+// The true mean radius of small_left_wheel: 0.035 (1 + 0.97) / 2.
+constexpr double kTrueMeanRadius = 0.035 * (1 + 0.97) / 2;
+
+TEST(IdentifyCli, AMeasuredDistanceGivesTheLengthScaleAndEverythingFollowsIt) {
+  // The ident run ends 0.23 m from its start (too close for a tape's 2 mm to give 0.2 %): the
+  // length scale comes from a 2 m straight line, logged and measured apart (README).
+  const std::string log = scratch("scale.glog"), line = scratch("scale_line.glog"),
+                    truth = scratch("scale_truth.glog"), out = scratch("scale_robot.json");
+  std::filesystem::remove(truth);
+  emulate("ident", log);
+  const Result run = ground(
+      "tx --traj line --length 2 --emulate --scenario small_left_wheel -q "
+      "--log " +
+      line + " --truth-log " + truth + kRobot);
+  ASSERT_EQ(run.code, 0) << run.err;
+  const double d = truth_distance(truth);
+  ASSERT_NEAR(d, 2.0, 0.05);
+  // A tape 2 mm long (the documented uncertainty) on top of the truth.
+  const std::string measured = fmt::format("{:.4f}", d + 0.002);
+  const std::string logs = log + " " + line + " --measured-distance - --measured-distance ";
+  const Result r = ground("identify " + logs + measured + " -o " + out + " --json" + kRobot);
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  const nlohmann::json* rad = estimate(j, "wheel_radius_m");
+  ASSERT_NE(rad, nullptr) << j.dump();
+  EXPECT_TRUE(rad->at("identified").get<bool>());
+  // The scale within 0.2 % (the figure's need); its uncertainty the tape's 2 mm over the distance.
+  EXPECT_NEAR(rad->at("value").get<double>() / kTrueMeanRadius, 1.0, 0.002) << rad->dump();
+  EXPECT_NEAR(rad->at("sigma").get<double>() / rad->at("value").get<double>(), 0.002 / d,
+              0.0002 / d);
+  EXPECT_THAT(j.at("scale_source").get<std::string>(), HasSubstr("from the measured distance"));
+  // Now the true plant's own figures, no lambda: the half track within 0.5 %, the effective
+  // mass (m + 2 N^2 J_m / r^2 of the true wheels) within 5 %.
+  const Truth t;
+  EXPECT_NEAR(estimate(j, "half_track_m")->at("value").get<double>() / 0.1, 1.0, 0.005);
+  EXPECT_NEAR(estimate(j, "effective_mass_kg")->at("value").get<double>() / t.meff, 1.0, 0.05);
+  EXPECT_NEAR(estimate(j, "effective_inertia_kgm2")->at("value").get<double>() / t.ieff, 1.0, 0.05);
+  EXPECT_NEAR(estimate(j, "wheel_radius_ratio")->at("value").get<double>(), 0.97, 0.003);
+  const std::string file = slurp(out);
+  const nlohmann::json written = nlohmann::json::parse(file.substr(file.find('{')));
+  EXPECT_EQ(written.at("wheel_radius_m").get<double>(), rad->at("value").get<double>());
+  EXPECT_NEAR(written.at("half_track_m").get<double>(),
+              estimate(j, "half_track_m")->at("value").get<double>(), 1e-12);
+  // The text says where the scale came from.
+  const Result text = ground("identify " + logs + measured + kRobot);
+  EXPECT_EQ(text.code, 0) << text.err;
+  EXPECT_THAT(text.out, HasSubstr("length scale: wheel_radius_m from the measured distance of " +
+                                  line + " (" + measured + " m measured"));
+  // Without it, the scale is kept and said so.
+  const Result kept = ground("identify " + log + kRobot);
+  EXPECT_THAT(kept.out, HasSubstr("kept: wheel_radius_m = 0.035 m kept from the input"));
+  for (const auto& f : {log, line, truth, out}) std::filesystem::remove(f);
+}
+
+TEST(IdentifyCli, BadMeasuredDistancesAreNamedExit2AndNothingWritten) {
+  const std::string ident = scratch("d_ident.glog"), circle = scratch("d_circle.glog"),
+                    line = scratch("d_line.glog"), empty = scratch("d_empty.glog"),
+                    out = scratch("d_bad.json");
+  emulate("ident", ident);
+  emulate("circle", circle);
+  emulate("line --length 2", line);
+  {
+    // A run log with a header and no records: no telemetry.
+    ground::runlog::Parser p(ident);
+    std::vector<std::uint8_t> bytes;
+    ground::runlog::append_header(bytes, p.header());
+    ground::test::write_file(empty, std::string(bytes.begin(), bytes.end()));
+  }
+  struct Case {
+    std::string args, err;
+  };
+  const std::string expect =
+      "\": expected the measured start-to-end distance in metres, > 0 and at most 100 (e.g. "
+      "1.234), or - for a log not measured\n";
+  const std::vector<Case> cases = {
+      {"identify " + ident + " --measured-distance -1",
+       "ground: error: command line: --measured-distance = \"-1" + expect},
+      {"identify " + ident + " --measured-distance 0",
+       "ground: error: command line: --measured-distance = \"0" + expect},
+      {"identify " + ident + " --measured-distance nan",
+       "ground: error: command line: --measured-distance = \"nan" + expect},
+      {"identify " + ident + " --measured-distance 1x",
+       "ground: error: command line: --measured-distance = \"1x" + expect},
+      {"identify " + ident + " " + ident + " --measured-distance 1",
+       "ground: error: command line: 1 --measured-distance for 2 logs: give one per log, in the "
+       "same order (- for a log not measured), or none\n"},
+      // The circle ends where it started: nothing to scale by.
+      {"identify " + circle + " --measured-distance 1",
+       "ground: error: " + circle + ": the run ends "},
+      // The ident run ends 0.23 m from its start: too close to scale by.
+      {"identify " + ident + " --measured-distance 0.23",
+       "ground: error: " + ident + ": the run ends 0.2"},
+      // 2.5 times the odometry's distance: the wrong log or marks.
+      {"identify " + line + " --measured-distance 5", "ground: error: " + line +
+                                                          ": measured distance 5 m but the "
+                                                          "odometry says 2.0"},
+      {"identify " + empty + " --measured-distance 1",
+       "ground: error: " + empty + ": no telemetry in the log\n"},
+  };
+  for (const Case& c : cases) {
+    const Result r = ground(c.args + " -o " + out + kRobot);
+    EXPECT_EQ(r.code, 2) << c.args << "\n" << r.err;
+    EXPECT_THAT(r.err, ::testing::StartsWith(c.err)) << c.args;
+    EXPECT_TRUE(r.out.empty()) << c.args << ": " << r.out;
+    EXPECT_FALSE(std::filesystem::exists(out)) << c.args;
+  }
+  EXPECT_THAT(ground("identify " + circle + " --measured-distance 1" + kRobot).err,
+              HasSubstr("too close to scale by a measured distance"));
+  // "-" leaves a log unmeasured: the scale then comes from the others (here: none, kept).
+  const Result dash = ground("identify " + ident + " --measured-distance -" + kRobot);
+  EXPECT_EQ(dash.code, 0) << dash.err;
+  EXPECT_THAT(dash.out, HasSubstr("kept: wheel_radius_m = 0.035 m kept from the input"));
+  for (const auto& f : {ident, circle, line, empty}) std::filesystem::remove(f);
 }
 
 }  // namespace
