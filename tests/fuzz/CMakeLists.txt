@@ -6,6 +6,9 @@
 if(NOT GROUND_BUILD_FUZZ)
   return()
 endif()
+# The sanitizers the targets are built with (the libraries' come from the preset's flags): the
+# `asan` preset's ASan + UBSan, or the `fuzz` preset's UBSan alone (long campaigns, ~2x faster).
+set(GROUND_FUZZ_SANITIZE "address,undefined" CACHE STRING "sanitizers of the libFuzzer targets")
 if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
   message(STATUS "GROUND_BUILD_FUZZ: C compiler is ${CMAKE_C_COMPILER_ID}, not clang: fuzz targets skipped")
   return()
@@ -13,9 +16,9 @@ endif()
 
 add_executable(fuzz_decoder fuzz_decoder.c ${GROUND_ROBOTLINK_SOURCES})
 target_include_directories(fuzz_decoder PRIVATE ${PROJECT_SOURCE_DIR}/protocol/include)
-target_compile_options(fuzz_decoder PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
+target_compile_options(fuzz_decoder PRIVATE -fsanitize=fuzzer,${GROUND_FUZZ_SANITIZE}
                        -fno-sanitize-recover=undefined)
-target_link_options(fuzz_decoder PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_options(fuzz_decoder PRIVATE -fsanitize=fuzzer,${GROUND_FUZZ_SANITIZE})
 ground_c_target(fuzz_decoder)
 
 # Seed corpus from the golden vector frames: `cmake --build <dir> --target fuzz_corpus`
@@ -38,10 +41,16 @@ foreach(t fuzz_runlog fuzz_config fuzz_waypoints fuzz_session)
   add_executable(${t} ${t}.cpp)
   target_link_libraries(${t} PRIVATE ground::core ground::emu)
   target_compile_definitions(${t} PRIVATE GROUND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  target_compile_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined
+  target_compile_options(${t} PRIVATE -fsanitize=fuzzer,${GROUND_FUZZ_SANITIZE}
                          -fno-sanitize-recover=undefined)
-  target_link_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(${t} PRIVATE -fsanitize=fuzzer,${GROUND_FUZZ_SANITIZE})
   ground_cxx_target(${t})
   list(APPEND GROUND_FUZZ_TARGETS ${t})
 endforeach()
 add_custom_target(fuzz_all DEPENDS ${GROUND_FUZZ_TARGETS})
+
+# The seeds that replay whole runs still complete one (tests/fuzz/check_seeds.sh).
+add_test(NAME fuzz_session_seeds_complete_a_run
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_seeds.sh $<TARGET_FILE:fuzz_session>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/corpus/fuzz_session
+                 nominal_compact lossy_compact outage_compact outage)

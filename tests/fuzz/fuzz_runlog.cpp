@@ -104,10 +104,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                                             : std::vector<std::uint8_t>(in.begin(), in.end());
   check_parser(log);
   try {
-    ground::runlog::Parser peek(log, "fuzz");
-    ground::AnalyzerOptions opt = ground::analyzer_options_for(peek.header());
+    // One parser: the options come from its header, then the analysis reads its records (as
+    // `ground replay` does with a streamed log).
+    ground::runlog::Parser parser(log, "fuzz");
+    ground::AnalyzerOptions opt = ground::analyzer_options_for(parser.header());
     opt.keep_points = (data[0] & 4) != 0;
-    const ground::LogAnalysis a = ground::analyze_log(log, "fuzz", opt);
+    const ground::LogAnalysis a = ground::analyze_log(parser, "fuzz", opt);
     (void)a.summary.to_json().dump();
   } catch (const ground::ConfigError&) {
   }

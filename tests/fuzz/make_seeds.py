@@ -56,10 +56,12 @@ def read_log(path):
 
 def run_ground(ground, workdir, name, *args):
     log = os.path.join(workdir, name + ".glog")
-    config = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config")
-    subprocess.run([ground, "tx", "--emulate", "--config-dir", config, "--log", log, "-q", *args],
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    config = os.path.join(root, "config")
+    subprocess.run([ground, "tx", "--emulate", "--robot", os.path.join(config, "robot.json"),
+                    "--gains", os.path.join(config, "gains.json"), "--log", log, "-q", *args],
                    check=True,
-                   stdout=subprocess.DEVNULL, cwd=workdir,
+                   stdout=subprocess.DEVNULL, cwd=root,
                    env=dict(os.environ, SOURCE_DATE_EPOCH="1800000000"))
     return log
 
@@ -87,6 +89,67 @@ def session_steps(records, limit=None):
             break
     out += bytes([2, 255])
     return bytes(out)
+
+
+def rx_frames(records):
+    """The robot's frames of a run: (t_us, type, seq, payload), from its RX records."""
+    frames = []
+    pending = b""
+    for kind, t_us, payload in records:
+        if kind != 2:
+            continue
+        pending += payload
+        while b"\x00" in pending:
+            block, pending = pending.split(b"\x00", 1)
+            try:
+                body = cobs_decode(block)
+            except ValueError:
+                continue
+            if len(body) >= 6:
+                seq = struct.unpack_from("<H", body, 2)[0]
+                frames.append((t_us, body[1], seq, body[4:-2]))
+    return frames
+
+
+def compact_session_steps(records, telemetry_every_us=300_000):
+    """A short fuzz_session input that still goes through every phase of the run: the robot's
+    frames as valid-frame steps ([1][len][type][seq:u16][payload], so no COBS, no CRC), every
+    frame but TELEMETRY kept (ACK and NACK as op 5 steps), TELEMETRY only when its state or flags change or at most every
+    `telemetry_every_us` (the link stays alive: its timeout is 1 s), at their times quantised
+    to 7 ms: ~1.5 KB instead of ~20 KB (scripts/fuzz runs this target with -max_len)."""
+    out = bytearray()
+    t0 = None
+    now = 0
+    last_kept = None
+    last_state = None
+    for t_us, mtype, seq, payload in rx_frames(records):
+        if mtype == 0x40 and len(payload) >= 58:
+            state = payload[55:58]
+            if state == last_state and last_kept is not None and \
+                    t_us - last_kept < telemetry_every_us:
+                continue
+            last_state, last_kept = state, t_us
+        if t0 is None:
+            t0 = t_us
+        wait = (t_us - t0 - now) // 7000
+        while wait > 0:
+            k = min(wait, 255)
+            out += bytes([2, k])
+            now += k * 7000
+            wait -= k
+        # ACK / NACK as op 5: fuzz_session points them at the frame the session sent.
+        op = 5 if mtype in (0x03, 0x04) else 1
+        out += bytes([op, len(payload), mtype, seq & 0xFF, seq >> 8]) + payload
+    out += bytes([2, 255])
+    return bytes(out)
+
+
+def small_header(header):
+    """The run's header without its large parts (what the analyzer reads is kept: session,
+    gains), so a fix-up description of a whole run stays ~1 KB."""
+    keep = {"session", "gains"}
+    return {k: v for k, v in header.items()
+            if k in keep or len(json.dumps(v, separators=(",", ":"))) <= 80}
 
 
 def fixup_description(header, records, count, v1):
@@ -130,6 +193,7 @@ def main():
             _, _, records = read_log(path)
             write(os.path.join(ss, name), session_steps(records))
             write(os.path.join(ss, name + "_head"), session_steps(records, limit=1500))
+            write(os.path.join(ss, name + "_compact"), compact_session_steps(records))
         data, header, records = read_log(nominal)
         write(os.path.join(rl, "nominal"), b"\x00" + data)
         write(os.path.join(rl, "nominal_points"), b"\x04" + data)
@@ -142,6 +206,13 @@ def main():
         write(os.path.join(rl, "fixup_v2"), fixup_description(header, records, 60, False))
         write(os.path.join(rl, "fixup_v1"), fixup_description(header, records, 60, True))
         write(os.path.join(rl, "fixup_circle"), fixup_description(cheader, crecords, 40, False))
+        # Whole runs in ~1-2 KB (the header's large parts left out; the first records, through
+        # START, and the last ones, through the summary NOTE): for campaigns with -max_len.
+        for name, h, recs in (("compact_nominal", header, records),
+                              ("compact_circle", cheader, crecords)):
+            short = recs[:14] + recs[-6:] if len(recs) > 20 else recs
+            write(os.path.join(rl, name), fixup_description(small_header(h), short, len(short),
+                                                            False))
     for d in (rl, ss):
         for f in sorted(os.listdir(d)):
             print(f"{d}/{f}: {os.path.getsize(os.path.join(d, f))} B")
