@@ -9,7 +9,7 @@ bin=$1 dir=$2
 shift 2
 status=0
 for seed in "$@"; do
-  report=$(FUZZ_SESSION_REPORT=1 "$bin" "$dir/$seed" 2>&1 | grep '^fuzz_session:')
+  report=$(FUZZ_SESSION_REPORT=1 "$bin" "$dir/$seed" 2>&1 | grep -m1 '^fuzz_session:')
   case $report in
     *"outcome completed"*) echo "$seed: $report" ;;
     *) echo "$seed: does not complete a run: ${report:-no report}" \
