@@ -181,20 +181,40 @@ exact["wheel_radius_m"] = rbar
 exact["half_track_m"] = T["half"]
 exact_path = os.path.join(OUT, "exact.json")
 json.dump(exact, open(exact_path, "w"), indent=2)
-models = {"input": os.path.join(SRC, "config/robot.json"), "identified": new, "exact": exact_path}
+# The same logs without the measured distance: the input's radius kept (what identify did
+# before --measured-distance).
+kept = os.path.join(OUT, "new_kept.json")
+run(["identify", log, line, "-o", kept, "--json"])
+models = {"input": os.path.join(SRC, "config/robot.json"), "identified, radius kept": kept,
+          "identified": new, "exact": exact_path}
+# The scenario's seed (7) and seeds 1..8: one seed's circle is mostly the INS yaw noise's draw.
+SEEDS = list(range(1, 9))
 rms = {}
 for name, path in models.items():
-    sc = scenario_for(load_jsonc(path), name)
+    sc = scenario_for(load_jsonc(path), name.replace(", ", "_").replace(" ", "_"))
     for traj in ["circle", "square"]:
-        p = run(["tx", "--traj", traj, "--emulate", "--scenario", sc, "--robot", path,
-                 "--controller", "h2", "--json", "-q"])
-        j = json.loads(p.stdout)
-        rms[(name, traj)] = j["tracking"]["true_rms_err_m"] * 1e3
+        for seed in [None] + SEEDS:
+            p = run(["tx", "--traj", traj, "--emulate", "--scenario", sc, "--robot", path,
+                     "--controller", "h2", "--json", "-q"] +
+                    ([] if seed is None else ["--seed", str(seed)]))
+            j = json.loads(p.stdout)
+            rms[(name, traj, seed)] = j["tracking"]["true_rms_err_m"] * 1e3
+
+
+def mean(name, traj):
+    return sum(rms[(name, traj, s)] for s in SEEDS) / len(SEEDS)
+
+
 print("## true RMS after settling [mm], h2, the same true plant (small_left_wheel)\n")
-print("| model | circle | square |")
-print("|---|---|---|")
+print(f"seed 7 (the scenario's) and the mean over seeds {SEEDS[0]}..{SEEDS[-1]} (`--seed N`)\n")
+print("| model | circle, seed 7 | square, seed 7 | circle, mean | square, mean |")
+print("|---|---|---|---|---|")
 for name in models:
-    print(f"| {name} | {rms[(name, 'circle')]:.3f} | {rms[(name, 'square')]:.3f} |")
+    print(f"| {name} | {rms[(name, 'circle', None)]:.3f} | {rms[(name, 'square', None)]:.3f} | "
+          f"{mean(name, 'circle'):.3f} | {mean(name, 'square'):.3f} |")
 for traj in ["circle", "square"]:
-    ratio = rms[("identified", traj)] / rms[("exact", traj)]
-    print(f"\n{traj}: identified / exact = {ratio:.3f} ({'within' if abs(ratio - 1) <= 0.2 else 'NOT within'} 20 %)")
+    r7 = rms[("identified", traj, None)] / rms[("exact", traj, None)]
+    rm = mean("identified", traj) / mean("exact", traj)
+    verdict = lambda r: "within" if r <= 1.2 else "NOT within"
+    print(f"\n{traj}: identified / exact = {r7:.3f} on seed 7, {rm:.3f} on the mean "
+          f"({verdict(rm)} 20 % above the exact model's)")
