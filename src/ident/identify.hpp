@@ -19,9 +19,9 @@
 //    scaled radius), the mass. Scale-free: the ratio, the motors' scales, the yaw inertia (the
 //    wheel angles see I_eff / (R / r)^2), the friction torques.
 //    The INS acceleration (TELEMETRY ins_ax) against the wheels' is also fitted for the scale
-//    (Result::accel_scale) and reported only: its noise leaves a statistical uncertainty of
-//    several tenths of a percent on an ident run and a real accelerometer's scale-factor error
-//    is of the order of a percent (README).
+//    (Result::accel_radius_m) and reported only: on the emulated ident run it is 5-8 % off with
+//    a statistical uncertainty of ~1 %, against the 0.2 % needed, and a real accelerometer's
+//    scale-factor error is of the order of a percent (README).
 // 2. Dynamics. The reduced model (DESIGN.md section 3) with each motor's constants scaled by
 //    its own factor (K_T and K_b together, their ratio kept from the input), the effective mass
 //    m_eff = m + 2 N^2 J_m / r^2 and yaw inertia I_eff = I_c + m d^2 + 2 N^2 J_m R^2 / r^2, and
