@@ -304,6 +304,10 @@ TEST(IdentifyCli, AMeasuredDistanceGivesTheLengthScaleAndEverythingFollowsIt) {
   EXPECT_NEAR(rad->at("sigma").get<double>() / rad->at("value").get<double>(), 0.002 / d,
               0.0002 / d);
   EXPECT_THAT(j.at("scale_source").get<std::string>(), HasSubstr("from the measured distance"));
+  // The INS acceleration's scale is reported, not used: within 10 % here (-5 % on this seed),
+  // far from the 0.2 % the measured distance gives (README).
+  EXPECT_NEAR(j.at("accel_radius_m").get<double>() / kTrueMeanRadius, 1.0, 0.1);
+  EXPECT_GT(j.at("accel_radius_sigma_m").get<double>(), 0.0);
   // Now the true plant's own figures, no lambda: the half track within 0.5 %, the effective
   // mass (m + 2 N^2 J_m / r^2 of the true wheels) within 5 %.
   const Truth t;
