@@ -21,6 +21,9 @@ usage: tests/bench/ident_figures.py BUILD/ground [OUTDIR]
 """
 import json, math, os, re, struct, subprocess, sys
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools"))
+import glog  # noqa: E402  (tests/tools/glog.py: the run-log reader of the project's tools)
+
 GROUND = sys.argv[1]
 OUT = sys.argv[2] if len(sys.argv) > 2 else "/tmp/ident_figures"
 SRC = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -80,30 +83,10 @@ def run(args, check=True):
     return p
 
 
-def cobs_decode(b):
-    out, i = bytearray(), 0
-    while i < len(b):
-        c = b[i]
-        out += b[i + 1:i + c]
-        i += c
-        if c < 255 and i < len(b):
-            out.append(0)
-    return bytes(out)
-
-
 def truth_distance(path):
     """Start-to-end straight-line distance of the axle midpoint in a truth log (LOGFORMAT.md)."""
-    data = open(path, "rb").read()
-    (json_len,) = struct.unpack_from("<I", data, 12)
-    pts = []
-    for rec in data[16 + json_len + 4:].split(b"\0"):
-        if not rec:
-            continue
-        r = cobs_decode(rec)
-        if r[0] != 4:
-            continue
-        t, x, y = struct.unpack_from("<3d", r, 11)
-        pts.append((x, y))
+    pts = [struct.unpack_from("<3d", payload, 0)[1:]
+           for kind, _, payload in glog.read(path).records if kind == glog.KIND_TRUTH]
     return math.hypot(pts[-1][0] - pts[0][0], pts[-1][1] - pts[0][1])
 
 

@@ -8,7 +8,10 @@ rx_peak_1s_bytes, computed from the same bytes as the run log's TX and RX record
 
 usage: tests/bench/link_figures.py BUILD/ground [OUTDIR]
 """
-import json, os, re, struct, subprocess, sys
+import json, os, re, subprocess, sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools"))
+import glog  # noqa: E402  (tests/tools/glog.py: the run-log reader of the project's tools)
 
 GROUND = sys.argv[1]
 OUT = sys.argv[2] if len(sys.argv) > 2 else "/tmp/link_figures"
@@ -17,42 +20,11 @@ BAUDS = [9600, 19200, 38400, 57600, 115200]
 TRAJS = ["circle", "square"]
 
 
-def cobs_decode(enc):
-    out, i = bytearray(), 0
-    while i < len(enc):
-        c = enc[i]
-        i += 1
-        if c == 0 or i + c - 1 > len(enc):
-            return None
-        out += enc[i:i + c - 1]
-        i += c - 1
-        if c < 0xFF and i < len(enc):
-            out.append(0)
-    return bytes(out)
-
-
 def records(path):
     """(header, kind, t_us, payload length) of every record (LOGFORMAT.md, formats 1 and 2)."""
-    data = open(path, "rb").read()
-    (version,) = struct.unpack_from("<H", data, 8)
-    (jlen,) = struct.unpack_from("<I", data, 12)
-    header = json.loads(data[16:16 + jlen])
-    off = 16 + jlen + 4
-    if version == 1:
-        while off + 12 <= len(data):
-            sync, kind, ln, t = struct.unpack_from("<BBHQ", data, off)
-            if sync != 0xA5 or off + 12 + ln + 4 > len(data):
-                break
-            yield header, kind, t, ln
-            off += 12 + ln + 4
-        return
-    # Format 2: COBS(kind u8 | len u16 | t_us u64 | payload | crc32) blocks, each ending in 0x00.
-    for block in data[off:].split(b"\x00"):
-        body = cobs_decode(block) if block else None
-        if body is None or len(body) < 15:
-            continue
-        kind, ln, t = struct.unpack_from("<BHQ", body, 0)
-        yield header, kind, t, ln
+    log = glog.read(path)
+    for kind, t_us, payload in log.records:
+        yield log.header, kind, t_us, len(payload)
 
 
 def use(summary, byte_rate):

@@ -20,38 +20,26 @@ import subprocess
 import sys
 import tempfile
 
-MAGIC = b"GLOG\r\n\x1a\n"
-
-
-def cobs_decode(block):
-    out = bytearray()
-    i = 0
-    while i < len(block):
-        code = block[i]
-        if code == 0 or i + code > len(block):
-            raise ValueError("bad COBS group")
-        out += block[i + 1:i + code]
-        i += code
-        if code < 255 and i < len(block):
-            out.append(0)
-    return bytes(out)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools"))
+import glog  # noqa: E402  (tests/tools/glog.py: the run-log reader of the project's tools)
 
 
 def read_log(path):
-    data = open(path, "rb").read()
-    if data[:8] != MAGIC or struct.unpack_from("<H", data, 8)[0] != 2:
+    log = glog.read(path)
+    if log.version != 2:
         raise SystemExit(f"{path}: not a version-2 ground run log")
-    json_len = struct.unpack_from("<I", data, 12)[0]
-    header = json.loads(data[16:16 + json_len])
-    pos = 16 + json_len + 4
-    records = []
-    while pos < len(data):
-        end = data.index(b"\x00", pos)
-        rec = cobs_decode(data[pos:end])
-        kind, n, t_us = struct.unpack_from("<BHQ", rec, 0)
-        records.append((kind, t_us, rec[11:11 + n]))
-        pos = end + 1
-    return data, header, records
+    return log.data, log.header, log.records
+
+
+def wait_steps(out, now, wait_us):
+    """Appends [2][k] steps (k * 7 ms each) for `wait_us` from `now`; returns the new now."""
+    wait = wait_us // 7000
+    while wait > 0:
+        k = min(wait, 255)
+        out += bytes([2, k])
+        now += k * 7000
+        wait -= k
+    return now
 
 
 def run_ground(ground, workdir, name, *args):
@@ -76,12 +64,7 @@ def session_steps(records, limit=None):
             continue
         if t0 is None:
             t0 = t_us
-        wait = (t_us - t0 - now) // 7000
-        while wait > 0:
-            k = min(wait, 255)
-            out += bytes([2, k])
-            now += k * 7000
-            wait -= k
+        now = wait_steps(out, now, t_us - t0 - now)
         for i in range(0, len(payload), 255):
             chunk = payload[i:i + 255]
             out += bytes([0, len(chunk)]) + chunk
@@ -101,11 +84,8 @@ def rx_frames(records):
         pending += payload
         while b"\x00" in pending:
             block, pending = pending.split(b"\x00", 1)
-            try:
-                body = cobs_decode(block)
-            except ValueError:
-                continue
-            if len(body) >= 6:
+            body = glog.cobs_decode(block)
+            if body is not None and len(body) >= 6:
                 seq = struct.unpack_from("<H", body, 2)[0]
                 frames.append((t_us, body[1], seq, body[4:-2]))
     return frames
@@ -131,12 +111,7 @@ def compact_session_steps(records, telemetry_every_us=300_000):
             last_state, last_kept = state, t_us
         if t0 is None:
             t0 = t_us
-        wait = (t_us - t0 - now) // 7000
-        while wait > 0:
-            k = min(wait, 255)
-            out += bytes([2, k])
-            now += k * 7000
-            wait -= k
+        now = wait_steps(out, now, t_us - t0 - now)
         # ACK / NACK as op 5: fuzz_session points them at the frame the session sent.
         op = 5 if mtype in (0x03, 0x04) else 1
         out += bytes([op, len(payload), mtype, seq & 0xFF, seq >> 8]) + payload

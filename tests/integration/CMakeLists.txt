@@ -30,6 +30,10 @@ if(Python3_Interpreter_FOUND)
   ground_add_test(NAME integration_python_peer
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/peer.py --ground $<TARGET_FILE:ground>
     LABELS integration TIMEOUT 60)
+  # The run-log reader of the project's Python tools (tests/tools/glog.py) on a real log.
+  ground_add_test(NAME tools_glog_reader
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/tools/test_glog.py --ground $<TARGET_FILE:ground>
+    LABELS integration TIMEOUT 60)
 else()
   message(WARNING "python3 not found: the independent-peer test integration_python_peer is not registered")
 endif()
