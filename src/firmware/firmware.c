@@ -64,7 +64,7 @@ void fw_init(fw_state* fw, const fw_hal* hal, uint32_t robot_id) {
   fw->ms_ref_us = now;
   hal->read_encoders(hal->ctx, &enc_l, &enc_r);
   fw_est_init(&fw->est, enc_l, enc_r);
-  fw_kan_init(&fw->kan_state, 0.0f);
+  fw_kan_init(&fw->ctl.kan, 0.0f);
   fw_set_motors(fw, 0.0f, 0.0f);
   fw_send_event(fw, (uint8_t)RL_EV_RESET, 0, 0);
   fw_flush_events(fw);
@@ -233,7 +233,9 @@ static void apply_controller(fw_state* fw, const fw_ref* ref, float dt) {
   uint8_t saturated;
   if (fw->controller == (uint8_t)RL_CTRL_KANAYAMA_PI) {
     fw_kan_out out;
-    fw_kan_step(&fw->model, &fw->kan, x, fw->est.wheel_rate, ref, dt, &fw->kan_state, &out);
+    float wheel_rate[2];
+    fw_est_wheel_rates(&fw->est, &fw->model, wheel_rate);
+    fw_kan_step(&fw->model, &fw->kan, x, wheel_rate, ref, dt, &fw->ctl.kan, &out);
     p[0] = x->x + fw->model.lookahead * cosf(x->theta);
     p[1] = x->y + fw->model.lookahead * sinf(x->theta);
     vl = out.volts_left;
@@ -245,7 +247,7 @@ static void apply_controller(fw_state* fw, const fw_ref* ref, float dt) {
       /* The integral runs while RUNNING only: not at rest before trajectory time 0 (where it
        * would only wind up against static friction) nor while stopping (held). */
       fw_h2i_step(&fw->model, &fw->h2, &fw->h2i, x, ref, dt, fw->state == (uint8_t)RL_ST_RUNNING,
-                  &fw->h2i_state, &out);
+                  &fw->ctl.h2i, &out);
     } else {
       fw_h2_law(&fw->model, &fw->h2, x, ref, &out);
     }
@@ -352,7 +354,9 @@ static void control_tick(fw_state* fw, uint32_t now) {
   hal->read_encoders(hal->ctx, &enc_l, &enc_r);
   hal->read_ins(hal->ctx, &ins);
   fw->est.driven = (uint8_t)(fw_run_active(fw->state) ? 1u : 0u);
-  fw_est_update(&fw->est, fw->params_ok ? &fw->model : NULL, enc_l, enc_r, &ins, dt);
+  /* The volts the motors had over the step: the command of the last tick. */
+  fw_est_update_u(&fw->est, fw->params_ok ? &fw->model : NULL, enc_l, enc_r, &ins, fw->run.volts,
+                  dt);
   if (fw->est.event != 0u) { /* INS lost / restored */
     fw_send_event(fw, fw->est.event, fw->est.event_arg, fw->est.event_detail);
     fw->est.event = 0;

@@ -1,4 +1,5 @@
-/* Odometry + INS heading fusion (complementary filter with gyro bias), low-passed rates. */
+/* Odometry + INS heading fusion (complementary filter with gyro bias), model-based velocity
+ * observers driven by the applied volts. */
 #include "firmware/fw_estimator.h"
 
 #include "robotlink/messages.h"
@@ -12,8 +13,10 @@ void fw_est_init(fw_estimator* est, int32_t enc_left, int32_t enc_right) {
   est->kin.theta = 0.0f;
   est->kin.v = 0.0f;
   est->kin.omega = 0.0f;
-  est->wheel_rate[0] = 0.0f;
-  est->wheel_rate[1] = 0.0f;
+  est->obs_d[0] = 0.0f;
+  est->obs_d[1] = 0.0f;
+  est->obs_b[0] = 0.0f;
+  est->obs_b[1] = 0.0f;
   est->gyro_bias = 0.0f;
   est->theta_odo = 0.0f;
   est->enc[0] = enc_left;
@@ -57,6 +60,39 @@ void fw_est_reset_pose(fw_estimator* est) {
 
 static float lowpass(float y, float x, float a) {
   return y + a * (x - y);
+}
+
+/* The model's accelerations (vdot, omegadot) at the estimated (v, omega) with the volts
+ * applied over the step (header comment); 0, 0 without a model or volts. */
+static void model_accel(const fw_model* m, const fw_kin* k, const float volts[2], float acc[2]) {
+  acc[0] = 0.0f;
+  acc[1] = 0.0f;
+  if (m != NULL && volts != NULL && m->volts_per_nm > 0.0f && m->mbar_v > 0.0f &&
+      m->mbar_w > 0.0f && m->wheel_radius > 0.0f) {
+    const float r = m->wheel_radius;
+    const float rr = m->half_track;
+    const float w_l = (k->v - rr * k->omega) / r;
+    const float w_r = (k->v + rr * k->omega) / r;
+    const float tau_l = (volts[0] - m->volts_per_radps * w_l) / m->volts_per_nm;
+    const float tau_r = (volts[1] - m->volts_per_radps * w_r) / m->volts_per_nm;
+    acc[0] = ((tau_r + tau_l) / r + m->mass_d * k->omega * k->omega) / m->mbar_v;
+    acc[1] = (rr * (tau_r - tau_l) / r - m->mass_d * k->v * k->omega) / m->mbar_w;
+  }
+}
+
+/* One observer channel (header comment): *d = estimated - measured position, *z the rate,
+ * *b the disturbance acceleration; dq the measured increment, acc the model's acceleration,
+ * p the pole (all three at p). */
+static void observe(float* d, float* z, float* b, float acc, float dq, float dt, float p) {
+  const float q = 1.0f - p;
+  const float l1 = 1.0f - p * p * p;
+  const float l2 = 1.5f * q * q * (1.0f + p) / dt;
+  const float l3 = q * q * q / (dt * dt);
+  const float a = acc + *b;
+  const float dm = *d + *z * dt + 0.5f * a * dt * dt - dq; /* prediction - measurement */
+  *z += a * dt - l2 * dm;
+  *b -= l3 * dm;
+  *d = dm - l1 * dm;
 }
 
 static uint8_t add_ms(uint8_t acc, uint32_t ms) {
@@ -123,8 +159,13 @@ static void rejoin(fw_estimator* est, float e, uint32_t dt_ms) {
 
 void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left, int32_t enc_right,
                    const fw_ins_reading* ins, float dt) {
-  const float tau = 1.0f / (FW_TWO_PI * FW_VEL_LPF_HZ);
-  const float a = dt / (dt + tau);
+  fw_est_update_u(est, model, enc_left, enc_right, ins, NULL, dt);
+}
+
+void fw_est_update_u(fw_estimator* est, const fw_model* model, int32_t enc_left, int32_t enc_right,
+                     const fw_ins_reading* ins, const float volts[2], float dt) {
+  const float wo_dt = FW_VEL_OBS_RADPS * dt;
+  const float pole = expf(-(wo_dt < FW_VEL_OBS_MAX_WT ? wo_dt : FW_VEL_OBS_MAX_WT));
   const float k1o = 2.0f * FW_HEADING_CROSSOVER;
   const float k2o = FW_HEADING_CROSSOVER * FW_HEADING_CROSSOVER;
   const float k1 = 2.0f * FW_YAW_CROSSOVER;
@@ -140,8 +181,8 @@ void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left, i
   float ds = 0.0f;
   float dth_odo = 0.0f;
   float dth;
-  float rate;
   float theta_mid;
+  float acc[2];
   int at_rest;
 
   est->enc[0] = enc_left;
@@ -184,7 +225,6 @@ void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left, i
   if (!ins_ok) {
     /* No reading this tick: the wheels alone. */
     dth = dth_odo;
-    rate = dth_odo / dt;
   } else if (at_rest) {
     /* Standing still: the gyro reads its bias; the heading holds; the yaw offset is the
      * average of the (median-filtered) yaw readings. The running mean of the first samples
@@ -212,9 +252,9 @@ void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left, i
       }
       est->yaw_offset = fw_wrap_angle(est->yaw_offset + wy * e);
     }
-    rate = 0.0f;
     dth = 0.0f;
   } else {
+    float rate;
     float pred;
     rate = ins->yaw_rate_radps - est->gyro_bias;
     pred = est->kin.theta + rate * dt;
@@ -246,8 +286,18 @@ void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left, i
      * the gyro, so that a fall-back to it never pulls the heading to a drifted wheel heading. */
     est->theta_odo = est->kin.theta;
   }
-  est->kin.v = lowpass(est->kin.v, ds / dt, a);
-  est->kin.omega = lowpass(est->kin.omega, rate, a);
-  est->wheel_rate[0] = lowpass(est->wheel_rate[0], dphi_l / dt, a);
-  est->wheel_rate[1] = lowpass(est->wheel_rate[1], dphi_r / dt, a);
+  /* The model's acceleration at the rates of the start of the step (explicit Euler), then
+   * both channels corrected by what was measured over it. */
+  model_accel(model, &est->kin, volts, acc);
+  observe(&est->obs_d[0], &est->kin.v, &est->obs_b[0], acc[0], ds, dt, pole);
+  observe(&est->obs_d[1], &est->kin.omega, &est->obs_b[1], acc[1], dth, dt, pole);
+}
+
+void fw_est_wheel_rates(const fw_estimator* est, const fw_model* model, float out[2]) {
+  out[0] = 0.0f;
+  out[1] = 0.0f;
+  if (model != NULL && model->wheel_radius > 0.0f) {
+    out[0] = (est->kin.v - model->half_track * est->kin.omega) / model->wheel_radius;
+    out[1] = (est->kin.v + model->half_track * est->kin.omega) / model->wheel_radius;
+  }
 }

@@ -274,8 +274,11 @@ static void on_start(fw_state* fw, const rl_frame* f, rl_msg* m, uint32_t now) {
   fw->run.holding = 0;
   fw->run.saturated = 0;
   fw->run.sat_event_sent = 0;
-  fw_kan_init(&fw->kan_state, fw->est.kin.theta);
-  fw_h2i_init(&fw->h2i_state);
+  if (fw->controller == (uint8_t)RL_CTRL_KANAYAMA_PI) {
+    fw_kan_init(&fw->ctl.kan, fw->est.kin.theta);
+  } else {
+    fw_h2i_init(&fw->ctl.h2i);
+  }
   fw_send_ack(fw, m, f);
 }
 
@@ -419,6 +422,7 @@ void fw_send_telemetry(fw_state* fw) {
   rl_telemetry* t = &m.u.telemetry;
   const fw_estimator* e = &fw->est;
   uint16_t flags = fw->latched;
+  float wheel_rate[2];
   m.type = (uint8_t)RL_MSG_TELEMETRY;
   t->robot_time_ms = fw->time_ms;
   t->traj_time_ms = traj_time_ms(fw);
@@ -429,8 +433,9 @@ void fw_send_telemetry(fw_state* fw) {
   t->omega = fw_to_i16(e->kin.omega / FW_RATE_LSB_RADPS);
   t->enc_left = e->enc[0];
   t->enc_right = e->enc[1];
-  t->wheel_rate_left = fw_to_i16(e->wheel_rate[0] / FW_WHEEL_LSB_RADPS);
-  t->wheel_rate_right = fw_to_i16(e->wheel_rate[1] / FW_WHEEL_LSB_RADPS);
+  fw_est_wheel_rates(e, fw->params_ok ? &fw->model : NULL, wheel_rate);
+  t->wheel_rate_left = fw_to_i16(wheel_rate[0] / FW_WHEEL_LSB_RADPS);
+  t->wheel_rate_right = fw_to_i16(wheel_rate[1] / FW_WHEEL_LSB_RADPS);
   t->ins_yaw = fw_to_i16(fw_wrap_angle(e->ins.yaw_rad) / FW_ANGLE_LSB_RAD);
   t->ins_yaw_rate = fw_to_i16(e->ins.yaw_rate_radps / FW_RATE_LSB_RADPS);
   t->ins_ax = fw_to_i16(e->ins.ax_mps2 / FW_ACC_LSB_MPS2);

@@ -1,10 +1,12 @@
-// Estimator: odometry worked by hand, heading fusion with a gyro bias, the low-pass.
+// Estimator: odometry worked by hand, heading fusion with a gyro bias, the velocity observers.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 
 #include "firmware/fw_estimator.h"
+#include "fw_harness.hpp"
 #include "robotlink/messages.h"
 
 namespace {
@@ -36,7 +38,10 @@ TEST(FwEstimator, StraightLineFromEqualCounts) {
   EXPECT_NEAR(e.kin.y, 0.0, 1e-9);
   EXPECT_NEAR(e.kin.theta, 0.0, 1e-9);
   EXPECT_NEAR(e.kin.v, 0.314159, 1e-4);
-  EXPECT_NEAR(e.wheel_rate[0], 10.472, 1e-3);
+  float wr[2];
+  fw_est_wheel_rates(&e, &m, wr);
+  EXPECT_NEAR(wr[0], 10.472, 1e-3);
+  EXPECT_NEAR(wr[1], 10.472, 1e-3);
   EXPECT_EQ(e.enc[1], 2400);
 }
 
@@ -53,15 +58,121 @@ TEST(FwEstimator, SpinInPlaceFromOppositeCounts) {
   EXPECT_NEAR(e.kin.omega, 2.09440, 1e-3);
 }
 
-TEST(FwEstimator, LowPassFirstStepMatchesTheCutOff) {
-  // fc = 15 Hz: tau = 1/(2 pi 15) = 10.610 ms, a = 10/(10 + 10.610) = 0.48519:
-  // the first tick of a 0.314159 m/s step reads 0.48519 * 0.314159 = 0.152427 m/s.
+TEST(FwEstimator, ObserverWithoutAModelTracksAConstantSpeedWithItsPoles) {
+  // No volts (a = 0): a rate tracker whose three error poles sit at p = exp(-40 * 0.01) = 0.6703.
+  // A 0.314159 m/s step from rest: the first tick reads l2 * ds = 1.5 (1-p)^2 (1+p) / dt * ds
+  //   = 1.5 * 0.108689 * 1.670320 / 0.01 * 3.14159e-3 = 0.085551 m/s;
+  // the error then dies as k^2 p^k: below 1e-4 of the step after 50 ticks (0.5 s).
   const fw_model m = est_model();
   fw_estimator e;
   fw_est_init(&e, 0, 0);
   const fw_ins_reading ins = no_ins();
   fw_est_update(&e, &m, 24, 24, &ins, 0.01f);
-  EXPECT_NEAR(e.kin.v, 0.152427, 2e-6);
+  EXPECT_NEAR(e.kin.v, 0.085551, 2e-6);
+  for (int k = 2; k <= 50; ++k) fw_est_update(&e, &m, 24 * k, 24 * k, &ins, 0.01f);
+  EXPECT_NEAR(e.kin.v, 0.314159, 3e-5);
+  EXPECT_NEAR(e.obs_b[0], 0.0, 1e-2);
+  // At the 20 ms period wo dt = 0.8 is capped at FW_VEL_OBS_MAX_WT = 0.4: the same p, l2 half as
+  // large: the first tick of the same speed (6.28319 mm per tick) reads 27.2318 / 2 * 6.28319e-3.
+  fw_estimator e20;
+  fw_est_init(&e20, 0, 0);
+  fw_est_update(&e20, &m, 48, 48, &ins, 0.02f);
+  EXPECT_NEAR(e20.kin.v, 0.085551, 2e-6);
+}
+
+namespace {
+
+// A speed step on the harness's plant (reduced dynamics with DC motors, RK4 at 1 kHz, 1440-count
+// encoders), the estimator ticking at 100 Hz with the volts it was given. Returns the
+// observer's and a 15 Hz low-pass of ds/dt's (the estimator before issue 12, computed here
+// from the same counts) effective lag: integral of (v_true - v_est) dt over the step divided by
+// the final speed [s], and the largest |v_true - v_est| after settling (t > 0.6 s) [m/s].
+struct StepFigures {
+  double obs_lag_s = 0, lpf_lag_s = 0, obs_settled_err = 0, lpf_settled_err = 0, obs_max_err = 0;
+  double v_final = 0;
+};
+
+StepFigures speed_step(const fwtest::Robot& plant_robot, const fwtest::Robot& model_robot,
+                       float volts) {
+  const rl_set_params params = fwtest::make_params(model_robot);
+  fw_model m;
+  fw_model_from_params(&params, &m);
+  fwtest::Plant plant;
+  plant.robot = plant_robot;
+  fw_estimator e;
+  fw_est_init(&e, 0, 0);
+  const fw_ins_reading ins = no_ins();
+  const double tau = 1.0 / (2 * M_PI * 15.0);
+  const double a = 0.01 / (0.01 + tau);
+  double lpf = 0;
+  int32_t last = 0;
+  StepFigures f;
+  float u[2] = {0.0f, 0.0f};
+  for (int k = 0; k < 100; ++k) {  // 1 s, the step at 0.1 s
+    for (int i = 0; i < 10; ++i) plant.step(0.001, u[0], u[1]);
+    const int32_t cl = plant.counts_left();
+    const int32_t cr = plant.counts_right();
+    fw_est_update_u(&e, &m, cl, cr, &ins, u, 0.01f);
+    const double ds = 0.5 * model_robot.r * (cl + cr - last) * 2 * M_PI / model_robot.cpr;
+    last = cl + cr;
+    lpf += a * (ds / 0.01 - lpf);
+    const double v_true = plant.v;
+    f.obs_lag_s += (v_true - e.kin.v) * 0.01;
+    f.lpf_lag_s += (v_true - lpf) * 0.01;
+    f.obs_max_err = std::max(f.obs_max_err, std::abs(v_true - e.kin.v));
+    if (k >= 60) {
+      f.obs_settled_err = std::max(f.obs_settled_err, std::abs(v_true - e.kin.v));
+      f.lpf_settled_err = std::max(f.lpf_settled_err, std::abs(v_true - lpf));
+    }
+    if (k == 9) u[0] = u[1] = volts;  // the command of this tick acts over the next step
+  }
+  f.v_final = plant.v;
+  f.obs_lag_s /= plant.v;
+  f.lpf_lag_s /= plant.v;
+  return f;
+}
+
+}  // namespace
+
+TEST(FwEstimator, ObserverFollowsASpeedStepWithMuchLessLagThanTheLowPass) {
+  // 4 V on both wheels from rest, the model exact: about 0.38 m/s after 1 s (mechanical time
+  // constant ~0.1 s). The low-pass of ds/dt lags by its time constant plus half a tick
+  // (10.6 + 5 = 15.6 ms); the observer, driven by the same volts, by under 2 ms.
+  const fwtest::Robot robot;
+  const StepFigures f = speed_step(robot, robot, 4.0f);
+  std::cout << "speed step: final " << f.v_final << " m/s, lag observer " << f.obs_lag_s * 1e3
+            << " ms, low-pass " << f.lpf_lag_s * 1e3 << " ms; max |err| observer "
+            << f.obs_max_err * 1e3 << " mm/s, settled observer " << f.obs_settled_err * 1e3
+            << " mm/s, low-pass " << f.lpf_settled_err * 1e3 << " mm/s\n";
+  EXPECT_GT(f.v_final, 0.3);
+  EXPECT_NEAR(f.lpf_lag_s, 0.0156, 0.002);
+  EXPECT_LT(std::abs(f.obs_lag_s), 0.002);
+  EXPECT_LT(std::abs(f.obs_lag_s), f.lpf_lag_s / 5);
+  // Less noise too: the counts' quantization (one count: 0.13 mm at the wheel, 6.5 mm/s per
+  // count and tick at one wheel) goes through l2 instead of 1/dt.
+  EXPECT_LT(f.obs_settled_err, f.lpf_settled_err);
+}
+
+TEST(FwEstimator, ObserverWithAWrongMotorModelHasABoundedBias) {
+  // The plant's torque constant 20 % low, mass 20 % high, rotor inertia 30 % high, resistance
+  // 10 % high, against the model told: the model's acceleration is wrong by tens of percent
+  // all through the step. The disturbance state takes it up: after settling no bias beyond the
+  // quantization, during the step a bounded error, and the lag still far below the low-pass's.
+  const fwtest::Robot model;
+  fwtest::Robot plant = model;
+  plant.kt *= 0.8;
+  plant.kb *= 0.8;
+  plant.m *= 1.2;
+  plant.jm *= 1.3;
+  plant.ra *= 1.1;
+  const StepFigures f = speed_step(plant, model, 4.0f);
+  std::cout << "wrong model: final " << f.v_final << " m/s, lag observer " << f.obs_lag_s * 1e3
+            << " ms, low-pass " << f.lpf_lag_s * 1e3 << " ms; max |err| observer "
+            << f.obs_max_err * 1e3 << " mm/s, settled observer " << f.obs_settled_err * 1e3
+            << " mm/s, low-pass " << f.lpf_settled_err * 1e3 << " mm/s\n";
+  EXPECT_LT(std::abs(f.obs_lag_s), f.lpf_lag_s / 2);
+  EXPECT_LT(f.obs_max_err, 0.1 * f.v_final);
+  EXPECT_LT(f.obs_settled_err, 0.01);
 }
 
 TEST(FwEstimator, GyroBiasIsLearnedAtRest) {

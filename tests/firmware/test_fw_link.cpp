@@ -491,18 +491,18 @@ TEST(FwLink, H2iGainsAppliedIntegralResetAtStartAndCapabilityAdvertised) {
   EXPECT_EQ(h.fw.h2i.ki, 4.0f);
   EXPECT_EQ(h.fw.h2i.fmax, 2.0f);
   // A left-over integral (as after an earlier run) is zeroed by START.
-  h.fw.h2i_state.w[0] = 1.5f;
-  h.fw.h2i_state.w[1] = -1.5f;
+  h.fw.ctl.h2i.w[0] = 1.5f;
+  h.fw.ctl.h2i.w[1] = -1.5f;
   h.setpoints(0, 10, line_samples(0, 2, 10));
   const uint16_t st = h.start(200);
   h.run_ms(1);
   ASSERT_TRUE(h.ack_for(st));
-  EXPECT_EQ(h.fw.h2i_state.w[0], 0.0f);
-  EXPECT_EQ(h.fw.h2i_state.w[1], 0.0f);
+  EXPECT_EQ(h.fw.ctl.h2i.w[0], 0.0f);
+  EXPECT_EQ(h.fw.ctl.h2i.w[1], 0.0f);
   // ARMED (before trajectory time 0): the integral is held at 0 however long it waits.
   h.run_ms(150);
   EXPECT_EQ(fw_robot_state(&h.fw), RL_ST_ARMED);
-  EXPECT_EQ(h.fw.h2i_state.w[0], 0.0f);
+  EXPECT_EQ(h.fw.ctl.h2i.w[0], 0.0f);
 }
 
 TEST(FwLink, SetGainsLengthMustMatchItsController) {

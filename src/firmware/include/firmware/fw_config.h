@@ -57,7 +57,11 @@
 #define FW_MAX_TICK_DT_PERIODS 2u
 
 /* Estimator. */
-#define FW_VEL_LPF_HZ 15.0f       /* first-order low-pass cut-off of v, omega, wheel rates */
+/* The velocity observers' error poles (fw_estimator.h): exp(-FW_VEL_OBS_RADPS dt), but never
+ * faster than exp(-FW_VEL_OBS_MAX_WT) per tick: at the 20 ms period 40 rad/s (0.8 per tick) made
+ * H2's velocity loop saturate 82 % of the time on the reference scenario, 0.4 per tick 0 %. */
+#define FW_VEL_OBS_RADPS 40.0f
+#define FW_VEL_OBS_MAX_WT 0.4f
 #define FW_HEADING_CROSSOVER 1.0f /* rad/s: crossover gyro / wheels (INS yaw not usable) */
 #define FW_REST_MS 100u           /* [ms] without an encoder count: at rest (any period) */
 #define FW_REST_BIAS_TAU_S 0.1f   /* [s] gyro bias learning at rest */

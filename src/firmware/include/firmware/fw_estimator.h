@@ -38,9 +38,25 @@
  * back in another frame, e.g. after its own reset) with o moved by that mean. Detail: |mean|
  * [mrad].
  * Position: x += ds cos(theta_mid), y += ds sin(theta_mid), theta_mid = heading mid-step.
- * Velocities: v = ds/dt, omega = g - b (INS) or dtheta_odo/dt (no reading), wheel rates dphi_i/dt,
- * each through a first-order low-pass with cut-off FW_VEL_LPF_HZ (15 Hz): y += a (x - y), a = dt /
- * (dt + 1/(2 pi fc)), about 0.49 at the 10 ms control tick. */
+ * Velocities (issue 12: they were ds/dt and the heading's rate through a 15 Hz first-order
+ * low-pass, whose lag, about 16 ms, sat next to the law's inner time constants): one observer
+ * per channel, forward (measured increment ds) and yaw (measured increment: the heading's own
+ * dtheta above, gyro + INS yaw, or the wheels' alone without a reading). Each has the states
+ * d = estimated - measured position (a residual, so that no growing position is kept in float),
+ * the rate z (v or omega) and a disturbance acceleration b (friction, model error), and is
+ * driven by the model's acceleration a from the volts applied over the step (fw_model, DESIGN.md
+ * section 3; a = 0 without a model or volts: then a plain rate tracker):
+ *   w_L,R = (v -+ R omega)/r,  tau_i = (u_i - volts_per_radps w_i) / volts_per_nm,
+ *   a_v = ((tau_R + tau_L)/r + m d omega^2) / Mbar_v,
+ *   a_w = (R (tau_R - tau_L)/r - m d v omega) / Mbar_w      (at the start of the step's v, omega)
+ *   predict  dm = d + z dt + (a + b) dt^2/2 - dq,  z += (a + b) dt
+ *   correct  z -= l2 dm,  b -= l3 dm,  d = dm - l1 dm
+ * with the steady-state gains that put the three error poles at p = exp(-min(wo dt,
+ * FW_VEL_OBS_MAX_WT)), wo = FW_VEL_OBS_RADPS, for any period: l1 = 1 - p^3, l2 = 3 (1-p)^2 (1+p)
+ * / (2 dt), l3 = (1-p)^3 / dt^2. A constant model error or friction is taken up by b: no bias at
+ * constant speed; while the speed changes the error is what b has not followed yet (bounded by the
+ * model error over wo). The wheel rates the baseline's wheel PIs use come from (v, omega):
+ * fw_est_wheel_rates. */
 #ifndef GROUND_FIRMWARE_FW_ESTIMATOR_H
 #define GROUND_FIRMWARE_FW_ESTIMATOR_H
 
@@ -56,8 +72,9 @@ extern "C" {
 #endif
 
 typedef struct fw_estimator {
-  fw_kin kin;          /* pose of A and filtered v [m/s], omega [rad/s] */
-  float wheel_rate[2]; /* filtered wheel rates, left, right [rad/s] */
+  fw_kin kin;          /* pose of A and the observers' v [m/s], omega [rad/s] */
+  float obs_d[2];      /* observers: estimated - measured position, forward [m], yaw [rad] */
+  float obs_b[2];      /* observers: disturbance acceleration [m/s^2], [rad/s^2] */
   float gyro_bias;     /* [rad/s] */
   float theta_odo;     /* odometric heading (wheels only) [rad], wrapped */
   int32_t enc[2];      /* last encoder counts, left, right */
@@ -89,6 +106,14 @@ void fw_est_reset_pose(fw_estimator* est);
  * encoder counts and the heading from the INS are tracked. */
 void fw_est_update(fw_estimator* est, const fw_model* model, int32_t enc_left, int32_t enc_right,
                    const fw_ins_reading* ins, float dt);
+
+/* The same with the volts applied to the motors over the step (left, right [V]; NULL: unknown,
+ * the observers then have no model input). */
+void fw_est_update_u(fw_estimator* est, const fw_model* model, int32_t enc_left, int32_t enc_right,
+                     const fw_ins_reading* ins, const float volts[2], float dt);
+
+/* The wheel rates (left, right [rad/s]) of the estimated (v, omega); 0, 0 without a model. */
+void fw_est_wheel_rates(const fw_estimator* est, const fw_model* model, float out[2]);
 
 #ifdef __cplusplus
 }

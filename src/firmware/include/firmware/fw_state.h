@@ -102,9 +102,13 @@ typedef struct fw_state {
   fw_model model;
   fw_h2_gains h2;
   fw_h2i_gains h2i;
-  fw_h2i_state h2i_state; /* reset at START */
   fw_kan_gains kan;
-  fw_kan_state kan_state;
+  /* The running controller's state, reset at START for the controller then configured
+   * (SET_GAINS is refused during a run, so only one of them is ever live). */
+  union {
+    fw_h2i_state h2i;
+    fw_kan_state kan;
+  } ctl;
   fw_estimator est;
   fw_run run;
   fw_setpoints sp;
