@@ -62,12 +62,20 @@ TEST(LoopCheckCli, H2SlowestModeIsTheLookaheadPointsHeading) {
 TEST(LoopCheckCli, BaselineIsCheckedTheSameWay) {
   // Kanayama's lateral error, critically damped at omega_n = v_r sqrt(ky) = 0.2 * 10 = 2 rad/s:
   // a double pole at exp(-0.01 * 2) = 0.9802 per 10 ms tick (the wheel PI loops move it a
-  // little): below the 0.99 that fails.
+  // little): below the 0.99 that fails. On the circle the wheel PIs, closed on the velocity
+  // observers' rates (issue 12), move it further: 0.9895 measured (0.9824 with the low-pass).
   const nlohmann::json j = loop_json("--controller kanayama_pi");
   EXPECT_EQ(j.at("controller"), "kanayama_pi");
   EXPECT_TRUE(j.at("pass").get<bool>());
-  for (const auto& c : j.at("cases"))
-    EXPECT_NEAR(c.at("spectral_radius").get<double>(), std::exp(-0.01 * 2), 0.005) << c.at("name");
+  for (const auto& c : j.at("cases")) {
+    const double rho = c.at("spectral_radius").get<double>();
+    if (c.at("name") == "line") {
+      EXPECT_NEAR(rho, std::exp(-0.01 * 2), 0.005);
+    } else {
+      EXPECT_GT(rho, std::exp(-0.01 * 2) - 0.005) << c.at("name");
+      EXPECT_LT(rho, 0.99) << c.at("name");
+    }
+  }
   // A threshold below it fails it, with the reason named.
   const Result r = ground("gains " + kGains + " --controller kanayama_pi --threshold 0.98");
   EXPECT_EQ(r.code, 1);
@@ -83,18 +91,28 @@ TEST(LoopCheckCli, TwentyFiveHertzFails) {
   EXPECT_THAT(r.out, HasSubstr("  [FAIL] line ("));
   EXPECT_THAT(r.out, HasSubstr("  [FAIL] circle ("));
   EXPECT_THAT(r.out, HasSubstr("saturated ("));
-  EXPECT_THAT(r.out, HasSubstr("circle: unstable (max |lambda|"));
+  // With the velocity observers (issue 12) the line is the unstable one (1.024), the circle
+  // saturated (before them: the circle unstable, 1.002).
+  EXPECT_THAT(r.out, HasSubstr("line: unstable (max |lambda|"));
 }
 
 TEST(LoopCheckCli, OneTickOfActuationDelayFails) {
+  // With the velocity observers (issue 12) H2 on the circle passes one tick of delay (0.973,
+  // unsaturated; the reference robot runs it with 0 % of the ticks saturated) and the line
+  // fails as unstable (1.018); with the 15 Hz low-pass both saturated.
   const nlohmann::json j = loop_json("--actuation-delay-ticks 1");
   EXPECT_FALSE(j.at("pass").get<bool>());
   EXPECT_EQ(j.at("actuation_delay_ms").get<double>(), 10.0);
   for (const auto& c : j.at("cases")) {
-    EXPECT_FALSE(c.at("pass").get<bool>()) << c.at("name");
-    EXPECT_GT(c.at("saturated_ticks").get<int>(), 0);
+    if (c.at("name") == "line") {
+      EXPECT_FALSE(c.at("pass").get<bool>());
+      EXPECT_GE(c.at("spectral_radius").get<double>(), 1.0);
+    } else {
+      EXPECT_TRUE(c.at("pass").get<bool>()) << c.at("name");
+      EXPECT_EQ(c.at("saturated_ticks").get<int>(), 0);
+    }
   }
-  EXPECT_THAT(j.at("reason").get<std::string>(), HasSubstr("line: saturated ("));
+  EXPECT_THAT(j.at("reason").get<std::string>(), HasSubstr("line: unstable ("));
   // The same in ms.
   const Result r = ground("gains " + kGains + " --actuation-delay-ms 10");
   EXPECT_EQ(r.code, 1);
