@@ -1,10 +1,14 @@
 #!/usr/bin/env python3
 """Identification figures (issue 14): on the emulator, where the truth is known.
 
-1. `ground tx --traj ident --emulate --scenario small_left_wheel --log ident.glog` (the reference
-   scenario's deviations plus the left wheel 3 % small), then `ground identify ident.glog -o
-   new.json --json`: each estimate against the true plant (robot.json with the scenario's scale
-   factors applied), as a table (true value, estimate, uncertainty, error).
+1. `ground tx --traj ident --emulate --scenario small_left_wheel --log ident.glog` (the reference scenario's deviations plus the left wheel 3 % small) and a 2 m
+   line (`--traj line --length 2 --log line.glog --truth-log line_truth.glog`), then `ground
+   identify ident.glog line.glog --measured-distance - --measured-distance D -o new.json
+   --json`: each estimate against the true plant (robot.json with the scenario's scale factors
+   applied), as a table (true value, estimate, uncertainty, error). D is the "tape measurement"
+   of the length scale: the true straight-line distance of the axle midpoint from the first to
+   the last TRUTH record of the line's truth log, plus a tape error of TAPE_ERROR_M (2 mm, the
+   documented uncertainty, one sign: added).
 2. The true RMS tracking error on the circle and the square (`ground bench`, h2, after settling)
    of three models of the same true plant: the input robot.json (the model not told), the
    identified new.json and the exact model (robot.json describing the true plant as far as
@@ -15,7 +19,7 @@
 
 usage: tests/bench/ident_figures.py BUILD/ground [OUTDIR]
 """
-import json, os, re, subprocess, sys
+import json, math, os, re, struct, subprocess, sys
 
 GROUND = sys.argv[1]
 OUT = sys.argv[2] if len(sys.argv) > 2 else "/tmp/ident_figures"
@@ -53,11 +57,12 @@ T = {
 rbar = 0.5 * (T["r_left"] + T["r_right"])
 kbar = 0.5 * (T["k_left"] + T["k_right"])
 k0 = robot["motor"]["torque_constant_nm_a"]
-# What identify estimates, true values (its length scale: the input's mean radius is kept, so
-# its radius-dependent figures are those of a robot with that mean radius: see README).
+TAPE_ERROR_M = 0.002
+# What identify estimates, true values (with the measured distance, the true mean radius).
 truth = {
+    "wheel_radius_m": rbar,
     "wheel_radius_ratio": T["r_left"] / T["r_right"],
-    "half_track_m": T["half"] * robot["wheel_radius_m"] / rbar,
+    "half_track_m": T["half"],
     "motor_scale_left": T["k_left"] / k0,
     "motor_scale_right": T["k_right"] / k0,
     "effective_mass_kg": T["mass"] + N * N * T["jm"] * (1 / T["r_left"] ** 2 + 1 / T["r_right"] ** 2),
@@ -75,11 +80,51 @@ def run(args, check=True):
     return p
 
 
+def cobs_decode(b):
+    out, i = bytearray(), 0
+    while i < len(b):
+        c = b[i]
+        out += b[i + 1:i + c]
+        i += c
+        if c < 255 and i < len(b):
+            out.append(0)
+    return bytes(out)
+
+
+def truth_distance(path):
+    """Start-to-end straight-line distance of the axle midpoint in a truth log (LOGFORMAT.md)."""
+    data = open(path, "rb").read()
+    (json_len,) = struct.unpack_from("<I", data, 12)
+    pts = []
+    for rec in data[16 + json_len + 4:].split(b"\0"):
+        if not rec:
+            continue
+        r = cobs_decode(rec)
+        if r[0] != 4:
+            continue
+        t, x, y = struct.unpack_from("<3d", r, 11)
+        pts.append((x, y))
+    return math.hypot(pts[-1][0] - pts[0][0], pts[-1][1] - pts[0][1])
+
+
 log = os.path.join(OUT, "ident.glog")
+line = os.path.join(OUT, "line.glog")
+tlog = os.path.join(OUT, "line_truth.glog")
 new = os.path.join(OUT, "new.json")
+for f in (log, line, tlog):
+    if os.path.exists(f):
+        os.remove(f)
 run(["tx", "--traj", "ident", "--emulate", "--scenario", "small_left_wheel", "--log", log, "-q"])
-ident = json.loads(run(["identify", log, "-o", new, "--json"]).stdout)
+# The ident run ends 0.23 m from its start: the length scale comes from a 2 m line.
+run(["tx", "--traj", "line", "--length", "2", "--emulate", "--scenario", "small_left_wheel",
+     "--log", line, "--truth-log", tlog, "-q"])
+dist = truth_distance(tlog)
+measured = dist + TAPE_ERROR_M
+ident = json.loads(run(["identify", log, line, "--measured-distance", "-", "--measured-distance",
+                        f"{measured:.4f}", "-o", new, "--json"]).stdout)
 print("## identify on small_left_wheel (ground tx --traj ident --emulate)\n")
+print(f"length scale: true start-to-end distance {dist:.4f} m (truth log), measured "
+      f"{measured:.4f} m (a tape error of {TAPE_ERROR_M * 1e3:g} mm added)\n")
 print("| parameter | true | estimate | sigma | error |")
 print("|---|---|---|---|---|")
 for e in ident["estimates"]:
@@ -90,6 +135,12 @@ for e in ident["estimates"]:
     else:
         print(f"| {e['name']} | {t:.6g} | not identified | | {e['why']} |")
 print(f"\nfit residuals: yaw {ident['yaw_rms_rad']:.4g} rad, wheels {ident['wheel_rms_rad']:.4g} rad\n")
+if ident.get("accel_radius_m"):
+    a, sa = ident["accel_radius_m"], ident["accel_radius_sigma_m"]
+    print(f"length scale from the INS acceleration (reported only): wheel_radius_m {a:.6g} +- "
+          f"{sa:.2g} m, error {(a - rbar) / rbar * 100:+.2f} % (sigma {sa / a * 100:.2f} %); "
+          f"from the measured distance: "
+          f"{(next(e['value'] for e in ident['estimates'] if e['name'] == 'wheel_radius_m') - rbar) / rbar * 100:+.3f} %\n")
 
 
 def scenario_for(model, name):
@@ -130,20 +181,40 @@ exact["wheel_radius_m"] = rbar
 exact["half_track_m"] = T["half"]
 exact_path = os.path.join(OUT, "exact.json")
 json.dump(exact, open(exact_path, "w"), indent=2)
-models = {"input": os.path.join(SRC, "config/robot.json"), "identified": new, "exact": exact_path}
+# The same logs without the measured distance: the input's radius kept (what identify did
+# before --measured-distance).
+kept = os.path.join(OUT, "new_kept.json")
+run(["identify", log, line, "-o", kept, "--json"])
+models = {"input": os.path.join(SRC, "config/robot.json"), "identified, radius kept": kept,
+          "identified": new, "exact": exact_path}
+# The scenario's seed (7) and seeds 1..8: one seed's circle is mostly the INS yaw noise's draw.
+SEEDS = list(range(1, 9))
 rms = {}
 for name, path in models.items():
-    sc = scenario_for(load_jsonc(path), name)
+    sc = scenario_for(load_jsonc(path), name.replace(", ", "_").replace(" ", "_"))
     for traj in ["circle", "square"]:
-        p = run(["tx", "--traj", traj, "--emulate", "--scenario", sc, "--robot", path,
-                 "--controller", "h2", "--json", "-q"])
-        j = json.loads(p.stdout)
-        rms[(name, traj)] = j["tracking"]["true_rms_err_m"] * 1e3
+        for seed in [None] + SEEDS:
+            p = run(["tx", "--traj", traj, "--emulate", "--scenario", sc, "--robot", path,
+                     "--controller", "h2", "--json", "-q"] +
+                    ([] if seed is None else ["--seed", str(seed)]))
+            j = json.loads(p.stdout)
+            rms[(name, traj, seed)] = j["tracking"]["true_rms_err_m"] * 1e3
+
+
+def mean(name, traj):
+    return sum(rms[(name, traj, s)] for s in SEEDS) / len(SEEDS)
+
+
 print("## true RMS after settling [mm], h2, the same true plant (small_left_wheel)\n")
-print("| model | circle | square |")
-print("|---|---|---|")
+print(f"seed 7 (the scenario's) and the mean over seeds {SEEDS[0]}..{SEEDS[-1]} (`--seed N`)\n")
+print("| model | circle, seed 7 | square, seed 7 | circle, mean | square, mean |")
+print("|---|---|---|---|---|")
 for name in models:
-    print(f"| {name} | {rms[(name, 'circle')]:.3f} | {rms[(name, 'square')]:.3f} |")
+    print(f"| {name} | {rms[(name, 'circle', None)]:.3f} | {rms[(name, 'square', None)]:.3f} | "
+          f"{mean(name, 'circle'):.3f} | {mean(name, 'square'):.3f} |")
 for traj in ["circle", "square"]:
-    ratio = rms[("identified", traj)] / rms[("exact", traj)]
-    print(f"\n{traj}: identified / exact = {ratio:.3f} ({'within' if abs(ratio - 1) <= 0.2 else 'NOT within'} 20 %)")
+    r7 = rms[("identified", traj, None)] / rms[("exact", traj, None)]
+    rm = mean("identified", traj) / mean("exact", traj)
+    verdict = lambda r: "within" if r <= 1.2 else "NOT within"
+    print(f"\n{traj}: identified / exact = {r7:.3f} on seed 7, {rm:.3f} on the mean "
+          f"({verdict(rm)} 20 % above the exact model's)")
