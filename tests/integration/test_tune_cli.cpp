@@ -131,8 +131,16 @@ TEST(Tune, ImprovesPoorGainsWritesProvenanceAndIsTheSameWhateverTheJobs) {
 // written (and `ground gains` at 2 ms of delay fails it, exit 1); with it nothing is written
 // (exit 1). With a budget of 8 the written point is one that passes: `ground gains` exit 0.
 TEST(Tune, APointThatFailsTheLoopCheckIsNeverWritten) {
+  // The start: the default gains with alpha2 0.06 (stiffer than the default's 0.08), which fail
+  // the check at all_effects' 2 ms of delay on the circle (0.9946, nearly unstable). (The default
+  // gains themselves did, 0.9906 on the line, until issue 12's velocity observers: now 0.9813.)
   const std::string dir = test_dir();
-  const std::string gains = std::string(GROUND_SOURCE_DIR) + "/config/gains.json";
+  const std::string gains = dir + "/stiff.json";
+  write_file(gains, R"({"controller": "h2i",
+    "h2": {"alpha2": 0.06, "g211": 1.0, "G222": [[24.0, 0.0], [0.0, 24.0]],
+           "G212": [[0.0, 0.0], [0.0, 0.0]]},
+    "kanayama": {"kx": 4.0, "ky": 100.0, "ktheta": 20.0}, "pi": {"kp": 0.5, "ki": 7.0},
+    "h2i": {"ki": 10.0, "fmax": 5.0}})");
   auto tune = [&](const std::string& out, const std::string& budget, bool check) {
     std::vector<std::string> a{
         "tune",   "--controller", "h2i",  "--start", gains, "--scenario", "all_effects", "--traj",
@@ -158,7 +166,7 @@ TEST(Tune, APointThatFailsTheLoopCheckIsNeverWritten) {
   const nlohmann::json j1 = nlohmann::json::parse(con1.out);
   EXPECT_FALSE(j1.at("start").at("feasible").get<bool>());
   EXPECT_THAT(j1.at("start").at("reason").get<std::string>(),
-              StartsWith("discrete-time loop check: line: nearly unstable (max |lambda| 0.99"));
+              StartsWith("discrete-time loop check: circle: nearly unstable (max |lambda| 0.99"));
   EXPECT_EQ(j1.at("loop_check").at("actuation_delay_ms"), 2.0);  // the scenario's
   EXPECT_TRUE(j1.at("output").is_null());
   // A budget of 8: what is written passes the check; every point that failed it was simulated
