@@ -78,8 +78,8 @@ TEST(IdentifyCli, RecoversTheTruthFromAnEmulatedIdentRun) {
        {Want{"wheel_radius_ratio", t.ratio, 0.003}, Want{"half_track_m", t.half, 0.05},
         Want{"motor_scale_left", t.k_left, 0.05}, Want{"motor_scale_right", t.k_right, 0.05},
         Want{"effective_mass_kg", t.meff, 0.05}, Want{"effective_inertia_kgm2", t.ieff, 0.05},
-        // 6 %, not the issue's 5 %: since the velocity observers (issue 12) the ident run's
-        // closed loop gives +5.1 % (+4.07 % with the 15 Hz low-pass); README, ident table.
+        // 6 %, not the issue's 5 %: since the velocity observers (issue 12) this fit of the
+        // ident run alone gives +5.1 % (+4.07 % with the 15 Hz low-pass); README, ident table.
         Want{"coulomb_friction_nm", t.coulomb, 0.06}}) {
     const nlohmann::json* e = estimate(j, w.name);
     ASSERT_NE(e, nullptr) << w.name;
