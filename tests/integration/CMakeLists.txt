@@ -18,9 +18,13 @@ ground_add_test(NAME test_integration_bad_input SOURCES test_tx_bad_input.cpp
 ground_cxx_target(test_integration_bad_input)
 add_dependencies(test_integration_bad_input ground)
 
-# Two processes over a real pty, in real time (about 35 s of runs in all).
+# Two processes over a real pty, in real time (about 35 s of runs in all). SERIAL: several of
+# these kill the emulator and let tx reopen its pty by path (/dev/pts/N) for seconds; the kernel
+# gives a freed pty number to the next pty opened, so a pty test running beside them (this
+# executable's or another's) had its emulator taken over by their reopening tx (seen in CI:
+# "link reopened: handshake again" in one test, "busy: ... held by pid N (ground)" in three).
 ground_add_test(NAME test_integration_pty SOURCES test_tx_pty.cpp
-  LIBS itest_support ground::emu LABELS integration TIMEOUT 90)
+  LIBS itest_support ground::emu LABELS integration TIMEOUT 90 SERIAL)
 ground_cxx_target(test_integration_pty)
 add_dependencies(test_integration_pty ground)
 
