@@ -477,6 +477,10 @@ void Session::on_timer(Micros now) {
       if (phase_ == Phase::kDone) return;
     }
     if (due(Timer::kPhaseDeadline, now)) {
+      // A deadline fires once: left set, a running phase whose TRAJ_DONE had come (nothing to
+      // do at its deadline) kept it due, and schedule() woke the session every microsecond
+      // until the phase changed (found by fuzz_session: 5.8 M wake-ups in 16 s of run).
+      timers_.stop(Timer::kPhaseDeadline);
       phase_deadline(now);
       if (phase_ == Phase::kDone) return;
     }

@@ -141,6 +141,33 @@ TEST(Deadlines, TrajDoneWaitHasItsOwnDeadline) {
   EXPECT_EQ(s.phase(), Phase::kStopping);
 }
 
+TEST(Deadlines, TheRunningDeadlineFiresOnceWhenTrajDoneCameEarly) {
+  // A robot that reports TRAJ_DONE while the reference is not all sent yet (the session keeps
+  // streaming until it is) and is still RUNNING at the running phase's deadline: nothing is
+  // due then, and the deadline must not stay due. Before, it did, and schedule() asked for a
+  // wake-up 1 us later until the phase changed (fuzz_session: 5.8 M wake-ups in 16 s of run).
+  SessionConfig cfg = plain_config();
+  Session s(cfg);
+  Peer p(s);
+  to_running(s, p);
+  const Micros deadline = 100 * kMs + Micros{cfg.start_delay_ms} * 1000 +
+                          static_cast<Micros>(s.segment().duration() * 1e6) + cfg.done_timeout_us;
+  int wakeups_near = 0;  // from 1 s before the deadline to 1 s after it
+  for (Micros t = 120 * kMs; t < deadline + kSec && !s.done(); t += 20 * kMs) {
+    while (s.next_wakeup() <= t && !s.done()) {
+      const Micros w = s.next_wakeup();
+      s.on_timer(w);
+      if (w >= deadline - kSec) ++wakeups_near;
+    }
+    p.drain(t);
+    p.send(Peer::telemetry(RL_ST_RUNNING, 27, 5, 1.0, RL_TF_TRAJ_DONE), t);
+    p.drain(t);
+  }
+  EXPECT_EQ(s.phase(), Phase::kRunning) << "the robot said done, not all was sent: still running";
+  // 2 s: a wake-up per top-up and heartbeat (20-100 ms), retries and pings: far below 1000.
+  EXPECT_LT(wakeups_near, 1000);
+}
+
 // ---- a refused SETPOINTS --------------------------------------------------------------------
 
 TEST(SetpointsNack, DuringPrefillEndsRefusedWithTheRobotsReason) {
