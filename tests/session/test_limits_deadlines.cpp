@@ -27,6 +27,13 @@ void to_running(Session& s, Peer& p) {
   ASSERT_EQ(s.phase(), Phase::kRunning);
 }
 
+// The running phase's deadline of a session to_running() started: start_delay + duration +
+// done_timeout after START's ACK (100 ms).
+Micros running_deadline(const Session& s, const SessionConfig& cfg) {
+  return 100 * kMs + Micros{cfg.start_delay_ms} * 1000 +
+         static_cast<Micros>(s.segment().duration() * 1e6) + cfg.done_timeout_us;
+}
+
 bool running_past_s(const Session& s, double t_s) {
   return s.phase() == Phase::kRunning && s.track().traj_time_s > t_s;
 }
@@ -122,8 +129,7 @@ TEST(Deadlines, TrajDoneWaitHasItsOwnDeadline) {
   Session s(cfg);
   Peer p(s);
   to_running(s, p);
-  const Micros deadline = 100 * kMs + Micros{cfg.start_delay_ms} * 1000 +
-                          static_cast<Micros>(s.segment().duration() * 1e6) + cfg.done_timeout_us;
+  const Micros deadline = running_deadline(s, cfg);
   Micros stop_at = -1;
   for (Micros t = 120 * kMs; t < deadline + 2 * kSec; t += 20 * kMs) {
     p.advance(t);
@@ -150,8 +156,7 @@ TEST(Deadlines, TheRunningDeadlineFiresOnceWhenTrajDoneCameEarly) {
   Session s(cfg);
   Peer p(s);
   to_running(s, p);
-  const Micros deadline = 100 * kMs + Micros{cfg.start_delay_ms} * 1000 +
-                          static_cast<Micros>(s.segment().duration() * 1e6) + cfg.done_timeout_us;
+  const Micros deadline = running_deadline(s, cfg);
   int wakeups_near = 0;  // from 1 s before the deadline to 1 s after it
   for (Micros t = 120 * kMs; t < deadline + kSec && !s.done(); t += 20 * kMs) {
     while (s.next_wakeup() <= t && !s.done()) {
