@@ -36,6 +36,7 @@
 #include <string>
 #include <vector>
 
+#include "ground/session/budget.hpp"
 #include "ground/session/link_meter.hpp"
 #include "ground/session/requests.hpp"
 #include "ground/session/resume.hpp"
@@ -98,6 +99,14 @@ struct SessionConfig {
   // @throws ConfigError naming the field when a value is unusable.
   void validate() const;
 };
+
+// The link plan (PROTOCOL.md 9) for cfg's wanted telemetry period, sample period, frame size and
+// top-up interval on a line of byte_rate each way (max_sample_period_ms: the coarsest sample
+// period allowed), applied to cfg: those four and link_byte_rate; a plan that changed them also
+// lengthens lead_s so that a lost sample is found (two telemetry periods) and resent (a frame's
+// time) before the robot needs it. Empty, cfg unchanged and `why` set when no choice fits.
+std::optional<detail::LinkPlan> plan_session_link(SessionConfig& cfg, double byte_rate,
+                                                  unsigned max_sample_period_ms, std::string& why);
 
 enum class Phase {
   kIdle,      // start() not called yet

@@ -118,27 +118,11 @@ void run_tx(const TxArgs& a, Context& ctx) {
   // The link plan (PROTOCOL.md 9): periods and frames so that each direction stays within half
   // the line; refused before anything is opened when no allowed choice fits.
   std::string rate_source;
-  detail::PlanRequest pr;
-  pr.byte_rate = link_byte_rate(a.link_rate_bps, target, rate_source);
-  pr.telemetry_period_ms = cfg.params.telemetry_period_ms;
-  pr.sample_period_ms = cfg.period_ms;
-  pr.samples_per_frame = cfg.samples_per_frame;
-  pr.send_interval_s = static_cast<double>(cfg.send_interval_us) / 1e6;
-  pr.max_sample_period_ms = std::max(100u, a.period_ms);
+  const double byte_rate = link_byte_rate(a.link_rate_bps, target, rate_source);
   std::string why;
-  const std::optional<detail::LinkPlan> plan = detail::plan_link(pr, why);
+  const std::optional<detail::LinkPlan> plan =
+      plan_session_link(cfg, byte_rate, std::max(100u, a.period_ms), why);
   if (!plan) throw Exit(kExitUsage, fmt::format("link budget ({}): {}", rate_source, why));
-  cfg.params.telemetry_period_ms = static_cast<std::uint16_t>(plan->traffic.telemetry_period_ms);
-  cfg.period_ms = static_cast<std::uint16_t>(plan->traffic.sample_period_ms);
-  cfg.samples_per_frame = plan->traffic.samples_per_frame;
-  cfg.send_interval_us = static_cast<Micros>(plan->traffic.send_interval_s * 1e6);
-  cfg.link_byte_rate = plan->byte_rate;
-  if (plan->changed) {
-    // A lost sample must be found (two telemetry periods) and resent (a frame's time) before
-    // the robot needs it.
-    cfg.lead_s = std::max(a.lead_s, 2.0 * plan->traffic.telemetry_period_ms / 1000.0 +
-                                        plan->traffic.send_interval_s + 0.2);
-  }
   cfg.start_delay_ms = static_cast<std::uint16_t>(a.start_delay_ms);
   cfg.align_s = a.align_s;
   cfg.stop_decel_mps2 = a.stop_decel;

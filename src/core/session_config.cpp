@@ -1,4 +1,6 @@
 // The session's configuration check and the names of its phases and outcomes.
+#include <algorithm>
+#include <optional>
 #include <string>
 
 #include <fmt/core.h>
@@ -79,6 +81,29 @@ void SessionConfig::validate() const {
   if (const rl_nack_reason r = rl_check_gains(&gains, &field); r != RL_NACK_NONE)
     bad(fmt::format("gain '{}' is not accepted by the protocol's safe bounds: {}",
                     rl_gains_field_name(field), rl_nack_reason_text(r)));
+}
+
+std::optional<detail::LinkPlan> plan_session_link(SessionConfig& cfg, double byte_rate,
+                                                  unsigned max_sample_period_ms, std::string& why) {
+  detail::PlanRequest pr;
+  pr.byte_rate = byte_rate;
+  pr.telemetry_period_ms = cfg.params.telemetry_period_ms;
+  pr.sample_period_ms = cfg.period_ms;
+  pr.samples_per_frame = cfg.samples_per_frame;
+  pr.send_interval_s = static_cast<double>(cfg.send_interval_us) / 1e6;
+  pr.max_sample_period_ms = max_sample_period_ms;
+  std::optional<detail::LinkPlan> plan = detail::plan_link(pr, why);
+  if (!plan) return plan;
+  cfg.params.telemetry_period_ms = static_cast<std::uint16_t>(plan->traffic.telemetry_period_ms);
+  cfg.period_ms = static_cast<std::uint16_t>(plan->traffic.sample_period_ms);
+  cfg.samples_per_frame = plan->traffic.samples_per_frame;
+  cfg.send_interval_us = static_cast<Micros>(plan->traffic.send_interval_s * 1e6);
+  cfg.link_byte_rate = plan->byte_rate;
+  if (plan->changed) {
+    cfg.lead_s = std::max(cfg.lead_s, 2.0 * plan->traffic.telemetry_period_ms / 1000.0 +
+                                          plan->traffic.send_interval_s + 0.2);
+  }
+  return plan;
 }
 
 }  // namespace ground

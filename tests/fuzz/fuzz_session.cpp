@@ -56,20 +56,10 @@ ground::SessionConfig make_config() {
   };
   cfg.params = ground::to_wire(robot);
   cfg.gains = ground::to_wire(gains);
-  ground::detail::PlanRequest pr;
-  pr.byte_rate = ground::detail::serial_byte_rate(115200);
-  pr.telemetry_period_ms = cfg.params.telemetry_period_ms;
-  pr.sample_period_ms = cfg.period_ms;
-  pr.samples_per_frame = cfg.samples_per_frame;
-  pr.send_interval_s = static_cast<double>(cfg.send_interval_us) / 1e6;
   std::string why;
-  const std::optional<ground::detail::LinkPlan> plan = ground::detail::plan_link(pr, why);
-  if (!plan) throw ground::ConfigError("link plan: " + why);
-  cfg.params.telemetry_period_ms = static_cast<std::uint16_t>(plan->traffic.telemetry_period_ms);
-  cfg.period_ms = static_cast<std::uint16_t>(plan->traffic.sample_period_ms);
-  cfg.samples_per_frame = plan->traffic.samples_per_frame;
-  cfg.send_interval_us = static_cast<ground::Micros>(plan->traffic.send_interval_s * 1e6);
-  cfg.link_byte_rate = plan->byte_rate;
+  if (!ground::plan_session_link(cfg, ground::detail::serial_byte_rate(115200),
+                                 ground::detail::PlanRequest{}.max_sample_period_ms, why))
+    throw ground::ConfigError("link plan: " + why);
   cfg.tool_major = static_cast<std::uint8_t>(ground::kVersionMajor);
   cfg.tool_minor = static_cast<std::uint8_t>(ground::kVersionMinor);
   cfg.session_id = 1;
