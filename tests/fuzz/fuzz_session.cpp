@@ -9,8 +9,9 @@
 // session sends or when); 2:
 // time passes (arg * 7 ms) with the session's timers run; 3: a link event (lost, reopened,
 // abandoned, stop, estop by arg).
-// Checks: no crash, no sanitizer report, the session's output decodes as frames, and after the
-// input the session ends within a bounded amount of further virtual time.
+// Checks: no crash, no sanitizer report, the session's output decodes as frames, the session
+// never spins (at most one timer wake-up per 200 us of virtual time, after an allowance of 200),
+// and after the input the session ends within a bounded amount of further virtual time.
 #include <algorithm>
 #include <array>
 #include <cstddef>
@@ -65,6 +66,10 @@ ground::SessionConfig make_config() {
   cfg.session_id = 1;
   return cfg;
 }
+
+// The spin check of run_timers: wake-ups <= kWakeupAllowance + virtual time / spacing.
+constexpr std::uint64_t kWakeupAllowance = 200;
+constexpr std::uint64_t kMinWakeupSpacingUs = 200;
 
 }  // namespace
 
@@ -134,11 +139,23 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   s.start(now);
   drain();
   std::uint64_t wakeups = 0;
+  // A session that wakes far more often than its timers ask for is spinning (the running-phase
+  // deadline that stayed due, 2b4a960, woke it every microsecond): its input still ends, so
+  // libFuzzer would not see it. Its fastest timer is a few milliseconds, so more than one
+  // wake-up per 200 us of virtual time (plus a start-up allowance) is a finding.
   auto run_timers = [&](ground::Micros until) {
     while (!s.done() && s.next_wakeup() <= until) {
       now = std::max(now, s.next_wakeup());
       s.on_timer(now);
       ++wakeups;
+      if (wakeups > kWakeupAllowance + static_cast<std::uint64_t>(now) / kMinWakeupSpacingUs) {
+        std::fprintf(stderr,
+                     "fuzz_session: the session spins: %llu wake-ups in %.6f s of virtual time "
+                     "(phase %s)\n",
+                     static_cast<unsigned long long>(wakeups), static_cast<double>(now) / 1e6,
+                     ground::phase_name(s.phase()));
+        std::abort();
+      }
       drain();
     }
     if (!s.done()) now = std::max(now, until);
