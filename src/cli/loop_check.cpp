@@ -7,10 +7,17 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <exception>
+#include <functional>
 #include <memory>
 #include <mutex>
+#include <numbers>
 #include <thread>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 
 #include "ground/emu/inprocess.hpp"
 #include "ground/emu/robot.hpp"
@@ -139,15 +146,83 @@ struct CaseTraces {
   Trace nom, pl, pr;
 };
 
-LoopCase check_case(const std::string& name, const Setup& su, const LoopCheckOptions& opt,
-                    const CaseTraces& traces) {
+// Markov parameters Y_k = (y_k(pulsed) - y_k(nominal)) / volts, k = 1..N (the traces' length),
+// with C's difference rotated into the nominal's heading.
+std::vector<Eigen::MatrixXd> markov(const CaseTraces& t, double volts) {
+  const std::size_t N = t.nom.y.size() - 1;
+  std::vector<Eigen::MatrixXd> Y(N, Eigen::MatrixXd::Zero(kOutputs, 2));
+  for (int w = 0; w < 2; ++w) {
+    const Trace& p = w == 0 ? t.pl : t.pr;
+    for (std::size_t k = 1; k <= N; ++k) {
+      const Sample& a = p.y[k];
+      const Sample& b = t.nom.y[k];
+      const double c = std::cos(t.nom.theta[k]), s = std::sin(t.nom.theta[k]);
+      const double dx = a[0] - b[0], dy = a[1] - b[1];
+      Eigen::VectorXd d(kOutputs);
+      d << c * dx + s * dy, -s * dx + c * dy, a[2] - b[2], a[3] - b[3], a[4] - b[4], a[5] - b[5],
+          a[6] - b[6];
+      Y[k - 1].col(w) = d / volts;
+    }
+  }
+  return Y;
+}
+
+// RMS of the (scaled) Markov parameters over k in (to - n, to].
+double window_rms(const std::vector<Eigen::MatrixXd>& Y, const Eigen::VectorXd& scale, int to,
+                  int n) {
+  double e = 0;
+  for (int k = to - n; k < to; ++k)
+    e += (scale.asDiagonal() * Y[static_cast<std::size_t>(k)]).squaredNorm();
+  return std::sqrt(e / n);
+}
+
+// Each mode's share of the response: the energy of its own term C v_i lambda_i^(k-1) w_i^T B over
+// the N Markov parameters, over the response's energy (A = V diag(lambda) V^-1, w_i^T the rows
+// of V^-1). Not finite (a defective A): infinity, which counts as carried.
+std::vector<double> energy_shares(const EraModel& m, const std::vector<Eigen::MatrixXd>& Y) {
+  std::vector<double> out;
+  if (m.order == 0) return out;
+  const Eigen::EigenSolver<Eigen::MatrixXd> es(m.A, true);
+  const Eigen::MatrixXcd V = es.eigenvectors();
+  const Eigen::MatrixXcd W = V.fullPivLu().inverse();
+  double total = 0;
+  for (const auto& y : Y) total += y.squaredNorm();
+  for (Eigen::Index i = 0; i < m.A.rows(); ++i) {
+    const double lam2 = std::norm(es.eigenvalues()(i));
+    const double cv = (m.C.cast<std::complex<double>>() * V.col(i)).squaredNorm();
+    const double wb = (W.row(i) * m.B.cast<std::complex<double>>()).squaredNorm();
+    double sum = 0, p = 1;
+    for (std::size_t k = 0; k < Y.size(); ++k, p *= lam2) sum += p;
+    const double share = total > 0 ? cv * wb * sum / total : 0.0;
+    out.push_back(std::isfinite(share) ? share : HUGE_VAL);
+  }
+  return out;
+}
+
+// What a case's runs gave: the report so far, and what the judgement needs of them.
+struct Analysis {
   LoopCase out;
+  Eigen::VectorXd scale;  // per-output 1 / RMS of the response
+  struct Pole {
+    double magnitude;
+    bool weak, oscillates;  // analyse()
+  };
+  std::vector<Pole> growth;  // the fitted |lambda| >= 1 (to confirm by the longer runs)
+  double judged = 0;         // max |lambda| of the resolved modes the response carries
+  bool linear = false;       // no run saturated, none faulted
+};
+
+Analysis analyse(const std::string& name, const Setup& su, const LoopCheckOptions& opt,
+                 const CaseTraces& traces, double pulse_v) {
+  Analysis an;
+  LoopCase& out = an.out;
   out.name = name;
   {
     const Pose2 origin{};
     out.what = make_trajectory(su.spec, &origin)->describe();
   }
   out.ticks = su.ticks;
+  out.pulse_v = pulse_v;
   const Trace& nom = traces.nom;
   const Trace& pl = traces.pl;
   const Trace& pr = traces.pr;
@@ -155,7 +230,7 @@ LoopCase check_case(const std::string& name, const Setup& su, const LoopCheckOpt
   out.saturated_ticks = nom.saturated_ticks + pl.saturated_ticks + pr.saturated_ticks;
   if (!nom.running || !pl.running || !pr.running) {
     out.failures.push_back("faulted (the robot was not running the trajectory through the window)");
-    return out;
+    return an;
   }
   if (!(nom.max_err_m <= opt.diverged_m)) {
     out.failures.push_back(fmt::format("diverged (nominal true error {:.3g} m > {:.3g} m)",
@@ -167,23 +242,8 @@ LoopCase check_case(const std::string& name, const Setup& su, const LoopCheckOpt
                     "supply: not the linear loop)",
                     out.saturated_ticks, 3 * (su.ticks + 1)));
   }
-  // Markov parameters Y_k = (y_k(pulsed) - y_k(nominal)) / volts, k = 1..N.
   const int N = su.ticks;
-  std::vector<Eigen::MatrixXd> Y(static_cast<std::size_t>(N), Eigen::MatrixXd::Zero(kOutputs, 2));
-  for (int w = 0; w < 2; ++w) {
-    const Trace& p = w == 0 ? pl : pr;
-    for (int k = 1; k <= N; ++k) {
-      const auto ks = static_cast<std::size_t>(k);
-      const Sample& a = p.y[ks];
-      const Sample& b = nom.y[ks];
-      const double c = std::cos(nom.theta[ks]), s = std::sin(nom.theta[ks]);
-      const double dx = a[0] - b[0], dy = a[1] - b[1];
-      Eigen::VectorXd d(kOutputs);
-      d << c * dx + s * dy, -s * dx + c * dy, a[2] - b[2], a[3] - b[3], a[4] - b[4], a[5] - b[5],
-          a[6] - b[6];
-      Y[ks - 1].col(w) = d / opt.pulse_v;
-    }
-  }
+  std::vector<Eigen::MatrixXd> Y = markov(traces, pulse_v);
   // Each output scaled by its RMS over the response: metres, radians and volts alike.
   Eigen::VectorXd rms = Eigen::VectorXd::Zero(kOutputs);
   for (const auto& y : Y) rms += y.rowwise().squaredNorm();
@@ -191,35 +251,152 @@ LoopCase check_case(const std::string& name, const Setup& su, const LoopCheckOpt
     const double r = std::sqrt(rms(i) / (2.0 * N));
     rms(i) = r > 0 ? 1.0 / r : 0.0;
   }
+  an.scale = rms;
   for (auto& y : Y) y = rms.asDiagonal() * y;
   EraOptions eo;
   eo.rows = eo.cols = std::min(60, (N - 1) / 2);
   eo.max_order = std::min(24, 2 * eo.cols);
   const EraModel m = era(Y, eo);
-  out.eigenvalues = m.eigenvalues;
   out.order = m.order;
   out.fit_residual = m.fit_residual;
-  out.spectral_radius = m.spectral_radius();
-  out.margin = 1.0 - out.spectral_radius;
-  // A stable pole that does not halve over the whole response (|lambda|^N > 1/2) is not
-  // resolved by it (a slow drift fits it as well): reported, judged only at >= 1.
-  const double unresolved = std::pow(0.5, 1.0 / N);
-  double judged = 0;
-  for (const auto& l : out.eigenvalues) {
-    const double a = std::abs(l);
-    if (a < unresolved) {
-      judged = std::max(judged, a);
-    } else if (a < 1.0) {
-      out.slow_modes.push_back(a);
+  out.fitted_radius = m.spectral_radius();
+  // The eigenvalues by descending |lambda|, each with its share (EraModel's are sorted alike).
+  {
+    const std::vector<double> shares = energy_shares(m, Y);
+    const Eigen::EigenSolver<Eigen::MatrixXd> es(m.A, false);
+    std::vector<std::pair<std::complex<double>, double>> modes;
+    for (std::size_t i = 0; i < shares.size(); ++i)
+      modes.emplace_back(es.eigenvalues()(static_cast<Eigen::Index>(i)), shares[i]);
+    std::stable_sort(modes.begin(), modes.end(), [](const auto& a, const auto& b) {
+      return std::abs(a.first) > std::abs(b.first);
+    });
+    for (const auto& [l, e] : modes) {
+      out.eigenvalues.push_back(l);
+      out.energy_shares.push_back(e);
     }
   }
-  if (out.spectral_radius >= 1.0) {
-    out.failures.push_back(fmt::format("unstable (max |lambda| {:.4f} >= 1)", out.spectral_radius));
-  } else if (judged >= opt.threshold) {
-    out.failures.push_back(
-        fmt::format("nearly unstable (max |lambda| {:.4f} >= {:.4g})", judged, opt.threshold));
+  // A stable pole that does not halve over the whole response (|lambda|^N > 1/2) is not
+  // resolved by it (a slow drift fits it as well): reported, judged only at >= 1; unless it
+  // oscillates through half a cycle or more within the response (|arg lambda| N >= pi: a
+  // lightly damped oscillation, plain to see, whose decay the window does not pin down). A mode
+  // that carries less than kMinEnergyShare of the response is not in it (a fitting artefact,
+  // or a mode the wheels' volts neither move nor see): reported, not judged.
+  const double unresolved = std::pow(0.5, 1.0 / N);
+  for (std::size_t i = 0; i < out.eigenvalues.size(); ++i) {
+    const double a = std::abs(out.eigenvalues[i]);
+    const bool weak = out.energy_shares[i] < LoopCheckOptions::kMinEnergyShare;
+    const bool oscillates = std::abs(std::arg(out.eigenvalues[i])) * N >= std::numbers::pi;
+    if (a >= 1.0) {
+      an.growth.push_back({a, weak, oscillates});
+    } else if (weak) {
+      out.weak_modes.push_back(a);
+    } else if (a >= unresolved && !oscillates) {
+      out.slow_modes.push_back(a);
+      out.spectral_radius = std::max(out.spectral_radius, a);
+    } else {
+      out.spectral_radius = std::max(out.spectral_radius, a);
+      an.judged = std::max(an.judged, a);
+    }
   }
-  return out;
+  an.linear = out.failures.empty();
+  return an;
+}
+
+// A fitted pole >= 1 is confirmed when the response grows at least this much from the end of
+// the window to the end of the longer runs (3 windows on): an exponential mode above
+// 2^(1/(3 N)) per tick (1.0015 at 150 ticks) does. A constant, a drift (the dead-reckoned
+// position's offset after the pulse: |lambda| = 1, not a loop mode) or float32 rounding (the
+// firmware's odometry, 1e-7 of the response) does not.
+constexpr double kConfirmedGrowth = 2.0;
+
+// The judgement of a case (header comment). `confirm`: the case's runs over kConfirmFactor x
+// the window, made when the fit has a pole >= 1 and the loop was linear; null when none was
+// made or they saturated (`confirm_saturated`: a pulsed one did, the nominal not) or faulted.
+void judge(Analysis& an, const LoopCheckOptions& opt, const CaseTraces* confirm,
+           bool confirm_saturated) {
+  LoopCase& out = an.out;
+  double grows = 0;
+  for (const Analysis::Pole& p : an.growth) grows = std::max(grows, p.magnitude);
+  bool undamped = false;  // a refuted pole that is an oscillation the response carries
+  if (!an.growth.empty()) {
+    bool unstable = true;  // a saturated or faulted loop: the fit's word stands
+    std::string how = confirm_saturated ? "; the longer runs drive a wheel to the supply" : "";
+    if (confirm) {
+      const std::vector<Eigen::MatrixXd> Y = markov(*confirm, out.pulse_v);
+      const int n = out.ticks, w = std::max(10, n / 10), longer = static_cast<int>(Y.size());
+      const double early = window_rms(Y, an.scale, n, w);
+      const double late = window_rms(Y, an.scale, longer, w);
+      out.confirm_ticks = longer;
+      out.confirm_growth = early > 0 ? late / early : (late > 0 ? HUGE_VAL : 0.0);
+      unstable = !(out.confirm_growth < kConfirmedGrowth);
+      how = fmt::format("; over {} ticks its response grows x{:.3g} from tick {} on", longer,
+                        out.confirm_growth, n);
+    }
+    if (unstable) {
+      out.spectral_radius = std::max(out.spectral_radius, grows);
+      out.failures.push_back(fmt::format("unstable (max |lambda| {:.4f} >= 1{})", grows, how));
+    } else {
+      // Not growing. A drift (a real pole) or a mode not in the response is left out; an
+      // oscillation the response carries is judged: it neither grows nor decays.
+      for (const Analysis::Pole& p : an.growth) {
+        if (!p.weak && p.oscillates) {
+          undamped = true;
+          out.spectral_radius = std::max(out.spectral_radius, p.magnitude);
+          an.judged = std::max(an.judged, p.magnitude);
+        } else {
+          out.refuted_modes.push_back(p.magnitude);
+        }
+      }
+      std::sort(out.refuted_modes.begin(), out.refuted_modes.end(), std::greater<>());
+    }
+  }
+  if (undamped && an.judged >= 1.0) {
+    out.failures.push_back(fmt::format(
+        "undamped (max |lambda| {:.4f}: an oscillation that over {} ticks neither grows nor "
+        "decays, x{:.3g})",
+        an.judged, out.confirm_ticks, out.confirm_growth));
+  } else if (out.spectral_radius < 1.0 && an.judged >= opt.threshold) {
+    out.failures.push_back(
+        fmt::format("nearly unstable (max |lambda| {:.4f} >= {:.4g})", an.judged, opt.threshold));
+  }
+  out.margin = 1.0 - out.spectral_radius;
+}
+
+// Runs the sessions of `jobs` over `threads` threads into their slots (each a function of its
+// setup alone: the same result for any thread count); the first job's exception is rethrown.
+struct Job {
+  const Setup* setup;
+  int wheel;  // -1 nominal, 0 left, 1 right
+  double volts;
+  Trace* out;
+};
+
+void run_jobs(const std::vector<Job>& jobs, unsigned threads) {
+  std::atomic<std::size_t> next{0};
+  std::mutex mu;
+  std::size_t err_at = jobs.size();
+  std::exception_ptr err;
+  auto worker = [&] {
+    for (std::size_t i = next.fetch_add(1); i < jobs.size(); i = next.fetch_add(1)) {
+      try {
+        *jobs[i].out = simulate(*jobs[i].setup, jobs[i].wheel, jobs[i].volts);
+      } catch (...) {
+        const std::lock_guard lock(mu);
+        if (i < err_at) {
+          err_at = i;
+          err = std::current_exception();
+        }
+      }
+    }
+  };
+  {
+    std::vector<std::jthread> pool;
+    const auto n = static_cast<unsigned>(std::min<std::size_t>(jobs.size(), 6));
+    for (unsigned j = 1; j < std::clamp(threads, 1u, std::max(n, 1u)); ++j)
+      pool.emplace_back(worker);
+    worker();
+  }
+  if (err) std::rethrow_exception(err);
 }
 
 }  // namespace
@@ -253,6 +430,7 @@ LoopCheck check_loop(const RobotConfig& robot, const GainsConfig& gains, Control
   out.control_period_ms = su.robot.control_period_ms;
   out.actuation_delay_ms = opt.actuation_delay_ms;
   out.threshold = opt.threshold;
+  out.pulse_v = opt.pulse_v;
   // The straight line at the cruise speed (the trajectories' default), long enough to cruise
   // through the window; the configured circle (config/trajectories' defaults, one lap).
   TrajectorySpec line;
@@ -263,38 +441,67 @@ LoopCheck check_loop(const RobotConfig& robot, const GainsConfig& gains, Control
   std::array<Setup, 2> setups{su, su};
   setups[0].spec = line;
   setups[1].spec = circle;
-  // The six runs (two cases x nominal, left pulse, right pulse) are independent sessions, each a
-  // function of its setup alone: over opt.jobs threads, into fixed slots (the same result).
+  const std::array<const char*, 2> names{"line", "circle"};
+  // The six runs (two cases x nominal, left pulse, right pulse).
   std::array<CaseTraces, 2> traces;
-  std::array<Trace*, 6> slot{&traces[0].nom, &traces[0].pl, &traces[0].pr,
-                             &traces[1].nom, &traces[1].pl, &traces[1].pr};
-  std::atomic<int> next{0};
-  std::mutex mu;
-  int err_at = 6;
-  std::exception_ptr err;
-  auto worker = [&] {
-    for (int i = next.fetch_add(1); i < 6; i = next.fetch_add(1)) {
-      try {
-        const int wheel = i % 3 - 1;
-        *slot[static_cast<std::size_t>(i)] =
-            simulate(setups[static_cast<std::size_t>(i / 3)], wheel, wheel < 0 ? 0.0 : opt.pulse_v);
-      } catch (...) {
-        const std::lock_guard lock(mu);
-        if (i < err_at) {
-          err_at = i;
-          err = std::current_exception();
-        }
+  std::array<double, 2> pulse{opt.pulse_v, opt.pulse_v};
+  {
+    std::vector<Job> jobs;
+    for (std::size_t k = 0; k < 2; ++k) {
+      jobs.push_back({&setups[k], -1, 0.0, &traces[k].nom});
+      jobs.push_back({&setups[k], 0, pulse[k], &traces[k].pl});
+      jobs.push_back({&setups[k], 1, pulse[k], &traces[k].pr});
+    }
+    run_jobs(jobs, opt.jobs);
+  }
+  // A pulse that saturates a wheel where the nominal does not is too large for the linear loop
+  // (a longer control period holds it longer): halved, up to kPulseHalvings times.
+  for (int h = 0; h < LoopCheckOptions::kPulseHalvings; ++h) {
+    std::vector<Job> jobs;
+    for (std::size_t k = 0; k < 2; ++k) {
+      const CaseTraces& t = traces[k];
+      if (t.nom.saturated_ticks == 0 && t.nom.running &&
+          t.pl.saturated_ticks + t.pr.saturated_ticks > 0) {
+        pulse[k] /= 2;
+        jobs.push_back({&setups[k], 0, pulse[k], &traces[k].pl});
+        jobs.push_back({&setups[k], 1, pulse[k], &traces[k].pr});
       }
     }
-  };
-  {
-    std::vector<std::jthread> pool;
-    for (unsigned j = 1; j < std::clamp(opt.jobs, 1u, 6u); ++j) pool.emplace_back(worker);
-    worker();
+    if (jobs.empty()) break;
+    run_jobs(jobs, opt.jobs);
   }
-  if (err) std::rethrow_exception(err);
-  out.cases.push_back(check_case("line", setups[0], opt, traces[0]));
-  out.cases.push_back(check_case("circle", setups[1], opt, traces[1]));
+  std::array<Analysis, 2> an;
+  for (std::size_t k = 0; k < 2; ++k)
+    an[k] = analyse(names[k], setups[k], opt, traces[k], pulse[k]);
+  // A fitted pole >= 1 in a linear loop is confirmed, or refuted, by the same runs over
+  // kConfirmFactor x the window: an unstable mode grows there, whatever its share of the
+  // response in the window (ERA fits a spurious one beside a slow mode).
+  std::array<Setup, 2> longer = setups;
+  std::array<CaseTraces, 2> confirm;
+  std::array<bool, 2> confirming{false, false};
+  {
+    std::vector<Job> jobs;
+    for (std::size_t k = 0; k < 2; ++k) {
+      if (an[k].growth.empty() || !an[k].linear) continue;
+      confirming[k] = true;
+      longer[k].ticks = setups[k].ticks * LoopCheckOptions::kConfirmFactor;
+      jobs.push_back({&longer[k], -1, 0.0, &confirm[k].nom});
+      jobs.push_back({&longer[k], 0, pulse[k], &confirm[k].pl});
+      jobs.push_back({&longer[k], 1, pulse[k], &confirm[k].pr});
+    }
+    if (!jobs.empty()) run_jobs(jobs, opt.jobs);
+  }
+  for (std::size_t k = 0; k < 2; ++k) {
+    const CaseTraces& t = confirm[k];
+    // Runs that saturate (the pulse's response grew to the supply) or fault leave the fit's word.
+    const bool ran = confirming[k] && t.nom.running && t.pl.running && t.pr.running;
+    const bool saturated =
+        ran && t.nom.saturated_ticks == 0 && t.pl.saturated_ticks + t.pr.saturated_ticks > 0;
+    const bool usable =
+        ran && t.nom.saturated_ticks + t.pl.saturated_ticks + t.pr.saturated_ticks == 0;
+    judge(an[k], opt, usable ? &t : nullptr, saturated);
+    out.cases.push_back(std::move(an[k].out));
+  }
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return out;
 }
@@ -351,6 +558,26 @@ std::vector<std::string> loop_check_text(const LoopCheck& r) {
         "      model order {}, fit residual {:.2g} %, {} ticks, nominal error up to {:.3g} mm, "
         "{} saturated ticks",
         c.order, 100 * c.fit_residual, c.ticks, 1000 * c.nominal_err_m, c.saturated_ticks));
+    if (c.pulse_v > 0 && c.pulse_v < r.pulse_v) {
+      out.push_back(fmt::format(
+          "      pulse {:g} V (the {:g} V one saturated a wheel where the nominal does not)",
+          c.pulse_v, r.pulse_v));
+    }
+    if (!c.refuted_modes.empty()) {
+      std::string l;
+      for (double a : c.refuted_modes) l += fmt::format("{}{:.4f}", l.empty() ? "" : ", ", a);
+      out.push_back(fmt::format(
+          "      fitted |lambda| {} >= 1 refuted: over {} ticks the response changes x{:.3g} from "
+          "tick {} on (an unstable mode at least doubles there; not judged)",
+          l, c.confirm_ticks, c.confirm_growth, c.ticks));
+    }
+    for (double a : c.weak_modes) {
+      if (a < 1.0 && a > c.spectral_radius) {
+        out.push_back(fmt::format(
+            "      weak pole |lambda| {:.4f}: under {:g} % of the response's energy, not judged", a,
+            100 * LoopCheckOptions::kMinEnergyShare));
+      }
+    }
     for (double a : c.slow_modes) {
       out.push_back(fmt::format(
           "      slow pole |lambda| {:.4f}: it does not halve within the {} ticks (a drift fits it "
@@ -378,6 +605,8 @@ nlohmann::json loop_check_json(const LoopCheck& r) {
       eig.push_back({l.real(), l.imag()});
       mag.push_back(std::abs(l));
     }
+    nlohmann::json shares = nlohmann::json::array();
+    for (double e : c.energy_shares) shares.push_back(finite(e));
     cases.push_back({{"name", c.name},
                      {"trajectory", c.what},
                      {"pass", c.ok()},
@@ -387,7 +616,14 @@ nlohmann::json loop_check_json(const LoopCheck& r) {
                      {"magnitudes", mag},
                      {"eigenvalues", eig},
                      {"order", c.order},
+                     {"fitted_spectral_radius", finite(c.fitted_radius)},
+                     {"energy_shares", shares},
                      {"unresolved_slow_magnitudes", c.slow_modes},
+                     {"weak_magnitudes", c.weak_modes},
+                     {"refuted_magnitudes", c.refuted_modes},
+                     {"confirm_ticks", c.confirm_ticks},
+                     {"confirm_growth", finite(c.confirm_growth)},
+                     {"pulse_v", c.pulse_v},
                      {"fit_residual", finite(c.fit_residual)},
                      {"ticks", c.ticks},
                      {"saturated_ticks", c.saturated_ticks},

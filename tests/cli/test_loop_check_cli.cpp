@@ -96,27 +96,79 @@ TEST(LoopCheckCli, TwentyFiveHertzFails) {
   EXPECT_THAT(r.out, HasSubstr("line: unstable (max |lambda|"));
 }
 
-TEST(LoopCheckCli, OneTickOfActuationDelayFails) {
-  // With the velocity observers (issue 12) H2 on the circle passes one tick of delay (0.973,
-  // unsaturated; the reference robot runs it with 0 % of the ticks saturated) and the line
-  // fails as unstable (1.018); with the 15 Hz low-pass both saturated.
+TEST(LoopCheckCli, OneTickOfActuationDelayPassesItsFittedPolesAboveOneRefuted) {
+  // With the velocity observers (issue 12) H2 runs one tick of delay (the reference robot:
+  // 0.691 mm, no tick saturated). On the line ERA fits two poles >= 1 (1.018 with 2e-7 of the
+  // response's energy, 1.001 beside the slow heading mode), which failed the check as
+  // "unstable" until the longer runs: over 600 ticks the response grows only x1.2 (the
+  // dead-reckoned offset the pulse left, float32 odometry), where an unstable mode at least
+  // doubles. So they are refuted and listed, not judged.
   const nlohmann::json j = loop_json("--actuation-delay-ticks 1");
-  EXPECT_FALSE(j.at("pass").get<bool>());
+  EXPECT_TRUE(j.at("pass").get<bool>()) << j.at("reason");
   EXPECT_EQ(j.at("actuation_delay_ms").get<double>(), 10.0);
   for (const auto& c : j.at("cases")) {
+    EXPECT_LT(c.at("spectral_radius").get<double>(), 0.99) << c.at("name");
+    EXPECT_EQ(c.at("saturated_ticks").get<int>(), 0) << c.at("name");
     if (c.at("name") == "line") {
-      EXPECT_FALSE(c.at("pass").get<bool>());
-      EXPECT_GE(c.at("spectral_radius").get<double>(), 1.0);
-    } else {
-      EXPECT_TRUE(c.at("pass").get<bool>()) << c.at("name");
-      EXPECT_EQ(c.at("saturated_ticks").get<int>(), 0);
+      EXPECT_GE(c.at("fitted_spectral_radius").get<double>(), 1.0);
+      ASSERT_FALSE(c.at("refuted_magnitudes").empty());
+      EXPECT_GE(c.at("refuted_magnitudes")[0].get<double>(), 1.0);
+      EXPECT_EQ(c.at("confirm_ticks").get<int>(), 4 * c.at("ticks").get<int>());
+      EXPECT_LT(c.at("confirm_growth").get<double>(), 2.0);
     }
   }
-  EXPECT_THAT(j.at("reason").get<std::string>(), HasSubstr("line: unstable ("));
-  // The same in ms.
   const Result r = ground("gains " + kGains + " --actuation-delay-ms 10");
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_THAT(r.out, HasSubstr("actuation delay 10 ms"));
+  EXPECT_THAT(r.out, HasSubstr(">= 1 refuted: over 600 ticks the response changes x"));
+  // So `ground tx` runs an emulated robot with that delay without --force.
+  const std::string sc = scratch("delay10.json");
+  ground::test::write_file(sc, R"({"description": "one tick of delay", "actuation_delay_ms": 10})");
+  const Result tx = ground("tx --emulate --traj line --length 0.5 --scenario " + sc + " --log " +
+                           scratch("delay10.grlog"));
+  EXPECT_EQ(tx.code, 0) << tx.err;
+  EXPECT_THAT(tx.err, ::testing::Not(HasSubstr("loop check fails")));
+}
+
+TEST(LoopCheckCli, FiftyHertzH2FailsOnTheFrictionlessModelWithAHalvedPulse) {
+  // At 20 ms H2's loop on the model (no friction) grows: even a 0.375 V pulse (3 V halved three
+  // times, each saturating a wheel where the nominal does not) drives a wheel to the supply,
+  // and the nominal emulated circle saturates on 47 % of its ticks (the reference robot's
+  // friction damps it: 0 %). H2i and Kanayama+PI pass there.
+  const nlohmann::json j = loop_json("--control-period-ms 20");
+  EXPECT_FALSE(j.at("pass").get<bool>());
+  const auto& line = j.at("cases")[0];
+  EXPECT_EQ(line.at("name"), "line");
+  EXPECT_DOUBLE_EQ(line.at("pulse_v").get<double>(), 3.0 / 8);
+  EXPECT_GT(line.at("saturated_ticks").get<int>(), 0);
+  EXPECT_THAT(j.at("reason").get<std::string>(), HasSubstr("line: saturated ("));
+  EXPECT_TRUE(loop_json("--control-period-ms 20 --controller h2i").at("pass").get<bool>());
+  EXPECT_TRUE(loop_json("--control-period-ms 20 --controller kanayama_pi").at("pass").get<bool>());
+}
+
+TEST(LoopCheckCli, ALightlyDampedOscillationFailsThoughItDoesNotHalveInTheWindow) {
+  // Kanayama with ktheta 0.5, ky 400: the lateral error's damping ratio ktheta / (2 sqrt(ky))
+  // is 0.0125, a 4 rad/s oscillation with |lambda| 0.9999 per tick. It does not halve within
+  // the 150 ticks, which once made it a "slow pole, not judged" and passed it; it oscillates
+  // through about a cycle there, so it is resolved and judged. With 30 ms of delay the fit
+  // puts it at 1.0000, the longer runs show it neither growing nor decaying: "undamped".
+  const std::string gains = scratch("undamped_gains.json");
+  {
+    nlohmann::json g =
+        nlohmann::json::parse(ground::test::slurp(kGains), nullptr, true, /*ignore_comments=*/true);
+    g["controller"] = "kanayama_pi";
+    g["kanayama"]["ktheta"] = 0.5;
+    g["kanayama"]["ky"] = 400.0;
+    ground::test::write_file(gains, g.dump());
+  }
+  Result r = ground("gains " + gains);
+  EXPECT_EQ(r.code, 1) << r.out << r.err;
+  EXPECT_THAT(r.out, HasSubstr("line: nearly unstable (max |lambda| 0.999"));
+  EXPECT_THAT(r.out, HasSubstr("circle: nearly unstable (max |lambda| 0.999"));
+  r = ground("gains " + gains + " --actuation-delay-ms 30");
+  EXPECT_EQ(r.code, 1) << r.out << r.err;
+  EXPECT_THAT(r.out, HasSubstr("line: undamped (max |lambda| 1.0000: an oscillation that over "
+                               "600 ticks neither grows nor decays"));
 }
 
 TEST(LoopCheckCli, BadOptionsAreNamed) {
