@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <numbers>
 
 #include "ground/metrics.hpp"
 
@@ -35,6 +36,8 @@ EmuRobot::EmuRobot(const Scenario& scenario, std::uint32_t robot_id)
   hal_.set_motor_volts = &EmuRobot::hal_set_motor_volts;
   hal_.uart_read = &EmuRobot::hal_uart_read;
   hal_.uart_write = &EmuRobot::hal_uart_write;
+  if (scenario.controller_state == ControllerState::kTruth)
+    hal_.estimate_hook = &EmuRobot::hal_estimate_truth;
   std::memset(fw_.get(), 0, sizeof(fw_state));
   fw_init(fw_.get(), &hal_, robot_id);
   odom_origin_ = scenario.start;
@@ -54,12 +57,7 @@ void EmuRobot::deliver(std::span<const std::uint8_t> bytes) {
 void EmuRobot::step(Micros now) {
   now_ = now;
   fw_service(fw_.get());
-  if (const std::uint16_t resets = fw_get_stats(fw_.get())->pose_resets; resets != pose_resets_) {
-    // The firmware's odometry restarted at (0, 0, 0) here (an accepted HELLO).
-    pose_resets_ = resets;
-    const PlantState& s = plant_.state();
-    odom_origin_ = Pose2{s.x_m, s.y_m, s.theta_rad};
-  }
+  follow_pose_resets();
   // The truth of `now`: the state the firmware's sensors read and its reference was computed
   // for, before the plant moves on to now + 1 ms.
   at_now_ = plant_.state();
@@ -82,6 +80,15 @@ void EmuRobot::step(Micros now) {
                 applied_[1] + disturbance_[1]);
     t = next;
     if (t >= end) break;
+  }
+}
+
+void EmuRobot::follow_pose_resets() {
+  if (const std::uint16_t resets = fw_get_stats(fw_.get())->pose_resets; resets != pose_resets_) {
+    // The firmware's odometry restarted at (0, 0, 0) here (an accepted HELLO).
+    pose_resets_ = resets;
+    const PlantState& s = plant_.state();
+    odom_origin_ = Pose2{s.x_m, s.y_m, s.theta_rad};
   }
 }
 
@@ -203,6 +210,23 @@ void EmuRobot::hal_set_motor_volts(void* ctx, float left, float right) {
   self->volts_[0] = left;
   self->volts_[1] = right;
   if (self->delay_us_ > 0) self->pending_.push_back({self->now_ + self->delay_us_, left, right});
+}
+
+void EmuRobot::hal_estimate_truth(void* ctx, fw_kin* estimate) {
+  auto* self = static_cast<EmuRobot*>(ctx);
+  // Inside fw_service at now_: the plant is still at now_, and a HELLO accepted earlier in this
+  // same service call has already moved the odometry's origin.
+  self->follow_pose_resets();
+  const PlantState& s = self->plant_.state();
+  const Pose2& o = self->odom_origin_;
+  const double c0 = std::cos(o.theta), s0 = std::sin(o.theta);
+  const double dx = s.x_m - o.x, dy = s.y_m - o.y;
+  estimate->x = static_cast<float>(c0 * dx + s0 * dy);
+  estimate->y = static_cast<float>(-s0 * dx + c0 * dy);
+  estimate->theta =
+      static_cast<float>(std::remainder(s.theta_rad - o.theta, 2.0 * std::numbers::pi));
+  estimate->v = static_cast<float>(s.v_mps);
+  estimate->omega = static_cast<float>(s.omega_radps);
 }
 
 std::size_t EmuRobot::hal_uart_read(void* ctx, std::uint8_t* buf, std::size_t max) {

@@ -45,6 +45,12 @@ const jsonconf::Table<ScenarioFile>& ScenarioFile::table() {
         .range(-1000, 1000)
         .def(std::vector<double>{0.0, 0.0, 0.0})
         .doc("true initial pose of the axle midpoint");
+    t.field("controller_state", &ScenarioFile::controller_state)
+        .choices({"estimate", "truth"})
+        .fallback(std::string("estimate"))
+        .doc(
+            "what the control law reads: the firmware's estimate, or the plant's truth written "
+            "over it (a diagnostic)");
     return t;
   }();
   return t;
@@ -68,6 +74,9 @@ Scenario make_concrete(const nlohmann::json& j, const std::string& source,
   s.downlink = s.file.downlink;
   s.start = Pose2{s.file.start_pose.x(), s.file.start_pose.y(), s.file.start_pose.z()};
   s.seed = s.file.seed;
+  s.controller_state = s.file.controller_state.value_or("estimate") == "truth"
+                           ? ControllerState::kTruth
+                           : ControllerState::kEstimate;
   return s;
 }
 

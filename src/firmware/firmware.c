@@ -361,6 +361,9 @@ static void control_tick(fw_state* fw, uint32_t now) {
     fw_send_event(fw, fw->est.event, fw->est.event_arg, fw->est.event_detail);
     fw->est.event = 0;
   }
+  if (hal->estimate_hook != NULL) {
+    hal->estimate_hook(hal->ctx, &fw->est.kin);
+  }
 
   if (fw_run_active(fw->state)) {
     run_tick(fw, now, dt_us, dt);

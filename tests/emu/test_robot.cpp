@@ -3,7 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <vector>
 
 #include "emu_fixture.hpp"
@@ -123,6 +125,62 @@ TEST(EmuRobot, PopulationDrawZeroCompletes) {
   EXPECT_LT(r.truth_after_settle.rms(), 0.05);  // measured 22 mm: odometry with unequal wheels
   std::printf("circle, population draw 0: true rms %.3f mm (%.0fx)\n",
               r.truth_after_settle.rms() * 1e3, res.speedup());
+}
+
+// The largest gaps, over the running phase's control ticks, between what the firmware's law read
+// (its estimate after the tick: nothing writes it between the law and the next tick) and the
+// truth of the same instant, on the reference circle with the scenario's controller_state.
+struct EstimateGap {
+  double pos = 0, theta = 0, v = 0, omega = 0;  // [m], [rad], [m/s], [rad/s]
+  int ticks = 0;
+  Outcome outcome{};
+};
+
+EstimateGap reference_circle_estimate_gap(const char* controller_state) {
+  EmuRun r("reference");
+  nlohmann::json j = jsonconf::load_file(config_path("scenarios/reference.json"));
+  j["controller_state"] = controller_state;
+  r.scenario = emu::make_scenario(j, "reference+state", r.robot);
+  r.start();
+  EstimateGap g;
+  r.run->on_truth = [&](const emu::Truth& t) {
+    if (!r.robot_emu->ticked_now() || r.session->phase() != Phase::kRunning) return;
+    const fw_kin& k = r.robot_emu->firmware().est.kin;
+    g.pos = std::max(g.pos, std::hypot(k.x - t.x, k.y - t.y));
+    g.theta = std::max(g.theta, std::abs(std::remainder(k.theta - t.theta, 2 * std::numbers::pi)));
+    g.v = std::max(g.v, std::abs(k.v - t.v));
+    g.omega = std::max(g.omega, std::abs(k.omega - t.omega));
+    ++g.ticks;
+  };
+  r.go();
+  g.outcome = r.session->outcome();
+  return g;
+}
+
+TEST(EmuRobot, TruthFedControlReadsTheTrueStateAtEveryTick) {
+  // controller_state "truth": at every control tick the law reads the plant's state of that
+  // instant, rounded to float: within 1e-6 m of a pose within 1 m of the origin (float's ulp
+  // there is 6e-8), 1e-6 rad, 1e-6 m/s and rad/s.
+  const EstimateGap truth = reference_circle_estimate_gap("truth");
+  EXPECT_EQ(truth.outcome, Outcome::kCompleted);
+  EXPECT_GT(truth.ticks, 1500);  // the circle's running phase: 17 s at 100 Hz
+  EXPECT_LT(truth.pos, 1e-6);
+  EXPECT_LT(truth.theta, 1e-6);
+  EXPECT_LT(truth.v, 1e-6);
+  EXPECT_LT(truth.omega, 1e-6);
+  // The control: the same run with the estimate (the default) is off the truth by what the
+  // reference robot's sensors leave (measured 1.2 mm, 3.9 mrad, 65 mm/s, 0.049 rad/s at worst).
+  const EstimateGap est = reference_circle_estimate_gap("estimate");
+  EXPECT_EQ(est.outcome, Outcome::kCompleted);
+  EXPECT_GT(est.ticks, 1500);
+  EXPECT_GT(est.pos, 1e-4);
+  EXPECT_GT(est.theta, 1e-3);
+  EXPECT_GT(est.v, 1e-2);
+  EXPECT_GT(est.omega, 1e-2);
+  std::printf(
+      "reference circle, largest estimate - truth at the ticks: truth-fed %.2g m %.2g rad "
+      "%.2g m/s %.2g rad/s; estimate-fed %.2g m %.2g rad %.2g m/s %.2g rad/s\n",
+      truth.pos, truth.theta, truth.v, truth.omega, est.pos, est.theta, est.v, est.omega);
 }
 
 TEST(EmuRobot, TruthPairsStateAndReferenceOfTheSameInstant) {

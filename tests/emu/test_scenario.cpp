@@ -102,6 +102,28 @@ TEST(Scenario, ControlPeriodOverridesTheRobotsForEmulatedRuns) {
             "and actuation_delay_ms, not here");
 }
 
+TEST(Scenario, ControllerStateIsTheEstimateUnlessTruthIsAsked) {
+  // Absent: the estimate, and nothing in the header (run logs of before keep their bytes).
+  const Scenario none = make_scenario(jsonconf::parse("{}", "s"), "s", robot());
+  EXPECT_EQ(none.controller_state, ControllerState::kEstimate);
+  EXPECT_FALSE(none.to_json().contains("controller_state"));
+  const Scenario est =
+      make_scenario(jsonconf::parse(R"({"controller_state": "estimate"})", "s"), "s", robot());
+  EXPECT_EQ(est.controller_state, ControllerState::kEstimate);
+  const Scenario truth =
+      make_scenario(jsonconf::parse(R"({"controller_state": "truth"})", "s"), "s", robot());
+  EXPECT_EQ(truth.controller_state, ControllerState::kTruth);
+  EXPECT_EQ(truth.to_json()["controller_state"], "truth");  // a truth-fed log says so
+  // A misspelt value, another case, another type: each named, with what is allowed.
+  EXPECT_THAT(error_of(R"({"controller_state": "truht"})"),
+              HasSubstr("pop: controller_state = \"truht\" is not one of: estimate, truth"));
+  EXPECT_THAT(error_of(R"({"controller_state": "Truth"})"),
+              HasSubstr("pop: controller_state = \"Truth\" is not one of: estimate, truth"));
+  EXPECT_THAT(error_of(R"({"controller_state": 1})"), HasSubstr("pop: controller_state"));
+  EXPECT_THAT(error_of(R"({"controller_sate": "truth"})"),
+              HasSubstr("unknown field controller_sate; did you mean controller_state?"));
+}
+
 TEST(Scenario, ScenariosWithoutTheNewFieldsWriteTheSameHeader) {
   // The run-log header holds Scenario::to_json(): absent effects stay absent.
   const Scenario s = load_scenario(config_path("scenarios/reference.json"), "reference", robot());

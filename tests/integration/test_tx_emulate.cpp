@@ -198,6 +198,46 @@ TEST(TxEmulate, H2iCircle) {
   EXPECT_THAT(c.out.err + c.out.out, testing::HasSubstr("H2i"));
 }
 
+// ---- the truth-fed diagnostic (scenario controller_state) ------------------------------------
+
+TEST(TxEmulate, TruthFedControlReportsTheTruthAsItsEstimateAndAMisspeltValueIsRefused) {
+  const std::string dir = test_dir();
+  nlohmann::json j = jsonconf::load_file(kConfig + "scenarios/reference.json");
+  j["controller_state"] = "truth";
+  write_file(dir + "/truth.json", j.dump());
+  j["controller_state"] = "truht";
+  write_file(dir + "/truht.json", j.dump());
+  // A misspelt value: a configuration error naming the field, the value and the choices, exit 2,
+  // before any run.
+  const RunOutput bad = run({kGround, "tx", "--emulate", "--traj", "circle", "--scenario",
+                             dir + "/truht.json", "--no-log"},
+                            dir + "/bad.out", dir + "/bad.err", 60s);
+  EXPECT_EQ(bad.status.code, 2) << bad.err;
+  EXPECT_THAT(bad.err,
+              HasSubstr("truht.json: controller_state = \"truht\" is not one of: estimate, truth"));
+  EXPECT_EQ(bad.out, "");
+  // Truth-fed: the robot's estimate is the truth at every control tick, so the tracking error
+  // recomputed from its telemetry (the estimate) is the true error (both after --settle, the
+  // telemetry at 50 Hz, the truth at the ticks: the same to sampling, measured 0.004 mm apart);
+  // estimate-fed, the reference circle's differ by the estimate's error (0.257 against 0.694 mm).
+  const TxRun truth =
+      tx_emulate(dir, {"--traj", "circle", "--scenario", dir + "/truth.json", "--no-log"}, "truth");
+  ASSERT_EQ(truth.out.status.code, 0) << truth.out.err;
+  const nlohmann::json& t = truth.summary.at("tracking");
+  EXPECT_NEAR(t.at("rms_err_m").get<double>(), t.at("true_rms_err_m").get<double>(), 0.02e-3);
+  const TxRun est =
+      tx_emulate(dir, {"--traj", "circle", "--scenario", "reference", "--no-log"}, "estimate");
+  ASSERT_EQ(est.out.status.code, 0) << est.out.err;
+  const nlohmann::json& e = est.summary.at("tracking");
+  EXPECT_GT(std::abs(e.at("rms_err_m").get<double>() - e.at("true_rms_err_m").get<double>()),
+            0.1e-3);
+  std::printf(
+      "[ figures  ] reference circle rms from the estimate / true: truth-fed %.4f / %.4f "
+      "mm, estimate-fed %.4f / %.4f mm\n",
+      t.at("rms_err_m").get<double>() * 1e3, t.at("true_rms_err_m").get<double>() * 1e3,
+      e.at("rms_err_m").get<double>() * 1e3, e.at("true_rms_err_m").get<double>() * 1e3);
+}
+
 // ---- 3a. the lossy link -----------------------------------------------------------------------
 
 // The binary: the run completes in spite of the losses, and they were seen (counted).

@@ -19,6 +19,14 @@
 // the plant's input stays "the volts at the driver now" and the plant keeps no clock of its
 // own. Truth::volts_* stay the commanded volts; Plant::applied_*_v the delayed ones after the
 // driver.
+//
+// Truth-fed control (scenario controller_state "truth", a diagnostic): the firmware's HAL
+// estimate_hook is set, and at each control tick, after the estimator's update and before the
+// law, it overwrites the estimate (fw_state est.kin: pose of A in the odometry frame, heading
+// wrapped to (-pi, pi], v, omega) with the plant's state at that instant, in float. The
+// estimator itself runs as always (its next update starts from that pose); telemetry then
+// reports the truth as the estimate. Without it (the default) hal.estimate_hook is null and the
+// firmware runs exactly as on a robot.
 #pragma once
 
 #include <array>
@@ -104,6 +112,9 @@ class EmuRobot {
   static void hal_read_encoders(void* ctx, std::int32_t* left, std::int32_t* right);
   static void hal_read_ins(void* ctx, fw_ins_reading* out);
   static void hal_set_motor_volts(void* ctx, float left, float right);
+  static void hal_estimate_truth(void* ctx, fw_kin* estimate);
+  // Follows the firmware's odometry origin to the true pose where it was last reset.
+  void follow_pose_resets();
   static std::size_t hal_uart_read(void* ctx, std::uint8_t* buf, std::size_t max);
   static std::size_t hal_uart_write(void* ctx, const std::uint8_t* buf, std::size_t len);
 

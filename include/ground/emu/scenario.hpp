@@ -27,6 +27,12 @@
 //                          its ground's robot.json says)
 //     (emu/robot.hpp) start_pose           [m, m, rad]       true initial pose of the axle
 //     midpoint, [0, 0, 0]
+//     controller_state     "estimate" | "truth", absent = "estimate": what the firmware's
+//                          control law reads at each control tick. "truth" is a diagnostic
+//                          (emu/robot.hpp): the emulator overwrites the estimator's output
+//                          (pose of the axle midpoint, v, omega) with the plant's true state
+//                          after the estimator's update and before the law, so that a run
+//                          shows what the law alone does, without the estimate's error
 //   plant (PlantDeviations; the true plant is robot.json changed by these)
 //     mass_scale [1] 1, inertia_scale [1] 1 (on I_c), com_offset_delta_m [m] 0 (added to d),
 //     wheel_radius_scale [1] 1 (both wheels), half_track_scale [1] 1 (the true track width),
@@ -98,9 +104,16 @@ struct ScenarioFile {
   std::optional<std::uint16_t> control_period_ms;  // [ms]
   InsParams ins;
   LinkImpairments uplink, downlink;
-  Eigen::Vector3d start_pose{0, 0, 0};  // [m, m, rad]
+  Eigen::Vector3d start_pose{0, 0, 0};          // [m, m, rad]
+  std::optional<std::string> controller_state;  // "estimate" (absent) or "truth"
 
   static const jsonconf::Table<ScenarioFile>& table();
+};
+
+// What the firmware's control law reads at each control tick (scenario controller_state).
+enum class ControllerState {
+  kEstimate,  // the firmware's estimate, as on a robot
+  kTruth,     // the plant's true state, written over the estimate (a diagnostic)
 };
 
 struct Scenario {
@@ -114,6 +127,7 @@ struct Scenario {
   LinkImpairments uplink, downlink;
   Pose2 start;  // true initial pose of A
   std::uint64_t seed = 1;
+  ControllerState controller_state = ControllerState::kEstimate;
 
   nlohmann::json to_json() const;  // for run-log headers
 };

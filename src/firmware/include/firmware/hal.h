@@ -9,6 +9,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "firmware/fw_math.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -34,6 +36,12 @@ typedef struct fw_hal {
   size_t (*uart_read)(void* ctx, uint8_t* buf, size_t max);
   /* Queue up to len bytes for transmission; returns how many were accepted. */
   size_t (*uart_write)(void* ctx, const uint8_t* buf, size_t len);
+  /* Optional, NULL on a robot: a diagnostic hook of the emulator. When set, the control tick
+   * calls it after the estimator's update and before the control law, with the estimate the
+   * law is about to read (pose of A, v, omega); the emulator's scenario "controller_state":
+   * "truth" overwrites it there with the plant's true state. Nothing else in the firmware
+   * reads it. */
+  void (*estimate_hook)(void* ctx, fw_kin* estimate);
 } fw_hal;
 
 #ifdef __cplusplus
