@@ -91,17 +91,30 @@ struct InsReading {
 class Ins {
  public:
   Ins(const InsParams& params, std::uint64_t seed) : params_(params), rng_(seed) {}
-  // yaw = theta + offset + drift t + noise; yaw_rate = omega + bias + noise;
-  // (ax, ay) = plant.body_accel_mps2(sensor_offset) + noise; valid = 1, except within the
-  // dropout window [dropout_start_s, dropout_start_s + dropout_s) of plant time: valid = 0 and
-  // every value 0 (the noise is drawn all the same, so the readings after it are those of the
-  // same scenario without the dropout).
+  // The accelerometer integrates, as a strapdown IMU does (its output is delta-v over the
+  // sample): one plant step of dt seconds from `before` to `after` adds the body-frame velocity
+  // change of the sensor point x_s ahead of A, whose body-frame velocity is (v, v_y + x_s omega):
+  //   dV_x = (v' - v) - integral omega (v_y + x_s omega) dt,
+  //   dV_y = (v_y' - v_y) + x_s (omega' - omega) + integral omega v dt
+  // (the rates' changes exact, the products by the trapezoid over the step). Call it after every
+  // plant step, in order, so that the steps between two readings add up to the sample.
+  void integrate(const PlantState& before, const PlantState& after, double dt);
+  // yaw = theta + offset + drift t + noise; yaw_rate = omega + bias + noise (both at the
+  // instant); (ax, ay) = the mean body-frame acceleration over the sample, (dV_x, dV_y) / T with
+  // T the plant time integrated since the last reading, + noise (the instantaneous
+  // plant.body_accel_mps2(sensor_offset) when no plant step was integrated since: the first
+  // reading, or a model driven without integrate()); valid = 1, except within the dropout
+  // window [dropout_start_s, dropout_start_s + dropout_s) of plant time: valid = 0 and every
+  // value 0 (the noise is drawn all the same, so the readings after it are those of the same
+  // scenario without the dropout). Each reading starts a new sample.
   InsReading read(const Plant& plant);
   const InsParams& params() const { return params_; }
 
  private:
   InsParams params_;
   Rng rng_;
+  double dv_x_ = 0, dv_y_ = 0;  // [m/s] body-frame velocity change since the last reading
+  double sample_s_ = 0;         // [s] plant time integrated since the last reading
 };
 
 }  // namespace ground

@@ -106,6 +106,17 @@ const jsonconf::Table<InsParams>& InsParams::table() {
   return t;
 }
 
+void Ins::integrate(const PlantState& before, const PlantState& after, double dt) {
+  const double xs = params_.sensor_offset_m;
+  const double w0 = before.omega_radps, w1 = after.omega_radps;
+  const double cross_x =
+      0.5 * dt * (w0 * (before.lateral_mps + xs * w0) + w1 * (after.lateral_mps + xs * w1));
+  const double cross_y = 0.5 * dt * (w0 * before.v_mps + w1 * after.v_mps);
+  dv_x_ += (after.v_mps - before.v_mps) - cross_x;
+  dv_y_ += (after.lateral_mps - before.lateral_mps) + xs * (w1 - w0) + cross_y;
+  sample_s_ += dt;
+}
+
 InsReading Ins::read(const Plant& plant) {
   const PlantState& s = plant.state();
   const InsParams& p = params_;
@@ -114,7 +125,10 @@ InsReading Ins::read(const Plant& plant) {
   const double n_rate = rng_.gaussian(0.0, p.yaw_rate_noise_std_radps);
   const double n_ax = rng_.gaussian(0.0, p.accel_noise_std_mps2);
   const double n_ay = rng_.gaussian(0.0, p.accel_noise_std_mps2);
-  const Eigen::Vector2d acc = plant.body_accel_mps2(p.sensor_offset_m);
+  // The mean over the sample; the instant's when none was integrated (the first reading).
+  const Eigen::Vector2d acc = sample_s_ > 0 ? Eigen::Vector2d(dv_x_ / sample_s_, dv_y_ / sample_s_)
+                                            : plant.body_accel_mps2(p.sensor_offset_m);
+  dv_x_ = dv_y_ = sample_s_ = 0;
   InsReading r;
   r.yaw_rad = static_cast<float>(s.theta_rad + p.yaw_offset_rad +
                                  p.yaw_drift_radps * plant.time_s() + n_yaw);

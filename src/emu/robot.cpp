@@ -62,8 +62,9 @@ void EmuRobot::step(Micros now) {
   // for, before the plant moves on to now + 1 ms.
   at_now_ = plant_.state();
   if (delay_us_ == 0) {
-    plant_.step(static_cast<double>(kPlantPeriodUs) * 1e-6, volts_[0] + disturbance_[0],
-                volts_[1] + disturbance_[1]);
+    const double dt = static_cast<double>(kPlantPeriodUs) * 1e-6;
+    plant_.step(dt, volts_[0] + disturbance_[0], volts_[1] + disturbance_[1]);
+    ins_.integrate(at_now_, plant_.state(), dt);
     return;
   }
   // Delayed: commands reach the plant at their due time, inside the step if need be.
@@ -76,8 +77,10 @@ void EmuRobot::step(Micros now) {
       pending_.pop_front();
     }
     const Micros next = pending_.empty() ? end : std::min(end, pending_.front().due);
-    plant_.step(static_cast<double>(next - t) * 1e-6, applied_[0] + disturbance_[0],
-                applied_[1] + disturbance_[1]);
+    const PlantState before = plant_.state();
+    const double dt = static_cast<double>(next - t) * 1e-6;
+    plant_.step(dt, applied_[0] + disturbance_[0], applied_[1] + disturbance_[1]);
+    ins_.integrate(before, plant_.state(), dt);
     t = next;
     if (t >= end) break;
   }

@@ -177,8 +177,10 @@ for name, path in models.items():
     sc = scenario_for(load_jsonc(path), name.replace(", ", "_").replace(" ", "_"))
     for traj in ["circle", "square"]:
         for seed in [None] + SEEDS:
+            # --force: `ground tx` refuses the default H2 gains with the identified model, whose
+            # loop check fits a pole at 1.0026 on the line (README, "What it gains").
             p = run(["tx", "--traj", traj, "--emulate", "--scenario", sc, "--robot", path,
-                     "--controller", "h2", "--json", "-q"] +
+                     "--controller", "h2", "--force", "--json", "-q"] +
                     ([] if seed is None else ["--seed", str(seed)]))
             j = json.loads(p.stdout)
             rms[(name, traj, seed)] = j["tracking"]["true_rms_err_m"] * 1e3

@@ -183,6 +183,82 @@ TEST(EmuRobot, TruthFedControlReadsTheTrueStateAtEveryTick) {
       truth.pos, truth.theta, truth.v, truth.omega, est.pos, est.theta, est.v, est.omega);
 }
 
+// The INS accelerometer against the truth: a run of `traj_json` on the nominal scenario (a
+// noiseless INS at A), sampling the truth every plant step and, at every control tick, the reading
+// the firmware took there (fw_state est.ins).
+struct AccelCheck {
+  double fwd_reported = 0;  // [m/s] sum over the ticks of |ax T|
+  double fwd_true = 0;      // [m/s] sum over the ticks of |v_k - v_k-1|
+  double fwd_drift = 0;     // [m/s] max over the ticks of |sum ax T - (v_k - v_0)|
+  double fwd_peak = 0;      // [m/s] max |v_k - v_0|
+  double lat_reported = 0;  // [m/s] sum of ay T
+  double lat_true = 0;      // [m/s] integral of omega v dt (trapezoid over the plant steps)
+  int ticks = 0;
+};
+
+AccelCheck accel_check(const std::string& traj_json) {
+  EmuRun r("nominal", traj_json);
+  r.session = std::make_unique<Session>(r.cfg);
+  r.robot_emu = std::make_unique<emu::EmuRobot>(r.scenario);
+  emu::InProcessOptions opt;
+  opt.truth_every_s = 1e-3;
+  r.run = std::make_unique<emu::InProcessRun>(*r.session, *r.robot_emu, r.scenario, opt);
+  AccelCheck c;
+  bool have_tick = false, have_step = false;
+  emu::Truth last_tick, last_step;
+  double v0 = 0, sum_ax = 0;
+  r.run->on_truth = [&](const emu::Truth& t) {
+    if (have_step)
+      c.lat_true += 0.5 * (t.t_s - last_step.t_s) * (t.omega * t.v + last_step.omega * last_step.v);
+    have_step = true;
+    last_step = t;
+    if (!r.robot_emu->ticked_now()) return;
+    const fw_ins_reading& ins = r.robot_emu->firmware().est.ins;
+    if (have_tick) {
+      const double T = t.t_s - last_tick.t_s;  // the reading's sample: since the last tick
+      sum_ax += ins.ax_mps2 * T;
+      c.fwd_reported += std::abs(ins.ax_mps2 * T);
+      c.fwd_true += std::abs(t.v - last_tick.v);
+      c.fwd_drift = std::max(c.fwd_drift, std::abs(sum_ax - (t.v - v0)));
+      c.fwd_peak = std::max(c.fwd_peak, std::abs(t.v - v0));
+      c.lat_reported += ins.ay_mps2 * T;
+      ++c.ticks;
+    } else {
+      v0 = t.v;
+      c.lat_true = 0;  // both sums from the first tick on
+    }
+    have_tick = true;
+    last_tick = t;
+  };
+  r.run->run();
+  EXPECT_EQ(r.session->outcome(), Outcome::kCompleted) << r.session->outcome_text();
+  return c;
+}
+
+TEST(EmuRobot, TheInsAccelerometerIntegratesToTheTruthsSpeedChange) {
+  // A strapdown accelerometer reports the mean over its sample (delta-v / T), so that its
+  // readings times their sample periods add up to the speed change: sum |ax T| = sum |dv| over
+  // the ticks, and the running sum of ax T follows v - v0, to float rounding of the readings.
+  // The instantaneous acceleration at the end of each 10 ms hold, where the back EMF has brought
+  // it below the hold's mean, gave 92 % of it on the identification run's logs (issue 14).
+  const AccelCheck id = accel_check(R"({"kind": "ident"})");
+  ASSERT_GT(id.ticks, 1000);
+  ASSERT_GT(id.fwd_true, 1.0);  // the ident run accelerates and brakes many times
+  EXPECT_NEAR(id.fwd_reported / id.fwd_true, 1.0, 0.01);
+  EXPECT_LT(id.fwd_drift, 0.01 * id.fwd_peak);
+  // Lateral, on the circle: sum ay T against the integral of omega v (the centripetal
+  // acceleration of A; ay = v omega at A for a rigid robot).
+  const AccelCheck circle = accel_check(R"({"kind": "circle"})");
+  ASSERT_GT(circle.lat_true, 1.0);
+  EXPECT_NEAR(circle.lat_reported / circle.lat_true, 1.0, 0.01);
+  std::printf(
+      "INS accelerometer: ident run sum |ax T| / sum |dv| = %.5f (%.3f m/s), running sum "
+      "off v - v0 by %.2g m/s at most (peak %.3f m/s); circle sum ay T / int omega v = "
+      "%.5f\n",
+      id.fwd_reported / id.fwd_true, id.fwd_true, id.fwd_drift, id.fwd_peak,
+      circle.lat_reported / circle.lat_true);
+}
+
 TEST(EmuRobot, TruthPairsStateAndReferenceOfTheSameInstant) {
   // An exact model (nominal: plant = robot.json), an ideal plant and ideal sensors (the robot
   // told the same 1e6-count encoders the plant has: 0.2 um of wheel travel a count, a
