@@ -3,7 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <vector>
 
 #include "emu_fixture.hpp"
@@ -123,6 +125,138 @@ TEST(EmuRobot, PopulationDrawZeroCompletes) {
   EXPECT_LT(r.truth_after_settle.rms(), 0.05);  // measured 22 mm: odometry with unequal wheels
   std::printf("circle, population draw 0: true rms %.3f mm (%.0fx)\n",
               r.truth_after_settle.rms() * 1e3, res.speedup());
+}
+
+// The largest gaps, over the running phase's control ticks, between what the firmware's law read
+// (its estimate after the tick: nothing writes it between the law and the next tick) and the
+// truth of the same instant, on the reference circle with the scenario's controller_state.
+struct EstimateGap {
+  double pos = 0, theta = 0, v = 0, omega = 0;  // [m], [rad], [m/s], [rad/s]
+  int ticks = 0;
+  Outcome outcome{};
+};
+
+EstimateGap reference_circle_estimate_gap(const char* controller_state) {
+  EmuRun r("reference");
+  nlohmann::json j = jsonconf::load_file(config_path("scenarios/reference.json"));
+  j["controller_state"] = controller_state;
+  r.scenario = emu::make_scenario(j, "reference+state", r.robot);
+  r.start();
+  EstimateGap g;
+  r.run->on_truth = [&](const emu::Truth& t) {
+    if (!r.robot_emu->ticked_now() || r.session->phase() != Phase::kRunning) return;
+    const fw_kin& k = r.robot_emu->firmware().est.kin;
+    g.pos = std::max(g.pos, std::hypot(k.x - t.x, k.y - t.y));
+    g.theta = std::max(g.theta, std::abs(std::remainder(k.theta - t.theta, 2 * std::numbers::pi)));
+    g.v = std::max(g.v, std::abs(k.v - t.v));
+    g.omega = std::max(g.omega, std::abs(k.omega - t.omega));
+    ++g.ticks;
+  };
+  r.go();
+  g.outcome = r.session->outcome();
+  return g;
+}
+
+TEST(EmuRobot, TruthFedControlReadsTheTrueStateAtEveryTick) {
+  // controller_state "truth": at every control tick the law reads the plant's state of that
+  // instant, rounded to float: within 1e-6 m of a pose within 1 m of the origin (float's ulp
+  // there is 6e-8), 1e-6 rad, 1e-6 m/s and rad/s.
+  const EstimateGap truth = reference_circle_estimate_gap("truth");
+  EXPECT_EQ(truth.outcome, Outcome::kCompleted);
+  EXPECT_GT(truth.ticks, 1500);  // the circle's running phase: 17 s at 100 Hz
+  EXPECT_LT(truth.pos, 1e-6);
+  EXPECT_LT(truth.theta, 1e-6);
+  EXPECT_LT(truth.v, 1e-6);
+  EXPECT_LT(truth.omega, 1e-6);
+  // The control: the same run with the estimate (the default) is off the truth by what the
+  // reference robot's sensors leave (measured 1.2 mm, 3.9 mrad, 65 mm/s, 0.049 rad/s at worst).
+  const EstimateGap est = reference_circle_estimate_gap("estimate");
+  EXPECT_EQ(est.outcome, Outcome::kCompleted);
+  EXPECT_GT(est.ticks, 1500);
+  EXPECT_GT(est.pos, 1e-4);
+  EXPECT_GT(est.theta, 1e-3);
+  EXPECT_GT(est.v, 1e-2);
+  EXPECT_GT(est.omega, 1e-2);
+  std::printf(
+      "reference circle, largest estimate - truth at the ticks: truth-fed %.2g m %.2g rad "
+      "%.2g m/s %.2g rad/s; estimate-fed %.2g m %.2g rad %.2g m/s %.2g rad/s\n",
+      truth.pos, truth.theta, truth.v, truth.omega, est.pos, est.theta, est.v, est.omega);
+}
+
+// The INS accelerometer against the truth: a run of `traj_json` on the nominal scenario (a
+// noiseless INS at A), sampling the truth every plant step and, at every control tick, the reading
+// the firmware took there (fw_state est.ins).
+struct AccelCheck {
+  double fwd_reported = 0;  // [m/s] sum over the ticks of |ax T|
+  double fwd_true = 0;      // [m/s] sum over the ticks of |v_k - v_k-1|
+  double fwd_drift = 0;     // [m/s] max over the ticks of |sum ax T - (v_k - v_0)|
+  double fwd_peak = 0;      // [m/s] max |v_k - v_0|
+  double lat_reported = 0;  // [m/s] sum of ay T
+  double lat_true = 0;      // [m/s] integral of omega v dt (trapezoid over the plant steps)
+  int ticks = 0;
+};
+
+AccelCheck accel_check(const std::string& traj_json) {
+  EmuRun r("nominal", traj_json);
+  r.session = std::make_unique<Session>(r.cfg);
+  r.robot_emu = std::make_unique<emu::EmuRobot>(r.scenario);
+  emu::InProcessOptions opt;
+  opt.truth_every_s = 1e-3;
+  r.run = std::make_unique<emu::InProcessRun>(*r.session, *r.robot_emu, r.scenario, opt);
+  AccelCheck c;
+  bool have_tick = false, have_step = false;
+  emu::Truth last_tick, last_step;
+  double v0 = 0, sum_ax = 0;
+  r.run->on_truth = [&](const emu::Truth& t) {
+    if (have_step)
+      c.lat_true += 0.5 * (t.t_s - last_step.t_s) * (t.omega * t.v + last_step.omega * last_step.v);
+    have_step = true;
+    last_step = t;
+    if (!r.robot_emu->ticked_now()) return;
+    const fw_ins_reading& ins = r.robot_emu->firmware().est.ins;
+    if (have_tick) {
+      const double T = t.t_s - last_tick.t_s;  // the reading's sample: since the last tick
+      sum_ax += ins.ax_mps2 * T;
+      c.fwd_reported += std::abs(ins.ax_mps2 * T);
+      c.fwd_true += std::abs(t.v - last_tick.v);
+      c.fwd_drift = std::max(c.fwd_drift, std::abs(sum_ax - (t.v - v0)));
+      c.fwd_peak = std::max(c.fwd_peak, std::abs(t.v - v0));
+      c.lat_reported += ins.ay_mps2 * T;
+      ++c.ticks;
+    } else {
+      v0 = t.v;
+      c.lat_true = 0;  // both sums from the first tick on
+    }
+    have_tick = true;
+    last_tick = t;
+  };
+  r.run->run();
+  EXPECT_EQ(r.session->outcome(), Outcome::kCompleted) << r.session->outcome_text();
+  return c;
+}
+
+TEST(EmuRobot, TheInsAccelerometerIntegratesToTheTruthsSpeedChange) {
+  // A strapdown accelerometer reports the mean over its sample (delta-v / T), so that its
+  // readings times their sample periods add up to the speed change: sum |ax T| = sum |dv| over
+  // the ticks, and the running sum of ax T follows v - v0, to float rounding of the readings.
+  // The instantaneous acceleration at the end of each 10 ms hold, where the back EMF has brought
+  // it below the hold's mean, gave 92 % of it on the identification run's logs (issue 14).
+  const AccelCheck id = accel_check(R"({"kind": "ident"})");
+  ASSERT_GT(id.ticks, 1000);
+  ASSERT_GT(id.fwd_true, 1.0);  // the ident run accelerates and brakes many times
+  EXPECT_NEAR(id.fwd_reported / id.fwd_true, 1.0, 0.01);
+  EXPECT_LT(id.fwd_drift, 0.01 * id.fwd_peak);
+  // Lateral, on the circle: sum ay T against the integral of omega v (the centripetal
+  // acceleration of A; ay = v omega at A for a rigid robot).
+  const AccelCheck circle = accel_check(R"({"kind": "circle"})");
+  ASSERT_GT(circle.lat_true, 1.0);
+  EXPECT_NEAR(circle.lat_reported / circle.lat_true, 1.0, 0.01);
+  std::printf(
+      "INS accelerometer: ident run sum |ax T| / sum |dv| = %.5f (%.3f m/s), running sum "
+      "off v - v0 by %.2g m/s at most (peak %.3f m/s); circle sum ay T / int omega v = "
+      "%.5f\n",
+      id.fwd_reported / id.fwd_true, id.fwd_true, id.fwd_drift, id.fwd_peak,
+      circle.lat_reported / circle.lat_true);
 }
 
 TEST(EmuRobot, TruthPairsStateAndReferenceOfTheSameInstant) {
