@@ -304,9 +304,9 @@ Analysis analyse(const std::string& name, const Setup& su, const LoopCheckOption
 
 // A fitted pole >= 1 is confirmed when the response grows at least this much from the end of
 // the window to the end of the longer runs (3 windows on): an exponential mode above
-// 2^(1/(3 N)) per tick (1.0015 at 150 ticks) does. A constant, a drift (the dead-reckoned
-// position's offset after the pulse: |lambda| = 1, not a loop mode) or float32 rounding (the
-// firmware's odometry, 1e-7 of the response) does not.
+// 2^(1/(3 N)) per tick (1.0015 at 150 ticks) does. A constant (the dead-reckoned position's
+// lateral offset the pulse left: |lambda| = 1, nothing corrects it) or a creeping drift does
+// not.
 constexpr double kConfirmedGrowth = 2.0;
 
 // The judgement of a case (header comment). `confirm`: the case's runs over kConfirmFactor x

@@ -101,7 +101,7 @@ TEST(LoopCheckCli, OneTickOfActuationDelayPassesItsFittedPolesAboveOneRefuted) {
   // 0.691 mm, no tick saturated). On the line ERA fits two poles >= 1 (1.018 with 2e-7 of the
   // response's energy, 1.001 beside the slow heading mode), which failed the check as
   // "unstable" until the longer runs: over 600 ticks the response grows only x1.2 (the
-  // dead-reckoned offset the pulse left, float32 odometry), where an unstable mode at least
+  // lateral offset of the dead-reckoned position the pulse left), where an unstable mode at least
   // doubles. So they are refuted and listed, not judged.
   const nlohmann::json j = loop_json("--actuation-delay-ticks 1");
   EXPECT_TRUE(j.at("pass").get<bool>()) << j.at("reason");
