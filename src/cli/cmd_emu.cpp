@@ -47,6 +47,15 @@ void run_emu(const EmuArgs& a, Context& ctx) {
   const std::string robot_path = find_config(a.robot.robot_file, "robot.json");
   const RobotConfig robot = RobotConfig::load(robot_path);
   emu::Scenario scenario = resolve_scenario(a.emu.scenario, robot, a.emu.seed);
+  // A robot runs the control period its SET_PARAMS gives (the ground's robot.json); the
+  // scenario's is what the in-process runs tell theirs.
+  if (scenario.control_period_ms) {
+    diag::warn(
+        "scenario {}: control_period_ms {} applies to in-process runs only (tx --emulate, "
+        "bench); this emulated robot runs the period the ground's SET_PARAMS gives it (its "
+        "robot.json's control_period_ms)",
+        scenario.name, *scenario.control_period_ms);
+  }
   check_truth_log(a.emu.truth_log);
   io::ListenOptions lopt;
   lopt.allow_non_loopback = a.link.allow_remote;

@@ -671,5 +671,25 @@ TEST(TxEmulateLink, NoOneSecondWindowUsesMoreThanHalfTheLineAt9600And19200) {
   }
 }
 
+TEST(TxEmulate, EmuSaysAScenariosControlPeriodIsNotItsOwn) {
+  // Over a port the emulated robot runs the control period the ground's SET_PARAMS gives it;
+  // a scenario's control_period_ms is what in-process runs (tx --emulate, bench) tell theirs.
+  // `ground emu` used to ignore it silently: now it warns, before it opens anything (here the
+  // port does not exist: exit 3).
+  const std::string dir = test_dir();
+  write_file(dir + "/p20.json", R"({"description": "50 Hz", "control_period_ms": 20})");
+  const RunOutput r =
+      run({kGround, "emu", "--port", dir + "/nothing", "--scenario", dir + "/p20.json"},
+          dir + "/emu.out", dir + "/emu.err", 60s);
+  EXPECT_EQ(r.status.code, 3) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("control_period_ms 20 applies to in-process runs only"));
+  EXPECT_THAT(r.err, HasSubstr("the period the ground's SET_PARAMS gives it"));
+  // Without it, nothing of the kind.
+  const RunOutput plain =
+      run({kGround, "emu", "--port", dir + "/nothing"}, dir + "/p.out", dir + "/p.err", 60s);
+  EXPECT_EQ(plain.status.code, 3) << plain.err;
+  EXPECT_THAT(plain.err, ::testing::Not(HasSubstr("control_period_ms")));
+}
+
 }  // namespace
 }  // namespace ground::itest
