@@ -6,6 +6,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdint>
+#include <cstdio>
 #include <vector>
 
 #include <fmt/core.h>
@@ -62,7 +63,14 @@ LiveView::LiveView(io::asio::io_context& io, const ViewArgs& args, nlohmann::jso
   if (!server_) throw Exit(ec == std::errc::invalid_argument ? kExitUsage : kExitLink, why);
   server_->on_warning = [](const std::string& w) { diag::warn("{}", w); };
   url_ = server_->url();
-  diag::info("live view: {}", url_);
+  // The address (with its token) is what --view was asked for: said even under -q, in the
+  // messages' format, as the status line is written without them.
+  if (diag::enabled(diag::Level::kInfo)) {
+    diag::info("live view: {}", url_);
+  } else {
+    std::fprintf(stderr, "ground: live view: %s\n", url_.c_str());
+    std::fflush(stderr);
+  }
   server_->start();
 }
 

@@ -93,7 +93,8 @@ def main():
     a = ap.parse_args()
     work = tempfile.mkdtemp(prefix="ground-view-")
     log = os.path.join(work, "run.glog")
-    g = Ground([a.ground, "tx", "--traj", "circle", "--emulate", "--view", "0", "--log", log])
+    # -q: the URL is what --view was asked for, so it is said even when information is not.
+    g = Ground([a.ground, "tx", "-q", "--traj", "circle", "--emulate", "--view", "0", "--log", log])
     try:
         run(a, g, log)
     finally:
@@ -105,8 +106,10 @@ def main():
 
 def run(a, g, log):
     m = g.url()
-    if not check(m is not None, "the URL is said on stderr"):
+    if not check(m is not None, "the URL is said on stderr, under -q too"):
         return
+    check(all(URL_RE.search(l) or "warning:" in l for l in g.err),
+          "under -q nothing else but warnings on stderr")
     url, port, token = m.group(1), int(m.group(2)), m.group(3)
     print(f"     {url}")
 
