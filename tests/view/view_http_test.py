@@ -9,8 +9,8 @@ Checks, in order (each failure names what it got):
     Origin: 403; GET with the token: 200, text/html, the page (its canvas, no http(s) URL to
     fetch from anywhere); an unknown path with the token: 404;
   - a WebSocket with the token: a full first update, then updates at most 25 a second (over
-    3 s: count / time <= 26 Hz and no two closer than 30 ms), the path growing and the run
-    time advancing; a second client that never reads (a stalled browser) does not slow the
+    3 s: count / time <= 26 Hz and no 10 consecutive gaps under 300 ms), the path growing and
+    the run time advancing; a second client that never reads (a stalled browser) does not slow the
     first one (no gap over 250 ms between its updates);
   - a command without the token and one with a bad token do nothing; STOP with the token: the
     run ends as a Ctrl-C does, exit 130, the last update says so, and `ground replay --json`
@@ -196,7 +196,14 @@ def run(a, g, log):
           f"min gap {min(gaps) * 1e3:.1f} ms, max gap {max(gaps) * 1e3:.1f} ms, "
           f"{size / max(1, len(times)):.0f} B an update")
     check(10 <= rate <= 26, f"updates at ~25 Hz and never more than 26 Hz (got {rate:.1f} Hz)")
-    check(min(gaps) >= 0.030, f"no two updates closer than 30 ms (min {min(gaps) * 1e3:.1f} ms)")
+    # The server sends at most every 40 ms; the client sees arrival times, and one update held
+    # up by the scheduler (an ASan build, two suites' worth of load) arrives closer to the next:
+    # a single gap measures that jitter, not the pacing (28.7 ms seen under ASan). Ten
+    # consecutive gaps span 400 ms less two delays: no burst faster than 33 Hz.
+    spans = [sum(gaps[i:i + 10]) for i in range(len(gaps) - 9)]
+    check(bool(spans) and min(spans) >= 0.300,
+          f"no 10 consecutive updates faster than 33 Hz (shortest span of 10 gaps "
+          f"{min(spans) * 1e3 if spans else 0:.1f} ms >= 300 ms)")
     check(max(gaps) <= 0.25, f"no gap over 250 ms with a stalled client beside "
                              f"(max {max(gaps) * 1e3:.1f} ms)")
     check(points >= 100, f"the path grows: {points} points in 3 s (50 Hz telemetry, 20 ms kept)")
