@@ -178,9 +178,11 @@ double window_rms(const std::vector<Eigen::MatrixXd>& Y, const Eigen::VectorXd& 
 
 // Each mode's share of the response: the energy of its own term C v_i lambda_i^(k-1) w_i^T B over
 // the N Markov parameters, over the response's energy (A = V diag(lambda) V^-1, w_i^T the rows
-// of V^-1). Not finite (a defective A): infinity, which counts as carried.
-std::vector<double> energy_shares(const EraModel& m, const std::vector<Eigen::MatrixXd>& Y) {
-  std::vector<double> out;
+// of V^-1). Not finite (a defective A): infinity, which counts as carried. Each with its
+// eigenvalue, in the eigensolver's order.
+std::vector<std::pair<std::complex<double>, double>> energy_shares(
+    const EraModel& m, const std::vector<Eigen::MatrixXd>& Y) {
+  std::vector<std::pair<std::complex<double>, double>> out;
   if (m.order == 0) return out;
   const Eigen::EigenSolver<Eigen::MatrixXd> es(m.A, true);
   const Eigen::MatrixXcd V = es.eigenvectors();
@@ -194,7 +196,7 @@ std::vector<double> energy_shares(const EraModel& m, const std::vector<Eigen::Ma
     double sum = 0, p = 1;
     for (std::size_t k = 0; k < Y.size(); ++k, p *= lam2) sum += p;
     const double share = total > 0 ? cv * wb * sum / total : 0.0;
-    out.push_back(std::isfinite(share) ? share : HUGE_VAL);
+    out.emplace_back(es.eigenvalues()(i), std::isfinite(share) ? share : HUGE_VAL);
   }
   return out;
 }
@@ -262,11 +264,7 @@ Analysis analyse(const std::string& name, const Setup& su, const LoopCheckOption
   out.fitted_radius = m.spectral_radius();
   // The eigenvalues by descending |lambda|, each with its share (EraModel's are sorted alike).
   {
-    const std::vector<double> shares = energy_shares(m, Y);
-    const Eigen::EigenSolver<Eigen::MatrixXd> es(m.A, false);
-    std::vector<std::pair<std::complex<double>, double>> modes;
-    for (std::size_t i = 0; i < shares.size(); ++i)
-      modes.emplace_back(es.eigenvalues()(static_cast<Eigen::Index>(i)), shares[i]);
+    std::vector<std::pair<std::complex<double>, double>> modes = energy_shares(m, Y);
     std::stable_sort(modes.begin(), modes.end(), [](const auto& a, const auto& b) {
       return std::abs(a.first) > std::abs(b.first);
     });
