@@ -187,6 +187,14 @@ class RunAnalyzer {
   void add_event(RunEvent e);
 };
 
+// The TRUTH records of an emulator truth log (runlog::TruthValues), summarised: what a truth
+// log holds instead of link traffic.
+struct TruthSummary {
+  std::uint64_t malformed = 0;  // CRC-valid TRUTH records not of 80 bytes, or non-finite values
+  std::optional<double> first_t_s, last_t_s;  // emulator time of the first and last record [s]
+  RunningStats err;  // |C_true - reference| [m] over the records with an active reference
+};
+
 // A whole run log read back (what `ground replay` reports): the records of the file in order,
 // TX and RX bytes fed to one RunAnalyzer exactly as `ground tx` fed its own analyzer during the
 // run, so the summary is the same, number for number. Corrupt records are skipped and counted
@@ -196,6 +204,7 @@ struct LogAnalysis {
   std::uint16_t format_version = 0;
   runlog::ParseStats parse;  // torn tail, corrupt records, skipped bytes
   std::uint64_t tx_records = 0, rx_records = 0, note_records = 0, truth_records = 0;
+  TruthSummary truth;  // the TRUTH records (an emulator truth log)
   RunSummary summary;
   std::vector<TelemetryPoint> points;  // every telemetry frame (when options.keep_points)
   std::vector<RunEvent> events;        // timed events (when options.keep_points)

@@ -16,6 +16,7 @@
 // a full disk) is a torn tail: detected, reported, never decoded.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -57,6 +58,21 @@ void append_header(std::vector<std::uint8_t>& out, const nlohmann::json& header)
 // of the same kind and time.
 void append_record(std::vector<std::uint8_t>& out, RecordKind kind, std::uint64_t t_us,
                    std::span<const std::uint8_t> payload);
+
+// The TRUTH record's payload (LOGFORMAT.md): 10 little-endian IEEE-754 binary64 values, the
+// emulator's true state in the firmware's odometry frame. ref_x, ref_y are NaN when the
+// firmware had no active reference.
+struct TruthValues {
+  double t_s = 0;                  // emulator time [s]
+  double x = 0, y = 0, theta = 0;  // true axle midpoint A [m] and heading [rad]
+  double v = 0, omega = 0;         // [m/s], [rad/s]
+  double cx = 0, cy = 0;           // true controlled point C [m]
+  double ref_x = 0, ref_y = 0;     // the firmware's reference of C [m], NaN: none
+};
+inline constexpr std::size_t kTruthPayloadSize = 80;
+std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const TruthValues& t);
+// @returns false when the payload is not kTruthPayloadSize bytes.
+bool decode_truth(std::span<const std::uint8_t> payload, TruthValues& out);
 
 struct Record {
   RecordKind kind;

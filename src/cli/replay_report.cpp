@@ -76,6 +76,30 @@ std::string integrity_text(const LogAnalysis& a) {
   return s;
 }
 
+// The truth-log flag of a header ("truth_log": true); any other value is not one.
+bool is_truth_log(const nlohmann::json& h) {
+  const auto it = h.find("truth_log");
+  return it != h.end() && it->is_boolean() && it->get<bool>();
+}
+
+std::string truth_text(const LogAnalysis& a) {
+  const TruthSummary& t = a.truth;
+  std::string s = fmt::format("{} record{}", a.truth_records, a.truth_records == 1 ? "" : "s");
+  if (t.first_t_s)
+    s += fmt::format(", emulator time {:.3f} .. {:.3f} s", *t.first_t_s, *t.last_t_s);
+  if (t.err.count() > 0) {
+    s += fmt::format(
+        "; |C - reference| over the {} with an active reference (settling "
+        "included): rms {}, max {}",
+        t.err.count(), format_length(t.err.rms()), format_length(t.err.max()));
+  } else {
+    s += "; none with an active reference";
+  }
+  if (t.malformed > 0)
+    s += fmt::format("; {} malformed (not 80 bytes of finite values)", t.malformed);
+  return s;
+}
+
 double ratio(double a, double b) {
   return a != 0 ? b / a : std::nan("");
 }
@@ -134,8 +158,13 @@ std::string run_title(const LoadedLog& log) {
   std::string where = port == "emulator" || port.empty()
                           ? (sc.empty() ? std::string("emulator") : "emulator (" + sc + ")")
                           : port;
-  std::string t = fmt::format("{}, {}, {}", kind_text(h),
-                              controller_title(log.analysis.summary.controller), where);
+  std::string controller = log.analysis.summary.controller;
+  if (controller.empty() && is_truth_log(h)) {
+    // No SET_GAINS in a truth log: the controller the run's header says it used.
+    if (const auto g = h.find("gains"); g != h.end() && g->is_object())
+      controller = header_string(*g, "controller");
+  }
+  std::string t = fmt::format("{}, {}, {}", kind_text(h), controller_title(controller), where);
   if (const auto r = h.find("replay_of"); r != h.end() && r->is_object()) {
     const auto speed = r->find("speed");
     t += fmt::format(", replay of {} at speed {}",
@@ -164,9 +193,18 @@ Report summary_report(const LoadedLog& log) {
   const std::string version = header_string(h, "tool_version");
   r.add("recorded", fmt::format("{}{}, log format {}", when.empty() ? "?" : when,
                                 version.empty() ? "" : ", ground " + version, a.format_version));
-  if (h.value("truth_log", false)) r.add("note", "an emulator truth log: it holds no link traffic");
+  const bool truth_log = is_truth_log(h);
+  if (truth_log) r.add("note", "an emulator truth log: it holds no link traffic");
   const std::string traj_text = header_string(h, "trajectory_text");
   if (!traj_text.empty()) r.add("trajectory", traj_text);
+  if (truth_log) {
+    // Its records are the emulator's truth (LOGFORMAT.md): what they say, and none of the
+    // link, telemetry and outcome rows, which only the run's own log can fill.
+    r.add("outcome (recorded)", "not in a truth log: the run's own log (--log) has it");
+    r.add("truth", truth_text(a));
+    r.add("log", integrity_text(a));
+    return r;
+  }
   if (a.recorded_summary && a.recorded_summary->is_object()) {
     const std::string outcome = a.recorded_summary->value("outcome", std::string("?"));
     const std::string why = a.recorded_summary->value("outcome_text", std::string());
@@ -251,6 +289,22 @@ nlohmann::json summary_json(const LoadedLog& log) {
       {"period_ms", a.period_ms}};
   if (h.contains("replay_of")) j["run"]["replay_of"] = h["replay_of"];
   j["settle_s"] = log.options.settle_s;
+  j["truth_log"] = is_truth_log(h);
+  if (a.truth_records > 0) {
+    const TruthSummary& t = a.truth;
+    const auto opt = [](const std::optional<double>& v) {
+      return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+    };
+    j["truth"] = {{"records", a.truth_records},
+                  {"malformed", t.malformed},
+                  {"first_t_s", opt(t.first_t_s)},
+                  {"last_t_s", opt(t.last_t_s)},
+                  {"with_reference", t.err.count()},
+                  {"rms_err_m", t.err.count() ? nlohmann::json(t.err.rms()) : nlohmann::json()},
+                  {"max_err_m", t.err.count() ? nlohmann::json(t.err.max()) : nlohmann::json()}};
+  } else {
+    j["truth"] = nullptr;
+  }
   if (a.recorded_summary && a.recorded_summary->is_object()) {
     j["outcome"] = a.recorded_summary->value("outcome", nlohmann::json(nullptr));
     j["recorded"] = *a.recorded_summary;

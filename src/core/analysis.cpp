@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 
 #include <fmt/core.h>
 
@@ -336,6 +337,24 @@ AnalyzerOptions analyzer_options_for(const nlohmann::json& header) {
   return o;
 }
 
+namespace {
+
+// The NOTE fields a reader shows (LOGFORMAT.md) must be strings when present: a CRC-valid NOTE
+// that another tool wrote otherwise stops the replay with a named error, not deep in a report.
+void check_note_fields(const nlohmann::json& j, std::initializer_list<const char*> keys,
+                       const std::string& name, std::uint64_t offset, const char* prefix) {
+  for (const char* key : keys) {
+    if (const auto v = j.find(key); v != j.end() && !v->is_string()) {
+      throw ConfigError(
+          fmt::format("{}: NOTE record at byte {}: {}{} = {} is not a string "
+                      "(protocol/LOGFORMAT.md)",
+                      name, offset, prefix, key, jsonconf::detail::show(*v)));
+    }
+  }
+}
+
+}  // namespace
+
 LogAnalysis analyze_log(std::span<const std::uint8_t> data, const std::string& name,
                         const AnalyzerOptions& options) {
   runlog::Parser parser(data, name);
@@ -381,8 +400,26 @@ LogAnalysis analyze_log(runlog::Parser& parser, const std::string& name,
                 "{{\"summary\": {{...}}}}, protocol/LOGFORMAT.md)",
                 name, r->offset, jsonconf::detail::show(*s)));
           }
+          check_note_fields(*s, {"outcome", "outcome_text"}, name, r->offset, "summary.");
+          if (const auto t = s->find("tracking"); t != s->end()) {
+            if (!t->is_object()) {
+              throw ConfigError(
+                  fmt::format("{}: NOTE record at byte {}: summary.tracking = {} is "
+                              "not an object (protocol/LOGFORMAT.md)",
+                              name, r->offset, jsonconf::detail::show(*t)));
+            }
+            for (const char* key : {"true_rms_err_m", "true_max_err_m"}) {
+              if (const auto v = t->find(key); v != t->end() && !v->is_number()) {
+                throw ConfigError(fmt::format(
+                    "{}: NOTE record at byte {}: summary.tracking.{} = {} is not a number "
+                    "(protocol/LOGFORMAT.md)",
+                    name, r->offset, key, jsonconf::detail::show(*v)));
+              }
+            }
+          }
           out.recorded_summary = *s;
         } else {
+          check_note_fields(j, {"level", "text"}, name, r->offset, "");
           const double rel =
               t0_us ? (static_cast<double>(r->t_us) - static_cast<double>(*t0_us)) / 1e6 : 0.0;
           j["t_s"] = rel;
@@ -390,9 +427,24 @@ LogAnalysis analyze_log(runlog::Parser& parser, const std::string& name,
         }
         break;
       }
-      case runlog::RecordKind::kTruth:
+      case runlog::RecordKind::kTruth: {
         ++out.truth_records;
+        runlog::TruthValues v;
+        if (!runlog::decode_truth(r->payload, v) || !std::isfinite(v.t_s)) {
+          ++out.truth.malformed;
+          break;
+        }
+        if (!out.truth.first_t_s) out.truth.first_t_s = v.t_s;
+        out.truth.last_t_s = v.t_s;
+        if (std::isnan(v.ref_x) || std::isnan(v.ref_y)) break;  // no active reference
+        const double e = std::hypot(v.cx - v.ref_x, v.cy - v.ref_y);
+        if (std::isfinite(e)) {
+          out.truth.err.add(e);
+        } else {
+          ++out.truth.malformed;
+        }
         break;
+      }
     }
   }
   out.parse = parser.stats();

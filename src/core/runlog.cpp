@@ -410,4 +410,28 @@ std::vector<std::uint8_t> read_file(const std::string& path) {
   return data;
 }
 
+std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const TruthValues& t) {
+  const double v[10] = {t.t_s, t.x, t.y, t.theta, t.v, t.omega, t.cx, t.cy, t.ref_x, t.ref_y};
+  std::array<std::uint8_t, kTruthPayloadSize> out{};
+  for (std::size_t i = 0; i < 10; ++i) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &v[i], 8);
+    for (std::size_t b = 0; b < 8; ++b) out[i * 8 + b] = static_cast<std::uint8_t>(bits >> (8 * b));
+  }
+  return out;
+}
+
+bool decode_truth(std::span<const std::uint8_t> payload, TruthValues& out) {
+  if (payload.size() != kTruthPayloadSize) return false;
+  double v[10];
+  for (std::size_t i = 0; i < 10; ++i) {
+    std::uint64_t bits = 0;
+    for (std::size_t b = 0; b < 8; ++b)
+      bits |= static_cast<std::uint64_t>(payload[i * 8 + b]) << (8 * b);
+    std::memcpy(&v[i], &bits, 8);
+  }
+  out = TruthValues{v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9]};
+  return true;
+}
+
 }  // namespace ground::runlog

@@ -140,48 +140,26 @@ bool EmuRobot::ticked_now() const {
 
 std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const Truth& t) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  const double v[10] = {t.t_s,
-                        t.x,
-                        t.y,
-                        t.theta,
-                        t.v,
-                        t.omega,
-                        t.cx,
-                        t.cy,
-                        t.has_ref ? t.ref_x : nan,
-                        t.has_ref ? t.ref_y : nan};
-  std::array<std::uint8_t, kTruthPayloadSize> out{};
-  for (int i = 0; i < 10; ++i) {
-    std::uint64_t bits;
-    std::memcpy(&bits, &v[i], 8);
-    for (int b = 0; b < 8; ++b)
-      out[static_cast<std::size_t>(i * 8 + b)] = static_cast<std::uint8_t>(bits >> (8 * b));
-  }
-  return out;
+  return runlog::encode_truth({t.t_s, t.x, t.y, t.theta, t.v, t.omega, t.cx, t.cy,
+                               t.has_ref ? t.ref_x : nan, t.has_ref ? t.ref_y : nan});
 }
 
 bool decode_truth(std::span<const std::uint8_t> payload, Truth& out) {
-  if (payload.size() != kTruthPayloadSize) return false;
-  double v[10];
-  for (int i = 0; i < 10; ++i) {
-    std::uint64_t bits = 0;
-    for (int b = 0; b < 8; ++b)
-      bits |= static_cast<std::uint64_t>(payload[static_cast<std::size_t>(i * 8 + b)]) << (8 * b);
-    std::memcpy(&v[i], &bits, 8);
-  }
+  runlog::TruthValues v;
+  if (!runlog::decode_truth(payload, v)) return false;
   out = Truth{};
-  out.t_s = v[0];
-  out.x = v[1];
-  out.y = v[2];
-  out.theta = v[3];
-  out.v = v[4];
-  out.omega = v[5];
-  out.cx = v[6];
-  out.cy = v[7];
-  out.has_ref = !std::isnan(v[8]);
+  out.t_s = v.t_s;
+  out.x = v.x;
+  out.y = v.y;
+  out.theta = v.theta;
+  out.v = v.v;
+  out.omega = v.omega;
+  out.cx = v.cx;
+  out.cy = v.cy;
+  out.has_ref = !std::isnan(v.ref_x);
   if (out.has_ref) {
-    out.ref_x = v[8];
-    out.ref_y = v[9];
+    out.ref_x = v.ref_x;
+    out.ref_y = v.ref_y;
     out.err_m = std::hypot(out.cx - out.ref_x, out.cy - out.ref_y);
   }
   return true;

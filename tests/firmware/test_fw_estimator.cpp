@@ -45,6 +45,36 @@ TEST(FwEstimator, StraightLineFromEqualCounts) {
   EXPECT_EQ(e.enc[1], 2400);
 }
 
+TEST(FwEstimator, LongLineOdometryKeepsFloatRoundingBelow2e4OfTheDistance) {
+  // The odometry adds each tick's few millimetres to a float (32-bit) position: beyond a few
+  // metres that sum's rounding is not zero on average. A 20 m line at 0.2 m/s and 100 Hz with
+  // the counts of 1440-count encoders (the emulator's floor(phi cpr / 2pi + phase), the same
+  // phase on both wheels so that the heading stays exactly 0), r = 0.035 m, against the
+  // encoders' own distance, n x 2pi r / cpr, in double: measured 0.009 mm at 4 m,
+  // 1.81 mm at 20 m (the README, "The emulator").
+  fw_model m = est_model();
+  m.wheel_radius = 0.035f;
+  fw_estimator e;
+  fw_est_init(&e, 0, 0);
+  const fw_ins_reading ins = no_ins();
+  const double per_count = 2 * M_PI / 1440.0;
+  const double metres_per_count = 0.035 * per_count;
+  double off_at_4m = 0, off_at_20m = 0;
+  for (int k = 1; k <= 10000; ++k) {
+    const double phi = 0.2 * 0.01 * k / 0.035;
+    const auto n = static_cast<int32_t>(std::floor(phi / per_count + 0.25));
+    fw_est_update(&e, &m, n, n, &ins, 0.01f);
+    const double off = static_cast<double>(e.kin.x) - n * metres_per_count;
+    if (k == 2000) off_at_4m = off;
+    if (k == 10000) off_at_20m = off;
+  }
+  std::cout << "odometry - encoder distance: " << off_at_4m * 1e3 << " mm at 4 m, "
+            << off_at_20m * 1e3 << " mm at 20 m\n";
+  EXPECT_LT(std::abs(off_at_4m), 0.05e-3);
+  EXPECT_LT(std::abs(off_at_20m), 2e-4 * 20.0);
+  EXPECT_NEAR(e.kin.y, 0.0, 1e-9);
+}
+
 TEST(FwEstimator, SpinInPlaceFromOppositeCounts) {
   // Right +12, left -12 counts per tick: dtheta = r (dphi_R - dphi_L)/(2R)
   //   = 0.03 * 2 * 0.0523599 / 0.15 = 0.0209440 rad per tick; 50 ticks = 1.047198 rad.

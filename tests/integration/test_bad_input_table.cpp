@@ -231,6 +231,14 @@ TEST_F(BadInputTable, EveryItem) {
   write_bytes(d + "/summary5.glog",
               make_log(h, {{runlog::RecordKind::kTx, 1000, {0x00}},
                            {runlog::RecordKind::kNote, 2000, bytes_of(R"({"summary": 5})")}}));
+  // 8: CRC-valid NOTEs whose fields are of the wrong type: a note's level, a summary's outcome.
+  write_bytes(d + "/level5.glog",
+              make_log(h, {{runlog::RecordKind::kTx, 1000, {0x00}},
+                           {runlog::RecordKind::kNote, 2000, bytes_of(R"({"level": 5})")}}));
+  write_bytes(
+      d + "/outcome5.glog",
+      make_log(h, {{runlog::RecordKind::kTx, 1000, {0x00}},
+                   {runlog::RecordKind::kNote, 2000, bytes_of(R"({"summary": {"outcome": 5}})")}}));
   write_bytes(d + "/t63.glog", make_log(h, {{runlog::RecordKind::kTx, 1000, {0x00}},
                                             {runlog::RecordKind::kRx, 1ull << 63, {0x00}},
                                             {runlog::RecordKind::kRx, 3000, {0x00}}}));
@@ -344,6 +352,23 @@ TEST_F(BadInputTable, EveryItem) {
        2,
        {"{d}/summary5.glog", "summary"},
        {"json.exception"}},
+      // A wrong-typed field of a NOTE names the NOTE, in the summary and in --json alike (it
+      // was "header: unexpected value", exit 2, and --json exit 0).
+      {"8: a NOTE {\"level\": 5}",
+       {"replay", "{d}/level5.glog"},
+       2,
+       {"{d}/level5.glog", "NOTE record at byte", "level = 5 is not a string"},
+       {"json.exception", "header"}},
+      {"8: a NOTE {\"level\": 5}, --json",
+       {"replay", "{d}/level5.glog", "--json"},
+       2,
+       {"{d}/level5.glog", "NOTE record at byte", "level = 5 is not a string"},
+       {"json.exception", "header"}},
+      {"8: a summary NOTE whose outcome is 5",
+       {"replay", "{d}/outcome5.glog"},
+       2,
+       {"{d}/outcome5.glog", "summary.outcome = 5 is not a string"},
+       {"json.exception", "header"}},
       // ---- 9: a timestamp >= 2^63 is a corrupt record.
       {"9: t_us = 2^63", {"replay", "{d}/t63.glog"}, 0, {"corrupt"}, {"9223372036854"}},
       // ---- 10: a bad log path is found before the port is touched (termios checked above).

@@ -713,6 +713,61 @@ TEST_F(ReplayCli, ResumedRunIsSummarisedPlottedPerSessionAndNotRestreamed) {
   EXPECT_THAT(re.err, HasSubstr("then resumed with a new reference"));
 }
 
+TEST_F(ReplayCli, TruthLogIsSummarisedFromItsRecordsNotAsARunThatWasKilled) {
+  // A truth log holds TRUTH records only: its replay said "none: the run did not write its
+  // summary (killed, or the log is cut short)" and a duration of 0 s with no telemetry, as of
+  // a broken run. It now says what the records hold, checked against python3 reading the
+  // same file (tests/tools/glog.py, LOGFORMAT.md's 10 binary64 values).
+  const std::string log = file("line.glog"), truth = file("line.truth.glog");
+  const json tx = record(log, "--traj line --length 0.6 --speed 0.2 --truth-log '" + truth + "'");
+  const Result r = ground("replay '" + truth + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("an emulator truth log"));
+  EXPECT_THAT(r.out, HasSubstr("line, H2, emulator (scenario nominal"));  // the header's gains
+  EXPECT_THAT(r.out, HasSubstr("not in a truth log: the run's own log (--log) has it"));
+  EXPECT_THAT(r.out, HasSubstr("with an active reference (settling included): rms "));
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("killed")));
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("no telemetry")));
+  const Result rj = ground("replay '" + truth + "' --json");
+  ASSERT_EQ(rj.code, 0) << rj.err;
+  const json j = parse_json(rj);
+  EXPECT_EQ(j["truth_log"], true);
+  const std::string script = file("truth_facts.py");
+  spit(script, std::string("import json, math, struct, sys\n"
+                           "sys.path.insert(0, '") +
+                   GROUND_SOURCE_DIR +
+                   "/tests/tools')\n"
+                   "import glog\n"
+                   "log = glog.read(sys.argv[1])\n"
+                   "vals = [struct.unpack('<10d', p) for k, t, p in log.records if k == 4]\n"
+                   "errs = [math.hypot(v[6] - v[8], v[7] - v[9]) for v in vals\n"
+                   "        if not math.isnan(v[8])]\n"
+                   "print(json.dumps({'records': len(vals), 'first': vals[0][0],\n"
+                   "                  'last': vals[-1][0], 'with_ref': len(errs),\n"
+                   "                  'rms': math.sqrt(sum(e * e for e in errs) / len(errs)),\n"
+                   "                  'max': max(errs)}))\n");
+  const std::string facts = file("truth_facts.json");
+  ASSERT_EQ(std::system(("python3 '" + script + "' '" + truth + "' > '" + facts + "'").c_str()), 0);
+  const json py = json::parse(slurp(facts));
+  const json& t = j["truth"];
+  EXPECT_EQ(t["records"], py["records"]);
+  EXPECT_EQ(t["malformed"], 0);
+  EXPECT_EQ(t["with_reference"], py["with_ref"]);
+  EXPECT_GT(py["with_ref"].get<int>(), 100);
+  EXPECT_LT(py["with_ref"].get<int>(), py["records"].get<int>());  // before START: none
+  EXPECT_DOUBLE_EQ(t["first_t_s"].get<double>(), py["first"].get<double>());
+  EXPECT_DOUBLE_EQ(t["last_t_s"].get<double>(), py["last"].get<double>());
+  EXPECT_NEAR(t["rms_err_m"].get<double>(), py["rms"].get<double>(), 1e-12);
+  EXPECT_DOUBLE_EQ(t["max_err_m"].get<double>(), py["max"].get<double>());
+  // The run's own true error counts from the settling time only: at most the truth log's max.
+  EXPECT_LE(tx["tracking"]["true_max_err_m"].get<double>(), py["max"].get<double>());
+  // The run's own log has no TRUTH records.
+  const Result rl = ground("replay '" + log + "' --json");
+  ASSERT_EQ(rl.code, 0) << rl.err;
+  EXPECT_EQ(parse_json(rl)["truth"], nullptr);
+  EXPECT_EQ(parse_json(rl)["truth_log"], false);
+}
+
 TEST_F(ReplayCli, BadInputGetsNamedErrorsAndExit2) {
   const std::string missing = file("nosuch.glog");
   Result r = ground("replay '" + missing + "'");

@@ -39,6 +39,7 @@
 #include "firmware/firmware.h"
 #include "ground/emu/scenario.hpp"
 #include "ground/plant.hpp"
+#include "ground/runlog.hpp"
 #include "ground/sensors.hpp"
 
 namespace ground::emu {
@@ -60,9 +61,10 @@ struct Truth {
   double volts_left = 0, volts_right = 0;  // [V]
 };
 
-// The TRUTH record payload of a truth log (protocol/LOGFORMAT.md): 10 little-endian binary64
-// values t_s, x, y, theta, v, omega, cx, cy, ref_x, ref_y (the reference NaN when none).
-inline constexpr std::size_t kTruthPayloadSize = 80;
+// The TRUTH record payload of a truth log (runlog::TruthValues, protocol/LOGFORMAT.md): 10
+// little-endian binary64 values t_s, x, y, theta, v, omega, cx, cy, ref_x, ref_y (the
+// reference NaN when none).
+inline constexpr std::size_t kTruthPayloadSize = runlog::kTruthPayloadSize;
 std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const Truth& t);
 // @returns false when the payload is not kTruthPayloadSize bytes.
 bool decode_truth(std::span<const std::uint8_t> payload, Truth& out);
