@@ -53,6 +53,8 @@ find_package(Ceres 2.0 REQUIRED)                  # Ceres::ceres (ground::ident:
 # first. PkgConfig::NLOPT_CXX
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(NLOPT_CXX REQUIRED IMPORTED_TARGET nlopt_cxx>=2.7)
+# zstd: the MCAP export's chunk compression (libzstd-dev), linked into the ground binary only.
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd>=1.4)
 
 # ground::libm: the C maths library, where the toolchain has it apart from libc.
 add_library(ground_libm INTERFACE)

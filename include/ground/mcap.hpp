@@ -2,8 +2,9 @@
 // major version 0), written from the specification with the project's own code.
 //
 // What it writes, append-only (nothing is ever seeked back to, so the sink may be a pipe):
-//   magic, Header, Metadata*, Chunk (uncompressed, CRC-32 of its records) followed by one
-//   Message Index per channel in it, ..., Data End (CRC-32 of the data section), then the
+//   magic, Header, Metadata*, Chunk (its records compressed as the caller's Compression says,
+//   or not; CRC-32 of the uncompressed records) followed by one Message Index per channel in
+//   it, ..., Data End (CRC-32 of the data section), then the
 //   summary section grouped by opcode: Schema*, Channel*, Statistics, Metadata Index*,
 //   Chunk Index*, then Summary Offset records (one per group), Footer (summary CRC), magic.
 // Schemas and channels are written into the chunk being filled when they are added (so a
@@ -46,14 +47,23 @@ enum class Op : std::uint8_t {
 
 using Map = std::vector<std::pair<std::string, std::string>>;  // Map<string, string>, in order
 
+// How a chunk's records are compressed: the specification's name for it ("zstd", "lz4"; ""
+// for none) and the function that compresses them. The codec is the caller's (this module has
+// no dependency on one).
+struct Compression {
+  std::string name;
+  std::function<std::vector<std::uint8_t>(std::span<const std::uint8_t>)> compress;
+};
+
 class Writer {
  public:
   using Sink = std::function<void(std::span<const std::uint8_t>)>;
 
   // Writes the magic and the Header (profile, library) at once.
   // chunk_size: a chunk is closed when its records reach this many bytes.
+  // compression: the chunks' (default: none).
   Writer(Sink sink, const std::string& profile, const std::string& library,
-         std::size_t chunk_size = 1u << 20);
+         std::size_t chunk_size = 1u << 20, Compression compression = {});
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
 
@@ -90,7 +100,8 @@ class Writer {
   struct ChunkIndex {
     std::uint64_t start_ns, end_ns, offset, length;
     std::map<std::uint16_t, std::uint64_t> index_offsets;  // channel -> Message Index offset
-    std::uint64_t index_length, size;
+    std::uint64_t index_length, size, compressed_size;
+    std::string compression;
   };
 
   void emit(std::span<const std::uint8_t> bytes);  // to the sink, counted, CRC'd
@@ -99,6 +110,7 @@ class Writer {
 
   Sink sink_;
   std::size_t chunk_size_;
+  Compression compression_;
   std::uint64_t offset_ = 0;
   boost::crc_32_type data_crc_;  // the data section (file start .. before Data End)
   std::vector<Schema> schemas_;

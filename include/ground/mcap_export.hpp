@@ -42,8 +42,9 @@ namespace ground {
 class McapRunExporter {
  public:
   // Writes the MCAP header, the schemas, the channels and the "run_header" metadata at once.
-  McapRunExporter(mcap::Writer::Sink sink, const nlohmann::json& header,
-                  const std::string& library);
+  // compression: the chunks' (default none).
+  McapRunExporter(mcap::Writer::Sink sink, const nlohmann::json& header, const std::string& library,
+                  mcap::Compression compression = {});
   McapRunExporter(const McapRunExporter&) = delete;
   McapRunExporter& operator=(const McapRunExporter&) = delete;
 

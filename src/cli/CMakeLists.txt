@@ -6,6 +6,7 @@ add_executable(ground
   bench_mc.cpp        # ground bench --monte-carlo, --merge
   bench_run.cpp       # one bench run on the emulator's truth
   loop_check.cpp      # the closed loop in discrete time, identified on the emulator
+  mcap_compression.cpp  # --mcap-compression: zstd chunks (libzstd)
   cmd_completion.cpp
   cmd_config.cpp
   cmd_emu.cpp
@@ -29,7 +30,8 @@ add_executable(ground
   tune.cpp            # ground tune's search (NLopt)
   view.cpp)           # --view: the live view (page, feed, replay player)
 target_link_libraries(ground PRIVATE ground::io ground::emu_rt ground::emu ground::ident ground::core
-                      ground::version ground::diag CLI11::CLI11 fmt::fmt PkgConfig::NLOPT_CXX)
+                      ground::version ground::diag CLI11::CLI11 fmt::fmt PkgConfig::NLOPT_CXX
+                      PkgConfig::ZSTD)
 ground_cxx_target(ground)
 ground_precompile(ground <CLI/CLI.hpp> <nlohmann/json.hpp> <fmt/format.h> <ground/io/asio.hpp>)
 set_target_properties(ground PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -26,6 +26,7 @@
 #include "ground/runlog.hpp"
 #include "ground/session.hpp"
 #include "ground/version.hpp"
+#include "mcap_compression.hpp"
 #include "options.hpp"
 #include "output_file.hpp"
 #include "replay_plot.hpp"
@@ -44,6 +45,7 @@ struct ReplayArgs {
   std::string csv;
   std::string plot;
   std::string mcap;
+  std::string mcap_compression = "zstd";
   std::optional<double> settle_s;
   // Re-streaming.
   LinkArgs to;       // to.port: --to
@@ -75,12 +77,13 @@ void write_plot(const std::string& path, const std::vector<const replay::LoadedL
 }
 
 // The log's records, in order, through the MCAP exporter into out (--mcap).
-std::string export_mcap(const replay::LoadedLog& log, StreamedOutputFile& out) {
+std::string export_mcap(const replay::LoadedLog& log, StreamedOutputFile& out,
+                        const std::string& compression) {
   std::unique_ptr<runlog::Parser> parser =
       log.path == "-" ? std::make_unique<runlog::Parser>(log.stdin_bytes, "stdin")
                       : std::make_unique<runlog::Parser>(log.path);
   McapRunExporter ex([&out](std::span<const std::uint8_t> b) { out.write(b); }, parser->header(),
-                     fmt::format("ground {}", kVersion));
+                     fmt::format("ground {}", kVersion), mcap_compression(compression));
   while (const std::optional<runlog::Record> r = parser->next())
     ex.record(r->kind, r->t_us, r->payload);
   ex.finish();
@@ -132,7 +135,7 @@ void run_summary(const ReplayArgs& a) {
     if (!a.out.json) fmt::print(text, "  {:<10} {}\n", "plot", a.plot);
   }
   if (mcap) {
-    const std::string what = export_mcap(log, *mcap);
+    const std::string what = export_mcap(log, *mcap, a.mcap_compression);
     if (!a.out.json) fmt::print(text, "  {:<10} {}\n", "mcap", what);
   }
 }
@@ -237,7 +240,8 @@ void run_restream(const ReplayArgs& a, Context& ctx) {
                                : std::string("run");
   ui.log_path = run_log_path(a.new_log, "replay-" + kind);
   ui.mcap_path = a.mcap;  // the new run, written as it goes
-  ui.view = &a.view;      // the new run, live
+  ui.mcap_compression = a.mcap_compression;
+  ui.view = &a.view;  // the new run, live
   if (a.view.given()) {
     (void)view_options(a.view);
     if (emulate) target.realtime = true;  // --speed max: at the wall clock's pace
@@ -351,10 +355,12 @@ void setup(CLI::App& app, Context& ctx) {
   out.add_option("--csv", a->csv, "Write one CSV row per telemetry frame to FILE ('-' for stdout)");
   out.add_option("--plot", a->plot,
                  "Write an SVG: path against reference (equal axes) and error over time");
-  out.add_option("--mcap", a->mcap,
-                 "Write the run as MCAP (Foxglove, PlotJuggler; channels in the README) to FILE "
-                 "('-' for stdout)")
-      ->type_name("FILE");
+  CLI::Option* mcap =
+      out.add_option("--mcap", a->mcap,
+                     "Write the run as MCAP (Foxglove, PlotJuggler; channels in the README) to "
+                     "FILE ('-' for stdout)")
+          ->type_name("FILE");
+  add_mcap_compression_option(out, a->mcap_compression, mcap);
 
   CLI::App& restream = add_link_options(*cmd, a->to, LinkUse::kRestream);
   restream

@@ -24,6 +24,7 @@
 #include "ground/trajectory_spec.hpp"
 #include "ground/version.hpp"
 #include "loop_check.hpp"
+#include "mcap_compression.hpp"
 #include "options.hpp"
 #include "resolve.hpp"
 #include "run.hpp"
@@ -39,7 +40,8 @@ struct TxArgs {
   EmulatorArgs emu;
   LogArgs log;
   std::string mcap;  // --mcap FILE: the run as MCAP, written during the run
-  ViewArgs view;     // --view[=PORT], --view-bind ADDR
+  std::string mcap_compression = "zstd";
+  ViewArgs view;  // --view[=PORT], --view-bind ADDR
   OutputArgs out;
   LoopArgs loop;  // --force
   std::string anchor = "robot";
@@ -96,6 +98,7 @@ void run_tx(const TxArgs& a, Context& ctx) {
   ui.json = a.out.json;
   ui.log_path = run_log_path(a.log, kind_name(a.traj.kind));
   ui.mcap_path = a.mcap;
+  ui.mcap_compression = a.mcap_compression;
   ui.view = &a.view;
   check_truth_log(a.emu.truth_log);
   ui.title = fmt::format(
@@ -233,11 +236,13 @@ void setup(CLI::App& app, Context& ctx) {
   add_emulator_options(*cmd, a->emu, {.emulate = true, .realtime = true});
   cmd->get_option("--port")->excludes(cmd->get_option("--emulate"));
   add_log_options(*cmd, a->log);
-  section(*cmd, "Log")
-      .add_option("--mcap", a->mcap,
-                  "Also write the run as MCAP (Foxglove, PlotJuggler; channels in the README), "
-                  "during the run, put in place at its end ('-' for stdout)")
-      ->type_name("FILE");
+  CLI::Option* mcap =
+      section(*cmd, "Log")
+          .add_option("--mcap", a->mcap,
+                      "Also write the run as MCAP (Foxglove, PlotJuggler; channels in the README), "
+                      "during the run, put in place at its end ('-' for stdout)")
+          ->type_name("FILE");
+  add_mcap_compression_option(section(*cmd, "Log"), a->mcap_compression, mcap);
   add_view_options(*cmd, a->view);
   add_output_options(*cmd, a->out, {});
   cmd->footer(

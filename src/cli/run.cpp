@@ -26,6 +26,7 @@
 #include "ground/runlog.hpp"
 #include "ground/session/budget.hpp"
 #include "ground/version.hpp"
+#include "mcap_compression.hpp"
 #include "output_file.hpp"
 #include "report.hpp"
 
@@ -337,7 +338,7 @@ RunResult execute_run(Session& session, const RunTarget& target, const RunUi& ui
     header["monotonic_start_us"] = epoch_us;
     mcap = std::make_unique<McapRunExporter>(
         [&mcap_file](std::span<const std::uint8_t> b) { mcap_file->write(b); }, header,
-        fmt::format("ground {}", kVersion));
+        fmt::format("ground {}", kVersion), mcap_compression(ui.mcap_compression));
   };
 
   auto on_bytes = [&](runlog::RecordKind kind, Micros t, std::span<const std::uint8_t> bytes) {

@@ -29,12 +29,13 @@ struct RunTarget {
 
 struct RunUi {
   bool quiet = false;
-  bool json = false;               // summary as JSON on stdout
-  std::string log_path;            // "" = no log, "-" = stdout
-  std::string mcap_path;           // "" = none: the run as MCAP, written during the run
-  std::string title;               // "circle, H2, emulator (scenario nominal)"
-  std::string plan_text;           // the link plan, said once the port is open ("" = none)
-  const ViewArgs* view = nullptr;  // --view: the live view, when given
+  bool json = false;                      // summary as JSON on stdout
+  std::string log_path;                   // "" = no log, "-" = stdout
+  std::string mcap_path;                  // "" = none: the run as MCAP, written during the run
+  std::string mcap_compression = "zstd";  // its chunks': "zstd" or "none"
+  std::string title;                      // "circle, H2, emulator (scenario nominal)"
+  std::string plan_text;                  // the link plan, said once the port is open ("" = none)
+  const ViewArgs* view = nullptr;         // --view: the live view, when given
 };
 
 struct RunResult {

@@ -65,8 +65,8 @@ std::vector<std::uint8_t> channel_content(std::uint16_t id, std::uint16_t schema
 }  // namespace
 
 Writer::Writer(Sink sink, const std::string& profile, const std::string& library,
-               std::size_t chunk_size)
-    : sink_(std::move(sink)), chunk_size_(chunk_size) {
+               std::size_t chunk_size, Compression compression)
+    : sink_(std::move(sink)), chunk_size_(chunk_size), compression_(std::move(compression)) {
   emit(kMagic);
   std::vector<std::uint8_t> c;
   put_string(c, profile);
@@ -156,16 +156,22 @@ void Writer::flush_chunk() {
   if (chunk_.empty()) return;
   boost::crc_32_type crc;
   crc.process_bytes(chunk_.data(), chunk_.size());
+  std::vector<std::uint8_t> packed;
+  const bool compress = !compression_.name.empty() && compression_.compress;
+  if (compress) packed = compression_.compress(chunk_);
+  const std::vector<std::uint8_t>& records = compress ? packed : chunk_;
   std::vector<std::uint8_t> c;
-  c.reserve(chunk_.size() + 40);
+  c.reserve(records.size() + 48);
   put_u64(c, chunk_has_messages_ ? chunk_start_ns_ : 0);
   put_u64(c, chunk_has_messages_ ? chunk_end_ns_ : 0);
-  put_u64(c, chunk_.size());  // uncompressed size
-  put_u32(c, crc.checksum());
-  put_string(c, "");  // no compression
-  put_u64(c, chunk_.size());
-  c.insert(c.end(), chunk_.begin(), chunk_.end());
+  put_u64(c, chunk_.size());   // uncompressed size
+  put_u32(c, crc.checksum());  // of the uncompressed records
+  put_string(c, compress ? compression_.name : std::string());
+  put_u64(c, records.size());
+  c.insert(c.end(), records.begin(), records.end());
   ChunkIndex ci{};
+  ci.compression = compress ? compression_.name : std::string();
+  ci.compressed_size = records.size();
   ci.start_ns = chunk_has_messages_ ? chunk_start_ns_ : 0;
   ci.end_ns = chunk_has_messages_ ? chunk_end_ns_ : 0;
   ci.offset = offset_;
@@ -264,8 +270,8 @@ void Writer::finish() {
     put_u32(c, static_cast<std::uint32_t>(offsets.size()));
     c.insert(c.end(), offsets.begin(), offsets.end());
     put_u64(c, ci.index_length);
-    put_string(c, "");
-    put_u64(c, ci.size);  // compressed size: uncompressed, the same
+    put_string(c, ci.compression);
+    put_u64(c, ci.compressed_size);
     put_u64(c, ci.size);
     contents.push_back(std::move(c));
   }

@@ -337,8 +337,9 @@ const std::vector<std::string>& McapRunExporter::topics() {
 }
 
 McapRunExporter::McapRunExporter(mcap::Writer::Sink sink, const json& header,
-                                 const std::string& library)
-    : w_(std::move(sink), "", library), analyzer_(AnalyzerOptions{}) {
+                                 const std::string& library, mcap::Compression compression)
+    : w_(std::move(sink), "", library, 1u << 20, std::move(compression)),
+      analyzer_(AnalyzerOptions{}) {
   std::map<std::string, std::uint16_t> schema_ids;
   for (const TopicDef& d : topic_defs()) {
     SchemaDef s = d.schema();

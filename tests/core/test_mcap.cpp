@@ -68,10 +68,11 @@ std::uint32_t crc(const Bytes& b, std::size_t from, std::size_t to) {
   return c.checksum();
 }
 
-Bytes write(const std::function<void(Writer&)>& body, std::size_t chunk_size = 1u << 20) {
+Bytes write(const std::function<void(Writer&)>& body, std::size_t chunk_size = 1u << 20,
+            Compression compression = {}) {
   Bytes out;
   Writer w([&out](std::span<const std::uint8_t> s) { out.insert(out.end(), s.begin(), s.end()); },
-           "", "test", chunk_size);
+           "", "test", chunk_size, std::move(compression));
   body(w);
   w.finish();
   EXPECT_EQ(w.bytes_written(), out.size());
@@ -257,6 +258,69 @@ TEST(Mcap, ChunksIndexesSummaryAndFooterAgree) {
       EXPECT_EQ(c.str(), "json");
     }
   }
+}
+
+TEST(Mcap, ACompressedChunkHasTheCodecsNameItsSizesAndTheCrcOfItsRecords) {
+  // A toy codec (the real one, zstd, is the binary's and is read back by @mcap/core with fzstd
+  // in tests/mcap): each byte XOR 0x5A, and a 3-byte tag in front, so that the compressed
+  // size differs from the records' size.
+  const Compression toy{"toy", [](std::span<const std::uint8_t> in) {
+                          Bytes out = {'t', 'o', 'y'};
+                          for (const std::uint8_t v : in) out.push_back(v ^ 0x5A);
+                          return out;
+                        }};
+  const Bytes b = write(
+      [](Writer& w) {
+        const std::uint16_t ch = w.add_channel(w.add_schema("s", "jsonschema", "{}"), "/a", "json");
+        for (int i = 0; i < 5; ++i) w.write_message(ch, 100u + static_cast<unsigned>(i), "{}");
+      },
+      1u << 20, toy);
+  const std::size_t footer_at = b.size() - 8 - 29;
+  Cursor f{b, footer_at + 9};
+  const auto summary_start = static_cast<std::size_t>(f.get(8));
+  const auto offsets_start = static_cast<std::size_t>(f.get(8));
+  int chunks = 0, messages = 0;
+  std::size_t chunk_at = 0, chunk_size = 0, packed_size = 0;
+  for (const Rec& r : records(b, 8, summary_start)) {
+    if (r.op != 0x06) continue;
+    ++chunks;
+    chunk_at = r.at;
+    Cursor c{b, r.content};
+    c.pos += 16;  // start and end times
+    const auto size = static_cast<std::size_t>(c.get(8));
+    const auto chunk_crc = static_cast<std::uint32_t>(c.get(4));
+    EXPECT_EQ(c.str(), "toy");
+    const auto packed = static_cast<std::size_t>(c.get(8));
+    EXPECT_EQ(packed, size + 3);
+    EXPECT_EQ(c.pos + packed, r.content + r.len);
+    ASSERT_EQ(std::string(b.begin() + static_cast<std::ptrdiff_t>(c.pos),
+                          b.begin() + static_cast<std::ptrdiff_t>(c.pos + 3)),
+              "toy");
+    Bytes plain;
+    for (std::size_t k = c.pos + 3; k < c.pos + packed; ++k) plain.push_back(b[k] ^ 0x5A);
+    ASSERT_EQ(plain.size(), size);
+    EXPECT_EQ(chunk_crc, crc(plain, 0, plain.size())) << "the CRC is of the records, uncompressed";
+    for (const Rec& in : records(plain, 0, plain.size())) messages += in.op == 0x05;
+    chunk_size = size;
+    packed_size = packed;
+  }
+  EXPECT_EQ(chunks, 1);
+  EXPECT_EQ(messages, 5);
+  // The Chunk Index says the same: compression, compressed size, uncompressed size.
+  int indexes = 0;
+  for (const Rec& r : records(b, summary_start, offsets_start)) {
+    if (r.op != 0x08) continue;
+    ++indexes;
+    Cursor c{b, r.content};
+    c.pos += 16;
+    EXPECT_EQ(c.get(8), chunk_at);
+    c.get(8);                                         // chunk length
+    c.pos += static_cast<std::size_t>(c.get(4)) + 8;  // message index offsets, their length
+    EXPECT_EQ(c.str(), "toy");
+    EXPECT_EQ(c.get(8), packed_size);
+    EXPECT_EQ(c.get(8), chunk_size);
+  }
+  EXPECT_EQ(indexes, 1);
 }
 
 TEST(Mcap, Base64IsRfc4648) {

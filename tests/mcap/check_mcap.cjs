@@ -2,7 +2,10 @@
 // the npm registry: nobody here wrote it) and checks it against the run log it came from, as
 // `ground replay --json` and `--csv` report that log.
 //
-//   node check_mcap.cjs RUN.mcap REPLAY.json RUN.csv
+//   node check_mcap.cjs RUN.mcap REPLAY.json RUN.csv COMPRESSION
+//
+// COMPRESSION: what every chunk must be, "zstd" or "none"; zstd chunks are decompressed with
+// fzstd (npm, another independent implementation).
 //
 // Both of @mcap/core's readers: the stream reader (every record from the first byte, CRCs
 // checked: chunks, data section, summary) and the indexed reader (footer, summary offsets,
@@ -11,8 +14,12 @@
 "use strict";
 const fs = require("fs");
 const { McapStreamReader, McapIndexedReader } = require("@mcap/core");
+const fzstd = require("fzstd");
 
-const [mcapPath, replayPath, csvPath] = process.argv.slice(2);
+const [mcapPath, replayPath, csvPath, compression] = process.argv.slice(2);
+const decompressHandlers = {
+  zstd: (buffer, decompressedSize) => fzstd.decompress(buffer, new Uint8Array(Number(decompressedSize))),
+};
 const bytes = fs.readFileSync(mcapPath);
 const replay = JSON.parse(fs.readFileSync(replayPath, "utf8"));
 const csvLines = fs.readFileSync(csvPath, "utf8").trim().split("\n");
@@ -53,7 +60,7 @@ const TOPICS = {
 
 (async () => {
   // ---- the stream reader: every record, in file order, CRCs validated ----
-  const stream = new McapStreamReader({ validateCrcs: true });
+  const stream = new McapStreamReader({ validateCrcs: true, decompressHandlers });
   stream.append(new Uint8Array(bytes.buffer, bytes.byteOffset, bytes.byteLength));
   const kinds = {};
   const streamed = [];
@@ -81,8 +88,15 @@ const TOPICS = {
     read: async (offset, size) =>
       new Uint8Array(bytes.buffer, bytes.byteOffset + Number(offset), Number(size)),
   };
-  const reader = await McapIndexedReader.Initialize({ readable });
+  const reader = await McapIndexedReader.Initialize({ readable, decompressHandlers });
   const st = reader.statistics;
+  const want = compression === "none" ? "" : compression;
+  expect(want === "zstd" || want === "", `COMPRESSION is zstd or none, not ${compression}`);
+  for (const ci of reader.chunkIndexes) {
+    expect(ci.compression === want, `chunk at ${ci.chunkStartOffset}: compression "${ci.compression}", want "${want}"`);
+    expect(want === "" ? ci.compressedSize === ci.uncompressedSize : ci.compressedSize < ci.uncompressedSize,
+           `chunk at ${ci.chunkStartOffset}: ${ci.compressedSize} bytes of ${ci.uncompressedSize}`);
+  }
   expect(st !== undefined, "statistics in the summary");
   expect(Number(st.messageCount) === streamed.length,
          `statistics: ${st.messageCount} messages, the stream has ${streamed.length}`);

@@ -3,14 +3,17 @@
 # MCAP during the run; `ground replay run.glog --mcap replay.mcap` exports the log afterwards:
 # the same records, so the same bytes. Then check_mcap.cjs reads it with @mcap/core under node
 # and checks every channel, the message counts and values against `ground replay --json` and
-# `--csv` of the same log.
+# `--csv` of the same log: the zstd-compressed default (decompressed with fzstd), and the same
+# log exported with --mcap-compression none.
 #   test_mcap.sh GROUND NODE NODE_MODULES SCENARIO|pty   (pty: over a real pty to `ground emu --pty`)
 set -euo pipefail
 ground=$1 node=$2 modules=$3 scenario=$4
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 fail() { echo "FAIL: $*" >&2; exit 1; }
-[ -f "$modules/@mcap/core/package.json" ] ||
-  fail "@mcap/core is not installed in $modules (scripts/setup installs it with npm)"
+for m in @mcap/core fzstd; do
+  [ -f "$modules/$m/package.json" ] ||
+    fail "$m is not installed in $modules (scripts/setup installs it with npm)"
+done
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
@@ -40,4 +43,11 @@ grep -q "^  mcap  *replay.mcap ([0-9]* messages on 14 channels, [0-9]* bytes)" r
 cmp tx.mcap replay.mcap || fail "the MCAP written during the run differs from the log's export"
 "$ground" replay run.glog --json > replay.json
 "$ground" replay run.glog --csv run.csv > /dev/null
-NODE_PATH=$modules "$node" "$here/check_mcap.cjs" tx.mcap replay.json run.csv
+# zstd chunks by default; uncompressed with --mcap-compression none, the same messages.
+NODE_PATH=$modules "$node" "$here/check_mcap.cjs" tx.mcap replay.json run.csv zstd
+"$ground" replay run.glog --mcap plain.mcap --mcap-compression none > /dev/null ||
+  fail "replay --mcap-compression none exited $?"
+NODE_PATH=$modules "$node" "$here/check_mcap.cjs" plain.mcap replay.json run.csv none
+size() { stat -c %s "$1"; }
+[ "$(size tx.mcap)" -lt "$(size plain.mcap)" ] || fail "zstd is no smaller than none"
+echo "sizes: log $(size run.glog) B, MCAP zstd $(size tx.mcap) B, uncompressed $(size plain.mcap) B"
