@@ -27,8 +27,7 @@ mcap::Compression mcap_compression(const std::string& name) {
           }};
 }
 
-CLI::Option* add_mcap_compression_option(CLI::App& section, std::string& value,
-                                         CLI::Option* mcap) {
+CLI::Option* add_mcap_compression_option(CLI::App& section, std::string& value, CLI::Option* mcap) {
   CLI::Option* opt =
       section
           .add_option("--mcap-compression", value,
