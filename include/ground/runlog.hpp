@@ -16,7 +16,6 @@
 // a full disk) is a torn tail: detected, reported, never decoded.
 #pragma once
 
-#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -70,7 +69,8 @@ struct TruthValues {
   double ref_x = 0, ref_y = 0;     // the firmware's reference of C [m], NaN: none
 };
 inline constexpr std::size_t kTruthPayloadSize = 80;
-std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const TruthValues& t);
+// encode_truth: kTruthPayloadSize bytes.
+std::vector<std::uint8_t> encode_truth(const TruthValues& t);
 // @returns false when the payload is not kTruthPayloadSize bytes.
 bool decode_truth(std::span<const std::uint8_t> payload, TruthValues& out);
 

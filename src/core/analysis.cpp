@@ -339,16 +339,19 @@ AnalyzerOptions analyzer_options_for(const nlohmann::json& header) {
 
 namespace {
 
-// The NOTE fields a reader shows (LOGFORMAT.md) must be strings when present: a CRC-valid NOTE
-// that another tool wrote otherwise stops the replay with a named error, not deep in a report.
+// The NOTE fields a reader shows (LOGFORMAT.md) must be of their type when present (`is`, named
+// `type`): a CRC-valid NOTE that another tool wrote otherwise stops the replay with a named
+// error, not deep in a report.
 void check_note_fields(const nlohmann::json& j, std::initializer_list<const char*> keys,
-                       const std::string& name, std::uint64_t offset, const char* prefix) {
+                       const std::string& name, std::uint64_t offset, const char* prefix,
+                       bool (nlohmann::json::*is)() const noexcept = &nlohmann::json::is_string,
+                       const char* type = "a string") {
   for (const char* key : keys) {
-    if (const auto v = j.find(key); v != j.end() && !v->is_string()) {
+    if (const auto v = j.find(key); v != j.end() && !((*v).*is)()) {
       throw ConfigError(
-          fmt::format("{}: NOTE record at byte {}: {}{} = {} is not a string "
+          fmt::format("{}: NOTE record at byte {}: {}{} = {} is not {} "
                       "(protocol/LOGFORMAT.md)",
-                      name, offset, prefix, key, jsonconf::detail::show(*v)));
+                      name, offset, prefix, key, jsonconf::detail::show(*v), type));
     }
   }
 }
@@ -408,14 +411,8 @@ LogAnalysis analyze_log(runlog::Parser& parser, const std::string& name,
                               "not an object (protocol/LOGFORMAT.md)",
                               name, r->offset, jsonconf::detail::show(*t)));
             }
-            for (const char* key : {"true_rms_err_m", "true_max_err_m"}) {
-              if (const auto v = t->find(key); v != t->end() && !v->is_number()) {
-                throw ConfigError(fmt::format(
-                    "{}: NOTE record at byte {}: summary.tracking.{} = {} is not a number "
-                    "(protocol/LOGFORMAT.md)",
-                    name, r->offset, key, jsonconf::detail::show(*v)));
-              }
-            }
+            check_note_fields(*t, {"true_rms_err_m", "true_max_err_m"}, name, r->offset,
+                              "summary.tracking.", &nlohmann::json::is_number, "a number");
           }
           out.recorded_summary = *s;
         } else {

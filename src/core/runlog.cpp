@@ -1,6 +1,7 @@
 #include "ground/runlog.hpp"
 
 #include <array>
+#include <bit>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -410,27 +411,18 @@ std::vector<std::uint8_t> read_file(const std::string& path) {
   return data;
 }
 
-std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const TruthValues& t) {
-  const double v[10] = {t.t_s, t.x, t.y, t.theta, t.v, t.omega, t.cx, t.cy, t.ref_x, t.ref_y};
-  std::array<std::uint8_t, kTruthPayloadSize> out{};
-  for (std::size_t i = 0; i < 10; ++i) {
-    std::uint64_t bits;
-    std::memcpy(&bits, &v[i], 8);
-    for (std::size_t b = 0; b < 8; ++b) out[i * 8 + b] = static_cast<std::uint8_t>(bits >> (8 * b));
-  }
+std::vector<std::uint8_t> encode_truth(const TruthValues& t) {
+  std::vector<std::uint8_t> out;
+  out.reserve(kTruthPayloadSize);
+  for (const double v : {t.t_s, t.x, t.y, t.theta, t.v, t.omega, t.cx, t.cy, t.ref_x, t.ref_y})
+    put_u64(out, std::bit_cast<std::uint64_t>(v));
   return out;
 }
 
 bool decode_truth(std::span<const std::uint8_t> payload, TruthValues& out) {
   if (payload.size() != kTruthPayloadSize) return false;
-  double v[10];
-  for (std::size_t i = 0; i < 10; ++i) {
-    std::uint64_t bits = 0;
-    for (std::size_t b = 0; b < 8; ++b)
-      bits |= static_cast<std::uint64_t>(payload[i * 8 + b]) << (8 * b);
-    std::memcpy(&v[i], &bits, 8);
-  }
-  out = TruthValues{v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9]};
+  const auto at = [&](std::size_t i) { return std::bit_cast<double>(get_u64(&payload[8 * i])); };
+  out = TruthValues{at(0), at(1), at(2), at(3), at(4), at(5), at(6), at(7), at(8), at(9)};
   return true;
 }
 

@@ -138,7 +138,7 @@ bool EmuRobot::ticked_now() const {
   return fw_->last_tick_us == static_cast<std::uint32_t>(now_);
 }
 
-std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const Truth& t) {
+std::vector<std::uint8_t> encode_truth(const Truth& t) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   return runlog::encode_truth({t.t_s, t.x, t.y, t.theta, t.v, t.omega, t.cx, t.cy,
                                t.has_ref ? t.ref_x : nan, t.has_ref ? t.ref_y : nan});

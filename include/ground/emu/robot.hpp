@@ -65,7 +65,7 @@ struct Truth {
 // little-endian binary64 values t_s, x, y, theta, v, omega, cx, cy, ref_x, ref_y (the
 // reference NaN when none).
 inline constexpr std::size_t kTruthPayloadSize = runlog::kTruthPayloadSize;
-std::array<std::uint8_t, kTruthPayloadSize> encode_truth(const Truth& t);
+std::vector<std::uint8_t> encode_truth(const Truth& t);  // kTruthPayloadSize bytes
 // @returns false when the payload is not kTruthPayloadSize bytes.
 bool decode_truth(std::span<const std::uint8_t> payload, Truth& out);
 
